@@ -1,0 +1,85 @@
+# Curved quadratic ray casting for VTK.
+# Builds the CurvedQuadratic::Filters module (declared by ./vtk.module), the
+# CurvedQuadratic::Rendering module (Rendering/vtk.module), tests and examples.
+cmake_minimum_required(VERSION 3.16)
+# C as well as CXX: VTK's MPI-enabled modules need MPI::MPI_C (see README).
+project(CurvedQuadratic VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if (NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif ()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+include(GNUInstallDirs)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
+include(CTest)
+
+option(BUILD_SHARED_LIBS "Build shared libraries" ON)
+option(CQ_BUILD_EXAMPLES "Build the command-line tool and the examples" ON)
+set(CQ_SANITIZE "" CACHE STRING "Sanitizers for our own code, e.g. address,undefined")
+set(CQ_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
+  "Folder of the shared real finite-element files (tests skip when absent)")
+
+# Warnings for our code only (VTK's headers come in as system includes).
+set(CQ_WARNING_FLAGS -Wall -Wextra)
+if (CQ_SANITIZE)
+  add_compile_options(-fsanitize=${CQ_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${CQ_SANITIZE})
+endif ()
+
+find_package(VTK 9.1 REQUIRED COMPONENTS
+  CommonCore CommonDataModel CommonExecutionModel CommonMath CommonSystem
+  RenderingCore RenderingVolume
+  IOXML IOLegacy IOImage ImagingCore)
+
+# The root vtk.module declares the filters module. vtk_module_build() adds the
+# folder holding each vtk.module as a subdirectory, and the source root is
+# already in use, so the declaration is staged into the build tree together
+# with a CMakeLists.txt that includes the module body from Filters/.
+set(CQ_STAGE "${CMAKE_CURRENT_BINARY_DIR}/modules/Filters")
+configure_file(vtk.module "${CQ_STAGE}/vtk.module" COPYONLY)
+file(CONFIGURE OUTPUT "${CQ_STAGE}/CMakeLists.txt"
+  CONTENT "include(\"${CMAKE_CURRENT_SOURCE_DIR}/Filters/module.cmake\")\n" @ONLY)
+
+vtk_module_find_modules(cq_rendering_module_files "${CMAKE_CURRENT_SOURCE_DIR}/Rendering")
+vtk_module_scan(
+  MODULE_FILES        "${CQ_STAGE}/vtk.module" ${cq_rendering_module_files}
+  REQUEST_MODULES     CurvedQuadratic::Filters
+  WANT_BY_DEFAULT     ON
+  PROVIDES_MODULES    cq_modules
+  ENABLE_TESTS        OFF)
+
+vtk_module_build(
+  MODULES             ${cq_modules}
+  INSTALL_EXPORT      CurvedQuadratic
+  PACKAGE             CurvedQuadratic
+  CMAKE_DESTINATION   "${CMAKE_INSTALL_LIBDIR}/cmake/CurvedQuadratic"
+  HEADERS_DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/CurvedQuadratic"
+  LIBRARY_DESTINATION "${CMAKE_INSTALL_LIBDIR}"
+  ARCHIVE_DESTINATION "${CMAKE_INSTALL_LIBDIR}"
+  RUNTIME_DESTINATION "${CMAKE_INSTALL_BINDIR}"
+  VERSION             "${PROJECT_VERSION}"
+  SOVERSION           "${PROJECT_VERSION_MAJOR}")
+
+# Package configuration for find_package(CurvedQuadratic).
+include(CMakePackageConfigHelpers)
+set(CQ_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/CurvedQuadratic")
+configure_package_config_file(cmake/CurvedQuadraticConfig.cmake.in
+  "${CMAKE_CURRENT_BINARY_DIR}/CurvedQuadraticConfig.cmake"
+  INSTALL_DESTINATION "${CQ_CMAKE_DIR}")
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/CurvedQuadraticConfigVersion.cmake"
+  COMPATIBILITY SameMajorVersion)
+install(FILES
+  "${CMAKE_CURRENT_BINARY_DIR}/CurvedQuadraticConfig.cmake"
+  "${CMAKE_CURRENT_BINARY_DIR}/CurvedQuadraticConfigVersion.cmake"
+  DESTINATION "${CQ_CMAKE_DIR}")
+
+if (BUILD_TESTING)
+  add_subdirectory(Testing)
+endif ()
+if (CQ_BUILD_EXAMPLES)
+  add_subdirectory(Examples)
+endif ()

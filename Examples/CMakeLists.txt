@@ -1,0 +1,10 @@
+# The command-line tool and the short example pipelines.
+file(GLOB cq_examples CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cxx")
+foreach (src IN LISTS cq_examples)
+  get_filename_component(name "${src}" NAME_WE)
+  add_executable(${name} "${src}")
+  target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
+  target_link_libraries(${name} PRIVATE CurvedQuadratic::Filters
+    VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOLegacy VTK::IOImage VTK::ImagingCore
+    VTK::RenderingCore)
+endforeach ()

@@ -1,0 +1,161 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Cutting planes by in-plane rays (Wiley et al. 2004, section 9): one ray per
+// row of samples, segments from the ray caster's code (cqRayTrace.h), and per
+// sample the containing element and its exact parameter coordinates.
+#ifndef cqCut_h
+#define cqCut_h
+
+#include "cqRayTrace.h"
+
+namespace cq
+{
+
+/// A sample of a row: the element containing it (-1: outside the mesh) and
+/// the parameter coordinates there.
+struct RowSample
+{
+  int32_t Element;
+  Vec3 Uvw;
+};
+
+/// Samples x_i = rowStart + i / (n - 1) * rowAxis, i in [0, n). The ray is
+/// extended back to where the row's line enters the mesh bounds, so every
+/// crossing before the first sample is seen. A sample on a shared face or
+/// edge goes to exactly one element: segments are half-open [S0, S1), except
+/// that a sample exactly on the mesh's last exit belongs to the last segment.
+/// paper: tessellated faces and the paper's parameter curve C(t); otherwise
+/// exact inversion warm-started along the row.
+inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3& rowAxis, int n,
+  bool paper, const Box3& meshBox, TraceScratch& scratch, RowSample* out)
+{
+  for (int i = 0; i < n; ++i)
+  {
+    out[i].Element = -1;
+    out[i].Uvw = Vec3();
+  }
+  const double a2 = Dot(rowAxis, rowAxis);
+  if (!(a2 > 0) || n < 2)
+  {
+    return;
+  }
+  // Where the row's line is within the mesh box (slab test, in row units).
+  double lo = 0, hi = 1;
+  for (int k = 0; k < 3; ++k)
+  {
+    if (rowAxis[k] != 0)
+    {
+      double t0 = (meshBox.Min[k] - rowStart[k]) / rowAxis[k];
+      double t1 = (meshBox.Max[k] - rowStart[k]) / rowAxis[k];
+      if (t0 > t1)
+      {
+        std::swap(t0, t1);
+      }
+      lo = std::min(lo, t0);
+      hi = std::max(hi, t1);
+    }
+  }
+  const double shift = lo - 1e-3 * (hi - lo) - 1e-3; // start outside the mesh
+  Ray ray;
+  ray.Origin = rowStart + shift * rowAxis;
+  ray.Direction = rowAxis;
+  const Mesh& m = *scene.M;
+  CollectHits(scene, ray, hi - shift + 1e-3, paper, scratch.Hits);
+  if (scratch.Hits.empty())
+  {
+    return;
+  }
+  const double dirLen = std::sqrt(a2);
+  BuildSegments(m, ray, scratch.Hits, 1e-10 * scene.Size / dirLen, scratch.Segments);
+  const std::vector<RaySegment>& segs = scratch.Segments;
+  size_t k = 0;
+  Vec3 warm;
+  int32_t warmElement = -1;
+  for (int i = 0; i < n; ++i)
+  {
+    const double s = static_cast<double>(i) / (n - 1) - shift;
+    while (k < segs.size() && segs[k].S1 <= s)
+    {
+      // The last exit is closed: keep a sample exactly there in segment k.
+      if (segs[k].S1 == s && (k + 1 == segs.size() || segs[k + 1].S0 > s))
+      {
+        break;
+      }
+      ++k;
+    }
+    if (k == segs.size())
+    {
+      break;
+    }
+    const RaySegment& seg = segs[k];
+    if (s < seg.S0)
+    {
+      continue;
+    }
+    const int32_t e = seg.Element;
+    const BezierTet tet = m.Element(e);
+    const Vec3 x = ray.Origin + s * ray.Direction;
+    const double len = seg.S1 - seg.S0;
+    const double t = len > 0 ? (s - seg.S0) / len : 0.0;
+    Vec3 uvw;
+    if (m.IsLinearEdge(e))
+    {
+      uvw = InvertAffine(tet, x).Uvw;
+    }
+    else
+    {
+      Vec3 b;
+      ParameterCurve(tet, ray.Direction, seg.Uvw0, seg.Uvw1, b);
+      const Vec3 guess = QuadraticCurve(seg.Uvw0, b, seg.Uvw1, t);
+      if (paper)
+      {
+        uvw = guess;
+      }
+      else
+      {
+        const InverseResult r = Invert(tet, x, warmElement == e ? &warm : &guess);
+        uvw = r.Status == InverseStatus::Failed ? guess : r.Uvw;
+      }
+    }
+    out[i].Element = e;
+    out[i].Uvw = uvw;
+    warm = uvw;
+    warmElement = e;
+  }
+}
+
+/// Interpolates an input point array at a sample: nodal shape functions for
+/// Lagrange cells, Bernstein for Bezier cells, barycentric for VTK_TETRA.
+/// values: numComponents per input point. out: numComponents.
+inline void InterpolatePointArray(const Mesh& m, int32_t e, const Vec3& uvw,
+  const double* values, int numComponents, double* out)
+{
+  const int64_t* nodes = m.NodeIds.data() + 10 * static_cast<int64_t>(e);
+  double w[10];
+  int count = 10;
+  if (m.Flags[e] & kFlagLinearCell)
+  {
+    BarycentricWeights(uvw, w);
+    count = 4;
+  }
+  else if (m.Flags[e] & kFlagBezierCell)
+  {
+    BernsteinBasis(uvw, w);
+  }
+  else
+  {
+    LagrangeShapeFunctions(uvw, w);
+  }
+  for (int c = 0; c < numComponents; ++c)
+  {
+    double v = 0;
+    for (int k = 0; k < count; ++k)
+    {
+      v += w[k] * values[nodes[k] * numComponents + c];
+    }
+    out[c] = v;
+  }
+}
+
+} // namespace cq
+
+#endif

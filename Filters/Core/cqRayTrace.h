@@ -1,0 +1,643 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// One ray through a mesh of curved quadratic tetrahedra: face hits (exact or
+// tessellated), the segments they bound (one element each), the field along
+// each segment (exact or the paper's quadratic fit) and the emission-absorption
+// integral. Shared by the ray caster (per pixel) and the cutter (per row).
+//
+// Watertightness comes from the mesh: each face is stored once and both
+// neighbours use the same patch, so a ray crossing a shared face gets one hit.
+// Hits closer than a group tolerance (rays through edges and vertices meet
+// several faces at one point) are resolved together by counting, per element,
+// entries minus exits; anything still ambiguous is settled by locating the
+// middle of the next interval.
+#ifndef cqRayTrace_h
+#define cqRayTrace_h
+
+#include "cqBVH.h"
+#include "cqElement.h"
+#include "cqIntegrate.h"
+#include "cqMesh.h"
+#include "cqPatch.h"
+#include "cqPolynomial.h"
+#include "cqTypes.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+namespace cq
+{
+
+/// How segments are found and integrated.
+enum class TraceMethod : int
+{
+  /// Exact patch intersections (Newton to round-off), the exact field along
+  /// each segment (polynomial fit to FieldTolerance through exact inversions)
+  /// and the integral split at transfer-function breakpoints.
+  Exact = 0,
+  /// The paper (Wiley et al. 2004, sections 4-6): curved faces tessellated
+  /// into N x N triangles, the parameter curve C(t) from ray tangents, the
+  /// quadratic functional fit C^c(t) of eq. 13, uniform samples.
+  Paper = 1,
+  /// Exact segments and field, uniformly sampled like VTK's volume mappers.
+  Sampled = 2,
+};
+
+struct TraceOptions
+{
+  TraceMethod Method = TraceMethod::Exact;
+  /// Paper: sub-triangles per face edge (N = 20 is the paper's 400 triangles).
+  int TessellationLevel = 20;
+  /// Paper / Sampled: distance between samples along the ray (world units, > 0).
+  double SampleDistance = 0.01;
+  /// Exact: absolute accuracy of the field fit along a segment, as a fraction of
+  /// the field's range. 1e-7 of the range moves the integral by far less than
+  /// 1e-3 even for peaks 1e-3 of the range wide with opacity slopes of 1e3.
+  double FieldTolerance = 1e-7;
+  /// Exact: absolute tolerance of each segment's RGB and alpha integral.
+  double IntegrationTolerance = 1e-7;
+  /// A ray stops once its transmittance drops below this (its remaining
+  /// contribution is then below it too).
+  double TerminationTransmittance = 1e-6;
+};
+
+/// A face crossing along one ray.
+struct RayHit
+{
+  double S;
+  int32_t Face;
+  float U, V; // owner-patch parameters (float: only used to seed, refined by inversion)
+  double DDotN;
+  bool Tangent;
+};
+
+/// A piece of the ray inside one element.
+struct RaySegment
+{
+  int32_t Element;
+  double S0, S1;
+  Vec3 Uvw0, Uvw1;
+};
+
+/// Per-mesh acceleration data: a BVH over the unique faces, the face kind
+/// (flat triangle, or patch) and, for the paper method, face tessellations.
+struct TraceScene
+{
+  const Mesh* M = nullptr;
+  BVH Faces;
+  std::vector<uint8_t> FaceAffine; ///< 1: the face is a flat triangle (exact, cheap test)
+  std::vector<TessellatedPatch> Tessellations; ///< Paper only, per face (empty if affine)
+  int TessellationLevel = 0;
+  double Size = 1; ///< diagonal of the mesh bounds (scale of the tolerances)
+
+  size_t MemoryBytes() const
+  {
+    size_t t = 0;
+    for (const TessellatedPatch& p : this->Tessellations)
+    {
+      t += p.Verts.capacity() * sizeof(Vec3) + p.RowBoxes.capacity() * sizeof(Box3);
+    }
+    return this->Faces.MemoryBytes() + this->FaceAffine.capacity() + t +
+      this->Tessellations.capacity() * sizeof(TessellatedPatch);
+  }
+};
+
+/// Builds the face BVH. O(n log n); the mesh must outlive the scene.
+inline void BuildTraceScene(const Mesh& m, TraceScene& scene)
+{
+  scene = TraceScene();
+  scene.M = &m;
+  const int64_t nf = m.NumFaces();
+  std::vector<Box3> boxes(static_cast<size_t>(nf));
+  scene.FaceAffine.resize(static_cast<size_t>(nf));
+  Box3 all;
+  for (int64_t f = 0; f < nf; ++f)
+  {
+    const FaceSide o = m.FaceOwner[f];
+    scene.FaceAffine[f] = m.IsFaceAffine(o.Element, o.LocalFace) ? 1 : 0;
+    boxes[f] = PatchBounds(m.FacePatch(f));
+    all.Add(boxes[f]);
+  }
+  scene.Size = all.Empty() ? 1.0 : std::max(Norm(all.Max - all.Min), 1e-300);
+  scene.Faces.Build(boxes, 4);
+}
+
+/// Tessellates the curved faces for the paper method (cached per level).
+inline void PrepareTessellation(TraceScene& scene, int level)
+{
+  if (scene.TessellationLevel == level && !scene.Tessellations.empty())
+  {
+    return;
+  }
+  const Mesh& m = *scene.M;
+  scene.Tessellations.assign(static_cast<size_t>(m.NumFaces()), TessellatedPatch());
+  for (int64_t f = 0; f < m.NumFaces(); ++f)
+  {
+    if (!scene.FaceAffine[f])
+    {
+      scene.Tessellations[f] = Tessellate(m.FacePatch(f), level);
+    }
+  }
+  scene.TessellationLevel = level;
+}
+
+/// Parameter point of a face hit, seen from one side's element.
+inline Vec3 HitParam(const Mesh& m, const RayHit& h, bool ownerSide)
+{
+  const FaceSide& o = m.FaceOwner[h.Face];
+  if (ownerSide)
+  {
+    return FaceParamToTet(o.LocalFace, h.U, h.V);
+  }
+  const FaceSide& t = m.FaceOther[h.Face];
+  const double w[3] = { 1.0 - h.U - h.V, h.U, h.V };
+  double v[3] = { 0, 0, 0 };
+  for (int k = 0; k < 3; ++k)
+  {
+    v[m.OtherCorner[3 * h.Face + k]] = w[k];
+  }
+  return FaceParamToTet(t.LocalFace, v[1], v[2]);
+}
+
+/// All face hits of the ray with s in [0, sMax], sorted by s.
+inline void CollectHits(const TraceScene& scene, const Ray& ray, double sMax, bool tessellated,
+  std::vector<RayHit>& hits)
+{
+  hits.clear();
+  const Mesh& m = *scene.M;
+  scene.Faces.Traverse(ray, 0.0, sMax, [&](uint32_t f, double, double) {
+    PatchHit ph[kMaxPatchHits];
+    int n = 0;
+    const BezierTri patch = m.FacePatch(f);
+    if (scene.FaceAffine[f])
+    {
+      n = IntersectFlatTriangle(patch.P[0], patch.P[1], patch.P[2], ray, 0.0, sMax, ph[0]);
+    }
+    else if (tessellated)
+    {
+      n = IntersectTessellated(scene.Tessellations[f], ray, 0.0, sMax, ph, kMaxPatchHits);
+    }
+    else
+    {
+      n = IntersectPatch(patch, ray, 0.0, sMax, ph);
+    }
+    for (int k = 0; k < n; ++k)
+    {
+      hits.push_back(RayHit{ ph[k].S, static_cast<int32_t>(f), static_cast<float>(ph[k].U),
+        static_cast<float>(ph[k].V), ph[k].DDotN, ph[k].Tangent });
+    }
+  });
+  std::sort(hits.begin(), hits.end(), [](const RayHit& a, const RayHit& b) {
+    return a.S < b.S || (a.S == b.S && a.Face < b.Face);
+  });
+}
+
+namespace detail_trace
+{
+/// Is x inside element e (exact inversion)? Returns the parameters too.
+inline bool Locate(const Mesh& m, int32_t e, const Vec3& x, Vec3& uvw)
+{
+  const BezierTet tet = m.Element(e);
+  const InverseResult r =
+    m.IsLinearEdge(e) ? InvertAffine(tet, x) : Invert(tet, x, nullptr);
+  uvw = r.Uvw;
+  return r.Status == InverseStatus::Inside;
+}
+} // namespace detail_trace
+
+/// Cuts the ray into segments, one element each, from sorted hits.
+/// groupTol: hits within it (ray units) are one crossing (edges, vertices).
+/// sEnd: where the ray ends (a depth-buffer limit); a ray still inside an
+/// element there gets a last segment up to sEnd.
+inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHit>& hits,
+  double groupTol, std::vector<RaySegment>& segs, double sEnd = 1e300)
+{
+  segs.clear();
+  const size_t nh = hits.size();
+  if (nh == 0)
+  {
+    return;
+  }
+  // Small fixed-size per-group tallies: a group holds the faces around one
+  // point of the ray (a vertex has rarely more than ~30 faces around it).
+  struct Tally
+  {
+    int32_t Element;
+    int Net;
+    bool HaveParam;
+    Vec3 Param; // parameters where the ray enters this element in this group
+    bool Left;
+  };
+  std::vector<Tally> tally;
+  tally.reserve(32);
+  int32_t current = -1;
+  bool known = false; // before the first group the state is unknown (camera may be inside)
+  double sPrev = 0;
+  Vec3 uvwPrev;
+  bool haveUvwPrev = false;
+
+  size_t i = 0;
+  while (i < nh)
+  {
+    size_t j = i + 1;
+    while (j < nh && hits[j].S - hits[i].S <= groupTol)
+    {
+      ++j;
+    }
+    const double sGroup = hits[i].S;
+    tally.clear();
+    auto add = [&](int32_t e, int d, bool haveParam, const Vec3& p) {
+      if (e < 0)
+      {
+        return;
+      }
+      for (Tally& t : tally)
+      {
+        if (t.Element == e)
+        {
+          t.Net += d;
+          if (d > 0 && haveParam)
+          {
+            t.HaveParam = true;
+            t.Param = p;
+          }
+          t.Left = t.Left || d < 0;
+          return;
+        }
+      }
+      tally.push_back(Tally{ e, d, d > 0 && haveParam, p, d < 0 });
+    };
+    for (size_t k = i; k < j; ++k)
+    {
+      const RayHit& h = hits[k];
+      if (h.Tangent)
+      {
+        continue; // grazing: touches, does not cross
+      }
+      const int32_t owner = m.FaceOwner[h.Face].Element;
+      const int32_t other = m.FaceOther[h.Face].Element;
+      if (h.DDotN < 0) // into the owner
+      {
+        add(owner, +1, true, HitParam(m, h, true));
+        add(other, -1, false, Vec3());
+      }
+      else
+      {
+        add(owner, -1, false, Vec3());
+        add(other, +1, true, other >= 0 ? HitParam(m, h, false) : Vec3());
+      }
+    }
+    // Which element was the ray in before this group? Trust the exits when
+    // the state is unknown (first group: the origin may be inside the mesh).
+    int32_t before = current;
+    if (!known || current < 0)
+    {
+      int32_t exited = -1;
+      int count = 0;
+      for (const Tally& t : tally)
+      {
+        if (t.Net < 0)
+        {
+          exited = t.Element;
+          ++count;
+        }
+      }
+      if (count == 1)
+      {
+        before = exited;
+        haveUvwPrev = false;
+        if (!known)
+        {
+          sPrev = 0;
+        }
+      }
+    }
+    if (before >= 0 && sGroup > sPrev)
+    {
+      RaySegment seg;
+      seg.Element = before;
+      seg.S0 = sPrev;
+      seg.S1 = sGroup;
+      // Exit parameters: the hit of this group on a face of `before`.
+      bool haveExit = false;
+      for (size_t k = i; k < j && !haveExit; ++k)
+      {
+        const RayHit& h = hits[k];
+        if (m.FaceOwner[h.Face].Element == before)
+        {
+          seg.Uvw1 = HitParam(m, h, true);
+          haveExit = true;
+        }
+        else if (m.FaceOther[h.Face].Element == before)
+        {
+          seg.Uvw1 = HitParam(m, h, false);
+          haveExit = true;
+        }
+      }
+      const Vec3 x0 = ray.Origin + seg.S0 * ray.Direction;
+      const Vec3 x1 = ray.Origin + seg.S1 * ray.Direction;
+      if (!haveUvwPrev)
+      {
+        detail_trace::Locate(m, before, x0, seg.Uvw0);
+      }
+      else
+      {
+        seg.Uvw0 = uvwPrev;
+      }
+      if (!haveExit)
+      {
+        detail_trace::Locate(m, before, x1, seg.Uvw1);
+      }
+      segs.push_back(seg);
+    }
+    // After the group: the element with a net entry, if exactly one.
+    int32_t after = -1;
+    int entered = 0;
+    const Tally* entry = nullptr;
+    for (const Tally& t : tally)
+    {
+      if (t.Net > 0)
+      {
+        ++entered;
+        entry = &t;
+      }
+    }
+    if (entered == 1)
+    {
+      after = entry->Element;
+    }
+    else if (entered == 0)
+    {
+      // Touching only (e.g. a ray grazing an edge from inside keeps its element).
+      bool stillIn = before >= 0;
+      for (const Tally& t : tally)
+      {
+        if (t.Element == before && t.Net < 0)
+        {
+          stillIn = false;
+        }
+      }
+      after = stillIn ? before : -1;
+    }
+    else
+    {
+      // Ambiguous (several net entries): locate the middle of the next interval.
+      const double sNext = j < nh ? hits[j].S : sGroup + groupTol * 1e3;
+      const Vec3 mid = ray.Origin + (0.5 * (sGroup + sNext)) * ray.Direction;
+      for (const Tally& t : tally)
+      {
+        Vec3 uvw;
+        if (t.Net > 0 && detail_trace::Locate(m, t.Element, mid, uvw))
+        {
+          after = t.Element;
+          entry = &t;
+          break;
+        }
+      }
+    }
+    current = after;
+    known = true;
+    sPrev = hits[j - 1].S;
+    haveUvwPrev = false;
+    if (after >= 0 && entry && entry->Element == after && entry->HaveParam)
+    {
+      uvwPrev = entry->Param;
+      haveUvwPrev = true;
+      sPrev = sGroup;
+    }
+    i = j;
+  }
+  if (current >= 0 && sEnd < 1e300 && sEnd > sPrev)
+  {
+    RaySegment seg;
+    seg.Element = current;
+    seg.S0 = sPrev;
+    seg.S1 = sEnd;
+    if (haveUvwPrev)
+    {
+      seg.Uvw0 = uvwPrev;
+    }
+    else
+    {
+      detail_trace::Locate(m, current, ray.Origin + sPrev * ray.Direction, seg.Uvw0);
+    }
+    detail_trace::Locate(m, current, ray.Origin + sEnd * ray.Direction, seg.Uvw1);
+    segs.push_back(seg);
+  }
+}
+
+/// The paper's parameter curve C(t) (section 5.2, step 3): control points
+/// u0, b, u1 with b the midpoint of the closest points of the tangent lines
+/// u0 + a w0 and u1 + c w1, w = J^{-1} d carried into parameter space.
+inline void ParameterCurve(const BezierTet& tet, const Vec3& dir, const Vec3& u0, const Vec3& u1,
+  Vec3& b)
+{
+  Vec3 w0, w1;
+  const bool ok0 = SolveJacobian(EvalJacobian(tet, u0), dir, w0);
+  const bool ok1 = SolveJacobian(EvalJacobian(tet, u1), dir, w1);
+  b = 0.5 * (u0 + u1);
+  if (!ok0 || !ok1)
+  {
+    return;
+  }
+  // Closest points of two lines p + a w0, q + c w1.
+  const Vec3 r = u0 - u1;
+  const double A = Dot(w0, w0), B = Dot(w0, w1), C = Dot(w1, w1);
+  const double D = Dot(w0, r), E = Dot(w1, r);
+  const double den = A * C - B * B;
+  if (!(den > 1e-14 * A * C))
+  {
+    return; // parallel tangents: the segment is straight in parameter space
+  }
+  const double a = (B * E - C * D) / den;
+  const double c = (A * E - B * D) / den;
+  const Vec3 g0 = u0 + a * w0;
+  const Vec3 g1 = u1 + c * w1;
+  b = 0.5 * (g0 + g1);
+}
+
+/// Point of the quadratic Bezier curve with control points a, b, c.
+inline Vec3 QuadraticCurve(const Vec3& a, const Vec3& b, const Vec3& c, double t)
+{
+  const double s = 1 - t;
+  return (s * s) * a + (2 * s * t) * b + (t * t) * c;
+}
+
+/// Statistics of one ray (summed by the caller for diagnostics).
+struct TraceStats
+{
+  int64_t Hits = 0;
+  int64_t Segments = 0;
+  int64_t SkippedSegments = 0; ///< zero opacity over the element's field range
+  int64_t FieldEvaluations = 0;
+  int64_t FitFailures = 0; ///< fits that needed subdivision
+};
+
+/// Per-ray scratch space (one per thread).
+struct TraceScratch
+{
+  std::vector<RayHit> Hits;
+  std::vector<RaySegment> Segments;
+};
+
+/// The field of element e along a segment as a polynomial in t in [0, 1].
+/// Exact method: fitted to absTol through exact inversions warm-started on
+/// the paper's parameter curve. Paper method: eq. 13's quadratic.
+/// Returns false when the fit did not converge (the caller then splits).
+inline bool FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ray& ray,
+  const RaySegment& seg, TraceMethod method, double absTol, BernsteinPoly& poly,
+  TraceStats& stats)
+{
+  const int32_t e = seg.Element;
+  const double* c = fieldCoeffs + 10 * static_cast<int64_t>(e);
+  const double f0 = EvalScalar(c, seg.Uvw0);
+  const double f1 = EvalScalar(c, seg.Uvw1);
+  if (m.IsLinearEdge(e))
+  {
+    // Affine map: parameters are linear in t, the field is exactly quadratic.
+    const double fm = EvalScalar(c, 0.5 * (seg.Uvw0 + seg.Uvw1));
+    poly = FromQuadratic(f0, 2 * fm - 0.5 * (f0 + f1), f1);
+    stats.FieldEvaluations += 3;
+    return true;
+  }
+  const BezierTet tet = m.Element(e);
+  Vec3 b;
+  ParameterCurve(tet, ray.Direction, seg.Uvw0, seg.Uvw1, b);
+  if (method == TraceMethod::Paper)
+  {
+    const double fm = EvalScalar(c, QuadraticCurve(seg.Uvw0, b, seg.Uvw1, 0.5));
+    poly = FromQuadratic(f0, 2 * fm - 0.5 * (f0 + f1), f1);
+    stats.FieldEvaluations += 3;
+    return true;
+  }
+  const Vec3 x0 = ray.Origin + seg.S0 * ray.Direction;
+  const Vec3 dx = (seg.S1 - seg.S0) * ray.Direction;
+  InverseOptions io;
+  io.OutsideBox = 0.5;
+  auto field = [&](double t) -> double {
+    if (t <= 0)
+    {
+      return f0;
+    }
+    if (t >= 1)
+    {
+      return f1;
+    }
+    const Vec3 guess = QuadraticCurve(seg.Uvw0, b, seg.Uvw1, t);
+    const InverseResult r = Invert(tet, x0 + t * dx, &guess, io);
+    ++stats.FieldEvaluations;
+    // Inside the element by construction; a Failed inversion (never seen on
+    // valid elements) falls back to the predictor rather than to garbage.
+    return EvalScalar(c, r.Status == InverseStatus::Failed ? guess : r.Uvw);
+  };
+  const FitResult fit = FitAdaptive(field, absTol, kMaxPolyDegree);
+  poly = fit.P;
+  return fit.Converged;
+}
+
+/// Integrates one ray front to back into premultiplied rgba (rgba[3] = 1 - T).
+/// fieldRange: per-element min/max of the field's Bezier coefficients (2 per
+/// element), used to skip elements whose values map to zero opacity.
+inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const double* fieldBounds,
+  double fieldScale, const TransferFunction& tf, const Ray& ray, const TraceOptions& opt,
+  TraceScratch& scratch, double rgba[4], double* firstHit, TraceStats& stats,
+  double sMax = 1e300)
+{
+  rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0;
+  if (firstHit)
+  {
+    *firstHit = -1;
+  }
+  const Mesh& m = *scene.M;
+  const double dirLen = Norm(ray.Direction);
+  if (!(dirLen > 0))
+  {
+    return;
+  }
+  CollectHits(scene, ray, sMax, opt.Method == TraceMethod::Paper, scratch.Hits);
+  stats.Hits += static_cast<int64_t>(scratch.Hits.size());
+  // Hits closer than 1e-10 of the mesh size are one crossing.
+  BuildSegments(m, ray, scratch.Hits, 1e-10 * scene.Size / dirLen, scratch.Segments, sMax);
+  double T = 1.0;
+  const double absTol = opt.FieldTolerance * fieldScale;
+  for (const RaySegment& seg : scratch.Segments)
+  {
+    ++stats.Segments;
+    if (firstHit && *firstHit < 0)
+    {
+      *firstHit = seg.S0 * dirLen;
+    }
+    const double len = (seg.S1 - seg.S0) * dirLen;
+    const double* fb = fieldBounds + 2 * static_cast<int64_t>(seg.Element);
+    if (len <= 0 || tf.IsTransparentOver(fb[0], fb[1]))
+    {
+      ++stats.SkippedSegments;
+      continue;
+    }
+    if (opt.Method == TraceMethod::Paper)
+    {
+      // Section 5.2 step 4: a segment whose curve midpoint lies outside the
+      // standard tetrahedron is outside the element.
+      const BezierTet tet = m.Element(seg.Element);
+      Vec3 b;
+      ParameterCurve(tet, ray.Direction, seg.Uvw0, seg.Uvw1, b);
+      const Vec3 mid = QuadraticCurve(seg.Uvw0, b, seg.Uvw1, 0.5);
+      const double tol = 1e-6;
+      if (mid.x < -tol || mid.y < -tol || mid.z < -tol || mid.x + mid.y + mid.z > 1 + tol)
+      {
+        ++stats.SkippedSegments;
+        continue;
+      }
+    }
+    // Split segments whose field does not fit one polynomial (steep layers).
+    struct Piece
+    {
+      RaySegment Seg;
+      int Depth;
+    };
+    Piece stack[32];
+    int top = 0;
+    stack[top++] = Piece{ seg, 0 };
+    while (top > 0)
+    {
+      const Piece p = stack[--top];
+      BernsteinPoly poly;
+      const bool ok =
+        FieldAlongSegment(m, fieldCoeffs, ray, p.Seg, opt.Method, absTol, poly, stats);
+      if (!ok && p.Depth < 12 && top + 2 <= 32)
+      {
+        ++stats.FitFailures;
+        // Halve in s; the middle parameters by inversion from the curve guess.
+        RaySegment a = p.Seg, b = p.Seg;
+        const double sm = 0.5 * (p.Seg.S0 + p.Seg.S1);
+        const BezierTet tet = m.Element(p.Seg.Element);
+        Vec3 ctl;
+        ParameterCurve(tet, ray.Direction, p.Seg.Uvw0, p.Seg.Uvw1, ctl);
+        const Vec3 guess = QuadraticCurve(p.Seg.Uvw0, ctl, p.Seg.Uvw1, 0.5);
+        const InverseResult r = Invert(tet, ray.Origin + sm * ray.Direction, &guess);
+        const Vec3 um = r.Status == InverseStatus::Failed ? guess : r.Uvw;
+        a.S1 = sm;
+        a.Uvw1 = um;
+        b.S0 = sm;
+        b.Uvw0 = um;
+        stack[top++] = Piece{ b, p.Depth + 1 }; // far half below: processed second
+        stack[top++] = Piece{ a, p.Depth + 1 };
+        continue;
+      }
+      const double plen = (p.Seg.S1 - p.Seg.S0) * dirLen;
+      const SegmentResult r = opt.Method == TraceMethod::Exact
+        ? IntegrateSegmentExact(poly, plen, tf, opt.IntegrationTolerance)
+        : IntegrateSegmentSampled(poly, plen, tf, opt.SampleDistance);
+      Composite(rgba, T, r);
+      if (T < opt.TerminationTransmittance)
+      {
+        return;
+      }
+    }
+  }
+}
+
+} // namespace cq
+
+#endif

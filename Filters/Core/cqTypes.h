@@ -1,0 +1,122 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Plain value types shared by the numeric kernel. No VTK includes: the kernel
+// (everything under Filters/Core) is pure C++17 and is tested on its own.
+//
+// Conventions used throughout the kernel
+// - Parameter coordinates of a tetrahedron are (u, v, w); the barycentric
+//   weights are l0 = 1 - u - v - w, l1 = u, l2 = v, l3 = w, so corner k sits
+//   where l_k = 1 (VTK's parametric convention for quadratic tetrahedra).
+// - The ten points of a tetrahedron follow VTK's node order: corners 0..3,
+//   then the edges (0,1), (1,2), (2,0), (0,3), (1,3), (2,3).
+// - The parameter coordinates of a triangle are (s, t); weights
+//   m0 = 1 - s - t, m1 = s, m2 = t. Its six points: corners 0..2, then the
+//   edges (0,1), (1,2), (2,0) (VTK's quadratic triangle order).
+// - "Bezier" arrays hold Bernstein-Bezier control points/coefficients in the
+//   same slot order as the nodal (Lagrange) arrays.
+#ifndef cqTypes_h
+#define cqTypes_h
+
+#include <cmath>
+
+namespace cq
+{
+
+struct Vec3
+{
+  double x = 0, y = 0, z = 0;
+  constexpr Vec3() = default;
+  constexpr Vec3(double a, double b, double c)
+    : x(a)
+    , y(b)
+    , z(c)
+  {
+  }
+  double& operator[](int i) { return i == 0 ? x : (i == 1 ? y : z); }
+  double operator[](int i) const { return i == 0 ? x : (i == 1 ? y : z); }
+};
+
+inline Vec3 operator+(const Vec3& a, const Vec3& b) { return { a.x + b.x, a.y + b.y, a.z + b.z }; }
+inline Vec3 operator-(const Vec3& a, const Vec3& b) { return { a.x - b.x, a.y - b.y, a.z - b.z }; }
+inline Vec3 operator-(const Vec3& a) { return { -a.x, -a.y, -a.z }; }
+inline Vec3 operator*(double s, const Vec3& a) { return { s * a.x, s * a.y, s * a.z }; }
+inline Vec3 operator*(const Vec3& a, double s) { return { s * a.x, s * a.y, s * a.z }; }
+inline Vec3& operator+=(Vec3& a, const Vec3& b)
+{
+  a.x += b.x;
+  a.y += b.y;
+  a.z += b.z;
+  return a;
+}
+inline Vec3& operator-=(Vec3& a, const Vec3& b)
+{
+  a.x -= b.x;
+  a.y -= b.y;
+  a.z -= b.z;
+  return a;
+}
+inline double Dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline Vec3 Cross(const Vec3& a, const Vec3& b)
+{
+  return { a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x };
+}
+inline double Norm(const Vec3& a) { return std::sqrt(Dot(a, a)); }
+inline Vec3 Normalized(const Vec3& a)
+{
+  const double n = Norm(a);
+  return n > 0 ? (1.0 / n) * a : a;
+}
+/// det[a b c] with a, b, c as columns.
+inline double Det3(const Vec3& a, const Vec3& b, const Vec3& c) { return Dot(a, Cross(b, c)); }
+
+/// A ray origin + s * direction, s >= 0. The direction need not be unit length;
+/// ray parameters s are in units of |direction|.
+struct Ray
+{
+  Vec3 Origin;
+  Vec3 Direction;
+};
+
+/// Axis-aligned box; empty when Min > Max.
+struct Box3
+{
+  Vec3 Min{ 1e300, 1e300, 1e300 };
+  Vec3 Max{ -1e300, -1e300, -1e300 };
+  void Add(const Vec3& p)
+  {
+    for (int i = 0; i < 3; ++i)
+    {
+      Min[i] = p[i] < Min[i] ? p[i] : Min[i];
+      Max[i] = p[i] > Max[i] ? p[i] : Max[i];
+    }
+  }
+  void Add(const Box3& b)
+  {
+    Add(b.Min);
+    Add(b.Max);
+  }
+  bool Empty() const { return Min.x > Max.x || Min.y > Max.y || Min.z > Max.z; }
+};
+
+/// Quadratic Bezier triangle (6 control points, order documented above).
+struct BezierTri
+{
+  Vec3 P[6];
+};
+
+/// Quadratic Bezier tetrahedron geometry (10 control points, VTK node order).
+struct BezierTet
+{
+  Vec3 P[10];
+};
+
+/// Edge slots of the tetrahedron: kTetEdge[e] are the corners of slot 4 + e.
+constexpr int kTetEdge[6][2] = { { 0, 1 }, { 1, 2 }, { 2, 0 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
+
+/// Boundary faces, as corner triples ordered so that the right-hand normal
+/// points outward for a positively oriented tetrahedron (det J > 0); VTK's
+/// vtkTetra face order.
+constexpr int kTetFace[4][3] = { { 0, 1, 3 }, { 1, 2, 3 }, { 2, 0, 3 }, { 0, 2, 1 } };
+
+} // namespace cq
+
+#endif

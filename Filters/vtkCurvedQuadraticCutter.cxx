@@ -1,0 +1,513 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "vtkCurvedQuadraticCutter.h"
+
+#include "vtkCurvedQuadraticIntake.h"
+#include "vtkCurvedQuadraticPipelineUtil.h"
+
+#include "cqCut.h"
+
+#include "vtkCellData.h"
+#include "vtkCharArray.h"
+#include "vtkDataArray.h"
+#include "vtkImageData.h"
+#include "vtkInformation.h"
+#include "vtkInformationVector.h"
+#include "vtkMatrix3x3.h"
+#include "vtkNew.h"
+#include "vtkObjectFactory.h"
+#include "vtkPlane.h"
+#include "vtkPointData.h"
+#include "vtkSMPThreadLocal.h"
+#include "vtkSMPTools.h"
+#include "vtkStreamingDemandDrivenPipeline.h"
+#include "vtkUnstructuredGrid.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <vector>
+
+vtkStandardNewMacro(vtkCurvedQuadraticCutter);
+
+struct vtkCurvedQuadraticCutter::vtkInternals
+{
+  vtkCurvedQuadraticIntake Intake;
+  cq::TraceScene Scene;
+  bool SceneValid = false;
+  vtkIdType MeshBuilds = 0;
+  vtkIdType ElementsTouched = 0;
+};
+
+//------------------------------------------------------------------------------
+vtkCurvedQuadraticCutter::vtkCurvedQuadraticCutter()
+  : Internals(new vtkInternals)
+{
+  this->SetNumberOfInputPorts(1);
+  this->SetNumberOfOutputPorts(1);
+}
+
+vtkCurvedQuadraticCutter::~vtkCurvedQuadraticCutter() = default;
+
+//------------------------------------------------------------------------------
+void vtkCurvedQuadraticCutter::SetOrigin(double x, double y, double z)
+{
+  if (this->RectangleMode != EXPLICIT_RECTANGLE || this->Origin[0] != x || this->Origin[1] != y ||
+    this->Origin[2] != z)
+  {
+    if (this->RectangleMode != EXPLICIT_RECTANGLE)
+    {
+      // The first explicit corner starts from the documented defaults of the others.
+      this->RectangleMode = EXPLICIT_RECTANGLE;
+    }
+    this->Origin[0] = x;
+    this->Origin[1] = y;
+    this->Origin[2] = z;
+    this->Modified();
+  }
+}
+
+void vtkCurvedQuadraticCutter::SetPoint1(double x, double y, double z)
+{
+  if (this->RectangleMode != EXPLICIT_RECTANGLE || this->Point1[0] != x || this->Point1[1] != y ||
+    this->Point1[2] != z)
+  {
+    this->RectangleMode = EXPLICIT_RECTANGLE;
+    this->Point1[0] = x;
+    this->Point1[1] = y;
+    this->Point1[2] = z;
+    this->Modified();
+  }
+}
+
+void vtkCurvedQuadraticCutter::SetPoint2(double x, double y, double z)
+{
+  if (this->RectangleMode != EXPLICIT_RECTANGLE || this->Point2[0] != x || this->Point2[1] != y ||
+    this->Point2[2] != z)
+  {
+    this->RectangleMode = EXPLICIT_RECTANGLE;
+    this->Point2[0] = x;
+    this->Point2[1] = y;
+    this->Point2[2] = z;
+    this->Modified();
+  }
+}
+
+void vtkCurvedQuadraticCutter::SetPlane(vtkPlane* plane)
+{
+  if (!plane)
+  {
+    this->RectangleMode = DEFAULT_RECTANGLE;
+  }
+  else
+  {
+    this->RectangleMode = PLANE_RECTANGLE;
+    plane->GetOrigin(this->PlaneOrigin);
+    plane->GetNormal(this->PlaneNormal);
+  }
+  this->Modified();
+}
+
+void vtkCurvedQuadraticCutter::AddArrayName(const char* name)
+{
+  if (name)
+  {
+    this->ArrayNames.emplace_back(name);
+    this->Modified();
+  }
+}
+
+void vtkCurvedQuadraticCutter::ClearArrayNames()
+{
+  if (!this->ArrayNames.empty())
+  {
+    this->ArrayNames.clear();
+    this->Modified();
+  }
+}
+
+int vtkCurvedQuadraticCutter::GetNumberOfArrayNames() const
+{
+  return static_cast<int>(this->ArrayNames.size());
+}
+
+vtkIdType vtkCurvedQuadraticCutter::GetNumberOfMeshBuilds() const
+{
+  return this->Internals->MeshBuilds;
+}
+
+vtkIdType vtkCurvedQuadraticCutter::GetLastNumberOfElementsTouched() const
+{
+  return this->Internals->ElementsTouched;
+}
+
+//------------------------------------------------------------------------------
+int vtkCurvedQuadraticCutter::FillInputPortInformation(int, vtkInformation* info)
+{
+  info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkUnstructuredGrid");
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+bool vtkCurvedQuadraticCutter::ComputeRectangle(
+  vtkDataObject* input, double o[3], double p1[3], double p2[3])
+{
+  double b[6] = { 0, 1, 0, 1, 0, 1 };
+  if (auto* ds = vtkDataSet::SafeDownCast(input))
+  {
+    if (ds->GetNumberOfPoints() > 0)
+    {
+      ds->GetBounds(b);
+    }
+  }
+  if (this->RectangleMode == EXPLICIT_RECTANGLE)
+  {
+    std::copy(this->Origin, this->Origin + 3, o);
+    std::copy(this->Point1, this->Point1 + 3, p1);
+    std::copy(this->Point2, this->Point2 + 3, p2);
+    return true;
+  }
+  if (this->RectangleMode == DEFAULT_RECTANGLE)
+  {
+    const double z = 0.5 * (b[4] + b[5]);
+    o[0] = b[0];
+    o[1] = b[2];
+    o[2] = z;
+    p1[0] = b[1];
+    p1[1] = b[2];
+    p1[2] = z;
+    p2[0] = b[0];
+    p2[1] = b[3];
+    p2[2] = z;
+    return true;
+  }
+  // From a plane: axes u, v orthonormal in the plane; the rectangle covers the
+  // projections of the 8 corners of the bounds.
+  cq::Vec3 n(this->PlaneNormal[0], this->PlaneNormal[1], this->PlaneNormal[2]);
+  if (!(cq::Norm(n) > 0))
+  {
+    return false;
+  }
+  n = cq::Normalized(n);
+  int least = 0;
+  for (int k = 1; k < 3; ++k)
+  {
+    if (std::abs(n[k]) < std::abs(n[least]))
+    {
+      least = k;
+    }
+  }
+  cq::Vec3 axis;
+  axis[least] = 1;
+  const cq::Vec3 u = cq::Normalized(cq::Cross(axis, n));
+  const cq::Vec3 v = cq::Cross(n, u);
+  const cq::Vec3 po(this->PlaneOrigin[0], this->PlaneOrigin[1], this->PlaneOrigin[2]);
+  double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+  for (int c = 0; c < 8; ++c)
+  {
+    const cq::Vec3 q(b[(c & 1) ? 1 : 0], b[(c & 2) ? 3 : 2], b[(c & 4) ? 5 : 4]);
+    const double du = cq::Dot(q - po, u), dv = cq::Dot(q - po, v);
+    umin = std::min(umin, du);
+    umax = std::max(umax, du);
+    vmin = std::min(vmin, dv);
+    vmax = std::max(vmax, dv);
+  }
+  if (!(umax > umin))
+  {
+    umax = umin + 1;
+  }
+  if (!(vmax > vmin))
+  {
+    vmax = vmin + 1;
+  }
+  const cq::Vec3 O = po + umin * u + vmin * v;
+  const cq::Vec3 P1 = O + (umax - umin) * u;
+  const cq::Vec3 P2 = O + (vmax - vmin) * v;
+  for (int k = 0; k < 3; ++k)
+  {
+    o[k] = O[k];
+    p1[k] = P1[k];
+    p2[k] = P2[k];
+  }
+  return true;
+}
+
+//------------------------------------------------------------------------------
+int vtkCurvedQuadraticCutter::RequestInformation(
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  vtkInformation* outInfo = outputVector->GetInformationObject(0);
+  const int nx = std::max(this->Resolution[0], 1);
+  const int ny = std::max(this->Resolution[1], 1);
+  const int extent[6] = { 0, nx - 1, 0, ny - 1, 0, 0 };
+  outInfo->Set(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent, 6);
+  double o[3], p1[3], p2[3];
+  vtkDataObject* input = vtkDataObject::GetData(inputVector[0], 0);
+  if (this->ComputeRectangle(input, o, p1, p2))
+  {
+    const double spacing[3] = { std::sqrt(vtkMath::Distance2BetweenPoints(o, p1)) /
+        std::max(nx - 1, 1),
+      std::sqrt(vtkMath::Distance2BetweenPoints(o, p2)) / std::max(ny - 1, 1), 1.0 };
+    outInfo->Set(vtkDataObject::SPACING(), spacing, 3);
+    outInfo->Set(vtkDataObject::ORIGIN(), o, 3);
+  }
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+int vtkCurvedQuadraticCutter::RequestData(
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  vtkUnstructuredGrid* input = vtkUnstructuredGrid::GetData(inputVector[0], 0);
+  vtkImageData* output = vtkImageData::GetData(outputVector, 0);
+  vtkInternals& in = *this->Internals;
+  output->Initialize();
+  in.ElementsTouched = 0;
+
+  const int nx = this->Resolution[0], ny = this->Resolution[1];
+  if (nx < 2 || ny < 2)
+  {
+    vtkErrorMacro("Resolution " << nx << " x " << ny << " is below 2 samples per axis");
+    return 0;
+  }
+  if (static_cast<double>(nx) * ny > static_cast<double>(this->MaximumNumberOfSamples))
+  {
+    vtkErrorMacro("Resolution " << nx << " x " << ny << " exceeds MaximumNumberOfSamples ("
+                                << this->MaximumNumberOfSamples << ")");
+    return 0;
+  }
+  if (this->Method == PAPER && (this->TessellationLevel < 1 || this->TessellationLevel > 1000))
+  {
+    vtkErrorMacro("TessellationLevel " << this->TessellationLevel << " is outside [1, 1000]");
+    return 0;
+  }
+  double o[3], p1[3], p2[3];
+  if (!this->ComputeRectangle(input, o, p1, p2))
+  {
+    vtkErrorMacro("The plane's normal (" << this->PlaneNormal[0] << ", " << this->PlaneNormal[1]
+                                         << ", " << this->PlaneNormal[2] << ") is zero");
+    return 0;
+  }
+  cq::Vec3 O(o[0], o[1], o[2]), U(p1[0] - o[0], p1[1] - o[1], p1[2] - o[2]),
+    V(p2[0] - o[0], p2[1] - o[1], p2[2] - o[2]);
+  const double lu = cq::Norm(U), lv = cq::Norm(V);
+  if (!(lu > 0) || !(lv > 0) || !std::isfinite(lu + lv) ||
+    !std::isfinite(O.x + O.y + O.z))
+  {
+    vtkErrorMacro("Degenerate rectangle: Point1 and Point2 must differ from the origin and be "
+                  "finite (|Point1 - Origin| = "
+      << lu << ", |Point2 - Origin| = " << lv << ")");
+    return 0;
+  }
+  const double sinAngle = cq::Norm(cq::Cross(U, V)) / (lu * lv);
+  if (!(sinAngle > 1e-9))
+  {
+    vtkErrorMacro("Degenerate rectangle: Origin, Point1 and Point2 are collinear");
+    return 0;
+  }
+  if (std::abs(cq::Dot(U, V)) > 1e-9 * lu * lv)
+  {
+    vtkErrorMacro("The rectangle's axes are not orthogonal (cos = "
+      << cq::Dot(U, V) / (lu * lv) << "): vtkImageData needs orthogonal axes");
+    return 0;
+  }
+
+  if (!vtkCurvedQuadraticPipelineUtil::UpdateMesh(this, in.Intake, input,
+        this->SkipUnsupportedCells, this->SkipInvalidCells, in.SceneValid))
+  {
+    in.SceneValid = false;
+    return 0;
+  }
+  const cq::Mesh& mesh = in.Intake.GetMesh();
+  if (!in.SceneValid)
+  {
+    cq::BuildTraceScene(mesh, in.Scene);
+    in.SceneValid = true;
+    ++in.MeshBuilds;
+  }
+  const bool paper = this->Method == PAPER;
+  if (paper)
+  {
+    cq::PrepareTessellation(in.Scene, this->TessellationLevel);
+  }
+
+  // Arrays to resample, copied to doubles once.
+  struct Source
+  {
+    vtkDataArray* Array;
+    bool Cell;
+    std::vector<double> Values;
+    vtkSmartPointer<vtkDataArray> Out;
+  };
+  std::vector<Source> sources;
+  auto wanted = [&](const char* name) {
+    if (this->ArrayNames.empty())
+    {
+      return true;
+    }
+    return name && std::find(this->ArrayNames.begin(), this->ArrayNames.end(), name) !=
+      this->ArrayNames.end();
+  };
+  const vtkIdType npts = input->GetNumberOfPoints();
+  const vtkIdType ncells = input->GetNumberOfCells();
+  const vtkIdType nsamples = static_cast<vtkIdType>(nx) * ny;
+  for (int pass = 0; pass < 2; ++pass)
+  {
+    vtkFieldData* fd = pass == 0 ? static_cast<vtkFieldData*>(input->GetPointData())
+                                 : static_cast<vtkFieldData*>(input->GetCellData());
+    const vtkIdType need = pass == 0 ? npts : ncells;
+    for (int a = 0; a < fd->GetNumberOfArrays(); ++a)
+    {
+      vtkDataArray* arr = fd->GetArray(a);
+      if (!arr || !wanted(arr->GetName()) || arr->GetNumberOfTuples() < need ||
+        (pass == 0 && arr == input->GetPointData()->GetRationalWeights()))
+      {
+        continue;
+      }
+      if (!arr->GetName() || output->GetPointData()->GetArray(arr->GetName()))
+      {
+        continue;
+      }
+      Source s;
+      s.Array = arr;
+      s.Cell = pass == 1;
+      const int nc = arr->GetNumberOfComponents();
+      s.Values.resize(static_cast<size_t>(need) * nc);
+      for (vtkIdType t = 0; t < need; ++t)
+      {
+        for (int c = 0; c < nc; ++c)
+        {
+          s.Values[t * nc + c] = arr->GetComponent(t, c);
+        }
+      }
+      s.Out.TakeReference(arr->NewInstance());
+      s.Out->SetName(arr->GetName());
+      s.Out->SetNumberOfComponents(nc);
+      s.Out->SetNumberOfTuples(nsamples);
+      sources.push_back(std::move(s));
+    }
+  }
+  for (const std::string& name : this->ArrayNames)
+  {
+    if (std::none_of(sources.begin(), sources.end(),
+          [&](const Source& s) { return name == s.Array->GetName(); }))
+    {
+      vtkErrorMacro("Requested array '" << name << "' is not a numeric point or cell array of "
+                                                 "the input");
+      return 0;
+    }
+  }
+  vtkNew<vtkCharArray> mask;
+  mask->SetName("vtkValidPointMask");
+  mask->SetNumberOfTuples(nsamples);
+
+  // One in-plane ray per row, rows in parallel.
+  const cq::Vec3 local0 = O - mesh.Origin;
+  cq::Box3 box;
+  for (const cq::Vec3& p : mesh.Control)
+  {
+    box.Add(p);
+  }
+  vtkSMPThreadLocal<cq::TraceScratch> scratch;
+  vtkSMPThreadLocal<std::vector<cq::RowSample>> rowBuf;
+  vtkSMPThreadLocal<std::vector<double>> valBuf;
+  std::vector<unsigned char> touched(static_cast<size_t>(mesh.NumElements()), 0);
+  char* maskPtr = mask->GetPointer(0);
+  vtkSMPTools::For(0, ny, [&](vtkIdType j0, vtkIdType j1) {
+    cq::TraceScratch& s = scratch.Local();
+    std::vector<cq::RowSample>& row = rowBuf.Local();
+    std::vector<double>& val = valBuf.Local();
+    row.resize(static_cast<size_t>(nx));
+    for (vtkIdType j = j0; j < j1; ++j)
+    {
+      const cq::Vec3 start = local0 + (static_cast<double>(j) / (ny - 1)) * V;
+      cq::SampleRow(in.Scene, start, U, nx, paper, box, s, row.data());
+      for (int i = 0; i < nx; ++i)
+      {
+        const vtkIdType id = j * nx + i;
+        const cq::RowSample& rs = row[i];
+        maskPtr[id] = rs.Element >= 0 ? 1 : 0;
+        if (rs.Element >= 0)
+        {
+          touched[rs.Element] = 1; // benign race: every writer stores 1
+        }
+        for (Source& src : sources)
+        {
+          const int nc = src.Out->GetNumberOfComponents();
+          val.resize(static_cast<size_t>(nc));
+          if (rs.Element < 0)
+          {
+            std::fill(val.begin(), val.end(), 0.0);
+          }
+          else if (src.Cell)
+          {
+            const double* v = src.Values.data() + mesh.CellIds[rs.Element] * nc;
+            std::copy(v, v + nc, val.begin());
+          }
+          else
+          {
+            cq::InterpolatePointArray(mesh, rs.Element, rs.Uvw, src.Values.data(), nc, val.data());
+          }
+          for (int c = 0; c < nc; ++c)
+          {
+            src.Out->SetComponent(id, c, val[c]);
+          }
+        }
+      }
+    }
+  });
+  in.ElementsTouched = std::count(touched.begin(), touched.end(), 1);
+
+  // Geometry of the output: origin, spacing and direction matrix.
+  output->SetExtent(0, nx - 1, 0, ny - 1, 0, 0);
+  output->SetOrigin(o);
+  output->SetSpacing(lu / (nx - 1), lv / (ny - 1), 1.0);
+  const cq::Vec3 eu = (1.0 / lu) * U, ev = (1.0 / lv) * V, ew = cq::Cross(eu, ev);
+  vtkNew<vtkMatrix3x3> dir;
+  for (int r = 0; r < 3; ++r)
+  {
+    dir->SetElement(r, 0, eu[r]);
+    dir->SetElement(r, 1, ev[r]);
+    dir->SetElement(r, 2, ew[r]);
+  }
+  output->SetDirectionMatrix(dir);
+  for (Source& src : sources)
+  {
+    output->GetPointData()->AddArray(src.Out);
+  }
+  output->GetPointData()->AddArray(mask);
+  if (!sources.empty() && !sources.front().Cell)
+  {
+    output->GetPointData()->SetActiveScalars(sources.front().Out->GetName());
+  }
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+void vtkCurvedQuadraticCutter::PrintSelf(ostream& os, vtkIndent indent)
+{
+  this->Superclass::PrintSelf(os, indent);
+  const char* modes[] = { "DEFAULT_RECTANGLE", "EXPLICIT_RECTANGLE", "PLANE_RECTANGLE" };
+  os << indent << "RectangleMode: " << modes[this->RectangleMode] << "\n";
+  os << indent << "Origin: " << this->Origin[0] << ", " << this->Origin[1] << ", "
+     << this->Origin[2] << "\n";
+  os << indent << "Point1: " << this->Point1[0] << ", " << this->Point1[1] << ", "
+     << this->Point1[2] << "\n";
+  os << indent << "Point2: " << this->Point2[0] << ", " << this->Point2[1] << ", "
+     << this->Point2[2] << "\n";
+  os << indent << "PlaneOrigin: " << this->PlaneOrigin[0] << ", " << this->PlaneOrigin[1] << ", "
+     << this->PlaneOrigin[2] << "\n";
+  os << indent << "PlaneNormal: " << this->PlaneNormal[0] << ", " << this->PlaneNormal[1] << ", "
+     << this->PlaneNormal[2] << "\n";
+  os << indent << "Resolution: " << this->Resolution[0] << " x " << this->Resolution[1] << "\n";
+  os << indent << "MaximumNumberOfSamples: " << this->MaximumNumberOfSamples << "\n";
+  os << indent << "Method: " << (this->Method == EXACT ? "EXACT" : "PAPER") << "\n";
+  os << indent << "TessellationLevel: " << this->TessellationLevel << "\n";
+  os << indent << "SkipUnsupportedCells: " << this->SkipUnsupportedCells << "\n";
+  os << indent << "SkipInvalidCells: " << this->SkipInvalidCells << "\n";
+  os << indent << "ArrayNames:";
+  for (const std::string& n : this->ArrayNames)
+  {
+    os << " " << n;
+  }
+  os << "\n";
+}

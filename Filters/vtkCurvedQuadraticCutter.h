@@ -1,0 +1,169 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/**
+ * @class   vtkCurvedQuadraticCutter
+ * @brief   Exact resampling of a cutting plane through curved quadratic
+ *          tetrahedra, by rays that lie in the plane (Wiley et al. 2004, sec. 7-10).
+ *
+ * Input port 0: a vtkUnstructuredGrid of quadratic tetrahedra (the cell types
+ * of vtkCurvedQuadraticRayCaster). Output: a vtkImageData of dimensions
+ * (nx, ny, 1) covering the rectangle given, as vtkPlaneSource does, by an
+ * origin and two points: sample (i, j) lies at
+ *   Origin + i / (nx - 1) (Point1 - Origin) + j / (ny - 1) (Point2 - Origin).
+ * The image's origin, spacing and direction matrix say the same; the two
+ * axes must be orthogonal (relative tolerance 1e-9), else it is an error.
+ *
+ * Point data of the output: every numeric point array of the input, resampled
+ * with its name and number of components (the element's own interpolant at
+ * the sample, through the exact inverse of the curved map), every numeric cell
+ * array as the containing element's value, and "vtkValidPointMask" (char: 1
+ * inside the mesh, 0 outside where all values are 0), as vtkProbeFilter
+ * does. AddArrayName() restricts the arrays.
+ *
+ * Default rectangle (when none was set): the plane z = centre of the input's
+ * bounds, covering the bounds' x-y extent; default resolution 256 x 256.
+ * SetPlane() takes a vtkPlane instead: the rectangle is then the smallest one
+ * in that plane covering the projection of the input's bounds (axes from the
+ * normal and the coordinate axis least parallel to it), computed per update.
+ *
+ * Method: one ray per row of samples along the first axis; each row's
+ * segments through the elements come from the ray caster's intersection code
+ * (cqRayTrace.h), so a sample on a shared face or edge belongs to exactly one
+ * element (segments are half-open [s0, s1); the mesh's last exit is closed).
+ * EXACT (default): values by exact inversion warm-started along the row,
+ * equal to the element's interpolant to round-off (<= 1e-10 of the range).
+ * PAPER: faces tessellated into TessellationLevel^2 triangles and the
+ * parameter curve C(t) of the paper's section 5 per segment (for comparison).
+ *
+ * Errors (vtkErrorMacro; returns 0, empty output): bad mesh, Point1 or Point2
+ * equal to the origin, collinear or non-orthogonal axes, a resolution below 2
+ * or above MaximumNumberOfSamples (default 2^26).
+ */
+#ifndef vtkCurvedQuadraticCutter_h
+#define vtkCurvedQuadraticCutter_h
+
+#include "CurvedQuadraticFiltersModule.h" // for export macro
+#include "vtkImageAlgorithm.h"
+
+#include <memory> // for std::unique_ptr
+#include <string> // for std::string
+#include <vector> // for std::vector
+
+class vtkPlane;
+
+class CURVEDQUADRATICFILTERS_EXPORT vtkCurvedQuadraticCutter : public vtkImageAlgorithm
+{
+public:
+  static vtkCurvedQuadraticCutter* New();
+  vtkTypeMacro(vtkCurvedQuadraticCutter, vtkImageAlgorithm);
+  void PrintSelf(ostream& os, vtkIndent indent) override;
+
+  enum Methods
+  {
+    EXACT = 0,
+    PAPER = 1,
+  };
+
+  ///@{
+  /// The rectangle, in the vtkPlaneSource convention. Setting any of them
+  /// replaces the default rectangle and a plane given with SetPlane.
+  void SetOrigin(double x, double y, double z);
+  void SetOrigin(const double p[3]) { this->SetOrigin(p[0], p[1], p[2]); }
+  vtkGetVector3Macro(Origin, double);
+  void SetPoint1(double x, double y, double z);
+  void SetPoint1(const double p[3]) { this->SetPoint1(p[0], p[1], p[2]); }
+  vtkGetVector3Macro(Point1, double);
+  void SetPoint2(double x, double y, double z);
+  void SetPoint2(const double p[3]) { this->SetPoint2(p[0], p[1], p[2]); }
+  vtkGetVector3Macro(Point2, double);
+  ///@}
+
+  /// The cutting plane from a vtkPlane (origin, normal), covering the bounds.
+  /// Null returns to the default rectangle.
+  void SetPlane(vtkPlane* plane);
+
+  ///@{
+  /// Samples along the first and second axis (each >= 2; default 256 x 256).
+  vtkSetVector2Macro(Resolution, int);
+  vtkGetVector2Macro(Resolution, int);
+  ///@}
+
+  ///@{
+  /// Cap on nx * ny (default 2^26): larger is an error.
+  vtkSetMacro(MaximumNumberOfSamples, vtkIdType);
+  vtkGetMacro(MaximumNumberOfSamples, vtkIdType);
+  ///@}
+
+  ///@{
+  /// EXACT (default) or PAPER.
+  vtkSetClampMacro(Method, int, EXACT, PAPER);
+  vtkGetMacro(Method, int);
+  ///@}
+
+  ///@{
+  /// PAPER: sub-triangles per face edge (default 20).
+  vtkSetMacro(TessellationLevel, int);
+  vtkGetMacro(TessellationLevel, int);
+  ///@}
+
+  ///@{
+  /// Leave out unsupported 3D cells / inverted elements with a warning
+  /// instead of failing (default off).
+  vtkSetMacro(SkipUnsupportedCells, bool);
+  vtkGetMacro(SkipUnsupportedCells, bool);
+  vtkBooleanMacro(SkipUnsupportedCells, bool);
+  vtkSetMacro(SkipInvalidCells, bool);
+  vtkGetMacro(SkipInvalidCells, bool);
+  vtkBooleanMacro(SkipInvalidCells, bool);
+  ///@}
+
+  ///@{
+  /// Arrays to resample (point or cell arrays, by name). Empty (default): all.
+  void AddArrayName(const char* name);
+  void ClearArrayNames();
+  int GetNumberOfArrayNames() const;
+  ///@}
+
+  /// How many times the mesh tables and BVH were built (cache test).
+  vtkIdType GetNumberOfMeshBuilds() const;
+  /// Elements visited by the last update (those whose segments held samples).
+  vtkIdType GetLastNumberOfElementsTouched() const;
+
+protected:
+  vtkCurvedQuadraticCutter();
+  ~vtkCurvedQuadraticCutter() override;
+
+  int FillInputPortInformation(int port, vtkInformation* info) override;
+  int RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+  int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+
+  enum RectangleModes
+  {
+    DEFAULT_RECTANGLE = 0,
+    EXPLICIT_RECTANGLE = 1,
+    PLANE_RECTANGLE = 2,
+  };
+  int RectangleMode = DEFAULT_RECTANGLE;
+  double Origin[3] = { 0, 0, 0 };
+  double Point1[3] = { 1, 0, 0 };
+  double Point2[3] = { 0, 1, 0 };
+  double PlaneOrigin[3] = { 0, 0, 0 };
+  double PlaneNormal[3] = { 0, 0, 1 };
+  int Resolution[2] = { 256, 256 };
+  vtkIdType MaximumNumberOfSamples = vtkIdType(1) << 26;
+  int Method = EXACT;
+  int TessellationLevel = 20;
+  bool SkipUnsupportedCells = false;
+  bool SkipInvalidCells = false;
+  std::vector<std::string> ArrayNames;
+
+private:
+  vtkCurvedQuadraticCutter(const vtkCurvedQuadraticCutter&) = delete;
+  void operator=(const vtkCurvedQuadraticCutter&) = delete;
+
+  bool ComputeRectangle(vtkDataObject* input, double o[3], double p1[3], double p2[3]);
+
+  struct vtkInternals;
+  std::unique_ptr<vtkInternals> Internals;
+};
+
+#endif

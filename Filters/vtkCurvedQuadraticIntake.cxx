@@ -1,0 +1,209 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "vtkCurvedQuadraticIntake.h"
+
+#include "vtkCellArray.h"
+#include "vtkDataArray.h"
+#include "vtkDataArrayRange.h"
+#include "vtkGenericCell.h"
+#include "vtkIdTypeArray.h"
+#include "vtkNew.h"
+#include "vtkPointData.h"
+#include "vtkPoints.h"
+#include "vtkUnsignedCharArray.h"
+#include "vtkUnstructuredGrid.h"
+
+#include <cmath>
+
+void vtkCurvedQuadraticIntake::Reset()
+{
+  *this = vtkCurvedQuadraticIntake();
+}
+
+bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid,
+  const cq::MeshOptions& options, std::string& error, std::vector<std::string>& warnings,
+  bool* rebuilt)
+{
+  if (rebuilt)
+  {
+    *rebuilt = false;
+  }
+  if (!grid)
+  {
+    error = "no input grid";
+    return false;
+  }
+  const vtkMTimeType meshTime = grid->GetMeshMTime();
+  if (this->HaveMesh && grid == this->Grid && meshTime == this->MeshTime &&
+    options.SkipInvalidCells == this->Options.SkipInvalidCells &&
+    options.SkipUnsupportedCells == this->Options.SkipUnsupportedCells &&
+    options.LinearTolerance == this->Options.LinearTolerance)
+  {
+    warnings = this->Report.Warnings;
+    if (!this->Report.Ok)
+    {
+      error = this->Report.Error;
+    }
+    return this->Report.Ok;
+  }
+  this->Reset();
+  this->Grid = grid;
+  this->MeshTime = meshTime;
+  this->Options = options;
+  this->HaveMesh = true;
+  if (rebuilt)
+  {
+    *rebuilt = true;
+  }
+
+  const vtkIdType numPoints = grid->GetNumberOfPoints();
+  const vtkIdType numCells = grid->GetNumberOfCells();
+  std::vector<double> points(static_cast<size_t>(3 * numPoints));
+  if (numPoints > 0)
+  {
+    vtkDataArray* pd = grid->GetPoints()->GetData();
+    const auto range = vtk::DataArrayValueRange<3>(pd);
+    std::copy(range.begin(), range.end(), points.begin());
+  }
+  std::vector<unsigned char> types(static_cast<size_t>(numCells));
+  std::vector<unsigned char> dims(static_cast<size_t>(numCells));
+  std::vector<int64_t> offsets(static_cast<size_t>(numCells + 1), 0);
+  std::vector<int64_t> conn;
+  if (numCells > 0)
+  {
+    vtkCellArray* cells = grid->GetCells();
+    vtkNew<vtkIdTypeArray> off;
+    vtkNew<vtkIdTypeArray> con;
+    cells->ExportLegacyFormat(con); // ids in (n, id...) form, portable across storage widths
+    // Convert the legacy form to offsets + connectivity.
+    conn.reserve(static_cast<size_t>(con->GetNumberOfValues()));
+    vtkIdType pos = 0;
+    for (vtkIdType c = 0; c < numCells; ++c)
+    {
+      const vtkIdType n = con->GetValue(pos++);
+      for (vtkIdType k = 0; k < n; ++k)
+      {
+        conn.push_back(con->GetValue(pos++));
+      }
+      offsets[c + 1] = static_cast<int64_t>(conn.size());
+    }
+    int dimOf[256];
+    std::fill(dimOf, dimOf + 256, -1);
+    vtkNew<vtkGenericCell> probe;
+    for (vtkIdType c = 0; c < numCells; ++c)
+    {
+      const unsigned char t = static_cast<unsigned char>(grid->GetCellType(c));
+      types[c] = t;
+      if (dimOf[t] < 0)
+      {
+        probe->SetCellType(t);
+        dimOf[t] = probe->GetCellDimension();
+      }
+      dims[c] = static_cast<unsigned char>(dimOf[t]);
+    }
+  }
+  std::vector<double> weights;
+  if (vtkDataArray* w = grid->GetPointData()->GetRationalWeights())
+  {
+    weights.resize(static_cast<size_t>(numPoints), 1.0);
+    for (vtkIdType i = 0; i < numPoints && i < w->GetNumberOfTuples(); ++i)
+    {
+      weights[i] = w->GetComponent(i, 0);
+    }
+  }
+
+  cq::MeshInput in;
+  in.Points = points.data();
+  in.NumPoints = numPoints;
+  in.CellTypes = types.data();
+  in.CellDimensions = dims.data();
+  in.NumCells = numCells;
+  in.Offsets = offsets.data();
+  in.Connectivity = conn.data();
+  in.RationalWeights = weights.empty() ? nullptr : weights.data();
+  this->Report = cq::BuildMesh(in, options, this->Mesh);
+  warnings = this->Report.Warnings;
+  if (!this->Report.Ok)
+  {
+    error = this->Report.Error;
+  }
+  return this->Report.Ok;
+}
+
+bool vtkCurvedQuadraticIntake::UpdateField(
+  vtkDataArray* array, bool cellData, int vectorMode, int component, std::string& error)
+{
+  if (!this->HaveMesh || !this->Report.Ok)
+  {
+    error = "no valid mesh";
+    return false;
+  }
+  if (!array)
+  {
+    error = "no scalar array";
+    return false;
+  }
+  const int key[3] = { cellData ? 1 : 0, vectorMode, component };
+  if (array == this->FieldArray && array->GetMTime() == this->FieldTime &&
+    this->FieldMeshTime == this->MeshTime && key[0] == this->FieldKey[0] &&
+    key[1] == this->FieldKey[1] && key[2] == this->FieldKey[2])
+  {
+    return true;
+  }
+  const std::string name = array->GetName() ? array->GetName() : "(unnamed)";
+  const int nc = array->GetNumberOfComponents();
+  const vtkIdType need = cellData ? this->Grid->GetNumberOfCells() : this->Grid->GetNumberOfPoints();
+  if (array->GetNumberOfTuples() < need)
+  {
+    error = "array '" + name + "' has " + std::to_string(array->GetNumberOfTuples()) +
+      " tuples, the mesh needs " + std::to_string(need);
+    return false;
+  }
+  if (vectorMode == COMPONENT && (component < 0 || component >= nc))
+  {
+    error = "array '" + name + "' has " + std::to_string(nc) + " components; component " +
+      std::to_string(component) + " does not exist";
+    return false;
+  }
+  std::vector<double> values(static_cast<size_t>(need));
+  for (vtkIdType i = 0; i < need; ++i)
+  {
+    if (nc == 1)
+    {
+      values[i] = array->GetComponent(i, 0);
+    }
+    else if (vectorMode == COMPONENT)
+    {
+      values[i] = array->GetComponent(i, component);
+    }
+    else
+    {
+      double s = 0;
+      for (int c = 0; c < nc; ++c)
+      {
+        const double v = array->GetComponent(i, c);
+        s += v * v;
+      }
+      values[i] = std::sqrt(s);
+    }
+  }
+  std::string why;
+  if (!cq::BuildBezierField(this->Mesh, values.data(), cellData, this->Field, why))
+  {
+    error = "array '" + name + "': " + why;
+    this->FieldArray = nullptr;
+    return false;
+  }
+  this->FieldRange[0] = 1e300;
+  this->FieldRange[1] = -1e300;
+  for (double v : this->Field)
+  {
+    this->FieldRange[0] = std::min(this->FieldRange[0], v);
+    this->FieldRange[1] = std::max(this->FieldRange[1], v);
+  }
+  this->FieldArray = array;
+  this->FieldTime = array->GetMTime();
+  this->FieldMeshTime = this->MeshTime;
+  std::copy(key, key + 3, this->FieldKey);
+  ++this->FieldStamp;
+  return true;
+}

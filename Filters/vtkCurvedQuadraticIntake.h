@@ -1,0 +1,84 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/**
+ * @class   vtkCurvedQuadraticIntake
+ * @brief   Pipeline glue shared by the ray caster and the cutter: a
+ *          vtkUnstructuredGrid to the kernel's element table, cached.
+ *
+ * The table (cq::Mesh: Bezier control points in a local frame, shape flags,
+ * face adjacency) is rebuilt only when the grid's geometry or topology
+ * (vtkUnstructuredGrid::GetMeshMTime) or the intake options change, not when a
+ * field, a camera or a transfer function does. Field coefficients are cached
+ * separately per array and MTime.
+ *
+ * Not a vtkObject: the owning filter reports errors with its own vtkErrorMacro,
+ * so messages name the filter the user called.
+ */
+#ifndef vtkCurvedQuadraticIntake_h
+#define vtkCurvedQuadraticIntake_h
+
+#include "CurvedQuadraticFiltersModule.h" // for export macro
+#include "cqMesh.h"
+
+#include "vtkType.h"
+
+#include <string>
+#include <vector>
+
+class vtkDataArray;
+class vtkUnstructuredGrid;
+
+class CURVEDQUADRATICFILTERS_EXPORT vtkCurvedQuadraticIntake
+{
+public:
+  /// How a multi-component array becomes a scalar (vtkSmartVolumeMapper's VectorMode).
+  enum VectorModes
+  {
+    MAGNITUDE = 0,
+    COMPONENT = 1,
+  };
+
+  /**
+   * Brings the element table up to date with `grid`. Returns false with
+   * `error` set when the mesh cannot be used; `warnings` gets what was left out.
+   * `rebuilt` says whether the table was (re)built by this call.
+   */
+  bool UpdateMesh(vtkUnstructuredGrid* grid, const cq::MeshOptions& options, std::string& error,
+    std::vector<std::string>& warnings, bool* rebuilt = nullptr);
+
+  /**
+   * Bezier coefficients (10 per element) of a scalar derived from `array`
+   * (point data when `cellData` is false, else cell data). Returns false with
+   * `error` naming the array and the first bad point or cell.
+   */
+  bool UpdateField(vtkDataArray* array, bool cellData, int vectorMode, int component,
+    std::string& error);
+
+  const cq::Mesh& GetMesh() const { return this->Mesh; }
+  const cq::MeshReport& GetReport() const { return this->Report; }
+  const std::vector<double>& GetField() const { return this->Field; }
+  /// Range of the field's values at the control points (bounds the field).
+  const double* GetFieldRange() const { return this->FieldRange; }
+  /// Changes whenever GetField() is recomputed.
+  vtkMTimeType GetFieldTime() const { return this->FieldStamp; }
+
+  /// Drops all cached state (next update rebuilds).
+  void Reset();
+
+private:
+  cq::Mesh Mesh;
+  cq::MeshReport Report;
+  vtkUnstructuredGrid* Grid = nullptr; // identity only, never dereferenced when stale
+  vtkMTimeType MeshTime = 0;
+  cq::MeshOptions Options;
+  bool HaveMesh = false;
+
+  std::vector<double> Field;
+  double FieldRange[2] = { 0, 0 };
+  vtkDataArray* FieldArray = nullptr;
+  vtkMTimeType FieldTime = 0;
+  vtkMTimeType FieldMeshTime = 0;
+  int FieldKey[3] = { -1, -1, -1 }; // cellData, vectorMode, component
+  vtkMTimeType FieldStamp = 0;
+};
+
+#endif

@@ -1,0 +1,243 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/**
+ * @class   vtkCurvedQuadraticRayCaster
+ * @brief   Direct volume rendering of curved quadratic tetrahedra into a vtkImageData.
+ *
+ * Input port 0: a vtkUnstructuredGrid of VTK_QUADRATIC_TETRA, 10-point
+ * VTK_LAGRANGE_TETRAHEDRON or VTK_BEZIER_TETRAHEDRON cells (curved), or
+ * VTK_TETRA (straight, linear field). Lower-dimensional cells are left out
+ * with a warning; other 3D cells are an error unless SkipUnsupportedCells.
+ *
+ * Output: a vtkImageData of dimensions (W, H, 1) with point arrays
+ * - "RGBA" (float, 4 components): the premultiplied emission-absorption
+ *   integral along each pixel's ray, unclamped, alpha = 1 - transmittance;
+ * - "Colors" (unsigned char, 4 components): RGBA over Background, for PNG;
+ * - "Depth" (float, distance from the ray origin to the first mesh hit, -1 on
+ *   a miss) when ComputeDepth is on; "SegmentCount" (int, element segments
+ *   along the ray) when ComputeSegmentCounts is on.
+ *
+ * Rays and compositing follow ../shared/DESIGN.md exactly: pixel (i, j) has
+ * NDC ((i + 0.5) / W * 2 - 1, (j + 0.5) / H * 2 - 1); perspective rays start
+ * at the camera position, parallel rays on the camera plane; rays are not
+ * clipped by the clipping range. Opacity a of the scalar opacity function is
+ * the opacity of a slab of the property's unit distance u: extinction
+ * sigma = -ln(1 - a) / u; colour c * sigma is emitted.
+ *
+ * Methods (SetMethod):
+ * - EXACT (default): ray/face intersections refined to round-off on the true
+ *   quadratic patches, the exact field along each segment (a polynomial fit to
+ *   FieldTolerance x range through exact inversions), and the integral split
+ *   at every transfer-function node and integrated to IntegrationTolerance, so
+ *   narrow peaks are never missed. Defaults give RGBA error well below 1e-3.
+ * - PAPER: Wiley et al. 2004: curved faces tessellated into
+ *   TessellationLevel^2 triangles, the parameter curve from ray tangents, the
+ *   quadratic functional fit (eq. 13), uniform samples every SampleDistance.
+ * - SAMPLED: exact segments and field, uniform samples every SampleDistance.
+ *
+ * What is left out: flat faces are intersected as triangles; elements whose
+ * field range maps to zero opacity are skipped; a ray stops once its
+ * transmittance is below TerminationTransmittance (so alpha is at most that
+ * much too small); Depth and SegmentCount cost nothing unless asked for; the
+ * mesh tables and the face BVH are rebuilt only when the mesh changes.
+ *
+ * Transfer functions: component 0 of the volume property, RGB colour
+ * (GetRGBTransferFunction) or gray, and the scalar opacity. Nodes with a
+ * midpoint other than 0.5 or a sharpness other than 0, and colour spaces
+ * other than RGB, are not piecewise linear: they are resampled at 64 points
+ * per node interval. Shading and gradient opacity are not applied.
+ *
+ * Errors (vtkErrorMacro, the filter returns 0 and the output is empty):
+ * bad mesh (see vtkCurvedQuadraticIntake), a missing, non-numeric or empty
+ * scalar array, a degenerate camera (position at the focal point, view-up
+ * parallel to the view direction, view angle outside (0, 180), parallel scale
+ * <= 0), an image size <= 0 or above MaximumNumberOfPixels, bad accuracy
+ * settings. The next update with good settings succeeds.
+ *
+ * Threads: vtkSMPTools over blocks of rows; every pixel is computed alone, so
+ * the image is bit-for-bit the same for any number of threads.
+ */
+#ifndef vtkCurvedQuadraticRayCaster_h
+#define vtkCurvedQuadraticRayCaster_h
+
+#include "CurvedQuadraticFiltersModule.h" // for export macro
+#include "vtkImageAlgorithm.h"
+
+#include <memory> // for std::unique_ptr
+
+class vtkCamera;
+class vtkVolumeProperty;
+
+class CURVEDQUADRATICFILTERS_EXPORT vtkCurvedQuadraticRayCaster : public vtkImageAlgorithm
+{
+public:
+  static vtkCurvedQuadraticRayCaster* New();
+  vtkTypeMacro(vtkCurvedQuadraticRayCaster, vtkImageAlgorithm);
+  void PrintSelf(ostream& os, vtkIndent indent) override;
+
+  enum Methods
+  {
+    EXACT = 0,
+    PAPER = 1,
+    SAMPLED = 2,
+  };
+  enum VectorModes
+  {
+    MAGNITUDE = 0,
+    COMPONENT = 1,
+  };
+
+  ///@{
+  /// The view. Without a camera the mesh is seen whole from +z (a 30 degree
+  /// perspective camera fitted to the bounds, like vtkRenderer::ResetCamera).
+  void SetCamera(vtkCamera* camera);
+  vtkGetObjectMacro(Camera, vtkCamera);
+  ///@}
+
+  ///@{
+  /// Transfer functions. Without one: a gray ramp over the field's range with
+  /// opacity rising from 0 to 1 and a unit distance of 1/10 of the diagonal.
+  void SetVolumeProperty(vtkVolumeProperty* property);
+  vtkGetObjectMacro(VolumeProperty, vtkVolumeProperty);
+  ///@}
+
+  ///@{
+  /// Image width and height in pixels (default 256 x 256).
+  vtkSetVector2Macro(ImageSize, int);
+  vtkGetVector2Macro(ImageSize, int);
+  ///@}
+
+  ///@{
+  /// Cap on W x H (default 2^26, i.e. 1 GiB of RGBA floats): larger is an error.
+  vtkSetMacro(MaximumNumberOfPixels, vtkIdType);
+  vtkGetMacro(MaximumNumberOfPixels, vtkIdType);
+  ///@}
+
+  ///@{
+  /// Background under "Colors" (default black).
+  vtkSetVector3Macro(Background, double);
+  vtkGetVector3Macro(Background, double);
+  ///@}
+
+  ///@{
+  /// EXACT (default), PAPER or SAMPLED; see the class description.
+  vtkSetClampMacro(Method, int, EXACT, SAMPLED);
+  vtkGetMacro(Method, int);
+  void SetMethodToExact() { this->SetMethod(EXACT); }
+  void SetMethodToPaper() { this->SetMethod(PAPER); }
+  void SetMethodToSampled() { this->SetMethod(SAMPLED); }
+  ///@}
+
+  ///@{
+  /// PAPER: sub-triangles per face edge (default 20, the paper's 400 per face).
+  vtkSetMacro(TessellationLevel, int);
+  vtkGetMacro(TessellationLevel, int);
+  ///@}
+
+  ///@{
+  /// PAPER, SAMPLED: distance between samples in world units; 0 (default)
+  /// means 1/500 of the mesh diagonal.
+  vtkSetMacro(SampleDistance, double);
+  vtkGetMacro(SampleDistance, double);
+  ///@}
+
+  ///@{
+  /// EXACT: accuracy of the field along a segment, relative to the field's
+  /// range (default 1e-7), and absolute tolerance of each segment's integral
+  /// (default 1e-7).
+  vtkSetMacro(FieldTolerance, double);
+  vtkGetMacro(FieldTolerance, double);
+  vtkSetMacro(IntegrationTolerance, double);
+  vtkGetMacro(IntegrationTolerance, double);
+  ///@}
+
+  ///@{
+  /// Rays stop once their transmittance is below this (default 1e-6; 0 never).
+  vtkSetMacro(TerminationTransmittance, double);
+  vtkGetMacro(TerminationTransmittance, double);
+  ///@}
+
+  ///@{
+  /// Vector arrays: MAGNITUDE (default) or COMPONENT VectorComponent.
+  vtkSetClampMacro(VectorMode, int, MAGNITUDE, COMPONENT);
+  vtkGetMacro(VectorMode, int);
+  vtkSetMacro(VectorComponent, int);
+  vtkGetMacro(VectorComponent, int);
+  ///@}
+
+  ///@{
+  /// Leave out unsupported 3D cells / inverted elements with a warning
+  /// instead of failing (default off).
+  vtkSetMacro(SkipUnsupportedCells, bool);
+  vtkGetMacro(SkipUnsupportedCells, bool);
+  vtkBooleanMacro(SkipUnsupportedCells, bool);
+  vtkSetMacro(SkipInvalidCells, bool);
+  vtkGetMacro(SkipInvalidCells, bool);
+  vtkBooleanMacro(SkipInvalidCells, bool);
+  ///@}
+
+  ///@{
+  /// Extra output arrays "Depth" and "SegmentCount" (default off).
+  vtkSetMacro(ComputeDepth, bool);
+  vtkGetMacro(ComputeDepth, bool);
+  vtkBooleanMacro(ComputeDepth, bool);
+  vtkSetMacro(ComputeSegmentCounts, bool);
+  vtkGetMacro(ComputeSegmentCounts, bool);
+  vtkBooleanMacro(ComputeSegmentCounts, bool);
+  ///@}
+
+  ///@{
+  /// Per-ray depth limit in world units along each ray (default: none). Used by
+  /// the volume mapper to stop rays at opaque geometry: when set, a W x H
+  /// buffer of distances (row-major, j = 0 the bottom row) is read each render.
+  void SetRayLengths(const float* lengths, int w, int h);
+  ///@}
+
+  /// Statistics of the last render: hits, segments, skipped segments, field
+  /// evaluations. Handy for the benchmark and the "leave out" tests.
+  vtkIdType GetLastNumberOfHits() const;
+  vtkIdType GetLastNumberOfSegments() const;
+  vtkIdType GetLastNumberOfSkippedSegments() const;
+  vtkIdType GetLastNumberOfFieldEvaluations() const;
+  /// How many times the mesh tables and BVH were built (cache test).
+  vtkIdType GetNumberOfMeshBuilds() const;
+  /// Bytes held by the mesh tables plus the acceleration structure.
+  size_t GetAccelerationMemory() const;
+
+  /// The output follows the camera and the volume property (and its transfer functions).
+  vtkMTimeType GetMTime() override;
+
+protected:
+  vtkCurvedQuadraticRayCaster();
+  ~vtkCurvedQuadraticRayCaster() override;
+
+  int FillInputPortInformation(int port, vtkInformation* info) override;
+  int RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+  int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+
+  vtkCamera* Camera = nullptr;
+  vtkVolumeProperty* VolumeProperty = nullptr;
+  int ImageSize[2] = { 256, 256 };
+  vtkIdType MaximumNumberOfPixels = vtkIdType(1) << 26;
+  double Background[3] = { 0, 0, 0 };
+  int Method = EXACT;
+  int TessellationLevel = 20;
+  double SampleDistance = 0;
+  double FieldTolerance = 1e-7;
+  double IntegrationTolerance = 1e-7;
+  double TerminationTransmittance = 1e-6;
+  int VectorMode = MAGNITUDE;
+  int VectorComponent = 0;
+  bool SkipUnsupportedCells = false;
+  bool SkipInvalidCells = false;
+  bool ComputeDepth = false;
+  bool ComputeSegmentCounts = false;
+
+private:
+  vtkCurvedQuadraticRayCaster(const vtkCurvedQuadraticRayCaster&) = delete;
+  void operator=(const vtkCurvedQuadraticRayCaster&) = delete;
+
+  struct vtkInternals;
+  std::unique_ptr<vtkInternals> Internals;
+};
+
+#endif

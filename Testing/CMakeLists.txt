@@ -1,0 +1,51 @@
+# Tests: GoogleTest executables registered with ctest (gtest_discover_tests),
+# labelled kernel (no VTK), filters, data (real files from ../shared/data) and
+# install (a downstream project against the installed tree).
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Kernel tests: the headers in Filters/Core and GoogleTest, nothing else.
+file(GLOB cq_kernel_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/Core/Test*.cxx")
+foreach (src IN LISTS cq_kernel_tests)
+  get_filename_component(name "${src}" NAME_WE)
+  add_executable(${name} "${src}")
+  target_include_directories(${name} PRIVATE "${CurvedQuadratic_SOURCE_DIR}/Filters/Core")
+  target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main)
+  gtest_discover_tests(${name} PROPERTIES LABELS kernel DISCOVERY_TIMEOUT 120)
+endforeach ()
+
+# Filter tests: the module, VTK readers, GoogleTest.
+file(GLOB cq_filter_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/Filters/Test*.cxx")
+foreach (src IN LISTS cq_filter_tests)
+  get_filename_component(name "${src}" NAME_WE)
+  add_executable(${name} "${src}")
+  target_include_directories(${name} PRIVATE
+    "${CurvedQuadratic_SOURCE_DIR}/Filters" "${CurvedQuadratic_SOURCE_DIR}/Filters/Core"
+    "${CMAKE_CURRENT_SOURCE_DIR}/Filters")
+  target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
+  target_compile_definitions(${name} PRIVATE
+    "CQ_DATA_DIR=\"${CQ_DATA_DIR}\""
+    "CQ_TEST_OUTPUT_DIR=\"${CMAKE_CURRENT_BINARY_DIR}/Temporary\"")
+  target_link_libraries(${name} PRIVATE
+    CurvedQuadratic::Filters VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOLegacy
+    VTK::IOImage VTK::ImagingCore VTK::RenderingCore GTest::gtest_main)
+  gtest_discover_tests(${name} PROPERTIES LABELS filters DISCOVERY_TIMEOUT 120)
+endforeach ()
+file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
+
+# The filters library must not pull in OpenGL or windowing libraries.
+add_test(NAME FiltersLinkNoOpenGL
+  COMMAND "${CMAKE_COMMAND}" "-DLIBRARY=$<TARGET_FILE:CurvedQuadratic::Filters>"
+          -P "${CMAKE_CURRENT_SOURCE_DIR}/CheckNoOpenGL.cmake")
+set_tests_properties(FiltersLinkNoOpenGL PROPERTIES LABELS install)
+
+# A downstream project configured and built against the installed tree.
+add_test(NAME DownstreamFindPackage
+  COMMAND "${CMAKE_COMMAND}"
+    "-DBUILD_DIR=${CMAKE_BINARY_DIR}"
+    "-DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/Downstream"
+    "-DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/Downstream"
+    "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}"
+    -P "${CMAKE_CURRENT_SOURCE_DIR}/Downstream/RunDownstream.cmake")
+set_tests_properties(DownstreamFindPackage PROPERTIES LABELS install TIMEOUT 600)

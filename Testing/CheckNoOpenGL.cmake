@@ -1,0 +1,17 @@
+# Fails when the given shared library depends, directly or transitively, on an
+# OpenGL, GLX/EGL or X11 library, or on one of VTK's OpenGL modules.
+if (NOT LIBRARY OR NOT EXISTS "${LIBRARY}")
+  message(FATAL_ERROR "CheckNoOpenGL: library '${LIBRARY}' not found")
+endif ()
+execute_process(COMMAND ldd "${LIBRARY}" OUTPUT_VARIABLE deps RESULT_VARIABLE rc)
+if (NOT rc EQUAL 0)
+  message(FATAL_ERROR "CheckNoOpenGL: ldd failed on ${LIBRARY}")
+endif ()
+string(REGEX MATCHALL "[^\n\t ]*(libGL|libOpenGL|libGLX|libEGL|libX11|libxcb|OpenGL2|RenderingUI|RenderingContextOpenGL)[^\n\t ]*" bad "${deps}")
+list(LENGTH bad nbad)
+string(REGEX MATCHALL "libvtk[A-Za-z]+" vtk "${deps}")
+list(REMOVE_DUPLICATES vtk)
+if (nbad GREATER 0)
+  message(FATAL_ERROR "CheckNoOpenGL: ${LIBRARY} pulls in ${bad}")
+endif ()
+message(STATUS "CheckNoOpenGL: ${LIBRARY} needs no OpenGL/X11; VTK libraries: ${vtk}")
