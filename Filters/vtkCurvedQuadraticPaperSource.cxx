@@ -1,7 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "vtkCurvedQuadraticPaperSource.h"
 
+#include "vtkCamera.h"
 #include "vtkCellArray.h"
+#include "vtkColorTransferFunction.h"
+#include "vtkPiecewiseFunction.h"
+#include "vtkVolumeProperty.h"
 #include "vtkCellType.h"
 #include "vtkDoubleArray.h"
 #include "vtkInformation.h"
@@ -245,4 +249,69 @@ void vtkCurvedQuadraticPaperSource::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "TwistAngle: " << this->TwistAngle << "\n";
   os << indent << "Curvature: " << this->Curvature << "\n";
   os << indent << "OutputCellType: " << this->OutputCellType << "\n";
+}
+
+//------------------------------------------------------------------------------
+void vtkCurvedQuadraticPaperSource::ConfigurePaperColorMap(
+  vtkColorTransferFunction* ctf, double lo, double hi)
+{
+  ctf->RemoveAllPoints();
+  ctf->SetColorSpaceToRGB();
+  const double rgb[5][3] = { { 1, 0, 0 }, { 1, 0.5, 0 }, { 1, 1, 0 }, { 0, 1, 0 }, { 0, 0, 1 } };
+  for (int k = 0; k < 5; ++k)
+  {
+    ctf->AddRGBPoint(lo + (hi - lo) * k / 4.0, rgb[k][0], rgb[k][1], rgb[k][2]);
+  }
+}
+
+//------------------------------------------------------------------------------
+void vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(int scene, vtkVolumeProperty* property)
+{
+  if (!property)
+  {
+    return;
+  }
+  const double fig7[3] = { 0.2, 0.575, 0.725 };
+  const double fig8[3] = { 0.2, 0.43, 0.5 };
+  const double* peaks = scene == FIGURE7_TETRAHEDRON ? fig7 : fig8;
+  vtkNew<vtkPiecewiseFunction> opacity;
+  opacity->AddPoint(0.0, 0.0);
+  const double w = 0.01;
+  for (int k = 0; k < 3; ++k)
+  {
+    opacity->AddPoint(peaks[k] - w, 0.0);
+    opacity->AddPoint(peaks[k], 0.8);
+    opacity->AddPoint(peaks[k] + w, 0.0);
+  }
+  opacity->AddPoint(1.0, 0.0);
+  vtkNew<vtkColorTransferFunction> color;
+  ConfigurePaperColorMap(color, 0.0, scene == FIGURE7_TETRAHEDRON ? 1.0 : 0.6);
+  property->SetScalarOpacity(opacity);
+  property->SetColor(color);
+  property->SetScalarOpacityUnitDistance(0.05);
+  property->SetInterpolationTypeToLinear();
+  property->ShadeOff();
+}
+
+//------------------------------------------------------------------------------
+void vtkCurvedQuadraticPaperSource::ConfigureCamera(int scene, vtkCamera* camera)
+{
+  if (!camera)
+  {
+    return;
+  }
+  if (scene == FIGURE7_TETRAHEDRON)
+  {
+    camera->SetFocalPoint(0.5, std::sqrt(3.0) / 6, 0.2);
+    camera->SetPosition(0.5 + 0.6, std::sqrt(3.0) / 6 - 2.3, 0.2 + 1.0);
+    camera->SetViewUp(0, 0, 1);
+  }
+  else
+  {
+    camera->SetFocalPoint(0, 0, 0);
+    camera->SetPosition(1.5, -2.4, 1.3);
+    camera->SetViewUp(0, 0, 1);
+  }
+  camera->SetViewAngle(30);
+  camera->ParallelProjectionOff();
 }

@@ -28,6 +28,10 @@
 #include "CurvedQuadraticFiltersModule.h" // for export macro
 #include "vtkUnstructuredGridAlgorithm.h"
 
+class vtkCamera;
+class vtkColorTransferFunction;
+class vtkVolumeProperty;
+
 class CURVEDQUADRATICFILTERS_EXPORT vtkCurvedQuadraticPaperSource
   : public vtkUnstructuredGridAlgorithm
 {
@@ -73,6 +77,19 @@ public:
   vtkSetMacro(OutputCellType, int);
   vtkGetMacro(OutputCellType, int);
   ///@}
+
+  /**
+   * The paper's transfer functions for a scene: narrow opacity peaks (half
+   * width 0.01, peak opacity 0.8 per unit distance 0.05) near 0.2, 0.575 and
+   * 0.725 (Figure 7) or 0.2, 0.43 and 0.5 (Figure 8), coloured by the paper's
+   * map (red, orange, yellow, green, blue uniformly over [0, 1] for Figure 7,
+   * over [0, 0.6] for the twisted mesh, whose field spans [0, 0.5625]).
+   */
+  static void ConfigureVolumeProperty(int scene, vtkVolumeProperty* property);
+  /// The paper's colour map (red, orange, yellow, green, blue) over [lo, hi].
+  static void ConfigurePaperColorMap(vtkColorTransferFunction* ctf, double lo, double hi);
+  /// A camera that frames the scene obliquely (30 degree perspective).
+  static void ConfigureCamera(int scene, vtkCamera* camera);
 
 protected:
   vtkCurvedQuadraticPaperSource();

@@ -1115,6 +1115,56 @@ inline InverseResult InvertAffine(const BezierTet& b, const Vec3& x, const Inver
   return res;
 }
 
+/// Fast inversion from a close guess, for points known to lie in the element
+/// (samples between two face hits of a ray): plain Newton steps without line
+/// search, at most kNearIterations; converged when the step is below 1e-13 in
+/// parameter units (then the error is already at round-off, Newton being
+/// quadratic). Returns false if not converged: callers then use Invert.
+/// Evaluation uses the homogeneous form: with G_k = dX/dl_k, the Jacobian
+/// columns are G_k - G_0 and X = P0 + (1/2) sum_k l_k G_k (Euler, degree 2),
+/// all relative to P0 so far-off meshes keep their precision.
+constexpr int kNearIterations = 8;
+inline bool InvertNear(const BezierTet& b, const Vec3& x, const Vec3& guess, Vec3& uvw)
+{
+  Vec3 d[10];
+  for (int i = 1; i < 10; ++i)
+  {
+    d[i] = b.P[i] - b.P[0];
+  }
+  const Vec3 xl = x - b.P[0];
+  uvw = guess;
+  for (int it = 0; it < kNearIterations; ++it)
+  {
+    const double l0 = 1.0 - uvw.x - uvw.y - uvw.z, l1 = uvw.x, l2 = uvw.y, l3 = uvw.z;
+    // G_k / 2 = l_k P_k + sum over edges (k, j) of l_j P_kj (P_0 = 0 locally).
+    const Vec3 g0 = l1 * d[4] + l2 * d[6] + l3 * d[7];
+    const Vec3 g1 = l1 * d[1] + l0 * d[4] + l2 * d[5] + l3 * d[8];
+    const Vec3 g2 = l2 * d[2] + l1 * d[5] + l0 * d[6] + l3 * d[9];
+    const Vec3 g3 = l3 * d[3] + l0 * d[7] + l1 * d[8] + l2 * d[9];
+    const Vec3 r = l0 * g0 + l1 * g1 + l2 * g2 + l3 * g3 - xl; // X - x
+    const Vec3 c0 = 2.0 * (g1 - g0), c1 = 2.0 * (g2 - g0), c2 = 2.0 * (g3 - g0);
+    const double det = Det3(c0, c1, c2);
+    if (!(std::fabs(det) > 0.0))
+    {
+      return false;
+    }
+    const double inv = 1.0 / det;
+    const Vec3 step(
+      Det3(r, c1, c2) * inv, Det3(c0, r, c2) * inv, Det3(c0, c1, r) * inv);
+    uvw -= step;
+    const double sn = std::max(std::fabs(step.x), std::max(std::fabs(step.y), std::fabs(step.z)));
+    if (!(sn < 1.0))
+    {
+      return false; // diverging: let the robust path handle it
+    }
+    if (sn <= 1e-13)
+    {
+      return true;
+    }
+  }
+  return false;
+}
+
 /// Newton inversion of T(uvw) = x.
 /// - Local coordinates relative to P0; residual round-off level estimated per iterate
 ///   (kResidualUlps * eps * sum of term magnitudes).

@@ -415,20 +415,22 @@ inline SegmentResult IntegrateConstantField(double f, double length, const Trans
 
 namespace detail
 {
-/// Gauss-Legendre rule on [0, 1] with its collocation matrix
+/// Gauss-Legendre rule of M points on [0, 1] with its collocation matrix
 /// A[i][j] = integral_0^{X[i]} l_j, l_j the Lagrange basis on the nodes. Used as
 /// the M-stage Gauss Runge-Kutta method (order 2M) for the system
 ///   tau' = sigma(s),  C' = exp(-tau) c(s) sigma(s),
 /// which is explicit here because sigma and c do not depend on the state.
-constexpr int kGaussPoints = 6;
+/// M = 5 (order 10) for tol >= 1e-7, M = 8 (order 16) below: fewest
+/// evaluations per segment measured for each range (three-peak benchmark).
+template <int M>
 struct GaussTable
 {
-  double X[kGaussPoints], W[kGaussPoints], A[kGaussPoints][kGaussPoints];
+  double X[M], W[M], A[M][M];
   GaussTable()
   {
-    const int m = kGaussPoints;
+    const int m = M;
     const long double pi = 3.141592653589793238462643383279502884L;
-    long double x[kGaussPoints], w[kGaussPoints];
+    long double x[M], w[M];
     for (int i = 0; i < m; ++i)
     {
       long double z = std::cos(pi * (i + 0.75L) / (m + 0.5L));
@@ -481,9 +483,10 @@ struct GaussTable
   }
 };
 
-inline const GaussTable& GetGaussTable()
+template <int M>
+inline const GaussTable<M>& GetGaussTable()
 {
-  static const GaussTable table;
+  static const GaussTable<M> table;
   return table;
 }
 
@@ -504,14 +507,15 @@ struct PieceContext
   int* Evaluations;
 };
 
+template <int M>
 inline SubResult GaussStep(const PieceContext& pc, double p, double q)
 {
-  const GaussTable& g = GetGaussTable();
+  const GaussTable<M>& g = GetGaussTable<M>();
   const TFInterval& I = *pc.I;
   const double dt = q - p;
   const double h = pc.Length * dt;
-  double sig[kGaussPoints], col[kGaussPoints][3];
-  for (int i = 0; i < kGaussPoints; ++i)
+  double sig[M], col[M][3];
+  for (int i = 0; i < M; ++i)
   {
     const double x = Eval(*pc.F, p + dt * g.X[i]) - I.XRef;
     sig[i] = Sigma(I.ARef + x * I.SA, pc.InvUnit);
@@ -520,12 +524,12 @@ inline SubResult GaussStep(const PieceContext& pc, double p, double q)
       col[i][k] = I.CRef[k] + x * I.SC[k];
     }
   }
-  *pc.Evaluations += kGaussPoints;
+  *pc.Evaluations += M;
   SubResult r{ 0, { 0, 0, 0 } };
-  for (int i = 0; i < kGaussPoints; ++i)
+  for (int i = 0; i < M; ++i)
   {
     double tauI = 0;
-    for (int j = 0; j < kGaussPoints; ++j)
+    for (int j = 0; j < M; ++j)
     {
       tauI += g.A[i][j] * sig[j];
     }
@@ -588,6 +592,7 @@ inline void Wall(ExactAccumulator& acc, const TFInterval& I, double x)
 
 /// Integrate the piece [ta, tb] of f lying in transfer-function interval I;
 /// xa, xb are the exact field values at its ends.
+template <int M>
 inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double length,
   const TransferFunction& tf, const TFInterval& I, double ta, double tb, double xa, double xb,
   bool fConstant, double tol, double paramScale, double tEarly)
@@ -625,13 +630,26 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
     Pending stack[kExactMaxDepth + 2];
     int top = 0;
     const PieceContext pc{ &f, &I, length, tf.InvUnit, &acc.Evaluations };
-    stack[top++] = { ta, tb, GaussStep(pc, ta, tb), 0 };
+    const SubResult coarse = GaussStep<M>(pc, ta, tb);
+    // Faint piece: a stays within [A0, A1] here, so its whole contribution is
+    // at most T tauMax max(1, |c|); when that is below the local tolerance any
+    // estimate in [0, contribution] will do: keep the single step.
+    const double tauMax =
+      Sigma(std::max(I.A0, I.A1), tf.InvUnit) * length * (tb - ta);
+    if (acc.T * tauMax * tf.ColorScale <= tol * std::max((tb - ta) * paramScale, kExactTolFloor))
+    {
+      AccumulateSub(acc, coarse);
+    }
+    else
+    {
+      stack[top++] = { ta, tb, coarse, 0 };
+    }
     while (top > 0)
     {
       const Pending cur = stack[--top];
       const double m = 0.5 * (cur.P + cur.Q);
-      const SubResult l = GaussStep(pc, cur.P, m);
-      const SubResult r = GaussStep(pc, m, cur.Q);
+      const SubResult l = GaussStep<M>(pc, cur.P, m);
+      const SubResult r = GaussStep<M>(pc, m, cur.Q);
       const double tl = std::exp(-l.Tau);
       SubResult fine{ l.Tau + r.Tau, { 0, 0, 0 } };
       double err = std::fabs(std::exp(-fine.Tau) - std::exp(-cur.Coarse.Tau));
@@ -668,6 +686,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
   }
 }
 
+template <int M>
 inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, double length,
   const TransferFunction& tf, double tol, double paramScale, double tEarly, int halvings)
 {
@@ -698,11 +717,11 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
         // Too many crossings for the fixed buffer: halve the segment instead.
         BernsteinPoly left, right;
         Split(f, 0.5, left, right);
-        IntegrateExactRange(acc, left, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly,
+        IntegrateExactRange<M>(acc, left, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly,
           halvings + 1);
         if (!acc.Done)
         {
-          IntegrateExactRange(acc, right, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly,
+          IntegrateExactRange<M>(acc, right, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly,
             halvings + 1);
         }
         return;
@@ -726,7 +745,7 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
     {
       const double xm = fConstant ? fmin : Eval(f, 0.5 * (ta + tb));
       const TFInterval& I = tf.Intervals[static_cast<size_t>(tf.IntervalIndex(xm))];
-      IntegratePiece(acc, f, length, tf, I, ta, tb, xa, xb, fConstant, tol, paramScale, tEarly);
+      IntegratePiece<M>(acc, f, length, tf, I, ta, tb, xa, xb, fConstant, tol, paramScale, tEarly);
     }
     ta = tb;
     xa = xb;
@@ -741,11 +760,14 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
 /// transfer function (RootsInUnitInterval, only for split points within f's
 /// coefficient range), so on each piece a and c are linear in f and no narrow
 /// peak can be stepped over. Per piece: transparent -> skipped without
-/// evaluations; a and c constant -> closed form; otherwise the 6-stage Gauss
-/// Runge-Kutta method (order 12) on tau' = sigma, C' = e^-tau c sigma with
-/// adaptive bisection: a sub-interval is accepted when one step and two half
-/// steps agree to the local tolerance (see kExactTolFloor), and the two halves
-/// are kept. Sub-intervals are composited front to back, so attenuation inside
+/// evaluations; a and c constant -> closed form; otherwise the M-stage Gauss
+/// Runge-Kutta method (M = 5 for tol >= 1e-7, else 8; order 2M) on
+/// tau' = sigma, C' = e^-tau c sigma with adaptive bisection: a sub-interval is
+/// accepted when one step and two half steps agree to the local tolerance
+/// (see kExactTolFloor; the difference is weighted by the transmittance in
+/// front), and the two halves are kept. A faint piece whose whole contribution
+/// is provably below its tolerance share costs one step. Typical cost (three
+/// narrow peaks, quadratic f): 40 field evaluations at tol 1e-6, 70 at 1e-10. Sub-intervals are composited front to back, so attenuation inside
 /// a piece is exact up to the quadrature error. Where a reaches 1 (an opaque
 /// interval, or a piece end at an a = 1 node) the ray stops: C += T c there,
 /// T = 0. The segment also stops early once T < 1e-3 tol / max(1, |c|max), an
@@ -768,7 +790,14 @@ inline SegmentResult IntegrateSegmentExact(
   tol = std::max(tol, 1e-15);
   detail::ExactAccumulator acc{ { 0, 0, 0 }, 1.0, false, 0, 0 };
   const double tEarly = 1e-3 * tol / tf.ColorScale;
-  detail::IntegrateExactRange(acc, f, length, tf, tol, 1.0, tEarly, 0);
+  if (tol >= 1e-7)
+  {
+    detail::IntegrateExactRange<5>(acc, f, length, tf, tol, 1.0, tEarly, 0);
+  }
+  else
+  {
+    detail::IntegrateExactRange<8>(acc, f, length, tf, tol, 1.0, tEarly, 0);
+  }
   for (int k = 0; k < 3; ++k)
   {
     res.RGB[k] = acc.C[k];

@@ -192,7 +192,7 @@ struct Mesh
     }
     for (int k = 0; k < 3; ++k)
     {
-      tri.P[3 + k] = p[4 + EdgeSlot(c[k], c[(k + 1) % 3])];
+      tri.P[3 + k] = p[kTetPairSlot[c[k]][c[(k + 1) % 3]]];
     }
     return tri;
   }
@@ -203,20 +203,6 @@ struct Mesh
       NodeIds.capacity() * sizeof(int64_t) + Flags.capacity() * sizeof(uint16_t) +
       ElementFaces.capacity() * sizeof(int32_t) +
       (FaceOwner.capacity() + FaceOther.capacity()) * sizeof(FaceSide) + OtherCorner.capacity();
-  }
-
-  /// Edge slot (0..5) joining corners a and b.
-  static int EdgeSlot(int a, int b)
-  {
-    for (int e = 0; e < 6; ++e)
-    {
-      if ((kTetEdge[e][0] == a && kTetEdge[e][1] == b) ||
-        (kTetEdge[e][0] == b && kTetEdge[e][1] == a))
-      {
-        return e;
-      }
-    }
-    return -1;
   }
 };
 
@@ -592,7 +578,7 @@ inline MeshReport BuildMesh(const MeshInput& in, const MeshOptions& opt, Mesh& m
         {
           const int ca = kTetFace[f][corner[a]];
           const int cb = kTetFace[f][corner[(a + 1) % 3]];
-          const Vec3 q = p[4 + Mesh::EdgeSlot(ca, cb)];
+          const Vec3 q = p[kTetPairSlot[ca][cb]];
           const Vec3& r = ownerPatch.P[3 + a];
           same = q.x == r.x && q.y == r.y && q.z == r.z;
         }

@@ -3,13 +3,20 @@
 // No VTK includes.
 //
 // Two ways to intersect, both here:
-// - IntersectPatch: exact. The patch is projected onto the plane orthogonal to the ray,
-//   giving two scalar quadratic Bezier triangles F = (f, g) over the parameter triangle; the
-//   hits are the common zeros of f and g. Sub-triangles of the parameter domain are rejected
-//   with the convex hull property (box of projected control points misses the origin),
-//   certified to hold at most one root (gradient cones of f and g separated), and solved by
-//   Newton. Nearly flat patches with a transversal ray are certified on the whole triangle, so
-//   the common case is one box test, nine 2x2 determinants and 3-5 Newton steps.
+// - IntersectPatch: exact. The patch is projected onto the plane orthogonal to the ray (origin
+//   at the ray origin), giving two scalar quadratic Bezier triangles F = (f, g) over the
+//   parameter triangle; the hits are the common zeros of f and g. Depth-first subdivision of
+//   the parameter triangle into four (control points of each piece by blossoming the original):
+//   a piece is dropped when the origin is outside the hull of its projected control points
+//   (axis box, then the normals of its three corner chords), certified to hold at most one root
+//   when the gradient cones of f and g are separated (nine 2x2 determinants), then solved by
+//   Newton from the root of its flat (corner) triangle. A Newton root outside the piece proves
+//   the piece empty when the cones stay separated on hull(piece, root). Only pieces near a
+//   double root (ray tangent to the surface) reach the depth limit; there |F| is minimised
+//   (damped Gauss-Newton) and an on-ray point is kept as a Tangent hit. Nearly flat patches with
+//   a transversal ray are certified on the whole triangle (the fast path: one piece).
+//   No root is lost except, by design, in tangent contacts, which are numerically ambiguous and
+//   are reported as at most one Tangent hit per contact.
 // - IntersectPatchTessellated / IntersectTessellated: the paper's way (section 5.2, step 1):
 //   N x N uniform grid on the parameter triangle (N^2 flat triangles; N = 20 gives the paper's
 //   400), watertight ray/triangle tests, parameters interpolated linearly.
@@ -40,11 +47,16 @@ namespace cq
 /// transversal roots to ~1e-15, so a ray through an edge shared by two faces (same control
 /// points) is found by both.
 constexpr double kPatchEdgeTol = 1e-12;
+/// For a root known only to u in parameters (u = 4 noise / sigma_min of the projected Jacobian,
+/// large when the ray nearly grazes), the closed triangle is widened to max(kPatchEdgeTol,
+/// min(u, kPatchMaxEdgeWidening)). Non-tangent roots have u <~ 3e-8.
+constexpr double kPatchMaxEdgeWidening = 1e-7;
 /// Subdivision depth limit: sub-triangles of parameter size 2^-16 ~ 1.5e-5. Only reached near
 /// a double root (ray tangent to the surface) or a degenerate configuration.
 constexpr int kPatchMaxDepth = 16;
-/// Work limit per query (sub-triangles visited). A tangent ray needs a few hundred; beyond this
-/// the ray lies (numerically) in the surface along a curve and the query reports no hits.
+/// Work limit per query (sub-triangles visited; ~0.1 us each). A tangent ray needs a few
+/// hundred; beyond this the ray lies (numerically) in the surface along a curve (a ruled or
+/// planar patch containing it) and the query reports no hits (PatchQueryStats::BudgetExceeded).
 constexpr int kPatchMaxSubTris = 6000;
 /// Newton iteration limit (quadratic convergence needs 3-6 from the linear start).
 constexpr int kPatchMaxNewton = 40;
@@ -70,18 +82,18 @@ constexpr int kMaxPatchHits = 8;
 
 struct PatchHit
 {
-  double S = 0;     ///< ray parameter, point Origin + S Direction
-  double U = 0;     ///< triangle parameter s of the hit
-  double V = 0;     ///< triangle parameter t of the hit
-  double DDotN = 0; ///< Direction . (dS x dT): < 0 entering, > 0 leaving for outward faces
+  double S = 0;         ///< ray parameter, point Origin + S Direction
+  double U = 0;         ///< triangle parameter s of the hit
+  double V = 0;         ///< triangle parameter t of the hit
+  double DDotN = 0;     ///< Direction . (dS x dT): < 0 entering, > 0 leaving for outward faces
   bool Tangent = false; ///< the ray grazes the surface (double root, DDotN ~ 0)
-  bool OnEdge = false;  ///< (U, V) on the triangle's boundary within kPatchEdgeTol
+  bool OnEdge = false;  ///< (U, V) on the boundary within kPatchEdgeTol (see kPatchMaxEdgeWidening)
 };
 
 /// Optional diagnostics of one IntersectPatch query.
 struct PatchQueryStats
 {
-  int SubTris = 0;         ///< sub-triangles visited (1 on the fast path)
+  int SubTris = 0; ///< sub-triangles visited (1 on the fast path)
   int NewtonIterations = 0;
   bool Degenerate = false;     ///< ray lies in the plane of a planar patch: reported no hits
   bool BudgetExceeded = false; ///< kPatchMaxSubTris reached: reported no hits
@@ -475,8 +487,9 @@ inline NewtonOut Newton(const Projected& q, double s, double t)
     // below round-off (saves the last, no-op iteration). Linear convergence (double root) keeps
     // the ratio near 1/2 and runs on until the step itself is round-off or stagnates.
     if (step <= 4 * kEps ||
-      (prevStep > 0 && (step * step * step <= 4 * kEps * prevStep * prevStep ||
-                         (step < 1e-9 && step >= prevStep))))
+      (prevStep > 0 &&
+        (step * step * step <= 4 * kEps * prevStep * prevStep ||
+          (step < 1e-9 && step >= prevStep))))
     {
       r.Converged = true;
       break;
@@ -661,7 +674,8 @@ inline int IntersectPatch(const BezierTri& B, const Ray& ray, double sMin, doubl
   int nCand = 0;
   // A root is known to about noise / sigma_min in parameters (noise: round-off of F); closer
   // roots are indistinguishable and are merged (then flagged Tangent).
-  auto addCandidate = [&](double s, double t, const Jet& j, double res, bool resolved) {
+  auto addCandidate = [&](double s, double t, const Jet& j, double res, bool resolved)
+  {
     {
       // The same root is often reached from several sub-triangles, and a tangent contact
       // yields a cluster of maximum-depth points: keep one copy, so the list cannot fill up.
@@ -715,7 +729,8 @@ inline int IntersectPatch(const BezierTri& B, const Ray& ray, double sMin, doubl
     }
     else
     {
-      static constexpr int kE[6][2] = { { 0, 0 }, { 1, 1 }, { 2, 2 }, { 0, 1 }, { 1, 2 }, { 2, 0 } };
+      static constexpr int kE[6][2] = { { 0, 0 }, { 1, 1 }, { 2, 2 }, { 0, 1 }, { 1, 2 },
+        { 2, 0 } };
       for (int i = 0; i < 6; ++i)
       {
         const int a = kE[i][0], b = kE[i][1];
@@ -894,8 +909,8 @@ inline int IntersectPatch(const BezierTri& B, const Ray& ray, double sMin, doubl
     for (int k = 0; k < nClus && found < 0; ++k)
     {
       const double dd = std::fabs(c.S - clus[k].S) + std::fabs(c.T - clus[k].T);
-      const double tol =
-        std::max(kPatchDuplicateTol, std::min(kPatchTangentMergeTol, c.Uncertainty + clus[k].Uncertainty));
+      const double tol = std::max(
+        kPatchDuplicateTol, std::min(kPatchTangentMergeTol, c.Uncertainty + clus[k].Uncertainty));
       if (dd <= tol)
       {
         found = k;
@@ -936,7 +951,11 @@ inline int IntersectPatch(const BezierTri& B, const Ray& ray, double sMin, doubl
   {
     const double u = clus[k].S, v = clus[k].T, w = 1.0 - u - v;
     const double lMin = std::min(w, std::min(u, v));
-    if (lMin < -kPatchEdgeTol)
+    // An ill-conditioned (nearly grazing) root is only known to its uncertainty: widen the
+    // closed triangle by it, so a ray grazing a face at a shared edge is not lost there.
+    const double edgeTol =
+      std::max(kPatchEdgeTol, std::min(clus[k].Uncertainty, kPatchMaxEdgeWidening));
+    if (lMin < -edgeTol)
     {
       continue;
     }
@@ -953,7 +972,7 @@ inline int IntersectPatch(const BezierTri& B, const Ray& ray, double sMin, doubl
     h.U = u;
     h.V = v;
     h.DDotN = Dot(d, nrm);
-    h.OnEdge = lMin <= kPatchEdgeTol;
+    h.OnEdge = lMin <= edgeTol;
     const double nn = Norm(nrm);
     h.Tangent = clusTangent[k] || !(std::fabs(h.DDotN) > cosTangent * dn * nn);
     if (nOut < kMaxPatchHits)
@@ -1026,8 +1045,8 @@ inline TessellatedPatch Tessellate(const BezierTri& b, int N)
 /// so it approximates Direction . (dS x dT). Hits on shared sub-triangle edges or vertices are
 /// reported once (parameter distance <= 1e-10). Tangent is never set. Returns the number of hits
 /// written (<= maxHits), sorted by S.
-inline int IntersectTessellated(const TessellatedPatch& tp, const Ray& ray, double sMin,
-  double sMax, PatchHit out[], int maxHits)
+inline int IntersectTessellated(
+  const TessellatedPatch& tp, const Ray& ray, double sMin, double sMax, PatchHit out[], int maxHits)
 {
   using namespace detail_patch;
   const int N = tp.N;
@@ -1046,7 +1065,8 @@ inline int IntersectTessellated(const TessellatedPatch& tp, const Ray& ray, doub
   const double invN = 1.0 / N;
   const double n2 = double(N) * N;
   std::vector<Sheared> row0, row1; // sheared vertices of the two vertex rows
-  auto shearRow = [&](int j, std::vector<Sheared>& r) {
+  auto shearRow = [&](int j, std::vector<Sheared>& r)
+  {
     r.resize(N + 1 - j);
     for (int i = 0; i + j <= N; ++i)
     {
@@ -1054,7 +1074,8 @@ inline int IntersectTessellated(const TessellatedPatch& tp, const Ray& ray, doub
     }
   };
   auto record = [&](const Vec3& a, const Vec3& b, const Vec3& c, double l0, double l1, double l2,
-                  double s, double ia, double ja, double ib, double jb, double ic, double jc) {
+                  double s, double ia, double ja, double ib, double jb, double ic, double jc)
+  {
     PatchHit h;
     h.S = s;
     h.U = (l0 * ia + l1 * ib + l2 * ic) * invN;
@@ -1089,8 +1110,8 @@ inline int IntersectTessellated(const TessellatedPatch& tp, const Ray& ray, doub
       // Up triangle (i,j), (i+1,j), (i,j+1).
       if (WatertightSheared(row0[i], row0[i + 1], row1[i], sMin, sMax, l0, l1, l2, s))
       {
-        record(tp.Verts[tp.Index(i, j)], tp.Verts[tp.Index(i + 1, j)],
-          tp.Verts[tp.Index(i, j + 1)], l0, l1, l2, s, i, j, i + 1, j, i, j + 1);
+        record(tp.Verts[tp.Index(i, j)], tp.Verts[tp.Index(i + 1, j)], tp.Verts[tp.Index(i, j + 1)],
+          l0, l1, l2, s, i, j, i + 1, j, i, j + 1);
       }
       // Down triangle (i+1,j), (i+1,j+1), (i,j+1).
       if (i + j + 1 < N &&
@@ -1107,8 +1128,8 @@ inline int IntersectTessellated(const TessellatedPatch& tp, const Ray& ray, doub
   return n;
 }
 
-inline int IntersectPatchTessellated(const BezierTri& b, const Ray& ray, int N, double sMin,
-  double sMax, PatchHit out[], int maxHits)
+inline int IntersectPatchTessellated(
+  const BezierTri& b, const Ray& ray, int N, double sMin, double sMax, PatchHit out[], int maxHits)
 {
   return IntersectTessellated(Tessellate(b, N), ray, sMin, sMax, out, maxHits);
 }

@@ -135,7 +135,7 @@ inline double EvalWithDerivative(const BernsteinPoly& p, double t, double& dpdt)
     return p.C[0];
   }
   const double s = 1.0 - t;
-  double b[kMaxPolyDegree + 1];
+  double b[kMaxPolyDegree + 1] = {};
   for (int i = 0; i <= n; ++i)
   {
     b[i] = p.C[i];
@@ -175,7 +175,7 @@ inline void Split(const BernsteinPoly& p, double t, BernsteinPoly& left, Bernste
 {
   const int n = p.Degree;
   const double s = 1.0 - t;
-  double b[kMaxPolyDegree + 1];
+  double b[kMaxPolyDegree + 1] = {};
   for (int i = 0; i <= n; ++i)
   {
     b[i] = p.C[i];

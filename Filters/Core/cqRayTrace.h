@@ -525,8 +525,14 @@ inline bool FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ra
       return f1;
     }
     const Vec3 guess = QuadraticCurve(seg.Uvw0, b, seg.Uvw1, t);
-    const InverseResult r = Invert(tet, x0 + t * dx, &guess, io);
+    const Vec3 x = x0 + t * dx;
     ++stats.FieldEvaluations;
+    Vec3 uvw;
+    if (InvertNear(tet, x, guess, uvw))
+    {
+      return EvalScalar(c, uvw);
+    }
+    const InverseResult r = Invert(tet, x, &guess, io);
     // Inside the element by construction; a Failed inversion (never seen on
     // valid elements) falls back to the predictor rather than to garbage.
     return EvalScalar(c, r.Status == InverseStatus::Failed ? guess : r.Uvw);

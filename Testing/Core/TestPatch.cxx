@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Tests of cqPatch.h: ray against a quadratic Bezier triangle, exact and tessellated.
+#include "cqElement.h"
 #include "cqPatch.h"
 
 #include <gtest/gtest.h>
@@ -155,8 +156,8 @@ double AbsCos(const BezierTri& b, const Vec3& d, double s, double t)
   return std::fabs(Dot(Normalized(n), Normalized(d)));
 }
 
-void ExpectWellFormed(const BezierTri& b, const Ray& r, const PatchHit* h, int n, double sMin,
-  double sMax)
+void ExpectWellFormed(
+  const BezierTri& b, const Ray& r, const PatchHit* h, int n, double sMin, double sMax)
 {
   const double size = PatchSize(b);
   for (int i = 0; i < n; ++i)
@@ -164,9 +165,14 @@ void ExpectWellFormed(const BezierTri& b, const Ray& r, const PatchHit* h, int n
     EXPECT_TRUE(std::isfinite(h[i].S) && std::isfinite(h[i].U) && std::isfinite(h[i].V));
     EXPECT_GE(h[i].S, sMin);
     EXPECT_LE(h[i].S, sMax);
-    EXPECT_GE(h[i].U, -kPatchEdgeTol);
-    EXPECT_GE(h[i].V, -kPatchEdgeTol);
-    EXPECT_GE(1 - h[i].U - h[i].V, -kPatchEdgeTol);
+    // Closed triangle up to kPatchEdgeTol, widened (up to kPatchMaxEdgeWidening) only for
+    // ill-conditioned roots, which are then OnEdge.
+    const double lMin = std::min(1 - h[i].U - h[i].V, std::min(h[i].U, h[i].V));
+    EXPECT_GE(lMin, -kPatchMaxEdgeWidening);
+    if (lMin < kPatchEdgeTol)
+    {
+      EXPECT_TRUE(h[i].OnEdge);
+    }
     if (!h[i].Tangent)
     {
       EXPECT_LE(Residual(b, r, h[i]), 1e-13 * size) << "hit " << i;
@@ -282,8 +288,8 @@ TEST(ExactPatch, RandomRaysThroughAPoint)
   EXPECT_GT(tested, 2000);
   EXPECT_GT(multi, 0);
   std::cout << "[ info ] " << tested << " rays, " << multi << " with several hits, " << fast
-            << " on the fast path; worst param error " << worstParam
-            << ", worst residual / size " << worstRes << "\n";
+            << " on the fast path; worst param error " << worstParam << ", worst residual / size "
+            << worstRes << "\n";
 }
 
 TEST(ExactPatch, NoLostRootsAgainstFineTessellation)
@@ -360,8 +366,8 @@ TEST(ExactPatch, TwoHitsOnUShapeAndSaddle)
 {
   // U-shaped: z = 4 (x - 0.4)^2 over the unit right triangle; the ray y = 0.2, z = 0.25
   // along +x crosses at x = 0.15 and x = 0.65.
-  const BezierTri u = GraphPatch(
-    0, 0, 1, 0, 0, 1, [](double x, double) { return 4 * (x - 0.4) * (x - 0.4); });
+  const BezierTri u =
+    GraphPatch(0, 0, 1, 0, 0, 1, [](double x, double) { return 4 * (x - 0.4) * (x - 0.4); });
   const Ray r{ { -1, 0.2, 0.25 }, { 1, 0, 0 } };
   PatchHit h[kMaxPatchHits];
   int n = IntersectPatch(u, r, 0, kInf, h);
@@ -405,8 +411,8 @@ TEST(ExactPatch, SharedEdgeOfSplitPatch)
   {
     const BezierTri b = RandomPatch(rng, 0.3);
     const Vec3 c0 = b.P[0], c1 = b.P[1], c2 = b.P[2];
-    const Vec3 m = Blossom3(b, 0.5, 0.5, 0.5, 0.5);      // P at the midpoint of edge (1,2)
-    const Vec3 e0m = Blossom3(b, 0, 0, 0.5, 0.5);        // shared edge control point
+    const Vec3 m = Blossom3(b, 0.5, 0.5, 0.5, 0.5); // P at the midpoint of edge (1,2)
+    const Vec3 e0m = Blossom3(b, 0, 0, 0.5, 0.5);   // shared edge control point
     const Vec3 e1m = Blossom3(b, 1, 0, 0.5, 0.5);
     const Vec3 em2 = Blossom3(b, 0.5, 0.5, 0, 1);
     BezierTri A, Bt;
@@ -429,7 +435,8 @@ TEST(ExactPatch, SharedEdgeOfSplitPatch)
       PatchHit ha[kMaxPatchHits], hb[kMaxPatchHits];
       const int na = IntersectPatch(A, r, 0, kInf, ha);
       const int nb = IntersectPatch(Bt, r, 0, kInf, hb);
-      auto onEdgeHit = [&](const PatchHit* h, int n) {
+      auto onEdgeHit = [&](const PatchHit* h, int n)
+      {
         for (int i = 0; i < n; ++i)
         {
           if (std::fabs(h[i].S - 1.5) < 1e-9)
@@ -450,6 +457,100 @@ TEST(ExactPatch, SharedEdgeOfSplitPatch)
   std::cout << "[ info ] shared-edge rays " << total << ", found by both halves " << both << "\n";
 }
 
+TEST(ExactPatch, ClosedCurvedTetParity)
+{
+  // The four faces of a curved tetrahedron (shared control points, kTetFace orientation) form
+  // a closed surface: every ray from outside crosses it an even number of times. Rays aimed at
+  // random interior points, at points of the straight corner lines and at points of the curved
+  // edges (found by both faces, or once with the other face grazing). A lost root breaks parity.
+  Rng rng(7);
+  int rays = 0, odd = 0, withTangent = 0;
+  for (int it = 0; it < 400; ++it)
+  {
+    Vec3 c[4];
+    do
+    {
+      for (Vec3& p : c)
+      {
+        p = RandVec(rng, -1, 1);
+      }
+    } while (Det3(c[1] - c[0], c[2] - c[0], c[3] - c[0]) < 0.3);
+    BezierTet T;
+    for (int k = 0; k < 4; ++k)
+    {
+      T.P[k] = c[k];
+    }
+    for (int e = 0; e < 6; ++e)
+    {
+      const Vec3 a = c[kTetEdge[e][0]], b = c[kTetEdge[e][1]];
+      T.P[4 + e] = 0.5 * (a + b) + (0.2 * Norm(b - a)) * RandUnit(rng);
+    }
+    BezierTri F[4];
+    for (int f = 0; f < 4; ++f)
+    {
+      const int a = kTetFace[f][0], b = kTetFace[f][1], cc = kTetFace[f][2];
+      F[f].P[0] = T.P[a];
+      F[f].P[1] = T.P[b];
+      F[f].P[2] = T.P[cc];
+      F[f].P[3] = T.P[kTetPairSlot[a][b]];
+      F[f].P[4] = T.P[kTetPairSlot[b][cc]];
+      F[f].P[5] = T.P[kTetPairSlot[cc][a]];
+    }
+    for (int r = 0; r < 100; ++r)
+    {
+      Vec3 target = 0.25 * (c[0] + c[1] + c[2] + c[3]) + RandVec(rng, -0.7, 0.7);
+      if (r % 4 == 1)
+      {
+        const int e = r % 6;
+        const double tau = Uni(rng, 0, 1);
+        target = (1 - tau) * c[kTetEdge[e][0]] + tau * c[kTetEdge[e][1]];
+      }
+      else if (r % 4 == 2)
+      {
+        target = PatchPoint(F[r % 4], Uni(rng, 0, 1), 0); // a point of a curved edge
+      }
+      const Vec3 d = RandUnit(rng);
+      const Ray ray{ target - 5 * d, d };
+      PatchHit all[4 * kMaxPatchHits];
+      int n = 0;
+      bool tangent = false;
+      for (const BezierTri& f : F)
+      {
+        PatchHit h[kMaxPatchHits];
+        const int k = IntersectPatch(f, ray, 0, kInf, h);
+        ExpectWellFormed(f, ray, h, k, 0, kInf);
+        for (int i = 0; i < k; ++i)
+        {
+          tangent = tangent || h[i].Tangent;
+          all[n++] = h[i];
+        }
+      }
+      ++rays;
+      if (tangent)
+      {
+        ++withTangent;
+        continue;
+      }
+      // A crossing through a shared edge is reported by both faces with the same orientation:
+      // count it once. Opposite orientations there (the ray touches the edge from outside)
+      // count as two.
+      std::sort(all, all + n, [](const PatchHit& a, const PatchHit& b) { return a.S < b.S; });
+      int m = 0;
+      for (int i = 0; i < n; ++i)
+      {
+        const bool dup = i > 0 && std::fabs(all[i].S - all[i - 1].S) < 1e-9 &&
+          (all[i].OnEdge || all[i - 1].OnEdge) && all[i].DDotN * all[i - 1].DDotN > 0;
+        m += dup ? 0 : 1;
+      }
+      odd += m % 2;
+      EXPECT_EQ(m % 2, 0) << "tet " << it << " ray " << r;
+    }
+  }
+  EXPECT_EQ(odd, 0);
+  std::cout << "[ info ] closed curved tets: " << rays << " rays, " << withTangent
+            << " with a tangent hit, " << odd << " of odd parity\n";
+}
+
 TEST(FlatTriangle, PinnedValuesAndWatertightSharedEdge)
 {
   PatchHit h;
@@ -461,8 +562,8 @@ TEST(FlatTriangle, PinnedValuesAndWatertightSharedEdge)
   EXPECT_DOUBLE_EQ(h.V, 0.5);
   EXPECT_LT(h.DDotN, 0);
   EXPECT_FALSE(h.OnEdge);
-  EXPECT_EQ(IntersectFlatTriangle(a, b, c, r, 0, 0.5, h), 0); // segment ends before the plane
-  EXPECT_EQ(IntersectFlatTriangle(a, c, b, r, 0, kInf, h), 1);  // either winding
+  EXPECT_EQ(IntersectFlatTriangle(a, b, c, r, 0, 0.5, h), 0);  // segment ends before the plane
+  EXPECT_EQ(IntersectFlatTriangle(a, c, b, r, 0, kInf, h), 1); // either winding
   EXPECT_GT(h.DDotN, 0);
   // Ray in the triangle's plane: no hit, no NaN.
   EXPECT_EQ(IntersectFlatTriangle(a, b, c, Ray{ { -1, 0.2, 0 }, { 1, 0, 0 } }, 0, kInf, h), 0);
@@ -595,7 +696,8 @@ TEST(ExactPatch, GrazingRandomParaboloids)
     const double tt = (y0 + 1) / 2, ss = (x0 + 1 - tt) / 2;
     PatchHit hits[kMaxPatchHits];
     PatchQueryStats st;
-    auto nearCount = [&](int n, bool requireTangent) {
+    auto nearCount = [&](int n, bool requireTangent)
+    {
       int c = 0;
       for (int i = 0; i < n; ++i)
       {
@@ -659,8 +761,8 @@ TEST(Tessellated, ConvergesQuadraticallyAndIsExactWhenFlat)
         const int nt = IntersectTessellated(tps[k], r, 0, kInf, ht, 16);
         ASSERT_GE(nt, 1);
         const PatchHit& h = ht[Closest(ht, nt, s0, t0)];
-        err[k] = std::max(err[k], std::fabs(h.U - ex.U) + std::fabs(h.V - ex.V) +
-            std::fabs(h.S - ex.S) / PatchSize(b));
+        err[k] = std::max(err[k],
+          std::fabs(h.U - ex.U) + std::fabs(h.V - ex.V) + std::fabs(h.S - ex.S) / PatchSize(b));
       }
     }
   }
@@ -671,11 +773,13 @@ TEST(Tessellated, ConvergesQuadraticallyAndIsExactWhenFlat)
     std::cout << " N=" << Ns[k] << ": " << err[k];
   }
   std::cout << "\n";
-  for (int k = 0; k + 1 < 5; ++k)
+  // Second order: quadrupling N divides the error by ~16 (single doublings fluctuate more,
+  // with where the probe points fall inside the sub-triangles).
+  for (int k = 0; k + 2 < 5; ++k)
   {
-    const double ratio = err[k] / err[k + 1];
-    EXPECT_GT(ratio, 2.5) << "N=" << Ns[k]; // ~4 for second order
-    EXPECT_LT(ratio, 7.0) << "N=" << Ns[k];
+    const double ratio = err[k] / err[k + 2];
+    EXPECT_GT(ratio, 8.0) << "N=" << Ns[k];
+    EXPECT_LT(ratio, 32.0) << "N=" << Ns[k];
   }
   EXPECT_LT(err[4], 1e-3);
 
@@ -890,16 +994,17 @@ TEST(ExactPatch, FastPathAndTiming)
     BezierTri B;
     Ray R;
   };
-  auto makeCases = [&](double curv, bool hitBox) {
+  auto makeCases = [&](double curv, bool hitBox)
+  {
     std::vector<Case> cs;
     while (cs.size() < 20000)
     {
       const BezierTri b = RandomPatch(rng, curv);
       const Box3 box = PatchBounds(b);
       const double size = PatchSize(b);
-      const Vec3 target = hitBox ? box.Min + Vec3(Uni(rng, 0, 1) * (box.Max.x - box.Min.x),
-                                               Uni(rng, 0, 1) * (box.Max.y - box.Min.y),
-                                               Uni(rng, 0, 1) * (box.Max.z - box.Min.z))
+      const Vec3 target = hitBox ? box.Min +
+          Vec3(Uni(rng, 0, 1) * (box.Max.x - box.Min.x), Uni(rng, 0, 1) * (box.Max.y - box.Min.y),
+            Uni(rng, 0, 1) * (box.Max.z - box.Min.z))
                                  : 0.5 * (box.Min + box.Max) + 3 * size * RandUnit(rng);
       const Vec3 d = RandUnit(rng);
       cs.push_back({ b, Ray{ target - 3 * size * d, d } });
