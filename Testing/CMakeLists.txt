@@ -49,3 +49,8 @@ add_test(NAME DownstreamFindPackage
     "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}"
     -P "${CMAKE_CURRENT_SOURCE_DIR}/Downstream/RunDownstream.cmake")
 set_tests_properties(DownstreamFindPackage PROPERTIES LABELS install TIMEOUT 600)
+
+# Tests of the rendering module (offscreen, under xvfb-run).
+if (TARGET CurvedQuadratic::Rendering AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/Rendering/CMakeLists.txt")
+  add_subdirectory(Rendering)
+endif ()
