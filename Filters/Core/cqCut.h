@@ -69,7 +69,10 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
   const std::vector<RaySegment>& segs = scratch.Segments;
   size_t k = 0;
   Vec3 warm;
-  int32_t warmElement = -1;
+  size_t warmSegment = static_cast<size_t>(-1);
+  size_t curveSegment = static_cast<size_t>(-1);
+  BezierTet tet;
+  Vec3 ctl; // middle control point of the segment's parameter curve
   for (int i = 0; i < n; ++i)
   {
     const double s = static_cast<double>(i) / (n - 1) - shift;
@@ -92,7 +95,17 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
       continue;
     }
     const int32_t e = seg.Element;
-    const BezierTet tet = m.Element(e);
+    if (curveSegment != k)
+    {
+      // Once per segment: the element and the paper's parameter curve, which
+      // seeds the first inversion (and is the answer in paper mode).
+      tet = m.Element(e);
+      if (!m.IsLinearEdge(e))
+      {
+        ParameterCurve(tet, ray.Direction, seg.Uvw0, seg.Uvw1, ctl);
+      }
+      curveSegment = k;
+    }
     const Vec3 x = ray.Origin + s * ray.Direction;
     const double len = seg.S1 - seg.S0;
     const double t = len > 0 ? (s - seg.S0) / len : 0.0;
@@ -103,23 +116,23 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
     }
     else
     {
-      Vec3 b;
-      ParameterCurve(tet, ray.Direction, seg.Uvw0, seg.Uvw1, b);
-      const Vec3 guess = QuadraticCurve(seg.Uvw0, b, seg.Uvw1, t);
+      const Vec3 guess = QuadraticCurve(seg.Uvw0, ctl, seg.Uvw1, t);
       if (paper)
       {
         uvw = guess;
       }
-      else
+      else if (!InvertNear(tet, x, warmSegment == k ? warm : guess, uvw))
       {
-        const InverseResult r = Invert(tet, x, warmElement == e ? &warm : &guess);
+        // The quick Newton did not settle: the robust one (never seen to fail
+        // inside a valid element; then the curve's guess is the best we have).
+        const InverseResult r = Invert(tet, x, &guess);
         uvw = r.Status == InverseStatus::Failed ? guess : r.Uvw;
       }
     }
     out[i].Element = e;
     out[i].Uvw = uvw;
     warm = uvw;
-    warmElement = e;
+    warmSegment = k;
   }
 }
 

@@ -481,13 +481,24 @@ struct TraceScratch
   std::vector<RaySegment> Segments;
 };
 
+/// What FieldAlongSegment found.
+enum class FieldFit
+{
+  Fitted,      ///< poly holds the field to the tolerance
+  NotConverged, ///< the field needs a higher degree: split the segment
+  Transparent, ///< the field provably stays where the opacity is 0: skip
+};
+
 /// The field of element e along a segment as a polynomial in t in [0, 1].
-/// Exact method: fitted to absTol through exact inversions warm-started on
-/// the paper's parameter curve. Paper method: eq. 13's quadratic.
-/// Returns false when the fit did not converge (the caller then splits).
-inline bool FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ray& ray,
-  const RaySegment& seg, TraceMethod method, double absTol, BernsteinPoly& poly,
-  TraceStats& stats)
+/// Linear-edge elements: exact quadratic. Paper method: eq. 13's quadratic.
+/// Exact method: a polynomial fit to absTol through exact inversions
+/// warm-started on the paper's parameter curve. The fit starts at degree 4
+/// (3 inversions); when that already shows, with a margin of twice its own
+/// error estimate, that the field stays where the opacity is 0, the segment is
+/// skipped without further work (the common case with narrow peaks).
+inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ray& ray,
+  const RaySegment& seg, TraceMethod method, double absTol, const TransferFunction* tf,
+  BernsteinPoly& poly, TraceStats& stats)
 {
   const int32_t e = seg.Element;
   const double* c = fieldCoeffs + 10 * static_cast<int64_t>(e);
@@ -499,7 +510,7 @@ inline bool FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ra
     const double fm = EvalScalar(c, 0.5 * (seg.Uvw0 + seg.Uvw1));
     poly = FromQuadratic(f0, 2 * fm - 0.5 * (f0 + f1), f1);
     stats.FieldEvaluations += 3;
-    return true;
+    return FieldFit::Fitted;
   }
   const BezierTet tet = m.Element(e);
   Vec3 b;
@@ -509,12 +520,17 @@ inline bool FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ra
     const double fm = EvalScalar(c, QuadraticCurve(seg.Uvw0, b, seg.Uvw1, 0.5));
     poly = FromQuadratic(f0, 2 * fm - 0.5 * (f0 + f1), f1);
     stats.FieldEvaluations += 3;
-    return true;
+    return FieldFit::Fitted;
   }
   const Vec3 x0 = ray.Origin + seg.S0 * ray.Direction;
   const Vec3 dx = (seg.S1 - seg.S0) * ray.Direction;
   InverseOptions io;
   io.OutsideBox = 0.5;
+  // Values at Lobatto nodes are memoised: the nodes of degree n are nodes of
+  // degree 2n (the same doubles), so no inversion is done twice.
+  double memoT[2 * kMaxPolyDegree + 2];
+  double memoV[2 * kMaxPolyDegree + 2];
+  int memoN = 0;
   auto field = [&](double t) -> double {
     if (t <= 0)
     {
@@ -524,22 +540,57 @@ inline bool FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ra
     {
       return f1;
     }
+    for (int k = 0; k < memoN; ++k)
+    {
+      if (memoT[k] == t)
+      {
+        return memoV[k];
+      }
+    }
     const Vec3 guess = QuadraticCurve(seg.Uvw0, b, seg.Uvw1, t);
     const Vec3 x = x0 + t * dx;
     ++stats.FieldEvaluations;
     Vec3 uvw;
+    double v;
     if (InvertNear(tet, x, guess, uvw))
     {
-      return EvalScalar(c, uvw);
+      v = EvalScalar(c, uvw);
     }
-    const InverseResult r = Invert(tet, x, &guess, io);
-    // Inside the element by construction; a Failed inversion (never seen on
-    // valid elements) falls back to the predictor rather than to garbage.
-    return EvalScalar(c, r.Status == InverseStatus::Failed ? guess : r.Uvw);
+    else
+    {
+      // Inside the element by construction; a Failed inversion (never seen
+      // on valid elements) falls back to the predictor rather than to garbage.
+      const InverseResult r = Invert(tet, x, &guess, io);
+      v = EvalScalar(c, r.Status == InverseStatus::Failed ? guess : r.Uvw);
+    }
+    if (memoN < 2 * kMaxPolyDegree + 2)
+    {
+      memoT[memoN] = t;
+      memoV[memoN++] = v;
+    }
+    return v;
   };
+  if (tf)
+  {
+    const BernsteinPoly p2 = FitChebyshev(field, 2);
+    const BernsteinPoly p4 = FitChebyshev(field, 4);
+    double delta = 0;
+    for (int j = 1; j < 4; j += 2)
+    {
+      const double t = LobattoNode(4, j);
+      delta = std::max(delta, std::fabs(Eval(p2, t) - field(t)));
+    }
+    double lo, hi;
+    CoefficientBounds(p4, lo, hi);
+    const double margin = 2 * delta + absTol;
+    if (tf->IsTransparentOver(lo - margin, hi + margin))
+    {
+      return FieldFit::Transparent;
+    }
+  }
   const FitResult fit = FitAdaptive(field, absTol, kMaxPolyDegree);
   poly = fit.P;
-  return fit.Converged;
+  return fit.Converged ? FieldFit::Fitted : FieldFit::NotConverged;
 }
 
 /// Integrates one ray front to back into premultiplied rgba (rgba[3] = 1 - T).
@@ -609,9 +660,14 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
     {
       const Piece p = stack[--top];
       BernsteinPoly poly;
-      const bool ok =
-        FieldAlongSegment(m, fieldCoeffs, ray, p.Seg, opt.Method, absTol, poly, stats);
-      if (!ok && p.Depth < 12 && top + 2 <= 32)
+      const FieldFit fit =
+        FieldAlongSegment(m, fieldCoeffs, ray, p.Seg, opt.Method, absTol, &tf, poly, stats);
+      if (fit == FieldFit::Transparent)
+      {
+        ++stats.SkippedSegments;
+        continue;
+      }
+      if (fit == FieldFit::NotConverged && p.Depth < 12 && top + 2 <= 32)
       {
         ++stats.FitFailures;
         // Halve in s; the middle parameters by inversion from the curve guess.
@@ -632,8 +688,12 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
         continue;
       }
       const double plen = (p.Seg.S1 - p.Seg.S0) * dirLen;
+      // What this segment adds is scaled by the transmittance in front of it,
+      // so its own tolerance may grow as 1 / T (capped: the integrator's
+      // error control stays meaningful).
+      const double segTol = std::min(1e-2, opt.IntegrationTolerance / std::max(T, 1e-300));
       const SegmentResult r = opt.Method == TraceMethod::Exact
-        ? IntegrateSegmentExact(poly, plen, tf, opt.IntegrationTolerance)
+        ? IntegrateSegmentExact(poly, plen, tf, segTol)
         : IntegrateSegmentSampled(poly, plen, tf, opt.SampleDistance);
       Composite(rgba, T, r);
       if (T < opt.TerminationTransmittance)
