@@ -44,7 +44,12 @@ configure_file(vtk.module "${CQ_STAGE}/vtk.module" COPYONLY)
 file(CONFIGURE OUTPUT "${CQ_STAGE}/CMakeLists.txt"
   CONTENT "include(\"${CMAKE_CURRENT_SOURCE_DIR}/Filters/module.cmake\")\n" @ONLY)
 
-vtk_module_find_modules(cq_rendering_module_files "${CMAKE_CURRENT_SOURCE_DIR}/Rendering")
+# The rendering module (OpenGL) is optional: the filters never need it.
+option(CQ_BUILD_RENDERING "Build the CurvedQuadratic::Rendering module (volume mapper)" ON)
+set(cq_rendering_module_files)
+if (CQ_BUILD_RENDERING)
+  vtk_module_find_modules(cq_rendering_module_files "${CMAKE_CURRENT_SOURCE_DIR}/Rendering")
+endif ()
 vtk_module_scan(
   MODULE_FILES        "${CQ_STAGE}/vtk.module" ${cq_rendering_module_files}
   REQUEST_MODULES     CurvedQuadratic::Filters

@@ -217,7 +217,7 @@ inline std::string IdList(const std::vector<int64_t>& ids, int64_t count)
   }
   if (count > static_cast<int64_t>(ids.size()))
   {
-    s << ", ...";
+    s << " and " << count - static_cast<int64_t>(ids.size()) << " more";
   }
   return s.str();
 }
