@@ -31,7 +31,7 @@ if (CQ_SANITIZE)
 endif ()
 
 find_package(VTK 9.1 REQUIRED COMPONENTS
-  CommonCore CommonDataModel CommonExecutionModel CommonMath CommonSystem
+  CommonCore CommonDataModel CommonExecutionModel CommonMath CommonSystem FiltersCore
   RenderingCore RenderingVolume
   IOXML IOLegacy IOImage ImagingCore)
 

@@ -412,7 +412,7 @@ int vtkCurvedQuadraticCutter::RequestData(
   vtkSMPThreadLocal<std::vector<double>> valBuf;
   std::vector<unsigned char> touched(static_cast<size_t>(mesh.NumElements()), 0);
   char* maskPtr = mask->GetPointer(0);
-  vtkSMPTools::For(0, ny, [&](vtkIdType j0, vtkIdType j1) {
+  auto cutRows = [&](vtkIdType j0, vtkIdType j1) {
     cq::TraceScratch& s = scratch.Local();
     std::vector<cq::RowSample>& row = rowBuf.Local();
     std::vector<double>& val = valBuf.Local();
@@ -454,7 +454,16 @@ int vtkCurvedQuadraticCutter::RequestData(
         }
       }
     }
-  });
+  };
+  // Rows in chunks so progress is reported and an abort is honoured quickly;
+  // inside a chunk the rows run in parallel.
+  const vtkIdType chunk = std::max<vtkIdType>(1, (vtkIdType(1) << 16) / nx);
+  this->UpdateProgress(0.0);
+  for (vtkIdType j = 0; j < ny && !this->GetAbortExecute(); j += chunk)
+  {
+    vtkSMPTools::For(j, std::min<vtkIdType>(ny, j + chunk), 1, cutRows);
+    this->UpdateProgress(static_cast<double>(std::min<vtkIdType>(ny, j + chunk)) / ny);
+  }
   in.ElementsTouched = std::count(touched.begin(), touched.end(), 1);
 
   // Geometry of the output: origin, spacing and direction matrix.

@@ -28,7 +28,7 @@ foreach (src IN LISTS cq_filter_tests)
     "CQ_DATA_DIR=\"${CQ_DATA_DIR}\""
     "CQ_TEST_OUTPUT_DIR=\"${CMAKE_CURRENT_BINARY_DIR}/Temporary\"")
   target_link_libraries(${name} PRIVATE
-    CurvedQuadratic::Filters VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOLegacy
+    CurvedQuadratic::Filters VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::IOXML VTK::IOLegacy
     VTK::IOImage VTK::ImagingCore VTK::RenderingCore GTest::gtest_main)
   gtest_discover_tests(${name} PROPERTIES LABELS filters DISCOVERY_TIMEOUT 120)
 endforeach ()

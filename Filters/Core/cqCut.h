@@ -65,7 +65,10 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
     return;
   }
   const double dirLen = std::sqrt(a2);
-  BuildSegments(m, ray, scratch.Hits, 1e-10 * scene.Size / dirLen, scratch.Segments);
+  // Hits and samples closer than this (row units) are at the same place: the
+  // sample parameters and the hits are rounded along different paths.
+  const double tol = 1e-10 * scene.Size / dirLen;
+  BuildSegments(m, ray, scratch.Hits, tol, scratch.Segments);
   const std::vector<RaySegment>& segs = scratch.Segments;
   size_t k = 0;
   Vec3 warm;
@@ -76,24 +79,37 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
   for (int i = 0; i < n; ++i)
   {
     const double s = static_cast<double>(i) / (n - 1) - shift;
-    while (k < segs.size() && segs[k].S1 <= s)
+    // Segments ending before s (beyond the tolerance) are done.
+    while (k < segs.size() && segs[k].S1 < s - tol)
     {
-      // The last exit is closed: keep a sample exactly there in segment k.
-      if (segs[k].S1 == s && (k + 1 == segs.size() || segs[k + 1].S0 > s))
-      {
-        break;
-      }
       ++k;
     }
     if (k == segs.size())
     {
       break;
     }
-    const RaySegment& seg = segs[k];
-    if (s < seg.S0)
+    size_t use = k;
+    if (s >= segs[k].S1)
     {
-      continue;
+      // At (or within tol past) the end of segment k: the next segment if it
+      // starts here (half-open: a shared face belongs to the element behind
+      // it), else k itself (the mesh's exit is closed).
+      if (k + 1 < segs.size() && segs[k + 1].S0 <= s + tol)
+      {
+        use = k + 1;
+      }
     }
+    else if (s < segs[k].S0)
+    {
+      // Before segment k: inside only within tol of an entry from outside.
+      const bool entry = k == 0 || segs[k - 1].S1 < segs[k].S0 - tol;
+      if (!(entry && s >= segs[k].S0 - tol))
+      {
+        continue;
+      }
+    }
+    const RaySegment& seg = segs[use];
+    k = use;
     const int32_t e = seg.Element;
     if (curveSegment != k)
     {
@@ -108,7 +124,7 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
     }
     const Vec3 x = ray.Origin + s * ray.Direction;
     const double len = seg.S1 - seg.S0;
-    const double t = len > 0 ? (s - seg.S0) / len : 0.0;
+    const double t = len > 0 ? std::min(1.0, std::max(0.0, (s - seg.S0) / len)) : 0.0;
     Vec3 uvw;
     if (m.IsLinearEdge(e))
     {

@@ -548,6 +548,108 @@ inline SubResult GaussStep(const PieceContext& pc, double p, double q)
   return r;
 }
 
+/// A-priori bound on the error of one M-point Gauss step on [p, q] of piece I
+/// (both the optical depth and the premultiplied colour, absolute, as if T = 1
+/// in front), from the analytic structure of the integrand instead of extra
+/// evaluations. f is a polynomial, so a(f) and c(f) are polynomials in t and
+/// sigma = -ln(g) / u with g = 1 - a. With the piece mapped to [-1, 1] and its
+/// Taylor expansion f = sum_k d_k v^k about the centre, |f(z) - f_c| <=
+/// R(a) = sum_{k>=1} |d_k| a^k on the Bernstein ellipse E_rho, a = (rho + 1/rho)/2
+/// (E_rho lies in the disc |v| <= a). Where e = |SA| R(a) / g_c < 1, g has no
+/// zero there and |sigma| <= Ms = (|ln g_c| - ln(1 - e)) / u (|ln(1 + w)| <=
+/// -ln(1 - |w|)). Then |T| <= exp(Ms h b), b = (rho - 1/rho)/2 / 2 the half
+/// height of E_rho in units of the step (a vertical path from the real axis),
+/// |c| <= |c(f_c)| + |SC| R(a), and Gauss-Legendre with M points has error
+/// <= (h/2) (64/15) Mx rho^-2(M-1) / (rho^2 - 1) for an integrand bounded by Mx
+/// on E_rho (Trefethen, SIAM Rev. 50 (2008), Thm 4.5, whose I_n has n + 1 points). The colour bound is applied
+/// to the Runge-Kutta result (whose stage values of tau are only of order M, but
+/// whose end value superconverges to the Gauss quadrature error of integrands
+/// analytic in the same ellipse); kFreeSafety covers that step. Returns
+/// HUGE_VAL when no ellipse qualifies (g near 0 inside, e.g. a -> 1 at an end).
+constexpr double kFreeSafety = 2;
+
+template <int M>
+inline double FreeErrorBound(const BernsteinPoly& f, double length, double invUnit,
+  const TFInterval& I, double p, double q, double target)
+{
+  const BernsteinPoly piece = Restrict(f, p, q);
+  const int n = piece.Degree;
+  // Taylor coefficients in v = 2 (u - 1/2), u in [0, 1] the piece parameter:
+  // d_k = binom(n, k) nabla^k l_n, l the Bernstein coefficients of [0, 1/2].
+  BernsteinPoly l, r;
+  Split(piece, 0.5, l, r);
+  double d[kMaxPolyDegree + 1];
+  double diff[kMaxPolyDegree + 1];
+  for (int i = 0; i <= n; ++i)
+  {
+    diff[i] = l.C[i];
+  }
+  double binom = 1;
+  d[0] = diff[n];
+  for (int k = 1; k <= n; ++k)
+  {
+    for (int i = n; i >= k; --i)
+    {
+      diff[i] = diff[i] - diff[i - 1];
+    }
+    binom = binom * (n - k + 1) / k;
+    d[k] = std::fabs(binom * diff[n]);
+  }
+  const double fc = d[0] - I.XRef;
+  const double gc = 1 - (I.ARef + fc * I.SA);
+  if (!(gc > 0))
+  {
+    return HUGE_VAL;
+  }
+  double cc = 0, sc = 0;
+  for (int k = 0; k < 3; ++k)
+  {
+    cc = std::max(cc, std::fabs(I.CRef[k] + fc * I.SC[k]));
+    sc = std::max(sc, std::fabs(I.SC[k]));
+  }
+  const double h = length * (q - p);
+  const double lgc = std::fabs(std::log(gc));
+  const double sa = std::fabs(I.SA);
+  double best = HUGE_VAL;
+  // Largest ellipse first (cheap to reject: no transcendental call while e >= 1);
+  // stop at the first bound meeting the target or once the bounds grow again.
+  for (double rho : { 16.0, 10.0, 7.0, 4.5, 3.0, 2.0, 1.5 })
+  {
+    const double a = 0.5 * (rho + 1 / rho);
+    double R = 0, ak = 1;
+    for (int k = 1; k <= n; ++k)
+    {
+      ak *= a;
+      R += d[k] * ak;
+    }
+    const double e = sa * R / gc;
+    if (!(e < 1))
+    {
+      continue;
+    }
+    const double ms = (lgc - std::log1p(-e)) * invUnit;
+    const double b = 0.25 * (rho - 1 / rho);
+    const double mphi = ms * (cc + sc * R) * std::exp(ms * h * b);
+    double rpow = 1;
+    for (int i = 0; i < 2 * (M - 1); ++i)
+    {
+      rpow /= rho;
+    }
+    const double bound = kFreeSafety * 0.5 * h * (64.0 / 15.0) * rpow / (rho * rho - 1) *
+      std::max(ms, mphi);
+    if (bound <= target)
+    {
+      return bound;
+    }
+    if (bound > best)
+    {
+      break;
+    }
+    best = bound;
+  }
+  return best;
+}
+
 /// Running front-to-back state of one exact segment integration.
 struct ExactAccumulator
 {

@@ -351,6 +351,29 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       }
       segs.push_back(seg);
     }
+    // A contact that enters and leaves at once from outside (a ray touching an
+    // edge or a vertex of the mesh): a zero-length segment, so that a point
+    // sample there (the cutter) is inside; it adds nothing to an integral.
+    if (before < 0 && !tally.empty())
+    {
+      bool touching = true;
+      for (const Tally& t : tally)
+      {
+        touching = touching && t.Net == 0;
+      }
+      for (const Tally& t : tally)
+      {
+        if (touching && t.HaveParam)
+        {
+          RaySegment seg;
+          seg.Element = t.Element;
+          seg.S0 = seg.S1 = sGroup;
+          seg.Uvw0 = seg.Uvw1 = t.Param;
+          segs.push_back(seg);
+          break;
+        }
+      }
+    }
     // After the group: the element with a net entry, if exactly one.
     int32_t after = -1;
     int entered = 0;
