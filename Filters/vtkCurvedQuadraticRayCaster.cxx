@@ -304,6 +304,9 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     counts->SetName("SegmentCount");
     counts->SetNumberOfTuples(npix);
   }
+  // Zeros first: rows an abort leaves unrendered read as empty, not as garbage.
+  rgba->FillValue(0.0f);
+  colors->FillValue(0);
   float* rgbaPtr = rgba->GetPointer(0);
   unsigned char* colPtr = colors->GetPointer(0);
   float* depthPtr = depth ? depth->GetPointer(0) : nullptr;

@@ -26,6 +26,7 @@ foreach (src IN LISTS cq_filter_tests)
   target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
   target_compile_definitions(${name} PRIVATE
     "CQ_DATA_DIR=\"${CQ_DATA_DIR}\""
+    "CQ_BASELINE_DIR=\"${CMAKE_CURRENT_SOURCE_DIR}/Baselines\""
     "CQ_TEST_OUTPUT_DIR=\"${CMAKE_CURRENT_BINARY_DIR}/Temporary\"")
   target_link_libraries(${name} PRIVATE
     CurvedQuadratic::Filters VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::IOXML VTK::IOLegacy

@@ -303,14 +303,17 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
           ++count;
         }
       }
-      if (count == 1)
+      // Only if the ray really was in that element: at edges and vertices
+      // where curved faces meet, the counts of one group can be off by one,
+      // and one inversion settles it.
+      const double s0 = known ? sPrev : 0.0;
+      Vec3 uvw;
+      if (count == 1 && sGroup > s0 &&
+        detail_trace::Locate(m, exited, ray.Origin + (0.5 * (s0 + sGroup)) * ray.Direction, uvw))
       {
         before = exited;
         haveUvwPrev = false;
-        if (!known)
-        {
-          sPrev = 0;
-        }
+        sPrev = s0;
       }
     }
     if (before >= 0 && sGroup > sPrev)

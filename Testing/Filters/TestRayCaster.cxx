@@ -1,0 +1,1477 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// vtkCurvedQuadraticRayCaster: the image against exact integrals that do not
+// depend on the mesh (slab chords, the global quadratic field), against the
+// independent point-location marcher (cqReference.h), and the pipeline
+// contract (arrays, MTime, caching, threads, abort, leave-out, bad input).
+//
+// Rays are generated here from DESIGN.md's ray contract in world coordinates,
+// independently of vtkCurvedQuadraticPipelineUtil, so a contract slip in the
+// filter's camera code shows up as an image error.
+#include "cqTestUtil.h"
+#include "vtkCurvedQuadraticIntake.h"
+#include "vtkCurvedQuadraticPaperSource.h"
+#include "vtkCurvedQuadraticPipelineUtil.h"
+#include "vtkCurvedQuadraticRayCaster.h"
+
+#include "cqIntegrate.h"
+#include "cqPolynomial.h"
+#include "cqReference.h"
+
+#include "vtkCamera.h"
+#include "vtkCellData.h"
+#include "vtkCellType.h"
+#include "vtkColorTransferFunction.h"
+#include "vtkDoubleArray.h"
+#include "vtkExecutive.h"
+#include "vtkFloatArray.h"
+#include "vtkIdList.h"
+#include "vtkImageData.h"
+#include "vtkIntArray.h"
+#include "vtkPiecewiseFunction.h"
+#include "vtkPointData.h"
+#include "vtkPoints.h"
+#include "vtkSMPTools.h"
+#include "vtkStringArray.h"
+#include "vtkUnsignedCharArray.h"
+#include "vtkVolumeProperty.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace
+{
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point t0)
+{
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+bool Contains(const std::string& s, const std::string& part)
+{
+  return s.find(part) != std::string::npos;
+}
+
+//------------------------------------------------------------------------------
+// Meshes
+//------------------------------------------------------------------------------
+vtkSmartPointer<vtkUnstructuredGrid> Cubes(int resolution, double twist)
+{
+  vtkNew<vtkCurvedQuadraticPaperSource> src;
+  src->SetSceneToTwistedCubes();
+  src->SetResolution(resolution);
+  src->SetTwistAngle(twist);
+  src->Update();
+  vtkSmartPointer<vtkUnstructuredGrid> g = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  g->DeepCopy(src->GetOutput());
+  return g;
+}
+
+/// Deterministic 64-bit generator (splitmix64), so seeds give the same meshes everywhere.
+struct Rng
+{
+  uint64_t State;
+  explicit Rng(uint64_t seed)
+    : State(seed)
+  {
+  }
+  uint64_t Next()
+  {
+    uint64_t z = (State += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double Uniform() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; } // [0, 1)
+  void UnitVector(double v[3])
+  {
+    for (;;)
+    {
+      double n2 = 0;
+      for (int k = 0; k < 3; ++k)
+      {
+        v[k] = 2 * Uniform() - 1;
+        n2 += v[k] * v[k];
+      }
+      if (n2 > 0.01 && n2 <= 1)
+      {
+        const double n = std::sqrt(n2);
+        for (int k = 0; k < 3; ++k)
+        {
+          v[k] /= n;
+        }
+        return;
+      }
+    }
+  }
+};
+
+/// The straight cubes [-1/2, 1/2]^3 of `resolution`^3 cubes with every edge
+/// node that is not on the cube's boundary moved by `amplitude` x the cube
+/// edge length in a seeded random direction: curved interior faces, flat outer
+/// faces. Point scalars "rho" = `value` everywhere.
+vtkSmartPointer<vtkUnstructuredGrid> CurvedInteriorCube(
+  int resolution, double amplitude, uint64_t seed, double value, int* moved = nullptr)
+{
+  auto g = Cubes(resolution, 0.0);
+  vtkPoints* pts = g->GetPoints();
+  const double h = 1.0 / resolution;
+  Rng rng(seed);
+  int count = 0;
+  for (vtkIdType i = 0; i < pts->GetNumberOfPoints(); ++i)
+  {
+    double p[3];
+    pts->GetPoint(i, p);
+    bool corner = true, boundary = false;
+    for (int k = 0; k < 3; ++k)
+    {
+      const long a = std::lround((p[k] + 0.5) * 2 * resolution); // lattice of half edges
+      corner = corner && (a % 2 == 0);
+      boundary = boundary || a == 0 || a == 2 * resolution;
+    }
+    double v[3];
+    rng.UnitVector(v); // drawn for every point, so the pattern does not depend on order tricks
+    if (corner || boundary || amplitude == 0)
+    {
+      continue;
+    }
+    for (int k = 0; k < 3; ++k)
+    {
+      p[k] += amplitude * h * v[k];
+    }
+    pts->SetPoint(i, p);
+    ++count;
+  }
+  pts->Modified();
+  vtkNew<vtkDoubleArray> rho;
+  rho->SetName("rho");
+  rho->SetNumberOfTuples(pts->GetNumberOfPoints());
+  rho->Fill(value);
+  g->GetPointData()->SetScalars(rho);
+  if (moved)
+  {
+    *moved = count;
+  }
+  return g;
+}
+
+//------------------------------------------------------------------------------
+// Transfer functions, given once and turned into both a vtkVolumeProperty and
+// an independent cq::TransferFunction (not through the pipeline utility).
+//------------------------------------------------------------------------------
+struct TFSpec
+{
+  std::vector<std::array<double, 2>> Opacity;     // (x, a)
+  std::vector<std::array<double, 4>> Color;       // (x, r, g, b)
+  double Unit = 1;
+};
+
+vtkSmartPointer<vtkVolumeProperty> MakeProperty(const TFSpec& s)
+{
+  vtkNew<vtkPiecewiseFunction> o;
+  for (const auto& n : s.Opacity)
+  {
+    o->AddPoint(n[0], n[1]);
+  }
+  vtkNew<vtkColorTransferFunction> c;
+  c->SetColorSpaceToRGB();
+  for (const auto& n : s.Color)
+  {
+    c->AddRGBPoint(n[0], n[1], n[2], n[3]);
+  }
+  auto p = vtkSmartPointer<vtkVolumeProperty>::New();
+  p->SetScalarOpacity(o);
+  p->SetColor(c);
+  p->SetScalarOpacityUnitDistance(s.Unit);
+  p->SetInterpolationTypeToLinear();
+  p->ShadeOff();
+  return p;
+}
+
+cq::TransferFunction MakeCqTF(const TFSpec& s)
+{
+  cq::TransferFunction tf;
+  for (const auto& n : s.Opacity)
+  {
+    tf.OpacityX.push_back(n[0]);
+    tf.Opacity.push_back(n[1]);
+  }
+  for (const auto& n : s.Color)
+  {
+    tf.ColorX.push_back(n[0]);
+    tf.R.push_back(n[1]);
+    tf.G.push_back(n[2]);
+    tf.B.push_back(n[3]);
+  }
+  tf.UnitDistance = s.Unit;
+  EXPECT_TRUE(tf.Finalize());
+  return tf;
+}
+
+/// Smooth transfer function over the cubes' field range [0, 0.5625]: an
+/// opacity ramp with two moderate peaks and a three-node colour ramp.
+TFSpec SmoothTF()
+{
+  TFSpec s;
+  s.Opacity = { { 0.0, 0.0 }, { 0.12, 0.05 }, { 0.2, 0.45 }, { 0.27, 0.08 }, { 0.38, 0.15 },
+    { 0.43, 0.6 }, { 0.48, 0.2 }, { 0.5625, 0.35 } };
+  s.Color = { { 0.0, 0.1, 0.2, 0.9 }, { 0.25, 0.2, 0.9, 0.3 }, { 0.5625, 1.0, 0.3, 0.1 } };
+  s.Unit = 0.3;
+  return s;
+}
+
+TFSpec ConstantTF(double a, const double c[3])
+{
+  TFSpec s;
+  s.Opacity = { { 0.0, a }, { 1.0, a } };
+  s.Color = { { 0.0, c[0], c[1], c[2] }, { 1.0, c[0], c[1], c[2] } };
+  s.Unit = 0.25;
+  return s;
+}
+
+//------------------------------------------------------------------------------
+// Rays of DESIGN.md's contract, in world coordinates, unit directions.
+//------------------------------------------------------------------------------
+struct ContractRays
+{
+  cq::Vec3 P, F, R, U;
+  bool Parallel = false;
+  double TanHalf = 0, Scale = 0, Aspect = 1;
+  int W = 1, H = 1;
+
+  ContractRays(vtkCamera* cam, int w, int h)
+    : W(w)
+    , H(h)
+  {
+    double p[3], f[3], u[3];
+    cam->GetPosition(p);
+    cam->GetFocalPoint(f);
+    cam->GetViewUp(u);
+    P = cq::Vec3(p[0], p[1], p[2]);
+    F = cq::Normalized(cq::Vec3(f[0], f[1], f[2]) - P);
+    R = cq::Normalized(cq::Cross(F, cq::Vec3(u[0], u[1], u[2])));
+    U = cq::Cross(R, F);
+    Parallel = cam->GetParallelProjection() != 0;
+    TanHalf = std::tan(cam->GetViewAngle() * M_PI / 360.0);
+    Scale = cam->GetParallelScale();
+    Aspect = static_cast<double>(w) / h;
+  }
+  cq::Ray Pixel(int i, int j) const
+  {
+    const double x = (i + 0.5) / W * 2 - 1;
+    const double y = (j + 0.5) / H * 2 - 1;
+    cq::Ray r;
+    if (Parallel)
+    {
+      r.Origin = P + (x * Scale * Aspect) * R + (y * Scale) * U;
+      r.Direction = F;
+    }
+    else
+    {
+      r.Origin = P;
+      r.Direction = cq::Normalized(F + (x * TanHalf * Aspect) * R + (y * TanHalf) * U);
+    }
+    return r;
+  }
+};
+
+/// Ray (unit direction) against the box [lo, hi]^3, clipped to s >= 0.
+bool Slab(const cq::Ray& r, double lo, double hi, double& s0, double& s1)
+{
+  s0 = 0;
+  s1 = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 3; ++k)
+  {
+    const double o = r.Origin[k], d = r.Direction[k];
+    if (d == 0)
+    {
+      if (o < lo || o > hi)
+      {
+        return false;
+      }
+      continue;
+    }
+    double a = (lo - o) / d, b = (hi - o) / d;
+    if (a > b)
+    {
+      std::swap(a, b);
+    }
+    s0 = std::max(s0, a);
+    s1 = std::min(s1, b);
+  }
+  return s1 > s0;
+}
+
+vtkSmartPointer<vtkCamera> MakeCamera(const cq::Vec3& pos, const cq::Vec3& focal,
+  const cq::Vec3& up, double angle = 30, bool parallel = false, double scale = 1)
+{
+  auto c = vtkSmartPointer<vtkCamera>::New();
+  c->SetPosition(pos.x, pos.y, pos.z);
+  c->SetFocalPoint(focal.x, focal.y, focal.z);
+  c->SetViewUp(up.x, up.y, up.z);
+  c->SetViewAngle(angle);
+  c->SetParallelProjection(parallel);
+  c->SetParallelScale(scale);
+  return c;
+}
+
+vtkSmartPointer<vtkCamera> ObliqueCamera()
+{
+  return MakeCamera({ 1.6, -2.2, 1.4 }, { 0.03, -0.02, 0.01 }, { 0, 0, 1 }, 30);
+}
+
+vtkSmartPointer<vtkCamera> ObliqueParallelCamera()
+{
+  return MakeCamera({ 2.1, 1.3, -1.1 }, { -0.02, 0.01, 0.03 }, { 0.2, 0, 1 }, 30, true, 0.95);
+}
+
+//------------------------------------------------------------------------------
+// Rendering and image comparison
+//------------------------------------------------------------------------------
+struct Image
+{
+  int W = 0, H = 0;
+  std::vector<double> RGBA; // 4 per pixel, i fastest, j = 0 the bottom row
+  double At(int i, int j, int c) const { return RGBA[4 * (static_cast<size_t>(j) * W + i) + c]; }
+};
+
+Image Grab(vtkCurvedQuadraticRayCaster* rc)
+{
+  Image img;
+  vtkImageData* out = rc->GetOutput();
+  int dims[3];
+  out->GetDimensions(dims);
+  img.W = dims[0];
+  img.H = dims[1];
+  vtkDataArray* a = out->GetPointData()->GetArray("RGBA");
+  if (!a || a->GetNumberOfComponents() != 4)
+  {
+    ADD_FAILURE() << "no RGBA array in the output";
+    return img;
+  }
+  img.RGBA.resize(static_cast<size_t>(4 * a->GetNumberOfTuples()));
+  for (vtkIdType t = 0; t < a->GetNumberOfTuples(); ++t)
+  {
+    for (int c = 0; c < 4; ++c)
+    {
+      img.RGBA[4 * t + c] = a->GetComponent(t, c);
+    }
+  }
+  return img;
+}
+
+Image Render(vtkCurvedQuadraticRayCaster* rc)
+{
+  rc->Update();
+  return Grab(rc);
+}
+
+struct ErrorStats
+{
+  double Max = 0, Rms = 0;
+  int WorstPixel = -1, WorstChannel = -1;
+};
+
+ErrorStats Compare(const Image& a, const Image& b)
+{
+  ErrorStats e;
+  if (a.RGBA.size() != b.RGBA.size() || a.RGBA.empty())
+  {
+    ADD_FAILURE() << "images differ in size: " << a.RGBA.size() << " vs " << b.RGBA.size();
+    e.Max = HUGE_VAL;
+    return e;
+  }
+  double s = 0;
+  for (size_t k = 0; k < a.RGBA.size(); ++k)
+  {
+    const double d = std::fabs(a.RGBA[k] - b.RGBA[k]);
+    s += d * d;
+    if (!(d <= e.Max))
+    {
+      e.Max = d;
+      e.WorstPixel = static_cast<int>(k / 4);
+      e.WorstChannel = static_cast<int>(k % 4);
+    }
+  }
+  e.Rms = std::sqrt(s / a.RGBA.size());
+  return e;
+}
+
+std::string Where(const Image& img, const ErrorStats& e)
+{
+  if (e.WorstPixel < 0 || img.W == 0)
+  {
+    return "";
+  }
+  return " at pixel (" + std::to_string(e.WorstPixel % img.W) + ", " +
+    std::to_string(e.WorstPixel / img.W) + ") channel " + std::to_string(e.WorstChannel);
+}
+
+vtkSmartPointer<vtkCurvedQuadraticRayCaster> MakeCaster(vtkUnstructuredGrid* g, vtkCamera* cam,
+  vtkVolumeProperty* prop, int w, int h)
+{
+  auto rc = vtkSmartPointer<vtkCurvedQuadraticRayCaster>::New();
+  rc->SetInputData(g);
+  rc->SetCamera(cam);
+  rc->SetVolumeProperty(prop);
+  rc->SetImageSize(w, h);
+  return rc;
+}
+
+/// Reference settings: the exact method at tight tolerances, no early stop.
+/// 1e-9 (the default here) is converged to ~1e-8 (TestRayCasterPaperScenes
+/// asserts 1e-9 against 1e-11 within 1e-5 and prints ~1e-8), far below the
+/// 1e-3 these tests ask of the defaults, at a fraction of the cost of 1e-11.
+void SetReferenceAccuracy(vtkCurvedQuadraticRayCaster* rc, double tol = 1e-9)
+{
+  rc->SetMethodToExact();
+  rc->SetFieldTolerance(tol);
+  rc->SetIntegrationTolerance(tol);
+  rc->SetTerminationTransmittance(0);
+}
+
+//------------------------------------------------------------------------------
+// Independent marcher on the intake's element table (cqReference.h).
+//------------------------------------------------------------------------------
+struct Marcher
+{
+  vtkCurvedQuadraticIntake Intake;
+  cq::PointLocator Locator;
+  cq::TransferFunction TF;
+  bool Ok = false;
+
+  Marcher(vtkUnstructuredGrid* g, vtkDataArray* scalars, bool cellData, int vectorMode,
+    int component, const TFSpec& spec)
+  {
+    cq::MeshOptions opt;
+    std::string err;
+    std::vector<std::string> warn;
+    if (!Intake.UpdateMesh(g, opt, err, warn))
+    {
+      ADD_FAILURE() << "intake: " << err;
+      return;
+    }
+    if (!Intake.UpdateField(scalars, cellData, vectorMode, component, err))
+    {
+      ADD_FAILURE() << "intake field: " << err;
+      return;
+    }
+    Locator.Build(Intake.GetMesh());
+    TF = MakeCqTF(spec);
+    Ok = true;
+  }
+  /// rgba of the world ray `r` (unit direction) marched with `step`.
+  void March(const cq::Ray& world, double step, double rgba[4]) const
+  {
+    cq::Ray r = world;
+    r.Origin = world.Origin - Intake.GetMesh().Origin;
+    const double sMax = cq::RayExtent(Locator, r);
+    cq::MarchRay(Locator, Intake.GetField().data(), TF, r, sMax, step, rgba);
+  }
+};
+
+/// Checks `img` against the marcher at `pixels`, with steps h and h/2.
+/// Returns the largest |img - march(h/2)| and the largest |march(h) - march(h/2)|.
+void MarchCheck(const Marcher& m, const ContractRays& rays, const Image& img,
+  const std::vector<std::array<int, 2>>& pixels, double h, double& maxErr, double& maxConv)
+{
+  maxErr = maxConv = 0;
+  for (const auto& p : pixels)
+  {
+    const cq::Ray r = rays.Pixel(p[0], p[1]);
+    double coarse[4], fine[4];
+    m.March(r, h, coarse);
+    m.March(r, h / 2, fine);
+    for (int c = 0; c < 4; ++c)
+    {
+      maxConv = std::max(maxConv, std::fabs(coarse[c] - fine[c]));
+      maxErr = std::max(maxErr, std::fabs(img.At(p[0], p[1], c) - fine[c]));
+    }
+  }
+}
+
+std::vector<std::array<int, 2>> SpreadPixels(int w, int h, int n, uint64_t seed)
+{
+  Rng rng(seed);
+  std::vector<std::array<int, 2>> out;
+  for (int k = 0; k < n; ++k)
+  {
+    out.push_back({ static_cast<int>(rng.Uniform() * w), static_cast<int>(rng.Uniform() * h) });
+  }
+  return out;
+}
+
+//------------------------------------------------------------------------------
+// Exact references for straight meshes
+//------------------------------------------------------------------------------
+
+/// Exact image of the straight cubes with f = 3/4 |x|^2: the ray's chord of
+/// [-1/2, 1/2]^3 and the global quadratic along it, integrated to 1e-13.
+Image QuadraticFieldReference(const ContractRays& rays, const cq::TransferFunction& tf)
+{
+  Image img;
+  img.W = rays.W;
+  img.H = rays.H;
+  img.RGBA.assign(static_cast<size_t>(4 * rays.W * rays.H), 0.0);
+  for (int j = 0; j < rays.H; ++j)
+  {
+    for (int i = 0; i < rays.W; ++i)
+    {
+      const cq::Ray r = rays.Pixel(i, j);
+      double s0, s1;
+      if (!Slab(r, -0.5, 0.5, s0, s1))
+      {
+        continue;
+      }
+      const double L = s1 - s0;
+      const cq::Vec3 p0 = r.Origin + s0 * r.Direction;
+      // f(p0 + t L d) = 3/4 (|p0|^2 + 2 t L p0.d + t^2 L^2), |d| = 1.
+      const double a[3] = { 0.75 * cq::Dot(p0, p0), 1.5 * L * cq::Dot(p0, r.Direction),
+        0.75 * L * L };
+      const cq::BernsteinPoly f = cq::FromMonomial(a, 2);
+      const cq::SegmentResult s = cq::IntegrateSegmentExact(f, L, tf, 1e-13);
+      double* px = &img.RGBA[4 * (static_cast<size_t>(j) * rays.W + i)];
+      for (int c = 0; c < 3; ++c)
+      {
+        px[c] = s.RGB[c];
+      }
+      px[3] = 1.0 - s.Transmittance;
+    }
+  }
+  return img;
+}
+
+/// Exact image of a straight-tet mesh with one constant per element: every
+/// tetrahedron clipped by its four planes, the segments sorted and composited
+/// with the closed form of a constant field.
+Image CellConstantReference(vtkUnstructuredGrid* g, const std::vector<double>& value,
+  const ContractRays& rays, const cq::TransferFunction& tf)
+{
+  struct Tet
+  {
+    cq::Vec3 N[4];
+    double D[4]; // inside: N.x <= D
+  };
+  std::vector<Tet> tets(static_cast<size_t>(g->GetNumberOfCells()));
+  vtkNew<vtkIdList> ids;
+  static const int faces[4][3] = { { 0, 1, 3 }, { 1, 2, 3 }, { 2, 0, 3 }, { 0, 2, 1 } };
+  for (vtkIdType c = 0; c < g->GetNumberOfCells(); ++c)
+  {
+    g->GetCellPoints(c, ids);
+    cq::Vec3 x[4];
+    for (int k = 0; k < 4; ++k)
+    {
+      double p[3];
+      g->GetPoint(ids->GetId(k), p);
+      x[k] = cq::Vec3(p[0], p[1], p[2]);
+    }
+    const cq::Vec3 centre = 0.25 * (x[0] + x[1] + x[2] + x[3]);
+    for (int f = 0; f < 4; ++f)
+    {
+      cq::Vec3 n = cq::Cross(x[faces[f][1]] - x[faces[f][0]], x[faces[f][2]] - x[faces[f][0]]);
+      double d = cq::Dot(n, x[faces[f][0]]);
+      if (cq::Dot(n, centre) > d) // orient outward whatever the node order
+      {
+        n = -n;
+        d = -d;
+      }
+      tets[c].N[f] = n;
+      tets[c].D[f] = d;
+    }
+  }
+  Image img;
+  img.W = rays.W;
+  img.H = rays.H;
+  img.RGBA.assign(static_cast<size_t>(4 * rays.W * rays.H), 0.0);
+  struct Seg
+  {
+    double S0, S1;
+    size_t Cell;
+  };
+  std::vector<Seg> segs;
+  for (int j = 0; j < rays.H; ++j)
+  {
+    for (int i = 0; i < rays.W; ++i)
+    {
+      const cq::Ray r = rays.Pixel(i, j);
+      segs.clear();
+      for (size_t c = 0; c < tets.size(); ++c)
+      {
+        double s0 = 0, s1 = HUGE_VAL;
+        for (int f = 0; f < 4 && s0 < s1; ++f)
+        {
+          const double nd = cq::Dot(tets[c].N[f], r.Direction);
+          const double no = tets[c].D[f] - cq::Dot(tets[c].N[f], r.Origin);
+          if (nd == 0)
+          {
+            if (no < 0)
+            {
+              s1 = -1;
+            }
+          }
+          else if (nd > 0)
+          {
+            s1 = std::min(s1, no / nd);
+          }
+          else
+          {
+            s0 = std::max(s0, no / nd);
+          }
+        }
+        if (s1 > s0)
+        {
+          segs.push_back({ s0, s1, c });
+        }
+      }
+      std::sort(segs.begin(), segs.end(), [](const Seg& a, const Seg& b) { return a.S0 < b.S0; });
+      double rgba[4] = { 0, 0, 0, 0 }, T = 1;
+      for (const Seg& s : segs)
+      {
+        cq::Composite(rgba, T, cq::IntegrateConstantField(value[s.Cell], s.S1 - s.S0, tf));
+      }
+      double* px = &img.RGBA[4 * (static_cast<size_t>(j) * rays.W + i)];
+      std::copy(rgba, rgba + 4, px);
+    }
+  }
+  return img;
+}
+
+double MaxAlpha(const Image& img)
+{
+  double m = 0;
+  for (size_t k = 3; k < img.RGBA.size(); k += 4)
+  {
+    m = std::max(m, img.RGBA[k]);
+  }
+  return m;
+}
+} // namespace
+
+//==============================================================================
+// 1. Linear-edge mesh, quadratic field: RGBA within 1e-6 of the exact integral.
+//
+// Why 1e-6 holds: on linear-edge elements the field along a segment is the
+// exact quadratic (no fit error), faces are planes (hits to round-off), and
+// each segment is integrated to IntegrationTolerance 1e-7 (the default) with
+// an error estimate that is conservative by orders of magnitude; the segments
+// of one ray (at most ~12 here) then add up to well below 1e-6. The output is
+// float (relative rounding 6e-8 on values <= 1). The reference is computed
+// without the mesh at all (slab chord + the global polynomial 3/4 |x|^2).
+//==============================================================================
+TEST(RayCaster, LinearEdgeQuadraticFieldIsExact)
+{
+  auto g = Cubes(4, 0.0);
+  const TFSpec spec = SmoothTF();
+  auto prop = MakeProperty(spec);
+  const cq::TransferFunction tf = MakeCqTF(spec);
+  struct View
+  {
+    const char* Name;
+    vtkSmartPointer<vtkCamera> Camera;
+    int W, H;
+  };
+  const View views[] = { { "oblique perspective", ObliqueCamera(), 48, 40 },
+    { "oblique parallel", ObliqueParallelCamera(), 40, 48 } };
+  for (const View& v : views)
+  {
+    auto rc = MakeCaster(g, v.Camera, prop, v.W, v.H);
+    const auto t0 = Clock::now();
+    const Image img = Render(rc);
+    const double t = Seconds(t0);
+    const Image ref = QuadraticFieldReference(ContractRays(v.Camera, v.W, v.H), tf);
+    const ErrorStats e = Compare(img, ref);
+    std::printf("[ linear-edge, %s %dx%d ] max %.3g rms %.3g (%.1f ms, %lld segments)\n", v.Name,
+      v.W, v.H, e.Max, e.Rms, 1e3 * t, static_cast<long long>(rc->GetLastNumberOfSegments()));
+    EXPECT_GT(MaxAlpha(ref), 0.3) << v.Name << ": the scene must be visibly opaque";
+    EXPECT_LE(e.Max, 1e-6) << v.Name << Where(img, e);
+  }
+}
+
+//==============================================================================
+// 2. Constant density in a cube of curved interior elements with flat outer
+// faces: alpha = 1 - exp(-sigma chord), RGB = c alpha, within 1e-6 on every
+// pixel. The field is constant, so the integral along any union of segments is
+// the closed form of the total length: any crack (missing length) or double
+// count (extra length) between neighbours shows as a chord error of
+// d alpha = sigma T d(chord). 1e-6 holds because nothing is approximated but
+// the hit positions (round-off) and the float output (6e-8).
+//
+// Views: an oblique perspective view, and an axis-aligned parallel view whose
+// pixel centres are exactly (in binary) the points x, y = k/16, so rays run in
+// the lattice planes x = k/4 and y = k/4 and along the lattice lines where
+// both hold: along the shared flat faces and edges of the straight mesh, and
+// through the shared (unmoved) vertices of the curved one. Rays in the outer
+// planes x = +-1/2 or y = +-1/2 lie on the boundary: there either answer (0,
+// or the full chord) is a consistent convention, half of it is not.
+//==============================================================================
+namespace
+{
+struct DensityResult
+{
+  double MaxAlphaErr = 0, MaxColorErr = 0, MaxVertexErr = 0;
+  int InsidePixels = 0, BoundaryRays = 0, BoundaryInside = 0, VertexRays = 0, VertexFailures = 0;
+  std::string FirstVertexFailure;
+};
+
+constexpr uint64_t kDisplacementSeed = 20240611u;
+
+/// Axis-aligned view: 32 x 32 pixels, parallel scale 1, camera shifted by 1/32
+/// so pixel centres are (i - 15) / 16 exactly.
+vtkSmartPointer<vtkCamera> LatticeCamera()
+{
+  return MakeCamera(
+    { 1.0 / 32, 1.0 / 32, 3 }, { 1.0 / 32, 1.0 / 32, 0 }, { 0, 1, 0 }, 30, true, 1.0);
+}
+
+/// Renders the constant-density cube and checks every pixel; rays along
+/// lattice vertex lines (x and y both multiples of 1/4) are checked only when
+/// `assertVertexRays`, else their failures are counted.
+DensityResult CheckConstantDensity(
+  double amplitude, vtkCamera* cam, int W, int H, const char* name, bool assertVertexRays)
+{
+  const double a = 0.3, colour[3] = { 0.2, 0.6, 0.9 };
+  const TFSpec spec = ConstantTF(a, colour);
+  auto prop = MakeProperty(spec);
+  const double sigma = -std::log1p(-a) / spec.Unit;
+  int moved = 0;
+  auto g = CurvedInteriorCube(4, amplitude, kDisplacementSeed, 0.5, &moved);
+  if (amplitude > 0)
+  {
+    EXPECT_GT(moved, 200) << "interior edge nodes moved";
+  }
+  auto rc = MakeCaster(g, cam, prop, W, H);
+  const Image img = Render(rc);
+  DensityResult res;
+  if (img.W != W)
+  {
+    ADD_FAILURE() << name << ": no image";
+    return res;
+  }
+  const ContractRays rays(cam, W, H);
+  double maxChord = 0;
+  for (int j = 0; j < H; ++j)
+  {
+    for (int i = 0; i < W; ++i)
+    {
+      const cq::Ray r = rays.Pixel(i, j);
+      double s0 = 0, s1 = 0;
+      const double chord = Slab(r, -0.5, 0.5, s0, s1) ? s1 - s0 : 0.0;
+      const double alpha = -std::expm1(-sigma * chord);
+      const double got = img.At(i, j, 3);
+      const double ax = std::fabs(r.Origin.x), ay = std::fabs(r.Origin.y);
+      const bool onBoundary = rays.Parallel && (ax == 0.5 || ay == 0.5) && ax <= 0.5 && ay <= 0.5;
+      const bool vertexRay = rays.Parallel && chord > 0 && std::fmod(ax, 0.25) == 0 &&
+        std::fmod(ay, 0.25) == 0;
+      double err = std::fabs(got - alpha);
+      if (onBoundary)
+      {
+        ++res.BoundaryRays;
+        res.BoundaryInside += std::fabs(got - alpha) < std::fabs(got) ? 1 : 0;
+        err = std::min(err, std::fabs(got)); // 0 or the full chord
+      }
+      else if (chord > 0)
+      {
+        ++res.InsidePixels;
+      }
+      maxChord = std::max(maxChord, chord);
+      std::ostringstream what;
+      what << name << ", amplitude " << amplitude << ": pixel (" << i << ", " << j << ") at x "
+           << r.Origin.x << ", y " << r.Origin.y << ": alpha " << got << ", exact " << alpha
+           << " (chord " << chord << ", so the filter's chord is "
+           << (got < 1 ? -std::log1p(-got) / sigma : HUGE_VAL) << ")";
+      if (vertexRay)
+      {
+        ++res.VertexRays;
+        res.MaxVertexErr = std::max(res.MaxVertexErr, err);
+        if (assertVertexRays)
+        {
+          EXPECT_LE(err, 1e-6) << what.str();
+        }
+        else if (err > 1e-6 && res.VertexFailures++ == 0)
+        {
+          res.FirstVertexFailure = what.str();
+        }
+      }
+      else
+      {
+        EXPECT_LE(err, 1e-6) << what.str();
+        res.MaxAlphaErr = std::max(res.MaxAlphaErr, err);
+      }
+      for (int c = 0; c < 3; ++c)
+      {
+        const double ec = std::fabs(img.At(i, j, c) - colour[c] * got);
+        res.MaxColorErr = std::max(res.MaxColorErr, ec);
+        EXPECT_LE(ec, 1e-6) << name << ": colour " << c << " at (" << i << ", " << j
+                            << ") is not c * alpha";
+      }
+    }
+  }
+  std::printf("[ constant density, amplitude %.2f (%d nodes moved), %s %dx%d ] alpha max err "
+              "%.3g (vertex rays: %.3g over %d), colour max err %.3g, longest chord %.4f; %d "
+              "boundary rays (%d counted inside); %lld segments\n",
+    amplitude, moved, name, W, H, res.MaxAlphaErr, res.MaxVertexErr, res.VertexRays,
+    res.MaxColorErr, maxChord, res.BoundaryRays, res.BoundaryInside,
+    static_cast<long long>(rc->GetLastNumberOfSegments()));
+  EXPECT_GE(res.InsidePixels, rays.Parallel ? 200 : W * H / 4) << name;
+  return res;
+}
+} // namespace
+
+TEST(RayCaster, ConstantDensityStraightCubeOblique)
+{
+  CheckConstantDensity(0.0, ObliqueCamera(), 40, 36, "oblique perspective", true);
+}
+
+TEST(RayCaster, ConstantDensityStraightCubeAlongFacesAndEdges)
+{
+  const DensityResult r =
+    CheckConstantDensity(0.0, LatticeCamera(), 32, 32, "axis-aligned parallel on lattice lines", true);
+  EXPECT_EQ(r.VertexRays, 25);
+}
+
+TEST(RayCaster, ConstantDensityCurvedInteriorOblique)
+{
+  CheckConstantDensity(0.03, ObliqueCamera(), 40, 36, "oblique perspective", true);
+}
+
+TEST(RayCaster, ConstantDensityCurvedInteriorAlongLatticeLines)
+{
+  // Every ray is asserted, including the 25 through lattice vertex lines
+  // (x, y multiples of 1/4), which cross shared vertices of curved faces
+  // (regression: an entry group at such a vertex once produced a segment from
+  // the ray origin to the entry point).
+  const DensityResult r = CheckConstantDensity(
+    0.03, LatticeCamera(), 32, 32, "axis-aligned parallel on lattice lines", true);
+  EXPECT_EQ(r.VertexRays, 25);
+  EXPECT_EQ(r.VertexFailures, 0);
+}
+
+//==============================================================================
+// 4. Camera inside the mesh, parallel projection, cell data, vector arrays.
+//
+// The twisted mesh has no closed-form integral, so these compare the default
+// settings with the filter's own converged EXACT path (tolerance 1e-3, the
+// documented default accuracy) AND, on a spread of pixels, with the
+// independent marcher of cqReference.h (point location + exact inversion),
+// which shares no face-hit or segment code with the filter. The marcher's
+// midpoint rule has a first-order error where the ray enters or leaves the
+// mesh (the cell containing the boundary is counted whole or not at all):
+// |error| <= sigma_max * step / 2 per boundary crossing (sigma_max = 3.05
+// here: 2e-4 at step 1.25e-4), plus O(step^2) inside. The step-halving
+// difference (printed, asserted <= 5e-4) measures it: the marcher at the fine
+// step is then within ~5e-4 of the integral, and 1e-3 is asserted.
+//==============================================================================
+TEST(RayCaster, CameraInsideTheTwistedMesh)
+{
+  auto g = Cubes(4, M_PI / 2);
+  const TFSpec spec = SmoothTF();
+  auto prop = MakeProperty(spec);
+  Marcher m(g, g->GetPointData()->GetScalars(), false, 0, 0, spec);
+  ASSERT_TRUE(m.Ok);
+  // At the centre (a vertex shared by many elements) and just off it.
+  const cq::Vec3 positions[] = { { 0, 0, 0 }, { 0.031, -0.017, 0.011 } };
+  for (const cq::Vec3& pos : positions)
+  {
+    auto cam = MakeCamera(pos, pos + cq::Vec3(1, 0.35, 0.2), { 0, 0, 1 }, 70);
+    const int W = 32, H = 28;
+    auto rc = MakeCaster(g, cam, prop, W, H);
+    const Image img = Render(rc);
+    auto ref = MakeCaster(g, cam, prop, W, H);
+    SetReferenceAccuracy(ref);
+    auto t0 = Clock::now();
+    const Image exact = Render(ref);
+    const double tRef = Seconds(t0);
+    const ErrorStats e = Compare(img, exact);
+    double minAlpha = 1;
+    for (size_t k = 3; k < img.RGBA.size(); k += 4)
+    {
+      minAlpha = std::min(minAlpha, img.RGBA[k]);
+    }
+    double marchErr, marchConv;
+    t0 = Clock::now();
+    MarchCheck(m, ContractRays(cam, W, H), exact, SpreadPixels(W, H, 6, 7), 2.5e-4, marchErr,
+      marchConv);
+    const double tMarch = Seconds(t0);
+    std::printf("[ camera inside at (%g, %g, %g) ] defaults vs reference: max %.3g rms %.3g; "
+                "reference vs marcher: %.3g (step halving %.3g); alpha in [%.3f, %.3f]; "
+                "reference %.2f s, marcher %.2f s\n",
+      pos.x, pos.y, pos.z, e.Max, e.Rms, marchErr, marchConv, minAlpha, MaxAlpha(img), tRef,
+      tMarch);
+    // Every ray starts inside and runs out through rising f: nothing is empty.
+    EXPECT_GT(minAlpha, 1e-3) << "a ray from inside the mesh saw nothing";
+    EXPECT_LE(e.Max, 1e-3) << Where(img, e);
+    EXPECT_LE(marchErr, 1e-3);
+    EXPECT_LE(marchConv, 5e-4);
+  }
+}
+
+TEST(RayCaster, ParallelProjectionTwistedMesh)
+{
+  auto g = Cubes(4, M_PI / 2);
+  const TFSpec spec = SmoothTF();
+  auto prop = MakeProperty(spec);
+  auto cam = ObliqueParallelCamera();
+  const int W = 40, H = 32;
+  auto rc = MakeCaster(g, cam, prop, W, H);
+  const Image img = Render(rc);
+  auto ref = MakeCaster(g, cam, prop, W, H);
+  SetReferenceAccuracy(ref);
+  const Image exact = Render(ref);
+  const ErrorStats e = Compare(img, exact);
+  Marcher m(g, g->GetPointData()->GetScalars(), false, 0, 0, spec);
+  ASSERT_TRUE(m.Ok);
+  double marchErr, marchConv;
+  MarchCheck(m, ContractRays(cam, W, H), exact, SpreadPixels(W, H, 6, 11), 2.5e-4, marchErr,
+    marchConv);
+  std::printf("[ parallel, twisted ] defaults vs reference: max %.3g rms %.3g; reference vs "
+              "marcher: %.3g (step halving %.3g)\n",
+    e.Max, e.Rms, marchErr, marchConv);
+  EXPECT_GT(MaxAlpha(img), 0.3);
+  EXPECT_LE(e.Max, 1e-3) << Where(img, e);
+  EXPECT_LE(marchErr, 1e-3);
+  EXPECT_LE(marchConv, 5e-4);
+}
+
+//==============================================================================
+// Cell data: a seeded random constant per element. On the straight cubes the
+// exact image is computed by clipping the ray against every tetrahedron's four
+// planes (closed form per segment): within 1e-6 for the same reasons as test 2.
+// On the twisted mesh: the marcher with the intake's cell field (constant
+// coefficients per element), within 2e-3: the marcher has a first-order error
+// at every face where the value jumps (|sigma jump| * step / 2 <= 2e-4 per
+// face at step 1.25e-4, ~10 faces per ray); the halving difference is printed.
+//==============================================================================
+TEST(RayCaster, CellDataScalars)
+{
+  const TFSpec spec = SmoothTF();
+  auto prop = MakeProperty(spec);
+  const cq::TransferFunction tf = MakeCqTF(spec);
+  for (double twist : { 0.0, M_PI / 2 })
+  {
+    auto g = Cubes(4, twist);
+    Rng rng(99);
+    vtkNew<vtkDoubleArray> cv;
+    cv->SetName("cellvalue");
+    std::vector<double> values;
+    for (vtkIdType c = 0; c < g->GetNumberOfCells(); ++c)
+    {
+      values.push_back(0.5625 * rng.Uniform());
+      cv->InsertNextValue(values.back());
+    }
+    g->GetCellData()->AddArray(cv);
+    auto cam = ObliqueCamera();
+    const int W = 40, H = 36;
+    auto rc = MakeCaster(g, cam, prop, W, H);
+    rc->SetInputArrayToProcess(0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_CELLS, "cellvalue");
+    const Image img = Render(rc);
+    ASSERT_FALSE(img.RGBA.empty());
+    const ContractRays rays(cam, W, H);
+    if (twist == 0)
+    {
+      const Image exact = CellConstantReference(g, values, rays, tf);
+      const ErrorStats e = Compare(img, exact);
+      std::printf("[ cell data, straight cubes ] vs exact clipping: max %.3g rms %.3g\n", e.Max,
+        e.Rms);
+      EXPECT_GT(MaxAlpha(exact), 0.3);
+      EXPECT_LE(e.Max, 1e-6) << Where(img, e);
+    }
+    else
+    {
+      Marcher m(g, cv, true, 0, 0, spec);
+      ASSERT_TRUE(m.Ok);
+      double marchErr, marchConv;
+      MarchCheck(m, rays, img, SpreadPixels(W, H, 6, 5), 2.5e-4, marchErr, marchConv);
+      std::printf("[ cell data, twisted ] vs marcher: %.3g (step halving %.3g)\n", marchErr,
+        marchConv);
+      EXPECT_GT(MaxAlpha(img), 0.3);
+      EXPECT_LE(marchErr, 2e-3);
+    }
+    // The point field gives a different picture: the association is honoured.
+    auto pointRc = MakeCaster(g, cam, prop, W, H);
+    const ErrorStats d = Compare(Render(pointRc), img);
+    EXPECT_GT(d.Max, 0.05);
+  }
+}
+
+//==============================================================================
+// A 3-component point array by MAGNITUDE and by COMPONENT equals the same
+// scalar supplied directly. The scalar arrays hold the very doubles the modes
+// derive (sqrt of the sum of squares, the component), so the images agree to
+// the float output (1e-6 allows for a last-bit difference in the magnitude).
+//==============================================================================
+TEST(RayCaster, VectorMagnitudeAndComponent)
+{
+  auto g = Cubes(4, M_PI / 2);
+  vtkDataArray* f = g->GetPointData()->GetScalars();
+  vtkNew<vtkDoubleArray> vec, mag, comp;
+  vec->SetName("vec");
+  vec->SetNumberOfComponents(3);
+  mag->SetName("vmag");
+  comp->SetName("vcomp1");
+  for (vtkIdType i = 0; i < g->GetNumberOfPoints(); ++i)
+  {
+    double p[3];
+    g->GetPoint(i, p);
+    const double v[3] = { f->GetComponent(i, 0), 0.4 * p[0] + 0.25, 0.3 * p[1] * p[2] };
+    vec->InsertNextTuple(v);
+    mag->InsertNextValue(std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
+    comp->InsertNextValue(v[1]);
+  }
+  g->GetPointData()->AddArray(vec);
+  g->GetPointData()->AddArray(mag);
+  g->GetPointData()->AddArray(comp);
+  TFSpec spec = SmoothTF(); // over [0, 0.5625]; |v| spans about [0.05, 0.7]
+  auto prop = MakeProperty(spec);
+  auto cam = ObliqueCamera();
+  const int W = 36, H = 32;
+  auto render = [&](const char* name, int mode, int component) {
+    auto rc = MakeCaster(g, cam, prop, W, H);
+    rc->SetInputArrayToProcess(0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_POINTS, name);
+    rc->SetVectorMode(mode);
+    rc->SetVectorComponent(component);
+    return Render(rc);
+  };
+  const Image byMag = render("vec", vtkCurvedQuadraticRayCaster::MAGNITUDE, 0);
+  const Image direct = render("vmag", vtkCurvedQuadraticRayCaster::MAGNITUDE, 0);
+  const Image byComp = render("vec", vtkCurvedQuadraticRayCaster::COMPONENT, 1);
+  const Image directComp = render("vcomp1", vtkCurvedQuadraticRayCaster::MAGNITUDE, 0);
+  const ErrorStats em = Compare(byMag, direct);
+  const ErrorStats ec = Compare(byComp, directComp);
+  const ErrorStats modes = Compare(byMag, byComp);
+  std::printf("[ vectors ] magnitude vs scalar: max %.3g; component 1 vs scalar: max %.3g; "
+              "magnitude vs component: %.3g\n",
+    em.Max, ec.Max, modes.Max);
+  EXPECT_GT(MaxAlpha(direct), 0.2);
+  EXPECT_GT(MaxAlpha(directComp), 0.2);
+  EXPECT_LE(em.Max, 1e-6) << Where(byMag, em);
+  EXPECT_LE(ec.Max, 1e-6) << Where(byComp, ec);
+  EXPECT_GT(modes.Max, 0.05) << "MAGNITUDE and COMPONENT gave the same image";
+}
+
+//==============================================================================
+// 6. Pipeline behaviour.
+//==============================================================================
+TEST(RayCaster, OutputArraysAndDepth)
+{
+  auto g = Cubes(4, 0.0);
+  const TFSpec spec = SmoothTF();
+  auto prop = MakeProperty(spec);
+  auto cam = ObliqueCamera();
+  const int W = 37, H = 23;
+  auto rc = MakeCaster(g, cam, prop, W, H);
+  rc->Update();
+  vtkImageData* out = rc->GetOutput();
+  int dims[3];
+  out->GetDimensions(dims);
+  EXPECT_EQ(dims[0], W);
+  EXPECT_EQ(dims[1], H);
+  EXPECT_EQ(dims[2], 1);
+  vtkDataArray* rgba = out->GetPointData()->GetArray("RGBA");
+  ASSERT_NE(rgba, nullptr);
+  EXPECT_EQ(rgba->GetDataType(), VTK_FLOAT);
+  EXPECT_EQ(rgba->GetNumberOfComponents(), 4);
+  EXPECT_EQ(rgba->GetNumberOfTuples(), W * H);
+  vtkDataArray* colors = out->GetPointData()->GetArray("Colors");
+  ASSERT_NE(colors, nullptr);
+  EXPECT_EQ(colors->GetDataType(), VTK_UNSIGNED_CHAR);
+  EXPECT_EQ(colors->GetNumberOfComponents(), 4);
+  EXPECT_EQ(colors->GetNumberOfTuples(), W * H);
+  EXPECT_EQ(out->GetPointData()->GetArray("Depth"), nullptr);
+  EXPECT_EQ(out->GetPointData()->GetArray("SegmentCount"), nullptr);
+  EXPECT_EQ(out->GetPointData()->GetNumberOfArrays(), 2);
+
+  // Colors = RGBA over the background, 8 bits (one level of rounding).
+  rc->SetBackground(0.1, 0.5, 0.9);
+  rc->ComputeDepthOn();
+  rc->ComputeSegmentCountsOn();
+  rc->Update();
+  out = rc->GetOutput();
+  rgba = out->GetPointData()->GetArray("RGBA");
+  colors = out->GetPointData()->GetArray("Colors");
+  vtkDataArray* depth = out->GetPointData()->GetArray("Depth");
+  vtkDataArray* counts = out->GetPointData()->GetArray("SegmentCount");
+  ASSERT_NE(depth, nullptr);
+  ASSERT_NE(counts, nullptr);
+  EXPECT_EQ(depth->GetDataType(), VTK_FLOAT);
+  EXPECT_EQ(depth->GetNumberOfComponents(), 1);
+  EXPECT_EQ(depth->GetNumberOfTuples(), W * H);
+  EXPECT_EQ(counts->GetDataType(), VTK_INT);
+  EXPECT_EQ(counts->GetNumberOfTuples(), W * H);
+  const double bg[3] = { 0.1, 0.5, 0.9 };
+  const ContractRays rays(cam, W, H);
+  double maxDepthErr = 0, maxColorErr = 0;
+  long long countSum = 0;
+  int hits = 0, misses = 0;
+  for (int j = 0; j < H; ++j)
+  {
+    for (int i = 0; i < W; ++i)
+    {
+      const vtkIdType p = static_cast<vtkIdType>(j) * W + i;
+      const double a = rgba->GetComponent(p, 3);
+      for (int c = 0; c < 3; ++c)
+      {
+        const double want =
+          255.0 * std::min(1.0, std::max(0.0, rgba->GetComponent(p, c) + (1 - a) * bg[c]));
+        maxColorErr = std::max(maxColorErr, std::fabs(colors->GetComponent(p, c) - want));
+      }
+      double s0, s1;
+      const cq::Ray r = rays.Pixel(i, j);
+      const double d = depth->GetComponent(p, 0);
+      const int n = static_cast<int>(counts->GetComponent(p, 0));
+      countSum += n;
+      if (Slab(r, -0.5, 0.5, s0, s1))
+      {
+        ++hits;
+        // |direction| = 1: the slab entry distance is the distance to the first hit.
+        maxDepthErr = std::max(maxDepthErr, std::fabs(d - s0));
+        EXPECT_GE(n, 1) << "pixel " << i << ", " << j;
+      }
+      else
+      {
+        ++misses;
+        EXPECT_EQ(d, -1.0) << "pixel " << i << ", " << j;
+        EXPECT_EQ(n, 0) << "pixel " << i << ", " << j;
+      }
+    }
+  }
+  std::printf("[ output arrays ] %d hit and %d missed pixels; depth max err %.3g; Colors max "
+              "err %.3g levels; %lld segments\n",
+    hits, misses, maxDepthErr, maxColorErr, countSum);
+  EXPECT_GT(hits, 100);
+  EXPECT_GT(misses, 50);
+  // Depth ~ 3 as float: rounding 3 * 6e-8; 1e-5 leaves room for the hit solve.
+  EXPECT_LE(maxDepthErr, 1e-5);
+  EXPECT_LE(maxColorErr, 0.5 + 1e-3);
+  EXPECT_EQ(countSum, rc->GetLastNumberOfSegments());
+}
+
+TEST(RayCaster, MTimeFollowsCameraPropertyAndMesh)
+{
+  auto g = Cubes(4, M_PI / 2);
+  const TFSpec spec = SmoothTF();
+  auto prop = MakeProperty(spec);
+  auto cam = ObliqueCamera();
+  auto rc = MakeCaster(g, cam, prop, 24, 24);
+  Image last = Render(rc);
+  EXPECT_EQ(rc->GetNumberOfMeshBuilds(), 1);
+  auto changed = [&](const char* what) {
+    const Image now = Render(rc);
+    const double d = Compare(now, last).Max;
+    EXPECT_GT(d, 1e-4) << what << " did not change the output";
+    last = now;
+    return d;
+  };
+  // Nothing changed: no new render (the output object keeps its MTime).
+  const vtkMTimeType before = rc->GetOutput()->GetMTime();
+  rc->Update();
+  EXPECT_EQ(rc->GetOutput()->GetMTime(), before) << "re-executed without a change";
+
+  cam->Azimuth(12);
+  changed("the camera");
+  EXPECT_EQ(rc->GetNumberOfMeshBuilds(), 1);
+  prop->SetScalarOpacityUnitDistance(0.15);
+  changed("the unit distance");
+  prop->GetScalarOpacity()->AddPoint(0.3, 0.9);
+  changed("a scalar opacity node");
+  prop->GetRGBTransferFunction()->AddRGBPoint(0.4, 1, 1, 1);
+  changed("a colour node");
+  EXPECT_EQ(rc->GetNumberOfMeshBuilds(), 1) << "camera or transfer functions rebuilt the mesh";
+
+  // A field change re-renders without rebuilding the mesh tables.
+  vtkDataArray* f = g->GetPointData()->GetScalars();
+  for (vtkIdType i = 0; i < f->GetNumberOfTuples(); ++i)
+  {
+    f->SetComponent(i, 0, 0.9 * f->GetComponent(i, 0));
+  }
+  f->Modified();
+  changed("the field");
+  EXPECT_EQ(rc->GetNumberOfMeshBuilds(), 1) << "a field change rebuilt the mesh";
+
+  // Moving points rebuilds.
+  vtkPoints* pts = g->GetPoints();
+  for (vtkIdType i = 0; i < pts->GetNumberOfPoints(); ++i)
+  {
+    double p[3];
+    pts->GetPoint(i, p);
+    p[2] += 0.07;
+    pts->SetPoint(i, p);
+  }
+  pts->Modified();
+  changed("moving the points");
+  EXPECT_EQ(rc->GetNumberOfMeshBuilds(), 2);
+}
+
+TEST(RayCaster, SameBitsWithOneAndTwoThreads)
+{
+  auto g = Cubes(4, M_PI / 2);
+  vtkNew<vtkVolumeProperty> prop;
+  vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
+    vtkCurvedQuadraticPaperSource::TWISTED_CUBES, prop);
+  vtkNew<vtkCamera> cam;
+  vtkCurvedQuadraticPaperSource::ConfigureCamera(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, cam);
+  for (int method : { vtkCurvedQuadraticRayCaster::EXACT, vtkCurvedQuadraticRayCaster::PAPER })
+  {
+    std::vector<float> bits[2];
+    int threads[2] = { 0, 0 };
+    for (int t = 0; t < 2; ++t)
+    {
+      auto rc = MakeCaster(g, cam, prop, 64, 60);
+      rc->SetMethod(method);
+      vtkSMPTools::LocalScope(vtkSMPTools::Config{ t + 1 }, [&]() {
+        threads[t] = vtkSMPTools::GetEstimatedNumberOfThreads();
+        rc->Update();
+      });
+      vtkFloatArray* a =
+        vtkFloatArray::SafeDownCast(rc->GetOutput()->GetPointData()->GetArray("RGBA"));
+      ASSERT_NE(a, nullptr);
+      bits[t].assign(a->GetPointer(0), a->GetPointer(0) + 4 * a->GetNumberOfTuples());
+    }
+    ASSERT_EQ(bits[0].size(), bits[1].size());
+    EXPECT_EQ(std::memcmp(bits[0].data(), bits[1].data(), bits[0].size() * sizeof(float)), 0)
+      << "method " << method << ": 1 and 2 threads differ";
+    EXPECT_GT(*std::max_element(bits[0].begin(), bits[0].end()), 0.1f);
+    std::printf("[ threads, method %d ] backend %s, %d vs %d threads: RGBA bits %s\n", method,
+      vtkSMPTools::GetBackend(), threads[0], threads[1],
+      bits[0] == bits[1] ? "identical" : "DIFFER");
+    EXPECT_EQ(threads[0], 1);
+    EXPECT_EQ(threads[1], 2);
+  }
+}
+
+namespace
+{
+class AbortOnProgress : public vtkCommand
+{
+public:
+  static AbortOnProgress* New() { return new AbortOnProgress; }
+  void Execute(vtkObject* caller, unsigned long, void* data) override
+  {
+    const double p = data ? *static_cast<double*>(data) : 0;
+    ++this->Events;
+    if (p > 0 && !this->Requested)
+    {
+      this->Requested = true;
+      this->At = Clock::now();
+      this->Progress = p;
+      static_cast<vtkAlgorithm*>(caller)->SetAbortExecute(1);
+    }
+  }
+  bool Requested = false;
+  int Events = 0;
+  double Progress = 0;
+  Clock::time_point At;
+};
+} // namespace
+
+TEST(RayCaster, AbortExecuteStopsSoon)
+{
+  auto g = Cubes(4, M_PI / 2);
+  vtkNew<vtkVolumeProperty> prop;
+  vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
+    vtkCurvedQuadraticPaperSource::TWISTED_CUBES, prop);
+  vtkNew<vtkCamera> cam;
+  vtkCurvedQuadraticPaperSource::ConfigureCamera(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, cam);
+  // Throughput from a small render, to know how long the big one would take.
+  auto small = MakeCaster(g, cam, prop, 24, 24);
+  SetReferenceAccuracy(small, 1e-11);
+  auto t0 = Clock::now();
+  small->Update();
+  const double perPixel = Seconds(t0) / (24 * 24);
+  const int W = 1024, H = 960;
+  const double estimate = perPixel * W * H;
+
+  auto rc = MakeCaster(g, cam, prop, W, H);
+  SetReferenceAccuracy(rc, 1e-11);
+  vtkNew<AbortOnProgress> obs;
+  rc->AddObserver(vtkCommand::ProgressEvent, obs);
+  t0 = Clock::now();
+  rc->Update();
+  const double total = Seconds(t0);
+  ASSERT_TRUE(obs->Requested) << "no progress event with progress > 0";
+  const double latency = std::chrono::duration<double>(Clock::now() - obs->At).count();
+  std::printf("[ abort ] full render would take ~%.1f s; aborted at progress %.3f, Update "
+              "returned %.3f s after the request (%.3f s in all, %d progress events)\n",
+    estimate, obs->Progress, latency, total, obs->Events);
+  EXPECT_GT(estimate, 10.0) << "the test render is too small to show an abort";
+  EXPECT_LT(latency, 2.0);
+  EXPECT_LT(total, 0.5 * estimate);
+
+  // The filter is usable again afterwards (the executive clears the flag on
+  // the next update).
+  rc->RemoveAllObservers();
+  rc->SetImageSize(16, 16);
+  rc->SetTerminationTransmittance(1e-6);
+  rc->Update();
+  const Image img = Grab(rc);
+  EXPECT_EQ(img.W, 16);
+  EXPECT_GT(MaxAlpha(img), 0.1);
+}
+
+TEST(RayCaster, ZeroOpacitySegmentsAreSkipped)
+{
+  auto g = Cubes(4, M_PI / 2);
+  auto cam = ObliqueCamera();
+  const double c[3] = { 1, 1, 1 };
+  // Zero everywhere, and zero over the field's range [0, 0.5625] only.
+  TFSpec zero = ConstantTF(0.0, c);
+  TFSpec outside;
+  outside.Opacity = { { 0.0, 0.0 }, { 0.9, 0.0 }, { 1.0, 1.0 } };
+  outside.Color = zero.Color;
+  outside.Unit = 0.25;
+  for (const TFSpec* spec : { &zero, &outside })
+  {
+    auto prop = MakeProperty(*spec);
+    auto rc = MakeCaster(g, cam, prop, 40, 36);
+    const Image img = Render(rc);
+    std::printf("[ leave out ] %lld segments, %lld skipped, %lld field evaluations, %lld hits\n",
+      static_cast<long long>(rc->GetLastNumberOfSegments()),
+      static_cast<long long>(rc->GetLastNumberOfSkippedSegments()),
+      static_cast<long long>(rc->GetLastNumberOfFieldEvaluations()),
+      static_cast<long long>(rc->GetLastNumberOfHits()));
+    EXPECT_EQ(MaxAlpha(img), 0.0);
+    double maxRGB = 0;
+    for (size_t k = 0; k < img.RGBA.size(); ++k)
+    {
+      maxRGB = std::max(maxRGB, std::fabs(img.RGBA[k]));
+    }
+    EXPECT_EQ(maxRGB, 0.0);
+    EXPECT_EQ(rc->GetLastNumberOfSkippedSegments(), rc->GetLastNumberOfSegments());
+    EXPECT_EQ(rc->GetLastNumberOfFieldEvaluations(), 0);
+    if (spec == &outside)
+    {
+      EXPECT_GT(rc->GetLastNumberOfSegments(), 1000) << "rays must still cross the elements";
+    }
+  }
+}
+
+//==============================================================================
+// 7. Bad input: an error naming the problem, Update returns, empty output, and
+// the same filter renders again on the next good update.
+//==============================================================================
+TEST(RayCaster, BadInputIsReportedAndRecovered)
+{
+  auto good = Cubes(2, M_PI / 2);
+  const TFSpec spec = SmoothTF();
+  auto prop = MakeProperty(spec);
+  auto cam = ObliqueCamera();
+  auto rc = MakeCaster(good, cam, prop, 16, 16);
+  vtkNew<cqtest::MessageObserver> msg;
+  msg->Watch(rc);
+  vtkNew<cqtest::MessageObserver> execMsg; // the executive's "returned failure" line
+  execMsg->Watch(rc->GetExecutive());
+
+  auto expectGood = [&](const std::string& after) {
+    rc->SetInputData(good);
+    rc->SetInputArrayToProcess(
+      0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_POINTS, vtkDataSetAttributes::SCALARS);
+    rc->SetCamera(cam);
+    rc->SetImageSize(16, 16);
+    rc->SetMaximumNumberOfPixels(vtkIdType(1) << 26);
+    msg->Clear();
+    rc->Update();
+    EXPECT_EQ(msg->Errors, 0) << "after " << after << ": " << msg->LastError;
+    EXPECT_EQ(rc->GetOutput()->GetNumberOfPoints(), 256) << "after " << after;
+    EXPECT_GT(MaxAlpha(Grab(rc)), 0.1) << "after " << after;
+  };
+  auto expectError = [&](const std::string& what, const std::vector<std::string>& words) {
+    msg->Clear();
+    const auto t0 = Clock::now();
+    rc->Update();
+    EXPECT_LT(Seconds(t0), 5.0) << what;
+    EXPECT_GE(msg->Errors, 1) << what << ": no error reported";
+    for (const std::string& w : words)
+    {
+      EXPECT_TRUE(Contains(msg->LastError, w))
+        << what << ": the error does not say '" << w << "': " << msg->LastError;
+    }
+    EXPECT_EQ(rc->GetOutput()->GetNumberOfPoints(), 0) << what << ": output not empty";
+    std::printf("[ bad input: %s ] %s\n", what.c_str(), msg->LastError.c_str());
+    expectGood(what);
+  };
+
+  expectGood("the first update");
+
+  vtkNew<vtkUnstructuredGrid> empty;
+  rc->SetInputData(empty);
+  expectError("empty grid", { "empty" });
+
+  {
+    vtkNew<vtkUnstructuredGrid> flat;
+    vtkNew<vtkPoints> pts;
+    pts->InsertNextPoint(0, 0, 0);
+    pts->InsertNextPoint(1, 0, 0);
+    pts->InsertNextPoint(0, 1, 0);
+    flat->SetPoints(pts);
+    const vtkIdType tri[3] = { 0, 1, 2 };
+    flat->InsertNextCell(VTK_TRIANGLE, 3, tri);
+    const vtkIdType line[2] = { 0, 1 };
+    flat->InsertNextCell(VTK_LINE, 2, line);
+    vtkNew<vtkDoubleArray> s;
+    s->SetName("s");
+    s->SetNumberOfTuples(3);
+    s->Fill(0.1);
+    flat->GetPointData()->SetScalars(s);
+    rc->SetInputData(flat);
+    expectError("only lower-dimensional cells", { "no tetrahedra" });
+  }
+  {
+    vtkNew<vtkUnstructuredGrid> mixed;
+    mixed->DeepCopy(good);
+    const vtkIdType hex[8] = { 0, 1, 2, 3, 4, 5, 6, 7 };
+    mixed->InsertNextCell(VTK_HEXAHEDRON, 8, hex);
+    rc->SetInputData(mixed);
+    expectError("a hexahedron among tetrahedra", { "VTK_HEXAHEDRON" });
+  }
+  rc->SetInputArrayToProcess(0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_POINTS, "no-such-array");
+  expectError("a missing array", { "no-such-array", "not found" });
+  {
+    vtkNew<vtkUnstructuredGrid> withText;
+    withText->DeepCopy(good);
+    vtkNew<vtkStringArray> names;
+    names->SetName("labels");
+    names->SetNumberOfValues(withText->GetNumberOfPoints());
+    for (vtkIdType i = 0; i < withText->GetNumberOfPoints(); ++i)
+    {
+      names->SetValue(i, "p" + std::to_string(i));
+    }
+    withText->GetPointData()->AddArray(names);
+    rc->SetInputData(withText);
+    rc->SetInputArrayToProcess(0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_POINTS, "labels");
+    expectError("a string array as scalars", { "labels", "numeric" });
+  }
+  {
+    auto bad = MakeCamera({ 1, 2, 3 }, { 1, 2, 3 }, { 0, 0, 1 });
+    double p[3], f[3];
+    bad->GetPosition(p);
+    bad->GetFocalPoint(f);
+    std::printf("[ bad input ] vtkCamera with position = focal point keeps position (%g, %g, "
+                "%g), focal point (%.17g, %.17g, %.17g)\n",
+      p[0], p[1], p[2], f[0], f[1], f[2]);
+    rc->SetCamera(bad);
+    expectError("camera position at the focal point", { "focal point" });
+  }
+  {
+    auto bad = MakeCamera({ 0, 0, 3 }, { 0, 0, 0 }, { 0, 0, 1 });
+    rc->SetCamera(bad);
+    expectError("view-up parallel to the view direction", { "view-up" });
+  }
+  rc->SetImageSize(0, 16);
+  expectError("image width 0", { "ImageSize", "0" });
+  rc->SetImageSize(16, -3);
+  expectError("negative image height", { "ImageSize", "-3" });
+  rc->SetMaximumNumberOfPixels(1000);
+  rc->SetImageSize(40, 30);
+  expectError("more pixels than MaximumNumberOfPixels", { "MaximumNumberOfPixels" });
+}
