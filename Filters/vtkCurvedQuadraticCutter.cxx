@@ -311,19 +311,14 @@ int vtkCurvedQuadraticCutter::RequestData(
     return 0;
   }
 
-  if (!vtkCurvedQuadraticPipelineUtil::UpdateMesh(this, in.Intake, input,
-        this->SkipUnsupportedCells, this->SkipInvalidCells, in.SceneValid))
+  if (!vtkCurvedQuadraticPipelineUtil::UpdateScene(this, in.Intake, input,
+        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid,
+        in.MeshBuilds))
   {
-    in.SceneValid = false;
     return 0;
   }
   const cq::Mesh& mesh = in.Intake.GetMesh();
-  if (!in.SceneValid)
-  {
-    cq::BuildTraceScene(mesh, in.Scene);
-    in.SceneValid = true;
-    ++in.MeshBuilds;
-  }
+
   const bool paper = this->Method == PAPER;
   if (paper)
   {

@@ -16,7 +16,10 @@
 
 void vtkCurvedQuadraticIntake::Reset()
 {
+  // The field stamp keeps counting: a field rebuilt after a reset is new.
+  const vtkMTimeType stamp = this->FieldStamp;
   *this = vtkCurvedQuadraticIntake();
+  this->FieldStamp = stamp;
 }
 
 bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid,

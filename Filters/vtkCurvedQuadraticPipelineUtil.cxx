@@ -23,12 +23,14 @@
 namespace vtkCurvedQuadraticPipelineUtil
 {
 
-bool UpdateMesh(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkUnstructuredGrid* input,
-  bool skipUnsupported, bool skipInvalid, bool& sceneValid)
+bool UpdateScene(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkUnstructuredGrid* input,
+  bool skipUnsupported, bool skipInvalid, cq::TraceScene& scene, bool& sceneValid,
+  vtkIdType& builds)
 {
   if (!input)
   {
     vtkErrorWithObjectMacro(alg, "No input: connect a vtkUnstructuredGrid to port 0");
+    sceneValid = false;
     return false;
   }
   cq::MeshOptions opt;
@@ -49,8 +51,16 @@ bool UpdateMesh(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkUnstruct
   if (!ok)
   {
     vtkErrorWithObjectMacro(alg, "Input mesh: " << error);
+    sceneValid = false;
+    return false;
   }
-  return ok;
+  if (!sceneValid)
+  {
+    cq::BuildTraceScene(intake.GetMesh(), scene);
+    sceneValid = true;
+    ++builds;
+  }
+  return true;
 }
 
 bool UpdateField(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkAbstractArray* abstract,

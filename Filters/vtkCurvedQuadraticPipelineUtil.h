@@ -10,7 +10,10 @@
 
 #include "CurvedQuadraticFiltersModule.h" // for export macro
 #include "cqIntegrate.h"
+#include "cqRayTrace.h"
 #include "cqTypes.h"
+
+#include "vtkType.h"
 
 #include <string>
 
@@ -25,13 +28,15 @@ class vtkCurvedQuadraticIntake;
 namespace vtkCurvedQuadraticPipelineUtil
 {
 /**
- * Updates the intake from `input`, reporting errors with vtkErrorMacro and the
- * intake's warnings (once per rebuild) with vtkWarningMacro on `alg`.
- * `sceneValid` is cleared when the tables were rebuilt.
+ * Brings the mesh tables (`intake`) and the face BVH (`scene`) up to date with
+ * `input`, reporting errors with vtkErrorMacro and the intake's warnings (once
+ * per rebuild) with vtkWarningMacro on `alg`. The BVH is rebuilt only when the
+ * mesh changed; `builds` counts the rebuilds. Returns false (scene invalid)
+ * when the mesh cannot be used.
  */
-CURVEDQUADRATICFILTERS_EXPORT bool UpdateMesh(vtkAlgorithm* alg,
-  vtkCurvedQuadraticIntake& intake, vtkUnstructuredGrid* input, bool skipUnsupported,
-  bool skipInvalid, bool& sceneValid);
+CURVEDQUADRATICFILTERS_EXPORT bool UpdateScene(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake,
+  vtkUnstructuredGrid* input, bool skipUnsupported, bool skipInvalid, cq::TraceScene& scene,
+  bool& sceneValid, vtkIdType& builds);
 
 /**
  * The scalar chosen as input array 0 of `alg` (`array`, found with

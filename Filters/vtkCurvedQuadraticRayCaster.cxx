@@ -41,7 +41,6 @@ struct vtkCurvedQuadraticRayCaster::vtkInternals
   bool SceneValid = false;
   vtkIdType MeshBuilds = 0;
   std::vector<double> FieldBounds; // min, max of the 10 coefficients per element
-  const std::vector<double>* FieldFor = nullptr;
   vtkMTimeType FieldTime = 0;
   cq::TraceStats Last;
   std::vector<float> RayLengths;
@@ -206,20 +205,13 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   }
 
   // Mesh tables and acceleration structure (cached until the mesh changes).
-  if (!vtkCurvedQuadraticPipelineUtil::UpdateMesh(this, in.Intake, input,
-        this->SkipUnsupportedCells, this->SkipInvalidCells, in.SceneValid))
+  if (!vtkCurvedQuadraticPipelineUtil::UpdateScene(this, in.Intake, input,
+        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid,
+        in.MeshBuilds))
   {
-    in.SceneValid = false;
     return 0;
   }
   const cq::Mesh& mesh = in.Intake.GetMesh();
-  if (!in.SceneValid)
-  {
-    cq::BuildTraceScene(mesh, in.Scene);
-    in.SceneValid = true;
-    ++in.MeshBuilds;
-    in.FieldFor = nullptr;
-  }
 
   // The scalar field.
   int association = vtkDataObject::FIELD_ASSOCIATION_POINTS;
@@ -230,7 +222,7 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     return 0;
   }
   const std::vector<double>& field = in.Intake.GetField();
-  if (in.FieldFor != &field || in.FieldTime != in.Intake.GetFieldTime())
+  if (in.FieldTime != in.Intake.GetFieldTime())
   {
     const int64_t ne = mesh.NumElements();
     in.FieldBounds.resize(static_cast<size_t>(2 * ne));
@@ -240,7 +232,6 @@ int vtkCurvedQuadraticRayCaster::RequestData(
       in.FieldBounds[2 * e] = *std::min_element(c, c + 10);
       in.FieldBounds[2 * e + 1] = *std::max_element(c, c + 10);
     }
-    in.FieldFor = &field;
     in.FieldTime = in.Intake.GetFieldTime();
   }
   const double* range = in.Intake.GetFieldRange();
