@@ -4,9 +4,10 @@
 // independent point-location marcher (cqReference.h), and the pipeline
 // contract (arrays, MTime, caching, threads, abort, leave-out, bad input).
 //
-// Rays are generated here from DESIGN.md's ray contract in world coordinates,
-// independently of vtkCurvedQuadraticPipelineUtil, so a contract slip in the
-// filter's camera code shows up as an image error.
+// Rays come from DESIGN.md's ray contract in world coordinates (ContractRays
+// in cqRayCasterTestUtil.h), independently of vtkCurvedQuadraticPipelineUtil,
+// so a contract slip in the filter's camera code shows up as an image error.
+#include "cqRayCasterTestUtil.h"
 #include "cqTestUtil.h"
 #include "vtkCurvedQuadraticIntake.h"
 #include "vtkCurvedQuadraticPaperSource.h"
@@ -42,8 +43,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <sstream>
@@ -52,12 +53,19 @@
 
 namespace
 {
-using Clock = std::chrono::steady_clock;
-
-double Seconds(Clock::time_point t0)
-{
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using cqtest::Clock;
+using cqtest::Compare;
+using cqtest::ContractRays;
+using cqtest::ErrorStats;
+using cqtest::Grab;
+using cqtest::Image;
+using cqtest::MakeCaster;
+using cqtest::Marcher;
+using cqtest::MaxAlpha;
+using cqtest::Render;
+using cqtest::Rng;
+using cqtest::Seconds;
+using cqtest::Where;
 
 bool Contains(const std::string& s, const std::string& part)
 {
@@ -78,45 +86,6 @@ vtkSmartPointer<vtkUnstructuredGrid> Cubes(int resolution, double twist)
   g->DeepCopy(src->GetOutput());
   return g;
 }
-
-/// Deterministic 64-bit generator (splitmix64), so seeds give the same meshes everywhere.
-struct Rng
-{
-  uint64_t State;
-  explicit Rng(uint64_t seed)
-    : State(seed)
-  {
-  }
-  uint64_t Next()
-  {
-    uint64_t z = (State += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double Uniform() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; } // [0, 1)
-  void UnitVector(double v[3])
-  {
-    for (;;)
-    {
-      double n2 = 0;
-      for (int k = 0; k < 3; ++k)
-      {
-        v[k] = 2 * Uniform() - 1;
-        n2 += v[k] * v[k];
-      }
-      if (n2 > 0.01 && n2 <= 1)
-      {
-        const double n = std::sqrt(n2);
-        for (int k = 0; k < 3; ++k)
-        {
-          v[k] /= n;
-        }
-        return;
-      }
-    }
-  }
-};
 
 /// The straight cubes [-1/2, 1/2]^3 of `resolution`^3 cubes with every edge
 /// node that is not on the cube's boundary moved by `amplitude` x the cube
@@ -173,8 +142,8 @@ vtkSmartPointer<vtkUnstructuredGrid> CurvedInteriorCube(
 //------------------------------------------------------------------------------
 struct TFSpec
 {
-  std::vector<std::array<double, 2>> Opacity;     // (x, a)
-  std::vector<std::array<double, 4>> Color;       // (x, r, g, b)
+  std::vector<std::array<double, 2>> Opacity; // (x, a)
+  std::vector<std::array<double, 4>> Color;   // (x, r, g, b)
   double Unit = 1;
 };
 
@@ -241,52 +210,6 @@ TFSpec ConstantTF(double a, const double c[3])
   return s;
 }
 
-//------------------------------------------------------------------------------
-// Rays of DESIGN.md's contract, in world coordinates, unit directions.
-//------------------------------------------------------------------------------
-struct ContractRays
-{
-  cq::Vec3 P, F, R, U;
-  bool Parallel = false;
-  double TanHalf = 0, Scale = 0, Aspect = 1;
-  int W = 1, H = 1;
-
-  ContractRays(vtkCamera* cam, int w, int h)
-    : W(w)
-    , H(h)
-  {
-    double p[3], f[3], u[3];
-    cam->GetPosition(p);
-    cam->GetFocalPoint(f);
-    cam->GetViewUp(u);
-    P = cq::Vec3(p[0], p[1], p[2]);
-    F = cq::Normalized(cq::Vec3(f[0], f[1], f[2]) - P);
-    R = cq::Normalized(cq::Cross(F, cq::Vec3(u[0], u[1], u[2])));
-    U = cq::Cross(R, F);
-    Parallel = cam->GetParallelProjection() != 0;
-    TanHalf = std::tan(cam->GetViewAngle() * M_PI / 360.0);
-    Scale = cam->GetParallelScale();
-    Aspect = static_cast<double>(w) / h;
-  }
-  cq::Ray Pixel(int i, int j) const
-  {
-    const double x = (i + 0.5) / W * 2 - 1;
-    const double y = (j + 0.5) / H * 2 - 1;
-    cq::Ray r;
-    if (Parallel)
-    {
-      r.Origin = P + (x * Scale * Aspect) * R + (y * Scale) * U;
-      r.Direction = F;
-    }
-    else
-    {
-      r.Origin = P;
-      r.Direction = cq::Normalized(F + (x * TanHalf * Aspect) * R + (y * TanHalf) * U);
-    }
-    return r;
-  }
-};
-
 /// Ray (unit direction) against the box [lo, hi]^3, clipped to s >= 0.
 bool Slab(const cq::Ray& r, double lo, double hi, double& s0, double& s1)
 {
@@ -337,99 +260,6 @@ vtkSmartPointer<vtkCamera> ObliqueParallelCamera()
   return MakeCamera({ 2.1, 1.3, -1.1 }, { -0.02, 0.01, 0.03 }, { 0.2, 0, 1 }, 30, true, 0.95);
 }
 
-//------------------------------------------------------------------------------
-// Rendering and image comparison
-//------------------------------------------------------------------------------
-struct Image
-{
-  int W = 0, H = 0;
-  std::vector<double> RGBA; // 4 per pixel, i fastest, j = 0 the bottom row
-  double At(int i, int j, int c) const { return RGBA[4 * (static_cast<size_t>(j) * W + i) + c]; }
-};
-
-Image Grab(vtkCurvedQuadraticRayCaster* rc)
-{
-  Image img;
-  vtkImageData* out = rc->GetOutput();
-  int dims[3];
-  out->GetDimensions(dims);
-  img.W = dims[0];
-  img.H = dims[1];
-  vtkDataArray* a = out->GetPointData()->GetArray("RGBA");
-  if (!a || a->GetNumberOfComponents() != 4)
-  {
-    ADD_FAILURE() << "no RGBA array in the output";
-    return img;
-  }
-  img.RGBA.resize(static_cast<size_t>(4 * a->GetNumberOfTuples()));
-  for (vtkIdType t = 0; t < a->GetNumberOfTuples(); ++t)
-  {
-    for (int c = 0; c < 4; ++c)
-    {
-      img.RGBA[4 * t + c] = a->GetComponent(t, c);
-    }
-  }
-  return img;
-}
-
-Image Render(vtkCurvedQuadraticRayCaster* rc)
-{
-  rc->Update();
-  return Grab(rc);
-}
-
-struct ErrorStats
-{
-  double Max = 0, Rms = 0;
-  int WorstPixel = -1, WorstChannel = -1;
-};
-
-ErrorStats Compare(const Image& a, const Image& b)
-{
-  ErrorStats e;
-  if (a.RGBA.size() != b.RGBA.size() || a.RGBA.empty())
-  {
-    ADD_FAILURE() << "images differ in size: " << a.RGBA.size() << " vs " << b.RGBA.size();
-    e.Max = HUGE_VAL;
-    return e;
-  }
-  double s = 0;
-  for (size_t k = 0; k < a.RGBA.size(); ++k)
-  {
-    const double d = std::fabs(a.RGBA[k] - b.RGBA[k]);
-    s += d * d;
-    if (!(d <= e.Max))
-    {
-      e.Max = d;
-      e.WorstPixel = static_cast<int>(k / 4);
-      e.WorstChannel = static_cast<int>(k % 4);
-    }
-  }
-  e.Rms = std::sqrt(s / a.RGBA.size());
-  return e;
-}
-
-std::string Where(const Image& img, const ErrorStats& e)
-{
-  if (e.WorstPixel < 0 || img.W == 0)
-  {
-    return "";
-  }
-  return " at pixel (" + std::to_string(e.WorstPixel % img.W) + ", " +
-    std::to_string(e.WorstPixel / img.W) + ") channel " + std::to_string(e.WorstChannel);
-}
-
-vtkSmartPointer<vtkCurvedQuadraticRayCaster> MakeCaster(vtkUnstructuredGrid* g, vtkCamera* cam,
-  vtkVolumeProperty* prop, int w, int h)
-{
-  auto rc = vtkSmartPointer<vtkCurvedQuadraticRayCaster>::New();
-  rc->SetInputData(g);
-  rc->SetCamera(cam);
-  rc->SetVolumeProperty(prop);
-  rc->SetImageSize(w, h);
-  return rc;
-}
-
 /// Reference settings: the exact method at tight tolerances, no early stop.
 /// 1e-9 (the default here) is converged to ~1e-8 (TestRayCasterPaperScenes
 /// asserts 1e-9 against 1e-11 within 1e-5 and prints ~1e-8), far below the
@@ -441,46 +271,6 @@ void SetReferenceAccuracy(vtkCurvedQuadraticRayCaster* rc, double tol = 1e-9)
   rc->SetIntegrationTolerance(tol);
   rc->SetTerminationTransmittance(0);
 }
-
-//------------------------------------------------------------------------------
-// Independent marcher on the intake's element table (cqReference.h).
-//------------------------------------------------------------------------------
-struct Marcher
-{
-  vtkCurvedQuadraticIntake Intake;
-  cq::PointLocator Locator;
-  cq::TransferFunction TF;
-  bool Ok = false;
-
-  Marcher(vtkUnstructuredGrid* g, vtkDataArray* scalars, bool cellData, int vectorMode,
-    int component, const TFSpec& spec)
-  {
-    cq::MeshOptions opt;
-    std::string err;
-    std::vector<std::string> warn;
-    if (!Intake.UpdateMesh(g, opt, err, warn))
-    {
-      ADD_FAILURE() << "intake: " << err;
-      return;
-    }
-    if (!Intake.UpdateField(scalars, cellData, vectorMode, component, err))
-    {
-      ADD_FAILURE() << "intake field: " << err;
-      return;
-    }
-    Locator.Build(Intake.GetMesh());
-    TF = MakeCqTF(spec);
-    Ok = true;
-  }
-  /// rgba of the world ray `r` (unit direction) marched with `step`.
-  void March(const cq::Ray& world, double step, double rgba[4]) const
-  {
-    cq::Ray r = world;
-    r.Origin = world.Origin - Intake.GetMesh().Origin;
-    const double sMax = cq::RayExtent(Locator, r);
-    cq::MarchRay(Locator, Intake.GetField().data(), TF, r, sMax, step, rgba);
-  }
-};
 
 /// Checks `img` against the marcher at `pixels`, with steps h and h/2.
 /// Returns the largest |img - march(h/2)| and the largest |march(h) - march(h/2)|.
@@ -647,16 +437,6 @@ Image CellConstantReference(vtkUnstructuredGrid* g, const std::vector<double>& v
   }
   return img;
 }
-
-double MaxAlpha(const Image& img)
-{
-  double m = 0;
-  for (size_t k = 3; k < img.RGBA.size(); k += 4)
-  {
-    m = std::max(m, img.RGBA[k]);
-  }
-  return m;
-}
 } // namespace
 
 //==============================================================================
@@ -772,8 +552,8 @@ DensityResult CheckConstantDensity(
       const double got = img.At(i, j, 3);
       const double ax = std::fabs(r.Origin.x), ay = std::fabs(r.Origin.y);
       const bool onBoundary = rays.Parallel && (ax == 0.5 || ay == 0.5) && ax <= 0.5 && ay <= 0.5;
-      const bool vertexRay = rays.Parallel && chord > 0 && std::fmod(ax, 0.25) == 0 &&
-        std::fmod(ay, 0.25) == 0;
+      const bool vertexRay =
+        rays.Parallel && chord > 0 && std::fmod(ax, 0.25) == 0 && std::fmod(ay, 0.25) == 0;
       double err = std::fabs(got - alpha);
       if (onBoundary)
       {
@@ -836,8 +616,8 @@ TEST(RayCaster, ConstantDensityStraightCubeOblique)
 
 TEST(RayCaster, ConstantDensityStraightCubeAlongFacesAndEdges)
 {
-  const DensityResult r =
-    CheckConstantDensity(0.0, LatticeCamera(), 32, 32, "axis-aligned parallel on lattice lines", true);
+  const DensityResult r = CheckConstantDensity(
+    0.0, LatticeCamera(), 32, 32, "axis-aligned parallel on lattice lines", true);
   EXPECT_EQ(r.VertexRays, 25);
 }
 
@@ -878,7 +658,7 @@ TEST(RayCaster, CameraInsideTheTwistedMesh)
   auto g = Cubes(4, M_PI / 2);
   const TFSpec spec = SmoothTF();
   auto prop = MakeProperty(spec);
-  Marcher m(g, g->GetPointData()->GetScalars(), false, 0, 0, spec);
+  Marcher m(g, g->GetPointData()->GetScalars(), false, 0, 0, MakeCqTF(spec));
   ASSERT_TRUE(m.Ok);
   // At the centre (a vertex shared by many elements) and just off it.
   const cq::Vec3 positions[] = { { 0, 0, 0 }, { 0.031, -0.017, 0.011 } };
@@ -901,8 +681,8 @@ TEST(RayCaster, CameraInsideTheTwistedMesh)
     }
     double marchErr, marchConv;
     t0 = Clock::now();
-    MarchCheck(m, ContractRays(cam, W, H), exact, SpreadPixels(W, H, 6, 7), 2.5e-4, marchErr,
-      marchConv);
+    MarchCheck(
+      m, ContractRays(cam, W, H), exact, SpreadPixels(W, H, 6, 7), 2.5e-4, marchErr, marchConv);
     const double tMarch = Seconds(t0);
     std::printf("[ camera inside at (%g, %g, %g) ] defaults vs reference: max %.3g rms %.3g; "
                 "reference vs marcher: %.3g (step halving %.3g); alpha in [%.3f, %.3f]; "
@@ -930,11 +710,11 @@ TEST(RayCaster, ParallelProjectionTwistedMesh)
   SetReferenceAccuracy(ref);
   const Image exact = Render(ref);
   const ErrorStats e = Compare(img, exact);
-  Marcher m(g, g->GetPointData()->GetScalars(), false, 0, 0, spec);
+  Marcher m(g, g->GetPointData()->GetScalars(), false, 0, 0, MakeCqTF(spec));
   ASSERT_TRUE(m.Ok);
   double marchErr, marchConv;
-  MarchCheck(m, ContractRays(cam, W, H), exact, SpreadPixels(W, H, 6, 11), 2.5e-4, marchErr,
-    marchConv);
+  MarchCheck(
+    m, ContractRays(cam, W, H), exact, SpreadPixels(W, H, 6, 11), 2.5e-4, marchErr, marchConv);
   std::printf("[ parallel, twisted ] defaults vs reference: max %.3g rms %.3g; reference vs "
               "marcher: %.3g (step halving %.3g)\n",
     e.Max, e.Rms, marchErr, marchConv);
@@ -982,19 +762,19 @@ TEST(RayCaster, CellDataScalars)
     {
       const Image exact = CellConstantReference(g, values, rays, tf);
       const ErrorStats e = Compare(img, exact);
-      std::printf("[ cell data, straight cubes ] vs exact clipping: max %.3g rms %.3g\n", e.Max,
-        e.Rms);
+      std::printf(
+        "[ cell data, straight cubes ] vs exact clipping: max %.3g rms %.3g\n", e.Max, e.Rms);
       EXPECT_GT(MaxAlpha(exact), 0.3);
       EXPECT_LE(e.Max, 1e-6) << Where(img, e);
     }
     else
     {
-      Marcher m(g, cv, true, 0, 0, spec);
+      Marcher m(g, cv, true, 0, 0, MakeCqTF(spec));
       ASSERT_TRUE(m.Ok);
       double marchErr, marchConv;
       MarchCheck(m, rays, img, SpreadPixels(W, H, 6, 5), 2.5e-4, marchErr, marchConv);
-      std::printf("[ cell data, twisted ] vs marcher: %.3g (step halving %.3g)\n", marchErr,
-        marchConv);
+      std::printf(
+        "[ cell data, twisted ] vs marcher: %.3g (step halving %.3g)\n", marchErr, marchConv);
       EXPECT_GT(MaxAlpha(img), 0.3);
       EXPECT_LE(marchErr, 2e-3);
     }
@@ -1036,7 +816,8 @@ TEST(RayCaster, VectorMagnitudeAndComponent)
   auto prop = MakeProperty(spec);
   auto cam = ObliqueCamera();
   const int W = 36, H = 32;
-  auto render = [&](const char* name, int mode, int component) {
+  auto render = [&](const char* name, int mode, int component)
+  {
     auto rc = MakeCaster(g, cam, prop, W, H);
     rc->SetInputArrayToProcess(0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_POINTS, name);
     rc->SetVectorMode(mode);
@@ -1166,7 +947,8 @@ TEST(RayCaster, MTimeFollowsCameraPropertyAndMesh)
   auto rc = MakeCaster(g, cam, prop, 24, 24);
   Image last = Render(rc);
   EXPECT_EQ(rc->GetNumberOfMeshBuilds(), 1);
-  auto changed = [&](const char* what) {
+  auto changed = [&](const char* what)
+  {
     const Image now = Render(rc);
     const double d = Compare(now, last).Max;
     EXPECT_GT(d, 1e-4) << what << " did not change the output";
@@ -1229,10 +1011,12 @@ TEST(RayCaster, SameBitsWithOneAndTwoThreads)
     {
       auto rc = MakeCaster(g, cam, prop, 64, 60);
       rc->SetMethod(method);
-      vtkSMPTools::LocalScope(vtkSMPTools::Config{ t + 1 }, [&]() {
-        threads[t] = vtkSMPTools::GetEstimatedNumberOfThreads();
-        rc->Update();
-      });
+      vtkSMPTools::LocalScope(vtkSMPTools::Config{ t + 1 },
+        [&]()
+        {
+          threads[t] = vtkSMPTools::GetEstimatedNumberOfThreads();
+          rc->Update();
+        });
       vtkFloatArray* a =
         vtkFloatArray::SafeDownCast(rc->GetOutput()->GetPointData()->GetArray("RGBA"));
       ASSERT_NE(a, nullptr);
@@ -1372,7 +1156,8 @@ TEST(RayCaster, BadInputIsReportedAndRecovered)
   vtkNew<cqtest::MessageObserver> execMsg; // the executive's "returned failure" line
   execMsg->Watch(rc->GetExecutive());
 
-  auto expectGood = [&](const std::string& after) {
+  auto expectGood = [&](const std::string& after)
+  {
     rc->SetInputData(good);
     rc->SetInputArrayToProcess(
       0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_POINTS, vtkDataSetAttributes::SCALARS);
@@ -1385,7 +1170,8 @@ TEST(RayCaster, BadInputIsReportedAndRecovered)
     EXPECT_EQ(rc->GetOutput()->GetNumberOfPoints(), 256) << "after " << after;
     EXPECT_GT(MaxAlpha(Grab(rc)), 0.1) << "after " << after;
   };
-  auto expectError = [&](const std::string& what, const std::vector<std::string>& words) {
+  auto expectError = [&](const std::string& what, const std::vector<std::string>& words)
+  {
     msg->Clear();
     const auto t0 = Clock::now();
     rc->Update();

@@ -11,6 +11,7 @@
 //   settings within 1e-5; the PAPER and SAMPLED methods' errors are printed.
 // - Regression PNGs of both figures ("Colors", 160 x 150) against the
 //   baselines in Testing/Baselines/.
+#include "cqRayCasterTestUtil.h"
 #include "cqTestUtil.h"
 #include "vtkCurvedQuadraticIntake.h"
 #include "vtkCurvedQuadraticPaperSource.h"
@@ -43,12 +44,16 @@
 
 namespace
 {
-using Clock = std::chrono::steady_clock;
-
-double Seconds(Clock::time_point t0)
-{
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using cqtest::Clock;
+using cqtest::Compare;
+using cqtest::ContractRays;
+using cqtest::ErrorStats;
+using cqtest::Image;
+using cqtest::MaxAlpha;
+using cqtest::Render;
+using cqtest::Rng;
+using cqtest::Seconds;
+using cqtest::Where;
 
 struct Scene
 {
@@ -104,185 +109,20 @@ cq::TransferFunction CopyTF(vtkVolumeProperty* p)
   return tf;
 }
 
-/// Rays of DESIGN.md's contract, world coordinates, unit directions.
-struct ContractRays
-{
-  cq::Vec3 P, F, R, U;
-  double TanHalf = 0, Aspect = 1;
-  int W = 1, H = 1;
-  ContractRays(vtkCamera* cam, int w, int h)
-    : W(w)
-    , H(h)
-  {
-    double p[3], f[3], u[3];
-    cam->GetPosition(p);
-    cam->GetFocalPoint(f);
-    cam->GetViewUp(u);
-    P = cq::Vec3(p[0], p[1], p[2]);
-    F = cq::Normalized(cq::Vec3(f[0], f[1], f[2]) - P);
-    R = cq::Normalized(cq::Cross(F, cq::Vec3(u[0], u[1], u[2])));
-    U = cq::Cross(R, F);
-    TanHalf = std::tan(cam->GetViewAngle() * M_PI / 360.0);
-    Aspect = static_cast<double>(w) / h;
-  }
-  cq::Ray Pixel(int i, int j) const
-  {
-    const double x = (i + 0.5) / W * 2 - 1;
-    const double y = (j + 0.5) / H * 2 - 1;
-    cq::Ray r;
-    r.Origin = P;
-    r.Direction = cq::Normalized(F + (x * TanHalf * Aspect) * R + (y * TanHalf) * U);
-    return r;
-  }
-};
-
-struct Image
-{
-  int W = 0, H = 0;
-  std::vector<double> RGBA;
-  double At(int i, int j, int c) const { return RGBA[4 * (static_cast<size_t>(j) * W + i) + c]; }
-};
-
-Image Render(vtkCurvedQuadraticRayCaster* rc, double* seconds = nullptr)
-{
-  const auto t0 = Clock::now();
-  rc->Update();
-  if (seconds)
-  {
-    *seconds = Seconds(t0);
-  }
-  Image img;
-  vtkImageData* out = rc->GetOutput();
-  int dims[3];
-  out->GetDimensions(dims);
-  vtkDataArray* a = out->GetPointData()->GetArray("RGBA");
-  if (!a)
-  {
-    ADD_FAILURE() << "no RGBA array";
-    return img;
-  }
-  img.W = dims[0];
-  img.H = dims[1];
-  img.RGBA.resize(static_cast<size_t>(4 * a->GetNumberOfTuples()));
-  for (vtkIdType t = 0; t < a->GetNumberOfTuples(); ++t)
-  {
-    for (int c = 0; c < 4; ++c)
-    {
-      img.RGBA[4 * t + c] = a->GetComponent(t, c);
-    }
-  }
-  return img;
-}
-
-struct ErrorStats
-{
-  double Max = 0, Rms = 0;
-  int WorstPixel = -1;
-};
-
-ErrorStats Compare(const Image& a, const Image& b)
-{
-  ErrorStats e;
-  if (a.RGBA.size() != b.RGBA.size() || a.RGBA.empty())
-  {
-    ADD_FAILURE() << "image sizes differ";
-    e.Max = HUGE_VAL;
-    return e;
-  }
-  double s = 0;
-  for (size_t k = 0; k < a.RGBA.size(); ++k)
-  {
-    const double d = std::fabs(a.RGBA[k] - b.RGBA[k]);
-    s += d * d;
-    if (!(d <= e.Max))
-    {
-      e.Max = d;
-      e.WorstPixel = static_cast<int>(k / 4);
-    }
-  }
-  e.Rms = std::sqrt(s / a.RGBA.size());
-  return e;
-}
-
-std::string Where(const Image& img, const ErrorStats& e)
-{
-  return e.WorstPixel < 0 ? std::string()
-                          : " at pixel (" + std::to_string(e.WorstPixel % img.W) + ", " +
-      std::to_string(e.WorstPixel / img.W) + ")";
-}
-
 vtkSmartPointer<vtkCurvedQuadraticRayCaster> MakeCaster(const Scene& s, int w, int h)
 {
-  auto rc = vtkSmartPointer<vtkCurvedQuadraticRayCaster>::New();
-  rc->SetInputData(s.Grid);
-  rc->SetCamera(s.Camera);
-  rc->SetVolumeProperty(s.Property);
-  rc->SetImageSize(w, h);
-  return rc;
+  return cqtest::MakeCaster(s.Grid, s.Camera, s.Property, w, h);
 }
 
-double MaxAlpha(const Image& img)
-{
-  double m = 0;
-  for (size_t k = 3; k < img.RGBA.size(); k += 4)
-  {
-    m = std::max(m, img.RGBA[k]);
-  }
-  return m;
-}
-
-/// splitmix64: seeded, the same everywhere.
-struct Rng
-{
-  uint64_t State;
-  explicit Rng(uint64_t s)
-    : State(s)
-  {
-  }
-  double Uniform()
-  {
-    uint64_t z = (State += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
-  }
-};
-
 //------------------------------------------------------------------------------
-// The independent marcher (point location + exact inversion + midpoint rule).
+// The independent marcher (cqRayCasterTestUtil.h) on a scene, plus the field
+// at the ray's mesh boundary, which picks the pixels it can check here.
 //------------------------------------------------------------------------------
-struct Marcher
+struct SceneMarcher : cqtest::Marcher
 {
-  vtkCurvedQuadraticIntake Intake;
-  cq::PointLocator Locator;
-  cq::TransferFunction TF;
-  bool Ok = false;
-
-  explicit Marcher(const Scene& s)
+  explicit SceneMarcher(const Scene& s)
+    : cqtest::Marcher(s.Grid, s.Grid->GetPointData()->GetScalars(), false, 0, 0, CopyTF(s.Property))
   {
-    cq::MeshOptions opt;
-    std::string err;
-    std::vector<std::string> warn;
-    if (!Intake.UpdateMesh(s.Grid, opt, err, warn) ||
-      !Intake.UpdateField(s.Grid->GetPointData()->GetScalars(), false, 0, 0, err))
-    {
-      ADD_FAILURE() << "intake: " << err;
-      return;
-    }
-    Locator.Build(Intake.GetMesh());
-    TF = CopyTF(s.Property);
-    Ok = true;
-  }
-  cq::Ray Local(const cq::Ray& world) const
-  {
-    cq::Ray r = world;
-    r.Origin = world.Origin - Intake.GetMesh().Origin;
-    return r;
-  }
-  void March(const cq::Ray& world, double step, double rgba[4]) const
-  {
-    const cq::Ray r = Local(world);
-    cq::MarchRay(Locator, Intake.GetField().data(), TF, r, cq::RayExtent(Locator, r), step, rgba);
   }
   bool FieldAt(const cq::Ray& r, double s, double& f) const
   {
@@ -318,7 +158,8 @@ struct Marcher
     {
       return false; // a miss, or the origin inside (not in these scenes)
     }
-    auto edge = [&](double inside, double outside) {
+    auto edge = [&](double inside, double outside)
+    {
       for (int it = 0; it < 60; ++it)
       {
         const double m = 0.5 * (inside + outside);
@@ -350,7 +191,8 @@ void AccuracyStudy(int id, int W, int H)
   ASSERT_EQ(exact.W, W);
   EXPECT_GT(MaxAlpha(exact), 0.3) << s.Name << ": the reference image is nearly empty";
 
-  auto run = [&](const char* label, vtkCurvedQuadraticRayCaster* rc, double tol) {
+  auto run = [&](const char* label, vtkCurvedQuadraticRayCaster* rc, double tol)
+  {
     double t;
     const Image img = Render(rc, &t);
     const ErrorStats e = Compare(img, exact);
@@ -396,7 +238,7 @@ void AccuracyStudy(int id, int W, int H)
   // estimate; the floor covers float output and the kink terms of the
   // piecewise-linear peaks, whose midpoint error oscillates with the step),
   // and the marcher's own convergence, halving difference <= 1e-4.
-  Marcher m(s);
+  SceneMarcher m(s);
   ASSERT_TRUE(m.Ok);
   const ContractRays rays(s.Camera, W, H);
   const double h = 2e-4;
@@ -437,8 +279,8 @@ void AccuracyStudy(int id, int W, int H)
     std::printf("[ %s, marcher at pixel (%d, %d) ] alpha %.4f; |reference - march(h/2)| %.3g, "
                 "|march(h) - march(h/2)| %.3g (h = %g, boundary f %.3f / %.3f)\n",
       s.Name, i, j, exact.At(i, j, 3), diff, conv, h, fIn, fOut);
-    EXPECT_LE(diff, 3 * conv + 2e-6) << s.Name << ": reference and marcher disagree at pixel ("
-                                      << i << ", " << j << ")";
+    EXPECT_LE(diff, 3 * conv + 2e-6)
+      << s.Name << ": reference and marcher disagree at pixel (" << i << ", " << j << ")";
     maxDiff = std::max(maxDiff, diff);
     maxConv = std::max(maxConv, conv);
     ++checked;
@@ -500,7 +342,7 @@ void RegressionImage(int id, const char* file)
     const bool wrote = WritePng(out, current);
     FAIL() << "baseline " << baseline << " is missing; "
            << (wrote ? "wrote the current image to " + current +
-                 " (look at it, then copy it there to make it the baseline)"
+                    " (look at it, then copy it there to make it the baseline)"
                      : "could not write the current image to " + current);
   }
   vtkNew<vtkPNGReader> reader;
@@ -525,8 +367,8 @@ void RegressionImage(int id, const char* file)
   {
     for (int c = 0; c < 4; ++c)
     {
-      const int d = std::abs(static_cast<int>(colors->GetComponent(p, c)) -
-        static_cast<int>(b->GetComponent(p, c)));
+      const int d = std::abs(
+        static_cast<int>(colors->GetComponent(p, c)) - static_cast<int>(b->GetComponent(p, c)));
       differing += d > 0 ? 1 : 0;
       if (d > maxDiff)
       {
