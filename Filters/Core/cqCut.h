@@ -71,7 +71,8 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
   BuildSegments(m, ray, scratch.Hits, tol, scratch.Segments);
   const std::vector<RaySegment>& segs = scratch.Segments;
   size_t k = 0;
-  Vec3 warm;
+  Vec3 warm, warm2;
+  bool haveWarm2 = false;
   size_t warmSegment = static_cast<size_t>(-1);
   size_t curveSegment = static_cast<size_t>(-1);
   BezierTet tet;
@@ -137,7 +138,8 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
       {
         uvw = guess;
       }
-      else if (!InvertNear(tet, x, warmSegment == k ? warm : guess, uvw))
+      else if (!InvertNear(tet, x,
+                 warmSegment != k ? guess : (haveWarm2 ? 2.0 * warm - warm2 : warm), uvw))
       {
         // The quick Newton did not settle: the robust one (never seen to fail
         // inside a valid element; then the curve's guess is the best we have).
@@ -147,6 +149,10 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
     }
     out[i].Element = e;
     out[i].Uvw = uvw;
+    // Samples are evenly spaced: extrapolating the last two parameters
+    // predicts the next to O(h^2), so Newton needs one or two steps.
+    haveWarm2 = warmSegment == k;
+    warm2 = warm;
     warm = uvw;
     warmSegment = k;
   }
