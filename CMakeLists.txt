@@ -30,9 +30,17 @@ if (CQ_SANITIZE)
   add_link_options(-fsanitize=${CQ_SANITIZE})
 endif ()
 
+# The rendering module is optional: the filters never need it.
+option(CQ_BUILD_RENDERING "Build the CurvedQuadratic::Rendering module (volume mapper)" ON)
+set(cq_gl_components)
+if (CQ_BUILD_RENDERING)
+  # Its tests render through OpenGL; asked for here because the X11/GLEW/OpenGL
+  # targets VTK's OpenGL module links to must be imported at the top level.
+  set(cq_gl_components RenderingOpenGL2 FiltersSources)
+endif ()
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel CommonMath CommonSystem FiltersCore
-  RenderingCore RenderingVolume
+  RenderingCore RenderingVolume ${cq_gl_components}
   IOXML IOLegacy IOImage ImagingCore)
 
 # The root vtk.module declares the filters module. vtk_module_build() adds the
@@ -44,8 +52,6 @@ configure_file(vtk.module "${CQ_STAGE}/vtk.module" COPYONLY)
 file(CONFIGURE OUTPUT "${CQ_STAGE}/CMakeLists.txt"
   CONTENT "include(\"${CMAKE_CURRENT_SOURCE_DIR}/Filters/module.cmake\")\n" @ONLY)
 
-# The rendering module (OpenGL) is optional: the filters never need it.
-option(CQ_BUILD_RENDERING "Build the CurvedQuadratic::Rendering module (volume mapper)" ON)
 set(cq_rendering_module_files)
 if (CQ_BUILD_RENDERING)
   vtk_module_find_modules(cq_rendering_module_files "${CMAKE_CURRENT_SOURCE_DIR}/Rendering")
@@ -82,9 +88,9 @@ install(FILES
   "${CMAKE_CURRENT_BINARY_DIR}/CurvedQuadraticConfigVersion.cmake"
   DESTINATION "${CQ_CMAKE_DIR}")
 
-if (BUILD_TESTING)
-  add_subdirectory(Testing)
-endif ()
 if (CQ_BUILD_EXAMPLES)
   add_subdirectory(Examples)
+endif ()
+if (BUILD_TESTING)
+  add_subdirectory(Testing)
 endif ()

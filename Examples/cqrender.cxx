@@ -348,7 +348,10 @@ void ArrayRange(vtkDataArray* a, int component, double range[2])
   a->GetRange(range, a->GetNumberOfComponents() == 1 ? 0 : (component < 0 ? -1 : component));
   if (!(range[1] > range[0]))
   {
-    range[1] = range[0] + 1;
+    // A constant field (one material id, say) sits in the middle of the map.
+    const double w = std::max(1.0, std::abs(range[0]));
+    range[0] -= 0.5 * w;
+    range[1] += 0.5 * w;
   }
 }
 
@@ -670,8 +673,17 @@ int main(int argc, char** argv)
       Fail("cannot write '" + o.Vti + "'");
     }
   }
-  std::printf("cqrender: %s, %d x %d, %s method, %.3f s -> %s\n",
+  // How much of the image shows the volume (alpha above 1e-3): a quick check
+  // that the view and the transfer function show something.
+  vtkDataArray* rgba = image->GetPointData()->GetArray("RGBA");
+  vtkIdType covered = 0;
+  for (vtkIdType i = 0; i < rgba->GetNumberOfTuples(); ++i)
+  {
+    covered += rgba->GetComponent(i, 3) > 1e-3 ? 1 : 0;
+  }
+  std::printf("cqrender: %s, %d x %d, %s method, %.3f s, %.1f%% of pixels covered -> %s\n",
     defaultScene ? "default scene (paper Figure 8, 320 curved tetrahedra)" : o.Input.c_str(), o.W,
-    o.H, o.Method.c_str(), dt, output.c_str());
+    o.H, o.Method.c_str(), dt, 100.0 * covered / std::max<vtkIdType>(1, rgba->GetNumberOfTuples()),
+    output.c_str());
   return 0;
 }

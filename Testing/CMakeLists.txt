@@ -55,3 +55,20 @@ set_tests_properties(DownstreamFindPackage PROPERTIES LABELS install TIMEOUT 600
 if (TARGET CurvedQuadratic::Rendering AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/Rendering/CMakeLists.txt")
   add_subdirectory(Rendering)
 endif ()
+
+# The command-line tool on real finite-element files (skipped without ../shared/data).
+if (TARGET cqrender)
+  function(cq_cli_test name file expect args message)
+    add_test(NAME ${name}
+      COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:cqrender>" "-DDATA=${CQ_DATA_DIR}/${file}"
+        "-DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/Temporary/${name}.png" "-DEXPECT=${expect}"
+        "-DARGS=${args}" "-DMESSAGE=${message}" -P "${CMAKE_CURRENT_SOURCE_DIR}/RunCli.cmake")
+    set_tests_properties(${name} PROPERTIES LABELS "cli;data" SKIP_REGULAR_EXPRESSION "CQ-SKIP")
+  endfunction()
+  cq_cli_test(CliBallDisplacement ball.2.vtu png "--array U --size 160x120" "")
+  cq_cli_test(CliKieferCellStress fea_kiefer_dataset.vtu png
+    "--cell-array Equivalent\\ (von-Mises)\\ Stress\\ (psi) --size 160x120" "")
+  cq_cli_test(CliEscher escher-p2.vtk png "--size 160x120 --azimuth 30 --elevation 20" "")
+  cq_cli_test(CliRefusesHexahedra notch_disp.vtu error ""
+    "^cqrender: error: .*VTK_QUADRATIC_HEXAHEDRON")
+endif ()

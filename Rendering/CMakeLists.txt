@@ -1,0 +1,7 @@
+# Body of the CurvedQuadratic::Rendering module (Rendering/vtk.module).
+# The mapper reads and writes the depth and colour buffers through
+# vtkRenderWindow's API only, so the library needs no OpenGL module: an
+# executable that renders brings VTK::RenderingOpenGL2 (vtk_module_autoinit).
+vtk_module_add_module(CurvedQuadratic::Rendering
+  CLASSES vtkCurvedQuadraticVolumeMapper)
+vtk_module_compile_options(CurvedQuadratic::Rendering PRIVATE ${CQ_WARNING_FLAGS})
