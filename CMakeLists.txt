@@ -36,7 +36,7 @@ set(cq_gl_components)
 if (CQ_BUILD_RENDERING)
   # Its tests render through OpenGL; asked for here because the X11/GLEW/OpenGL
   # targets VTK's OpenGL module links to must be imported at the top level.
-  set(cq_gl_components RenderingOpenGL2 FiltersSources)
+  set(cq_gl_components RenderingOpenGL2 FiltersSources FiltersModeling InteractionStyle)
 endif ()
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel CommonMath CommonSystem FiltersCore

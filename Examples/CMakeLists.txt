@@ -8,3 +8,18 @@ foreach (src IN LISTS cq_examples)
     VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOLegacy VTK::IOImage VTK::ImagingCore
     VTK::RenderingCore)
 endforeach ()
+
+# Examples that open render windows (OpenGL): with the rendering module only.
+if (TARGET CurvedQuadratic::Rendering)
+  file(GLOB cq_render_examples CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/Rendering/*.cxx")
+  foreach (src IN LISTS cq_render_examples)
+    get_filename_component(name "${src}" NAME_WE)
+    add_executable(${name} "${src}")
+    target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
+    target_link_libraries(${name} PRIVATE CurvedQuadratic::Rendering CurvedQuadratic::Filters
+      VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::FiltersModeling VTK::FiltersSources VTK::IOXML
+      VTK::IOImage VTK::ImagingCore VTK::RenderingCore VTK::RenderingOpenGL2
+      VTK::InteractionStyle)
+    vtk_module_autoinit(TARGETS ${name} MODULES VTK::RenderingOpenGL2 VTK::InteractionStyle)
+  endforeach ()
+endif ()

@@ -249,6 +249,16 @@ int vtkCurvedQuadraticCutter::RequestInformation(
       std::sqrt(vtkMath::Distance2BetweenPoints(o, p2)) / std::max(ny - 1, 1), 1.0 };
     outInfo->Set(vtkDataObject::SPACING(), spacing, 3);
     outInfo->Set(vtkDataObject::ORIGIN(), o, 3);
+    // The direction matrix too, so that downstream image filters and actors
+    // (vtkImageActor's bounds, for one) see the plane where the data will be.
+    const cq::Vec3 u = cq::Normalized(cq::Vec3(p1[0] - o[0], p1[1] - o[1], p1[2] - o[2]));
+    const cq::Vec3 v = cq::Normalized(cq::Vec3(p2[0] - o[0], p2[1] - o[1], p2[2] - o[2]));
+    const cq::Vec3 w = cq::Cross(u, v);
+    if (cq::Norm(w) > 0.5)
+    {
+      const double direction[9] = { u.x, v.x, w.x, u.y, v.y, w.y, u.z, v.z, w.z };
+      outInfo->Set(vtkDataObject::DIRECTION(), direction, 9);
+    }
   }
   return 1;
 }

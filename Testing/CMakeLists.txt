@@ -72,3 +72,26 @@ if (TARGET cqrender)
   cq_cli_test(CliRefusesHexahedra notch_disp.vtu error ""
     "^cqrender: error: .*VTK_QUADRATIC_HEXAHEDRON")
 endif ()
+
+# The paper's figures example writes all its images.
+if (TARGET PaperFigures)
+  add_test(NAME ExamplePaperFigures
+    COMMAND PaperFigures "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
+  set_tests_properties(ExamplePaperFigures PROPERTIES LABELS examples TIMEOUT 300)
+endif ()
+if (TARGET RenderPipeline)
+  add_test(NAME ExampleRenderPipeline
+    COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:RenderPipeline>" "-DDATA=${CQ_DATA_DIR}/ball.2.vtu"
+      "-DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/Temporary/RenderPipeline.png"
+      -P "${CMAKE_CURRENT_SOURCE_DIR}/RunExample.cmake")
+  set_tests_properties(ExampleRenderPipeline PROPERTIES LABELS "examples;data"
+    SKIP_REGULAR_EXPRESSION "CQ-SKIP")
+endif ()
+find_program(XVFB_RUN xvfb-run)
+if (TARGET Viewer AND XVFB_RUN)
+  add_test(NAME ExampleViewerScreenshot
+    COMMAND "${XVFB_RUN}" -a -s "-noreset -screen 0 640x480x24" $<TARGET_FILE:Viewer>
+      --screenshot "${CMAKE_CURRENT_BINARY_DIR}/Temporary/Viewer.png")
+  set_tests_properties(ExampleViewerScreenshot PROPERTIES LABELS "examples;rendering"
+    RESOURCE_LOCK xvfb)
+endif ()
