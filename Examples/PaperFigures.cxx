@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The paper's figures, one command: `PaperFigures [output folder]` writes
+// The paper's figures: `PaperFigures [output folder] [figure7|figure8|figure12|twisted-cut]`
+// writes all of them, or the one named:
 //   figure7.png    one curved tetrahedron, 487 x 473, peaks near 0.2, 0.575, 0.725
 //   figure8.png    320 twisted tetrahedra, 766 x 717, peaks near 0.2, 0.43, 0.5
 //   figure12a.png, figure12b.png (+ .vti)  two cuts through Figure 7's tetrahedron, 652 x 621
@@ -126,20 +127,42 @@ bool Cut(int scene, const double o[3], const double p1[3], const double p2[3], d
 int main(int argc, char** argv)
 {
   const std::string dir = argc > 1 ? argv[1] : "out";
+  const std::string only = argc > 2 ? argv[2] : "";
+  auto want = [&](const char* name) { return only.empty() || only == name; };
+  if (!only.empty() && !want("figure7") && !want("figure8") && !want("figure12") &&
+    !want("twisted-cut"))
+  {
+    std::fprintf(stderr, "PaperFigures: unknown figure '%s' (figure7, figure8, figure12, twisted-cut)\n",
+      only.c_str());
+    return 1;
+  }
   bool ok = true;
-  ok &= Render(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, 487, 473, dir + "/figure7.png");
-  ok &= Render(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, 766, 717, dir + "/figure8.png");
-  // Figure 12: a horizontal cut a third of the way up and a vertical cut
-  // through the centroid of Figure 7's tetrahedron (field in [0, 1]).
-  const double a0[3] = { -0.1, -0.1, 0.25 }, a1[3] = { 1.1, -0.1, 0.25 }, a2[3] = { -0.1, 1.0, 0.25 };
-  ok &= Cut(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, a0, a1, a2, 0, 1, dir + "/figure12a");
-  const double b0[3] = { -0.1, 0.2887, -0.1 }, b1[3] = { 1.1, 0.2887, -0.1 },
-               b2[3] = { -0.1, 0.2887, 1.0 };
-  ok &= Cut(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, b0, b1, b2, 0, 1, dir + "/figure12b");
-  // The twisted mesh at z = 0.1 (field in [0, 0.5625]).
-  const double c0[3] = { -0.75, -0.75, 0.1 }, c1[3] = { 0.75, -0.75, 0.1 },
-               c2[3] = { -0.75, 0.75, 0.1 };
-  ok &= Cut(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, c0, c1, c2, 0, 0.6, dir + "/twisted-cut");
+  if (want("figure7"))
+  {
+    ok &= Render(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, 487, 473, dir + "/figure7.png");
+  }
+  if (want("figure8"))
+  {
+    ok &= Render(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, 766, 717, dir + "/figure8.png");
+  }
+  if (want("figure12"))
+  {
+    // Figure 12: a horizontal cut a third of the way up and a vertical cut
+    // through the centroid of Figure 7's tetrahedron (field in [0, 1]).
+    const double a0[3] = { -0.1, -0.1, 0.25 }, a1[3] = { 1.1, -0.1, 0.25 },
+                 a2[3] = { -0.1, 1.0, 0.25 };
+    ok &= Cut(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, a0, a1, a2, 0, 1, dir + "/figure12a");
+    const double b0[3] = { -0.1, 0.2887, -0.1 }, b1[3] = { 1.1, 0.2887, -0.1 },
+                 b2[3] = { -0.1, 0.2887, 1.0 };
+    ok &= Cut(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, b0, b1, b2, 0, 1, dir + "/figure12b");
+  }
+  if (want("twisted-cut"))
+  {
+    // The twisted mesh at z = 0.1 (field in [0, 0.5625]).
+    const double c0[3] = { -0.75, -0.75, 0.1 }, c1[3] = { 0.75, -0.75, 0.1 },
+                 c2[3] = { -0.75, 0.75, 0.1 };
+    ok &= Cut(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, c0, c1, c2, 0, 0.6, dir + "/twisted-cut");
+  }
   if (!ok)
   {
     std::fprintf(stderr, "PaperFigures: a figure failed (is '%s' a writable folder?)\n", dir.c_str());
