@@ -95,3 +95,10 @@ if (TARGET Viewer AND XVFB_RUN)
   set_tests_properties(ExampleViewerScreenshot PROPERTIES LABELS "examples;rendering"
     RESOURCE_LOCK xvfb)
 endif ()
+if (TARGET CutPipeline AND XVFB_RUN)
+  add_test(NAME ExampleCutPipeline
+    COMMAND "${XVFB_RUN}" -a -s "-noreset -screen 0 640x480x24" $<TARGET_FILE:CutPipeline>
+      "${CMAKE_CURRENT_BINARY_DIR}/Temporary/CutPipeline.png")
+  set_tests_properties(ExampleCutPipeline PROPERTIES LABELS "examples;rendering"
+    RESOURCE_LOCK xvfb)
+endif ()
