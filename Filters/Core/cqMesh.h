@@ -541,6 +541,9 @@ inline MeshReport BuildMesh(const MeshInput& in, const MeshOptions& opt, Mesh& m
   mesh.FaceOwner.reserve(static_cast<size_t>(2 * ne + 8));
   mesh.FaceOther.reserve(static_cast<size_t>(2 * ne + 8));
   mesh.OtherCorner.reserve(static_cast<size_t>(6 * ne + 24));
+  // Sized for the usual ~2 distinct faces per element (load <= 1/2). The table
+  // has >= 4 ne + 16 slots, so even 4 distinct faces per element (disconnected
+  // tetrahedra) leave empty slots and every probe ends.
   detail::FaceHash hash(static_cast<size_t>(2 * ne + 8));
   std::vector<int64_t> overShared;
   int64_t numOverShared = 0;
