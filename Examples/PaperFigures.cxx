@@ -7,19 +7,17 @@
 //   twisted-cut.png (+ .vti)               a cut of the twisted mesh, 652 x 621
 // with the paper's colour map (red, orange, yellow, green, blue over [0, 1]),
 // and prints the time of each.
+#include "cqExampleUtil.h"
 #include "vtkCurvedQuadraticCutter.h"
 #include "vtkCurvedQuadraticPaperSource.h"
 #include "vtkCurvedQuadraticRayCaster.h"
 
 #include "vtkCamera.h"
-#include "vtkCharArray.h"
-#include "vtkColorTransferFunction.h"
 #include "vtkDataArray.h"
 #include "vtkImageData.h"
 #include "vtkNew.h"
 #include "vtkPNGWriter.h"
 #include "vtkPointData.h"
-#include "vtkUnsignedCharArray.h"
 #include "vtkUnstructuredGrid.h"
 #include "vtkVolumeProperty.h"
 #include "vtkXMLImageDataWriter.h"
@@ -90,32 +88,11 @@ bool Cut(int scene, const double o[3], const double p1[3], const double p2[3], d
   cutter->Update();
   const double dt = Seconds(t0);
   vtkImageData* cut = cutter->GetOutput();
-  vtkDataArray* v = cut->GetPointData()->GetArray(name);
-  vtkCharArray* mask = vtkCharArray::SafeDownCast(cut->GetPointData()->GetArray("vtkValidPointMask"));
-  if (!v || !mask)
+  vtkSmartPointer<vtkImageData> png = cqexample::PaperColors(cut, name, 0, lo, hi);
+  if (!png)
   {
     return false;
   }
-  vtkNew<vtkColorTransferFunction> ctf;
-  vtkCurvedQuadraticPaperSource::ConfigurePaperColorMap(ctf, lo, hi);
-  vtkNew<vtkUnsignedCharArray> rgb;
-  rgb->SetNumberOfComponents(3);
-  rgb->SetNumberOfTuples(cut->GetNumberOfPoints());
-  for (vtkIdType i = 0; i < cut->GetNumberOfPoints(); ++i)
-  {
-    double c[3] = { 0, 0, 0 };
-    if (mask->GetValue(i))
-    {
-      ctf->GetColor(v->GetComponent(i, 0), c);
-    }
-    for (int k = 0; k < 3; ++k)
-    {
-      rgb->SetComponent(i, k, std::round(255 * c[k]));
-    }
-  }
-  vtkNew<vtkImageData> png;
-  png->SetDimensions(652, 621, 1);
-  png->GetPointData()->SetScalars(rgb);
   vtkNew<vtkXMLImageDataWriter> vti;
   vti->SetFileName((base + ".vti").c_str());
   vti->SetInputData(cut);

@@ -3,13 +3,13 @@
 // command line. With no input file it renders the built-in default scene, the
 // paper's Figure 8 (320 twisted curved tetrahedra), to out/default.png.
 // `cqrender --help` lists the options.
+#include "cqExampleUtil.h"
 #include "vtkCurvedQuadraticCutter.h"
 #include "vtkCurvedQuadraticPaperSource.h"
 #include "vtkCurvedQuadraticRayCaster.h"
 
 #include "vtkCamera.h"
 #include "vtkCellData.h"
-#include "vtkCharArray.h"
 #include "vtkColorTransferFunction.h"
 #include "vtkCommand.h"
 #include "vtkDataArray.h"
@@ -22,7 +22,6 @@
 #include "vtkPointData.h"
 #include "vtkSMPTools.h"
 #include "vtkSmartPointer.h"
-#include "vtkUnsignedCharArray.h"
 #include "vtkUnstructuredGrid.h"
 #include "vtkUnstructuredGridReader.h"
 #include "vtkVolumeProperty.h"
@@ -467,42 +466,12 @@ int main(int argc, char** argv)
       Fail(catcher->Message);
     }
     vtkImageData* cut = cutter->GetOutput();
-    vtkDataArray* v = cut->GetPointData()->GetArray(array->GetName());
-    vtkCharArray* mask = vtkCharArray::SafeDownCast(cut->GetPointData()->GetArray("vtkValidPointMask"));
-    vtkNew<vtkColorTransferFunction> ctf;
-    vtkCurvedQuadraticPaperSource::ConfigurePaperColorMap(ctf, range[0], range[1]);
-    vtkNew<vtkUnsignedCharArray> colors;
-    colors->SetName("Colors");
-    colors->SetNumberOfComponents(3);
-    colors->SetNumberOfTuples(cut->GetNumberOfPoints());
-    for (vtkIdType i = 0; i < cut->GetNumberOfPoints(); ++i)
+    vtkSmartPointer<vtkImageData> png =
+      cqexample::PaperColors(cut, array->GetName(), o.Component, range[0], range[1]);
+    if (!png)
     {
-      double rgb[3] = { 0, 0, 0 };
-      if (mask && mask->GetValue(i))
-      {
-        double s = 0;
-        if (v->GetNumberOfComponents() == 1 || o.Component >= 0)
-        {
-          s = v->GetComponent(i, std::max(0, o.Component));
-        }
-        else
-        {
-          for (int k = 0; k < v->GetNumberOfComponents(); ++k)
-          {
-            s += v->GetComponent(i, k) * v->GetComponent(i, k);
-          }
-          s = std::sqrt(s);
-        }
-        ctf->GetColor(s, rgb);
-      }
-      for (int k = 0; k < 3; ++k)
-      {
-        colors->SetComponent(i, k, std::round(255 * rgb[k]));
-      }
+      Fail("the cut has no array '" + std::string(array->GetName()) + "'");
     }
-    vtkNew<vtkImageData> png;
-    png->SetDimensions(o.NX, o.NY, 1);
-    png->GetPointData()->SetScalars(colors);
     vtkNew<vtkPNGWriter> w;
     w->SetFileName(output.c_str());
     w->SetInputData(png);

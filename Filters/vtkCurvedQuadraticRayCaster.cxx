@@ -323,13 +323,12 @@ int vtkCurvedQuadraticRayCaster::RequestData(
         double px[4];
         double first = -1;
         const int64_t segBefore = st.Segments;
-        cq::TraceOptions o = opt;
         double sMax = 1e300;
         if (useLengths)
         {
           sMax = in.RayLengths[p] / cq::Norm(ray.Direction);
         }
-        cq::TraceRay(in.Scene, fieldPtr, boundsPtr, fieldScale, tf, ray, o, s, px,
+        cq::TraceRay(in.Scene, fieldPtr, boundsPtr, fieldScale, tf, ray, opt, s, px,
           depthPtr ? &first : nullptr, st, sMax);
         for (int c = 0; c < 4; ++c)
         {

@@ -512,7 +512,8 @@ enum class FieldFit
 {
   Fitted,      ///< poly holds the field to the tolerance
   NotConverged, ///< the field needs a higher degree: split the segment
-  Transparent, ///< the field provably stays where the opacity is 0: skip
+  Transparent, ///< nothing to integrate: the field provably stays where the opacity
+               ///< is 0, or (paper method) the segment fails the step-4 inside test
 };
 
 /// The field of element e along a segment as a polynomial in t in [0, 1].
@@ -543,7 +544,16 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
   ParameterCurve(tet, ray.Direction, seg.Uvw0, seg.Uvw1, b);
   if (method == TraceMethod::Paper)
   {
-    const double fm = EvalScalar(c, QuadraticCurve(seg.Uvw0, b, seg.Uvw1, 0.5));
+    // Section 5.2 step 4: a segment whose curve midpoint lies outside the
+    // standard tetrahedron is outside the element (1e-6: tessellated hits are
+    // only that close to the faces).
+    const Vec3 mid = QuadraticCurve(seg.Uvw0, b, seg.Uvw1, 0.5);
+    const double tol = 1e-6;
+    if (mid.x < -tol || mid.y < -tol || mid.z < -tol || mid.x + mid.y + mid.z > 1 + tol)
+    {
+      return FieldFit::Transparent;
+    }
+    const double fm = EvalScalar(c, mid);
     poly = FromQuadratic(f0, 2 * fm - 0.5 * (f0 + f1), f1);
     stats.FieldEvaluations += 3;
     return FieldFit::Fitted;
@@ -657,21 +667,6 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
     {
       ++stats.SkippedSegments;
       continue;
-    }
-    if (opt.Method == TraceMethod::Paper)
-    {
-      // Section 5.2 step 4: a segment whose curve midpoint lies outside the
-      // standard tetrahedron is outside the element.
-      const BezierTet tet = m.Element(seg.Element);
-      Vec3 b;
-      ParameterCurve(tet, ray.Direction, seg.Uvw0, seg.Uvw1, b);
-      const Vec3 mid = QuadraticCurve(seg.Uvw0, b, seg.Uvw1, 0.5);
-      const double tol = 1e-6;
-      if (mid.x < -tol || mid.y < -tol || mid.z < -tol || mid.x + mid.y + mid.z > 1 + tol)
-      {
-        ++stats.SkippedSegments;
-        continue;
-      }
     }
     // Split segments whose field does not fit one polynomial (steep layers).
     struct Piece
