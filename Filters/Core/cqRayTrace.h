@@ -166,13 +166,14 @@ inline void CollectHits(const TraceScene& scene, const Ray& ray, double sMax, bo
 {
   hits.clear();
   const Mesh& m = *scene.M;
+  const WatertightRay wray = MakeWatertightRay(ray); // once per ray, for the flat faces
   scene.Faces.Traverse(ray, 0.0, sMax, [&](uint32_t f, double, double) {
     PatchHit ph[kMaxPatchHits];
     int n = 0;
     const BezierTri patch = m.FacePatch(f);
     if (scene.FaceAffine[f])
     {
-      n = IntersectFlatTriangle(patch.P[0], patch.P[1], patch.P[2], ray, 0.0, sMax, ph[0]);
+      n = IntersectFlatTriangle(wray, patch.P[0], patch.P[1], patch.P[2], 0.0, sMax, ph[0]);
     }
     else if (tessellated)
     {
