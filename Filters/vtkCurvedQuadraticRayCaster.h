@@ -142,8 +142,8 @@ public:
 
   ///@{
   /// EXACT: accuracy of the field along a segment, relative to the field's
-  /// range (default 1e-7), and absolute tolerance of each segment's integral
-  /// (default 1e-7).
+  /// range (default 1e-7), and absolute tolerance of each ray's RGBA integral
+  /// (default 1e-5), shared out among the ray's segments by length.
   vtkSetMacro(FieldTolerance, double);
   vtkGetMacro(FieldTolerance, double);
   vtkSetMacro(IntegrationTolerance, double);
@@ -223,7 +223,7 @@ protected:
   int TessellationLevel = 20;
   double SampleDistance = 0;
   double FieldTolerance = 1e-7;
-  double IntegrationTolerance = 1e-7;
+  double IntegrationTolerance = 1e-5;
   double TerminationTransmittance = 1e-6;
   int VectorMode = MAGNITUDE;
   int VectorComponent = 0;

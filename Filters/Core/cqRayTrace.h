@@ -55,8 +55,10 @@ struct TraceOptions
   /// the field's range. 1e-7 of the range moves the integral by far less than
   /// 1e-3 even for peaks 1e-3 of the range wide with opacity slopes of 1e3.
   double FieldTolerance = 1e-7;
-  /// Exact: absolute tolerance of each segment's RGB and alpha integral.
-  double IntegrationTolerance = 1e-7;
+  /// Exact: absolute tolerance of a ray's RGB and alpha integral, shared out
+  /// among its segments by length (so it bounds the whole ray, however many
+  /// elements it crosses).
+  double IntegrationTolerance = 1e-5;
   /// A ray stops once its transmittance drops below this (its remaining
   /// contribution is then below it too).
   double TerminationTransmittance = 1e-6;
@@ -655,6 +657,14 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
   BuildSegments(m, ray, scratch.Hits, 1e-10 * scene.Size / dirLen, scratch.Segments, sMax);
   double T = 1.0;
   const double absTol = opt.FieldTolerance * fieldScale;
+  // The integration budget per unit length (world units): each segment gets
+  // its share, so the tolerances of all segments add up to the ray's.
+  double totalLength = 0;
+  for (const RaySegment& seg : scratch.Segments)
+  {
+    totalLength += (seg.S1 - seg.S0) * dirLen;
+  }
+  const double tolPerLength = totalLength > 0 ? opt.IntegrationTolerance / totalLength : 0.0;
   for (const RaySegment& seg : scratch.Segments)
   {
     ++stats.Segments;
@@ -710,10 +720,11 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
         continue;
       }
       const double plen = (p.Seg.S1 - p.Seg.S0) * dirLen;
-      // What this segment adds is scaled by the transmittance in front of it,
-      // so its own tolerance may grow as 1 / T (capped: the integrator's
-      // error control stays meaningful).
-      const double segTol = std::min(1e-2, opt.IntegrationTolerance / std::max(T, 1e-300));
+      // This piece's share of the ray's budget. What it adds is scaled by the
+      // transmittance in front of it, so its own tolerance may grow as 1 / T
+      // (capped: the integrator's error control stays meaningful).
+      const double segTol =
+        std::min(1e-2, std::max(1e-15, tolPerLength * plen) / std::max(T, 1e-300));
       const SegmentResult r = opt.Method == TraceMethod::Exact
         ? IntegrateSegmentExact(poly, plen, tf, segTol)
         : IntegrateSegmentSampled(poly, plen, tf, opt.SampleDistance);
