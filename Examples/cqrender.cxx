@@ -354,6 +354,31 @@ void ArrayRange(vtkDataArray* a, int component, double range[2])
   }
 }
 
+/// Writes `png` (its active scalars) as PNG and, if `vti` is not empty, `data`
+/// as .vti; any failure is the tool's one-line error.
+void WriteOutputs(vtkImageData* png, vtkImageData* data, const std::string& output,
+  const std::string& vti)
+{
+  vtkNew<vtkPNGWriter> writer;
+  writer->SetFileName(output.c_str());
+  writer->SetInputData(png);
+  writer->Write();
+  if (writer->GetErrorCode())
+  {
+    Fail("cannot write '" + output + "' (does its folder exist?)");
+  }
+  if (!vti.empty())
+  {
+    vtkNew<vtkXMLImageDataWriter> vw;
+    vw->SetFileName(vti.c_str());
+    vw->SetInputData(data);
+    if (!vw->Write())
+    {
+      Fail("cannot write '" + vti + "'");
+    }
+  }
+}
+
 std::string Basename(const std::string& path)
 {
   std::string b = path.substr(path.find_last_of('/') + 1);
@@ -472,24 +497,7 @@ int main(int argc, char** argv)
     {
       Fail("the cut has no array '" + std::string(array->GetName()) + "'");
     }
-    vtkNew<vtkPNGWriter> w;
-    w->SetFileName(output.c_str());
-    w->SetInputData(png);
-    w->Write();
-    if (w->GetErrorCode())
-    {
-      Fail("cannot write '" + output + "'");
-    }
-    if (!o.Vti.empty())
-    {
-      vtkNew<vtkXMLImageDataWriter> vw;
-      vw->SetFileName(o.Vti.c_str());
-      vw->SetInputData(cut);
-      if (!vw->Write())
-      {
-        Fail("cannot write '" + o.Vti + "'");
-      }
-    }
+    WriteOutputs(png, cut, output, o.Vti);
     std::printf("cqrender: cut %d x %d of '%s' -> %s\n", o.NX, o.NY,
       array->GetName() ? array->GetName() : "", output.c_str());
     return 0;
@@ -624,24 +632,7 @@ int main(int argc, char** argv)
   }
   vtkImageData* image = caster->GetOutput();
   image->GetPointData()->SetActiveScalars("Colors");
-  vtkNew<vtkPNGWriter> writer;
-  writer->SetFileName(output.c_str());
-  writer->SetInputData(image);
-  writer->Write();
-  if (writer->GetErrorCode())
-  {
-    Fail("cannot write '" + output + "' (does its folder exist?)");
-  }
-  if (!o.Vti.empty())
-  {
-    vtkNew<vtkXMLImageDataWriter> vw;
-    vw->SetFileName(o.Vti.c_str());
-    vw->SetInputData(image);
-    if (!vw->Write())
-    {
-      Fail("cannot write '" + o.Vti + "'");
-    }
-  }
+  WriteOutputs(image, image, output, o.Vti);
   // How much of the image shows the volume (alpha above 1e-3): a quick check
   // that the view and the transfer function show something.
   vtkDataArray* rgba = image->GetPointData()->GetArray("RGBA");

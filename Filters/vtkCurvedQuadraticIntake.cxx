@@ -74,7 +74,6 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid,
   if (numCells > 0)
   {
     vtkCellArray* cells = grid->GetCells();
-    vtkNew<vtkIdTypeArray> off;
     vtkNew<vtkIdTypeArray> con;
     cells->ExportLegacyFormat(con); // ids in (n, id...) form, portable across storage widths
     // Convert the legacy form to offsets + connectivity.
