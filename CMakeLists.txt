@@ -25,10 +25,15 @@ set(CQ_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
 
 # Warnings for our code only (VTK's headers come in as system includes).
 set(CQ_WARNING_FLAGS -Wall -Wextra)
+# Tests guard against hangs with generous wall-time limits (never speed
+# targets: those live in the benchmark); sanitized code runs ~5-20x slower.
+set(cq_time_guard_scale 1)
 if (CQ_SANITIZE)
   add_compile_options(-fsanitize=${CQ_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${CQ_SANITIZE})
+  set(cq_time_guard_scale 20)
 endif ()
+add_compile_definitions(CQ_TIME_GUARD_SCALE=${cq_time_guard_scale})
 
 # The rendering module is optional: the filters never need it.
 option(CQ_BUILD_RENDERING "Build the CurvedQuadratic::Rendering module (volume mapper)" ON)
@@ -36,7 +41,9 @@ set(cq_gl_components)
 if (CQ_BUILD_RENDERING)
   # Its tests render through OpenGL; asked for here because the X11/GLEW/OpenGL
   # targets VTK's OpenGL module links to must be imported at the top level.
-  set(cq_gl_components RenderingOpenGL2 FiltersSources FiltersModeling InteractionStyle)
+  set(cq_gl_components RenderingOpenGL2 FiltersSources FiltersModeling InteractionStyle
+    RenderingVolumeOpenGL2 RenderingFreeType FiltersGeneral CommonMisc ChartsCore RenderingContext2D
+    RenderingContextOpenGL2 ViewsContext2D)
 endif ()
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel CommonMath CommonSystem FiltersCore

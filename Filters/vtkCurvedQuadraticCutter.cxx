@@ -25,6 +25,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <vector>
 
 vtkStandardNewMacro(vtkCurvedQuadraticCutter);
@@ -300,8 +302,7 @@ int vtkCurvedQuadraticCutter::RequestData(
   cq::Vec3 O(o[0], o[1], o[2]), U(p1[0] - o[0], p1[1] - o[1], p1[2] - o[2]),
     V(p2[0] - o[0], p2[1] - o[1], p2[2] - o[2]);
   const double lu = cq::Norm(U), lv = cq::Norm(V);
-  if (!(lu > 0) || !(lv > 0) || !std::isfinite(lu + lv) ||
-    !std::isfinite(O.x + O.y + O.z))
+  if (!(lu > 0) || !(lv > 0) || !std::isfinite(lu + lv) || !std::isfinite(O.x + O.y + O.z))
   {
     vtkErrorMacro("Degenerate rectangle: Point1 and Point2 must differ from the origin and be "
                   "finite (|Point1 - Origin| = "
@@ -314,16 +315,24 @@ int vtkCurvedQuadraticCutter::RequestData(
     vtkErrorMacro("Degenerate rectangle: Origin, Point1 and Point2 are collinear");
     return 0;
   }
-  if (std::abs(cq::Dot(U, V)) > 1e-9 * lu * lv)
+  // Orthogonal to 1e-9, or to the rounding of the input points: far from the
+  // origin (1e9) U and V carry an absolute error of ~ulp(max |coordinate|)
+  // per component, so |dU . V + U . dV| <= 4 eps M (lu + lv).
+  double big = 0;
+  for (int k = 0; k < 3; ++k)
   {
-    vtkErrorMacro("The rectangle's axes are not orthogonal (cos = "
-      << cq::Dot(U, V) / (lu * lv) << "): vtkImageData needs orthogonal axes");
+    big = std::max({ big, std::abs(o[k]), std::abs(p1[k]), std::abs(p2[k]) });
+  }
+  const double rounding = 4 * std::numeric_limits<double>::epsilon() * big * (lu + lv);
+  if (std::abs(cq::Dot(U, V)) > 1e-9 * lu * lv + rounding)
+  {
+    vtkErrorMacro("The rectangle's axes are not orthogonal (cos = " << cq::Dot(U, V) /
+        (lu * lv) << "): vtkImageData needs orthogonal axes");
     return 0;
   }
 
   if (!vtkCurvedQuadraticPipelineUtil::UpdateScene(this, in.Intake, input,
-        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid,
-        in.MeshBuilds))
+        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid, in.MeshBuilds))
   {
     return 0;
   }
@@ -344,13 +353,14 @@ int vtkCurvedQuadraticCutter::RequestData(
     vtkSmartPointer<vtkDataArray> Out;
   };
   std::vector<Source> sources;
-  auto wanted = [&](const char* name) {
+  auto wanted = [&](const char* name)
+  {
     if (this->ArrayNames.empty())
     {
       return true;
     }
-    return name && std::find(this->ArrayNames.begin(), this->ArrayNames.end(), name) !=
-      this->ArrayNames.end();
+    return name &&
+      std::find(this->ArrayNames.begin(), this->ArrayNames.end(), name) != this->ArrayNames.end();
   };
   const vtkIdType npts = input->GetNumberOfPoints();
   const vtkIdType ncells = input->GetNumberOfCells();
@@ -363,13 +373,31 @@ int vtkCurvedQuadraticCutter::RequestData(
     for (int a = 0; a < fd->GetNumberOfArrays(); ++a)
     {
       vtkDataArray* arr = fd->GetArray(a);
-      if (!arr || !wanted(arr->GetName()) || arr->GetNumberOfTuples() < need ||
+      if (!arr || !wanted(arr->GetName()) ||
         (pass == 0 && arr == input->GetPointData()->GetRationalWeights()))
       {
         continue;
       }
-      if (!arr->GetName() || output->GetPointData()->GetArray(arr->GetName()))
+      if (!arr->GetName() ||
+        std::any_of(sources.begin(), sources.end(),
+          [&](const Source& s) { return !std::strcmp(s.Array->GetName(), arr->GetName()); }))
       {
+        continue;
+      }
+      const char* where = pass == 0 ? "point" : "cell";
+      if (arr->GetNumberOfTuples() < need)
+      {
+        // Not resamplable; an error only when asked for by name.
+        if (!this->ArrayNames.empty())
+        {
+          vtkErrorMacro("Requested " << where << " array '" << arr->GetName() << "' has "
+                                     << arr->GetNumberOfTuples() << " tuples, the mesh has " << need
+                                     << " " << where << "s");
+          return 0;
+        }
+        vtkWarningMacro("Skipping " << where << " array '" << arr->GetName()
+                                    << "': " << arr->GetNumberOfTuples() << " tuples for " << need
+                                    << " " << where << "s");
         continue;
       }
       Source s;
@@ -381,7 +409,17 @@ int vtkCurvedQuadraticCutter::RequestData(
       {
         for (int c = 0; c < nc; ++c)
         {
-          s.Values[t * nc + c] = arr->GetComponent(t, c);
+          const double v = arr->GetComponent(t, c);
+          if (!std::isfinite(v))
+          {
+            // Interpolating it would spread NaN/Inf over whole elements of the cut.
+            vtkErrorMacro("The " << where << " array '" << arr->GetName() << "' has a non-finite "
+                                 << "value (" << v << ") at " << where << " " << t
+                                 << (nc > 1 ? ", component " + std::to_string(c) : std::string())
+                                 << "; leave it out with AddArrayName");
+            return 0;
+          }
+          s.Values[t * nc + c] = v;
         }
       }
       s.Out.TakeReference(arr->NewInstance());
@@ -396,8 +434,9 @@ int vtkCurvedQuadraticCutter::RequestData(
     if (std::none_of(sources.begin(), sources.end(),
           [&](const Source& s) { return name == s.Array->GetName(); }))
     {
-      vtkErrorMacro("Requested array '" << name << "' is not a numeric point or cell array of "
-                                                 "the input");
+      vtkErrorMacro("Requested array '" << name
+                                        << "' is not a numeric point or cell array of "
+                                           "the input");
       return 0;
     }
   }
@@ -417,7 +456,8 @@ int vtkCurvedQuadraticCutter::RequestData(
   vtkSMPThreadLocal<std::vector<double>> valBuf;
   std::vector<unsigned char> touched(static_cast<size_t>(mesh.NumElements()), 0);
   char* maskPtr = mask->GetPointer(0);
-  auto cutRows = [&](vtkIdType j0, vtkIdType j1) {
+  auto cutRows = [&](vtkIdType j0, vtkIdType j1)
+  {
     cq::TraceScratch& s = scratch.Local();
     std::vector<cq::RowSample>& row = rowBuf.Local();
     std::vector<double>& val = valBuf.Local();

@@ -117,7 +117,10 @@ public:
   ///@}
 
   ///@{
-  /// Arrays to resample (point or cell arrays, by name). Empty (default): all.
+  /// Arrays to resample (point or cell arrays, by name). Empty (default): all
+  /// numeric arrays with a value per point (cell); others are skipped with a
+  /// warning. A resampled array holding NaN or Inf is an error naming the point
+  /// or cell (interpolation would spread it): leave such an array out here.
   void AddArrayName(const char* name);
   void ClearArrayNames();
   int GetNumberOfArrayNames() const;

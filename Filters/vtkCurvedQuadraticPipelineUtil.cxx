@@ -74,16 +74,16 @@ bool UpdateField(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkAbstrac
       : nullptr;
     if (name)
     {
-      vtkErrorWithObjectMacro(alg, "Scalar array '" << name << "' not found in the input's "
-                                                    << (association == vtkDataObject::FIELD_ASSOCIATION_CELLS
-                                                           ? "cell"
-                                                           : "point")
-                                                    << " data");
+      vtkErrorWithObjectMacro(alg,
+        "Scalar array '" << name << "' not found in the input's "
+                         << (association == vtkDataObject::FIELD_ASSOCIATION_CELLS ? "cell"
+                                                                                   : "point")
+                         << " data");
     }
     else
     {
-      vtkErrorWithObjectMacro(alg,
-        "The input has no active point scalars: choose an array with SetInputArrayToProcess");
+      vtkErrorWithObjectMacro(
+        alg, "The input has no active point scalars: choose an array with SetInputArrayToProcess");
     }
     return false;
   }
@@ -91,9 +91,8 @@ bool UpdateField(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkAbstrac
   const std::string name = abstract->GetName() ? abstract->GetName() : "(unnamed)";
   if (!array)
   {
-    vtkErrorWithObjectMacro(alg, "Scalar array '" << name << "' is a "
-                                                  << abstract->GetClassName()
-                                                  << ", not a numeric array");
+    vtkErrorWithObjectMacro(alg,
+      "Scalar array '" << name << "' is a " << abstract->GetClassName() << ", not a numeric array");
     return false;
   }
   if (array->GetNumberOfTuples() == 0 || array->GetNumberOfComponents() == 0)
@@ -104,9 +103,9 @@ bool UpdateField(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkAbstrac
   const bool cellData = association == vtkDataObject::FIELD_ASSOCIATION_CELLS;
   if (!cellData && association != vtkDataObject::FIELD_ASSOCIATION_POINTS)
   {
-    vtkErrorWithObjectMacro(alg, "Scalar array '" << name
-                                                  << "' must be point or cell data (association "
-                                                  << association << ")");
+    vtkErrorWithObjectMacro(alg,
+      "Scalar array '" << name << "' must be point or cell data (association " << association
+                       << ")");
     return false;
   }
   std::string error;
@@ -151,8 +150,8 @@ bool ConvertTransferFunction(vtkVolumeProperty* property, const double range[2],
   tf.UnitDistance = property->GetScalarOpacityUnitDistance(0);
   if (!(tf.UnitDistance > 0))
   {
-    error = "the scalar opacity unit distance (" + std::to_string(tf.UnitDistance) +
-      ") is not positive";
+    error =
+      "the scalar opacity unit distance (" + std::to_string(tf.UnitDistance) + ") is not positive";
     return false;
   }
   // Opacity nodes.
@@ -272,8 +271,8 @@ bool SetupCamera(vtkCamera* camera, const double bounds[6], int w, int h, const 
   }
   else
   {
-    const cq::Vec3 c(0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]),
-      0.5 * (bounds[4] + bounds[5]));
+    const cq::Vec3 c(
+      0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]), 0.5 * (bounds[4] + bounds[5]));
     const double r = 0.5 *
       std::sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) +
         (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
@@ -285,7 +284,12 @@ bool SetupCamera(vtkCamera* camera, const double bounds[6], int w, int h, const 
   }
   const cq::Vec3 dir = focal - pos;
   const double dist = cq::Norm(dir);
-  if (!(dist > 0) || !std::isfinite(dist))
+  if (!std::isfinite(cq::Norm(pos) + cq::Norm(focal) + cq::Norm(viewUp)))
+  {
+    error = "the position, focal point or view-up is not finite";
+    return false;
+  }
+  if (!(dist > 0))
   {
     error = "the position equals the focal point (no view direction)";
     return false;

@@ -15,6 +15,14 @@ foreach (src IN LISTS cq_kernel_tests)
   gtest_discover_tests(${name} PROPERTIES LABELS kernel DISCOVERY_TIMEOUT 120)
 endforeach ()
 
+# The kernel fuzz target (Fuzz/cqFuzzKernel.cxx) replayed over its seed corpus;
+# libFuzzer itself runs from scripts/fuzz.sh (clang, a build of its own).
+add_executable(cqFuzzReplay Fuzz/cqFuzzKernel.cxx Fuzz/cqFuzzReplay.cxx)
+target_include_directories(cqFuzzReplay PRIVATE "${CurvedQuadratic_SOURCE_DIR}/Filters/Core")
+target_compile_options(cqFuzzReplay PRIVATE ${CQ_WARNING_FLAGS})
+add_test(NAME FuzzCorpusReplay COMMAND cqFuzzReplay "${CMAKE_CURRENT_SOURCE_DIR}/Fuzz/corpus")
+set_tests_properties(FuzzCorpusReplay PROPERTIES LABELS kernel TIMEOUT 120)
+
 # Filter tests: the module, VTK readers, GoogleTest.
 file(GLOB cq_filter_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/Filters/Test*.cxx")
 foreach (src IN LISTS cq_filter_tests)
@@ -47,9 +55,17 @@ add_test(NAME DownstreamFindPackage
     "-DBUILD_DIR=${CMAKE_BINARY_DIR}"
     "-DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/Downstream"
     "-DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/Downstream"
-    "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}"
+    "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}" "-DSANITIZE=${CQ_SANITIZE}"
     -P "${CMAKE_CURRENT_SOURCE_DIR}/Downstream/RunDownstream.cmake")
 set_tests_properties(DownstreamFindPackage PROPERTIES LABELS install TIMEOUT 600)
+
+# The stability suite (label stability) and the benchmark (built, smoke-tested).
+if (EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/Stability/CMakeLists.txt")
+  add_subdirectory(Stability)
+endif ()
+if (EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/Benchmark/CMakeLists.txt")
+  add_subdirectory(Benchmark)
+endif ()
 
 # Tests of the rendering module (offscreen, under xvfb-run).
 if (TARGET CurvedQuadratic::Rendering AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/Rendering/CMakeLists.txt")

@@ -163,37 +163,38 @@ inline Vec3 HitParam(const Mesh& m, const RayHit& h, bool ownerSide)
 }
 
 /// All face hits of the ray with s in [0, sMax], sorted by s.
-inline void CollectHits(const TraceScene& scene, const Ray& ray, double sMax, bool tessellated,
-  std::vector<RayHit>& hits)
+inline void CollectHits(
+  const TraceScene& scene, const Ray& ray, double sMax, bool tessellated, std::vector<RayHit>& hits)
 {
   hits.clear();
   const Mesh& m = *scene.M;
   const WatertightRay wray = MakeWatertightRay(ray); // once per ray, for the flat faces
-  scene.Faces.Traverse(ray, 0.0, sMax, [&](uint32_t f, double, double) {
-    PatchHit ph[kMaxPatchHits];
-    int n = 0;
-    const BezierTri patch = m.FacePatch(f);
-    if (scene.FaceAffine[f])
+  scene.Faces.Traverse(ray, 0.0, sMax,
+    [&](uint32_t f, double, double)
     {
-      n = IntersectFlatTriangle(wray, patch.P[0], patch.P[1], patch.P[2], 0.0, sMax, ph[0]);
-    }
-    else if (tessellated)
-    {
-      n = IntersectTessellated(scene.Tessellations[f], ray, 0.0, sMax, ph, kMaxPatchHits);
-    }
-    else
-    {
-      n = IntersectPatch(patch, ray, 0.0, sMax, ph);
-    }
-    for (int k = 0; k < n; ++k)
-    {
-      hits.push_back(RayHit{ ph[k].S, static_cast<int32_t>(f), static_cast<float>(ph[k].U),
-        static_cast<float>(ph[k].V), ph[k].DDotN, ph[k].Tangent });
-    }
-  });
-  std::sort(hits.begin(), hits.end(), [](const RayHit& a, const RayHit& b) {
-    return a.S < b.S || (a.S == b.S && a.Face < b.Face);
-  });
+      PatchHit ph[kMaxPatchHits];
+      int n = 0;
+      const BezierTri patch = m.FacePatch(f);
+      if (scene.FaceAffine[f])
+      {
+        n = IntersectFlatTriangle(wray, patch.P[0], patch.P[1], patch.P[2], 0.0, sMax, ph[0]);
+      }
+      else if (tessellated)
+      {
+        n = IntersectTessellated(scene.Tessellations[f], ray, 0.0, sMax, ph, kMaxPatchHits);
+      }
+      else
+      {
+        n = IntersectPatch(patch, ray, 0.0, sMax, ph);
+      }
+      for (int k = 0; k < n; ++k)
+      {
+        hits.push_back(RayHit{ ph[k].S, static_cast<int32_t>(f), static_cast<float>(ph[k].U),
+          static_cast<float>(ph[k].V), ph[k].DDotN, ph[k].Tangent });
+      }
+    });
+  std::sort(hits.begin(), hits.end(),
+    [](const RayHit& a, const RayHit& b) { return a.S < b.S || (a.S == b.S && a.Face < b.Face); });
 }
 
 namespace detail_trace
@@ -202,8 +203,7 @@ namespace detail_trace
 inline bool Locate(const Mesh& m, int32_t e, const Vec3& x, Vec3& uvw)
 {
   const BezierTet tet = m.Element(e);
-  const InverseResult r =
-    m.IsLinearEdge(e) ? InvertAffine(tet, x) : Invert(tet, x, nullptr);
+  const InverseResult r = m.IsLinearEdge(e) ? InvertAffine(tet, x) : Invert(tet, x, nullptr);
   uvw = r.Uvw;
   return r.Status == InverseStatus::Inside;
 }
@@ -211,8 +211,8 @@ inline bool Locate(const Mesh& m, int32_t e, const Vec3& x, Vec3& uvw)
 
 /// Cuts the ray into segments, one element each, from sorted hits.
 /// groupTol: hits within it (ray units) are one crossing (edges, vertices).
-/// sEnd: where the ray ends (a depth-buffer limit); a ray still inside an
-/// element there gets a last segment up to sEnd.
+/// sEnd: where the ray ends (a depth-buffer limit): segments are clipped
+/// there. The hits must cover the whole ray, beyond sEnd too.
 inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHit>& hits,
   double groupTol, std::vector<RaySegment>& segs, double sEnd = 1e300)
 {
@@ -250,7 +250,8 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
     }
     const double sGroup = hits[i].S;
     tally.clear();
-    auto add = [&](int32_t e, int d, bool haveParam, const Vec3& p) {
+    auto add = [&](int32_t e, int d, bool haveParam, const Vec3& p)
+    {
       if (e < 0)
       {
         return;
@@ -308,13 +309,30 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       }
       // Only if the ray really was in that element: at edges and vertices
       // where curved faces meet, the counts of one group can be off by one,
-      // and one inversion settles it.
+      // and one inversion settles it. There (a group of several faces) every
+      // element of the group is a candidate, so a ray leaving through a
+      // vertex from inside (counts inconclusive) keeps its segment.
       const double s0 = known ? sPrev : 0.0;
+      const Vec3 mid = ray.Origin + (0.5 * (s0 + sGroup)) * ray.Direction;
       Vec3 uvw;
-      if (count == 1 && sGroup > s0 &&
-        detail_trace::Locate(m, exited, ray.Origin + (0.5 * (s0 + sGroup)) * ray.Direction, uvw))
+      int32_t found = -1;
+      if (sGroup > s0)
       {
-        before = exited;
+        if (count == 1 && detail_trace::Locate(m, exited, mid, uvw))
+        {
+          found = exited;
+        }
+        for (size_t t = 0; found < 0 && j - i > 1 && t < tally.size(); ++t)
+        {
+          if (tally[t].Element != exited && detail_trace::Locate(m, tally[t].Element, mid, uvw))
+          {
+            found = tally[t].Element;
+          }
+        }
+      }
+      if (found >= 0)
+      {
+        before = found;
         haveUvwPrev = false;
         sPrev = s0;
       }
@@ -409,15 +427,21 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       }
       after = stillIn ? before : -1;
     }
-    else
+    // Several net entries are ambiguous, and at an edge or a vertex (a group of
+    // several faces) the counts of curved faces meeting there can be off, e.g.
+    // a ray through a mesh vertex from outside may count as entering: in both
+    // cases one inversion in the middle of the next interval settles it.
+    const double sNext = j < nh ? hits[j].S : sGroup + groupTol * 1e3;
+    const Vec3 mid = ray.Origin + (0.5 * (sGroup + sNext)) * ray.Direction;
+    Vec3 uvwMid;
+    if (entered > 1 ||
+      (j - i > 1 && sNext > sGroup && !(after >= 0 && detail_trace::Locate(m, after, mid, uvwMid))))
     {
-      // Ambiguous (several net entries): locate the middle of the next interval.
-      const double sNext = j < nh ? hits[j].S : sGroup + groupTol * 1e3;
-      const Vec3 mid = ray.Origin + (0.5 * (sGroup + sNext)) * ray.Direction;
+      after = -1;
+      entry = nullptr;
       for (const Tally& t : tally)
       {
-        Vec3 uvw;
-        if (t.Net > 0 && detail_trace::Locate(m, t.Element, mid, uvw))
+        if (detail_trace::Locate(m, t.Element, mid, uvwMid))
         {
           after = t.Element;
           entry = &t;
@@ -437,30 +461,30 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
     }
     i = j;
   }
-  if (current >= 0 && sEnd < 1e300 && sEnd > sPrev)
+  // Clip at sEnd. The hits cover the whole ray, so the element the ray is in
+  // at sEnd is known by counting (hits only up to sEnd would leave a camera
+  // inside an element with no hit at all before sEnd).
+  if (sEnd < 1e300)
   {
-    RaySegment seg;
-    seg.Element = current;
-    seg.S0 = sPrev;
-    seg.S1 = sEnd;
-    if (haveUvwPrev)
+    size_t keep = 0;
+    while (keep < segs.size() && segs[keep].S0 < sEnd)
     {
-      seg.Uvw0 = uvwPrev;
+      RaySegment& sg = segs[keep++];
+      if (sg.S1 > sEnd)
+      {
+        sg.S1 = sEnd;
+        detail_trace::Locate(m, sg.Element, ray.Origin + sEnd * ray.Direction, sg.Uvw1);
+      }
     }
-    else
-    {
-      detail_trace::Locate(m, current, ray.Origin + sPrev * ray.Direction, seg.Uvw0);
-    }
-    detail_trace::Locate(m, current, ray.Origin + sEnd * ray.Direction, seg.Uvw1);
-    segs.push_back(seg);
+    segs.resize(keep);
   }
 }
 
 /// The paper's parameter curve C(t) (section 5.2, step 3): control points
 /// u0, b, u1 with b the midpoint of the closest points of the tangent lines
 /// u0 + a w0 and u1 + c w1, w = J^{-1} d carried into parameter space.
-inline void ParameterCurve(const BezierTet& tet, const Vec3& dir, const Vec3& u0, const Vec3& u1,
-  Vec3& b)
+inline void ParameterCurve(
+  const BezierTet& tet, const Vec3& dir, const Vec3& u0, const Vec3& u1, Vec3& b)
 {
   Vec3 w0, w1;
   const bool ok0 = SolveJacobian(EvalJacobian(tet, u0), dir, w0);
@@ -513,10 +537,10 @@ struct TraceScratch
 /// What FieldAlongSegment found.
 enum class FieldFit
 {
-  Fitted,      ///< poly holds the field to the tolerance
+  Fitted,       ///< poly holds the field to the tolerance
   NotConverged, ///< the field needs a higher degree: split the segment
-  Transparent, ///< nothing to integrate: the field provably stays where the opacity
-               ///< is 0, or (paper method) the segment fails the step-4 inside test
+  Transparent,  ///< nothing to integrate: the field provably stays where the opacity
+                ///< is 0, or (paper method) the segment fails the step-4 inside test
 };
 
 /// The field of element e along a segment as a polynomial in t in [0, 1].
@@ -570,7 +594,8 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
   double memoT[2 * kMaxPolyDegree + 2];
   double memoV[2 * kMaxPolyDegree + 2];
   int memoN = 0;
-  auto field = [&](double t) -> double {
+  auto field = [&](double t) -> double
+  {
     if (t <= 0)
     {
       return f0;
@@ -637,8 +662,7 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
 /// element), used to skip elements whose values map to zero opacity.
 inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const double* fieldBounds,
   double fieldScale, const TransferFunction& tf, const Ray& ray, const TraceOptions& opt,
-  TraceScratch& scratch, double rgba[4], double* firstHit, TraceStats& stats,
-  double sMax = 1e300)
+  TraceScratch& scratch, double rgba[4], double* firstHit, TraceStats& stats, double sMax = 1e300)
 {
   rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0;
   if (firstHit)
@@ -651,7 +675,8 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
   {
     return;
   }
-  CollectHits(scene, ray, sMax, opt.Method == TraceMethod::Paper, scratch.Hits);
+  // All hits, also beyond sMax: segments are clipped there (BuildSegments).
+  CollectHits(scene, ray, 1e300, opt.Method == TraceMethod::Paper, scratch.Hits);
   stats.Hits += static_cast<int64_t>(scratch.Hits.size());
   // Hits closer than 1e-10 of the mesh size are one crossing.
   BuildSegments(m, ray, scratch.Hits, 1e-10 * scene.Size / dirLen, scratch.Segments, sMax);

@@ -977,7 +977,7 @@ TEST(BVH, MemoryAndBuildTime)
   std::printf("[ info ] 1e6 boxes: build %.3f s, %zu nodes, depth %d, %.2f B/primitive\n", seconds,
     bvh.NumNodes(), bvh.MaxDepth(), perPrim);
   EXPECT_LE(bvh.MemoryBytes(), sizeof(BVH) + BVH::kMaxBytesPerPrimitive * n);
-  EXPECT_LT(seconds, 10.0);
+  EXPECT_LT(seconds, 10.0 * CQ_TIME_GUARD_SCALE); // a guard against quadratic behaviour
 
   // Throughput, for information; a hit count keeps the loop honest.
   const auto t1 = std::chrono::steady_clock::now();

@@ -49,7 +49,8 @@
 #include "vtkPointData.h"
 #include "vtkPoints.h"
 #include "vtkPolyData.h"
-#include "vtkProbeFilter.h"       // VTK::FiltersCore, linked through VTK::RenderingCore
+#include "vtkProbeFilter.h" // VTK::FiltersCore, linked through VTK::RenderingCore
+#include "vtkSMPTools.h"
 #include "vtkStaticCellLocator.h" // VTK::CommonDataModel
 
 #include <gtest/gtest.h>
@@ -57,6 +58,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <limits>
 #include <random>
@@ -101,19 +103,14 @@ vtkSmartPointer<vtkUnstructuredGrid> Figure7()
 vtkSmartPointer<vtkUnstructuredGrid> Transformed(
   vtkUnstructuredGrid* g, double scale, const Vec3& shift)
 {
-  auto out = vtkSmartPointer<vtkUnstructuredGrid>::New();
-  out->DeepCopy(g);
-  vtkNew<vtkPoints> pts;
-  pts->SetDataTypeToDouble();
-  pts->SetNumberOfPoints(g->GetNumberOfPoints());
-  for (vtkIdType i = 0; i < g->GetNumberOfPoints(); ++i)
-  {
-    double p[3];
-    g->GetPoint(i, p);
-    pts->SetPoint(i, scale * p[0] + shift.x, scale * p[1] + shift.y, scale * p[2] + shift.z);
-  }
-  out->SetPoints(pts);
-  return out;
+  return cqtest::MapPoints(g,
+    [&](const double* p, double* q)
+    {
+      for (int k = 0; k < 3; ++k)
+      {
+        q[k] = scale * p[k] + shift[k];
+      }
+    });
 }
 
 //------------------------------------------------------------------------------
@@ -225,10 +222,7 @@ vtkCharArray* MaskOf(vtkImageData* img)
   return vtkCharArray::SafeDownCast(img->GetPointData()->GetArray(MaskName));
 }
 
-bool Contains(const std::string& s, const std::string& part)
-{
-  return s.find(part) != std::string::npos;
-}
+using cqtest::Contains;
 
 double RangeOf(vtkDataArray* a, int comp)
 {
@@ -1668,4 +1662,55 @@ TEST(Cutter, PaperMethodErrorIsReportedAndExactIsFarBetter)
   EXPECT_GT(paper.Valid, 1000);
   EXPECT_LE(exact.MaxErr, 1e-10);
   EXPECT_LT(exact.MaxErr, 1e-3 * paper.MaxErr);
+}
+
+TEST(Cutter, SameBitsWithOneAndTwoThreads)
+{
+  // Rows run in parallel; each sample is computed by one thread from the same
+  // inputs, so every array (values and mask) must be bit-identical. Both methods,
+  // an oblique plane so rows cross many elements.
+  auto g = Twisted();
+  for (int method : { vtkCurvedQuadraticCutter::EXACT, vtkCurvedQuadraticCutter::PAPER })
+  {
+    std::vector<std::vector<char>> bits[2];
+    int threads[2] = { 0, 0 };
+    for (int t = 0; t < 2; ++t)
+    {
+      vtkNew<vtkCurvedQuadraticCutter> c;
+      c->SetInputData(g);
+      c->SetMethod(method);
+      c->SetOrigin(-0.6, -0.6, -0.3);
+      c->SetPoint1(0.6, -0.6, 0.1);
+      // Point2 - Origin must be orthogonal to Point1 - Origin = (1.2, 0, 0.4).
+      c->SetPoint2(-0.6 - 0.4 * 0.3, 0.6, -0.3 + 1.2 * 0.3);
+      c->SetResolution(97, 83);
+      vtkSMPTools::LocalScope(vtkSMPTools::Config{ t + 1 },
+        [&]()
+        {
+          threads[t] = vtkSMPTools::GetEstimatedNumberOfThreads();
+          c->Update();
+        });
+      vtkPointData* pd = c->GetOutput()->GetPointData();
+      ASSERT_GE(pd->GetNumberOfArrays(), 2);
+      vtkDataArray* mask = pd->GetArray("vtkValidPointMask");
+      ASSERT_NE(mask, nullptr);
+      EXPECT_GT(mask->GetRange()[1], 0) << "the plane misses the mesh";
+      for (int a = 0; a < pd->GetNumberOfArrays(); ++a)
+      {
+        vtkDataArray* arr = pd->GetArray(a);
+        const char* p = static_cast<const char*>(arr->GetVoidPointer(0));
+        bits[t].emplace_back(p, p + arr->GetDataSize() * arr->GetDataTypeSize());
+      }
+    }
+    ASSERT_EQ(bits[0].size(), bits[1].size());
+    for (size_t a = 0; a < bits[0].size(); ++a)
+    {
+      EXPECT_TRUE(bits[0][a] == bits[1][a])
+        << "method " << method << ", array " << a << ": 1 and 2 threads differ";
+    }
+    EXPECT_EQ(threads[0], 1);
+    EXPECT_EQ(threads[1], 2);
+    std::printf("[ threads, cutter method %d ] backend %s: %zu arrays %s\n", method,
+      vtkSMPTools::GetBackend(), bits[0].size(), bits[0] == bits[1] ? "identical" : "DIFFER");
+  }
 }

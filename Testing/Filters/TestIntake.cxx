@@ -52,10 +52,7 @@ Loaded Load(vtkCurvedQuadraticIntake& intake, vtkUnstructuredGrid* g, bool skipU
   return l;
 }
 
-bool Contains(const std::string& s, const std::string& part)
-{
-  return s.find(part) != std::string::npos;
-}
+using cqtest::Contains;
 } // namespace
 
 TEST(Intake, TwistedCubesCountsAndAdjacency)

@@ -55,22 +55,28 @@ namespace
 {
 using cqtest::Clock;
 using cqtest::Compare;
+using cqtest::ConstantTF;
 using cqtest::ContractRays;
 using cqtest::ErrorStats;
 using cqtest::Grab;
 using cqtest::Image;
+using cqtest::MakeCamera;
 using cqtest::MakeCaster;
+using cqtest::MakeCqTF;
+using cqtest::MakeProperty;
+using cqtest::MarchCheck;
 using cqtest::Marcher;
 using cqtest::MaxAlpha;
 using cqtest::Render;
 using cqtest::Rng;
 using cqtest::Seconds;
+using cqtest::SetReferenceAccuracy;
+using cqtest::Slab;
+using cqtest::SpreadPixels;
+using cqtest::TFSpec;
 using cqtest::Where;
 
-bool Contains(const std::string& s, const std::string& part)
-{
-  return s.find(part) != std::string::npos;
-}
+using cqtest::Contains;
 
 //------------------------------------------------------------------------------
 // Meshes
@@ -136,59 +142,6 @@ vtkSmartPointer<vtkUnstructuredGrid> CurvedInteriorCube(
   return g;
 }
 
-//------------------------------------------------------------------------------
-// Transfer functions, given once and turned into both a vtkVolumeProperty and
-// an independent cq::TransferFunction (not through the pipeline utility).
-//------------------------------------------------------------------------------
-struct TFSpec
-{
-  std::vector<std::array<double, 2>> Opacity; // (x, a)
-  std::vector<std::array<double, 4>> Color;   // (x, r, g, b)
-  double Unit = 1;
-};
-
-vtkSmartPointer<vtkVolumeProperty> MakeProperty(const TFSpec& s)
-{
-  vtkNew<vtkPiecewiseFunction> o;
-  for (const auto& n : s.Opacity)
-  {
-    o->AddPoint(n[0], n[1]);
-  }
-  vtkNew<vtkColorTransferFunction> c;
-  c->SetColorSpaceToRGB();
-  for (const auto& n : s.Color)
-  {
-    c->AddRGBPoint(n[0], n[1], n[2], n[3]);
-  }
-  auto p = vtkSmartPointer<vtkVolumeProperty>::New();
-  p->SetScalarOpacity(o);
-  p->SetColor(c);
-  p->SetScalarOpacityUnitDistance(s.Unit);
-  p->SetInterpolationTypeToLinear();
-  p->ShadeOff();
-  return p;
-}
-
-cq::TransferFunction MakeCqTF(const TFSpec& s)
-{
-  cq::TransferFunction tf;
-  for (const auto& n : s.Opacity)
-  {
-    tf.OpacityX.push_back(n[0]);
-    tf.Opacity.push_back(n[1]);
-  }
-  for (const auto& n : s.Color)
-  {
-    tf.ColorX.push_back(n[0]);
-    tf.R.push_back(n[1]);
-    tf.G.push_back(n[2]);
-    tf.B.push_back(n[3]);
-  }
-  tf.UnitDistance = s.Unit;
-  EXPECT_TRUE(tf.Finalize());
-  return tf;
-}
-
 /// Smooth transfer function over the cubes' field range [0, 0.5625]: an
 /// opacity ramp with two moderate peaks and a three-node colour ramp.
 TFSpec SmoothTF()
@@ -201,55 +154,6 @@ TFSpec SmoothTF()
   return s;
 }
 
-TFSpec ConstantTF(double a, const double c[3])
-{
-  TFSpec s;
-  s.Opacity = { { 0.0, a }, { 1.0, a } };
-  s.Color = { { 0.0, c[0], c[1], c[2] }, { 1.0, c[0], c[1], c[2] } };
-  s.Unit = 0.25;
-  return s;
-}
-
-/// Ray (unit direction) against the box [lo, hi]^3, clipped to s >= 0.
-bool Slab(const cq::Ray& r, double lo, double hi, double& s0, double& s1)
-{
-  s0 = 0;
-  s1 = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < 3; ++k)
-  {
-    const double o = r.Origin[k], d = r.Direction[k];
-    if (d == 0)
-    {
-      if (o < lo || o > hi)
-      {
-        return false;
-      }
-      continue;
-    }
-    double a = (lo - o) / d, b = (hi - o) / d;
-    if (a > b)
-    {
-      std::swap(a, b);
-    }
-    s0 = std::max(s0, a);
-    s1 = std::min(s1, b);
-  }
-  return s1 > s0;
-}
-
-vtkSmartPointer<vtkCamera> MakeCamera(const cq::Vec3& pos, const cq::Vec3& focal,
-  const cq::Vec3& up, double angle = 30, bool parallel = false, double scale = 1)
-{
-  auto c = vtkSmartPointer<vtkCamera>::New();
-  c->SetPosition(pos.x, pos.y, pos.z);
-  c->SetFocalPoint(focal.x, focal.y, focal.z);
-  c->SetViewUp(up.x, up.y, up.z);
-  c->SetViewAngle(angle);
-  c->SetParallelProjection(parallel);
-  c->SetParallelScale(scale);
-  return c;
-}
-
 vtkSmartPointer<vtkCamera> ObliqueCamera()
 {
   return MakeCamera({ 1.6, -2.2, 1.4 }, { 0.03, -0.02, 0.01 }, { 0, 0, 1 }, 30);
@@ -258,49 +162,6 @@ vtkSmartPointer<vtkCamera> ObliqueCamera()
 vtkSmartPointer<vtkCamera> ObliqueParallelCamera()
 {
   return MakeCamera({ 2.1, 1.3, -1.1 }, { -0.02, 0.01, 0.03 }, { 0.2, 0, 1 }, 30, true, 0.95);
-}
-
-/// Reference settings: the exact method at tight tolerances, no early stop.
-/// 1e-9 (the default here) is converged to ~1e-8 (TestRayCasterPaperScenes
-/// asserts 1e-9 against 1e-11 within 1e-5 and prints ~1e-8), far below the
-/// 1e-3 these tests ask of the defaults, at a fraction of the cost of 1e-11.
-void SetReferenceAccuracy(vtkCurvedQuadraticRayCaster* rc, double tol = 1e-9)
-{
-  rc->SetMethodToExact();
-  rc->SetFieldTolerance(tol);
-  rc->SetIntegrationTolerance(tol);
-  rc->SetTerminationTransmittance(0);
-}
-
-/// Checks `img` against the marcher at `pixels`, with steps h and h/2.
-/// Returns the largest |img - march(h/2)| and the largest |march(h) - march(h/2)|.
-void MarchCheck(const Marcher& m, const ContractRays& rays, const Image& img,
-  const std::vector<std::array<int, 2>>& pixels, double h, double& maxErr, double& maxConv)
-{
-  maxErr = maxConv = 0;
-  for (const auto& p : pixels)
-  {
-    const cq::Ray r = rays.Pixel(p[0], p[1]);
-    double coarse[4], fine[4];
-    m.March(r, h, coarse);
-    m.March(r, h / 2, fine);
-    for (int c = 0; c < 4; ++c)
-    {
-      maxConv = std::max(maxConv, std::fabs(coarse[c] - fine[c]));
-      maxErr = std::max(maxErr, std::fabs(img.At(p[0], p[1], c) - fine[c]));
-    }
-  }
-}
-
-std::vector<std::array<int, 2>> SpreadPixels(int w, int h, int n, uint64_t seed)
-{
-  Rng rng(seed);
-  std::vector<std::array<int, 2>> out;
-  for (int k = 0; k < n; ++k)
-  {
-    out.push_back({ static_cast<int>(rng.Uniform() * w), static_cast<int>(rng.Uniform() * h) });
-  }
-  return out;
 }
 
 //------------------------------------------------------------------------------
@@ -1089,7 +950,7 @@ TEST(RayCaster, AbortExecuteStopsSoon)
               "returned %.3f s after the request (%.3f s in all, %d progress events)\n",
     estimate, obs->Progress, latency, total, obs->Events);
   EXPECT_GT(estimate, 10.0) << "the test render is too small to show an abort";
-  EXPECT_LT(latency, 2.0);
+  EXPECT_LT(latency, 2.0 * CQ_TIME_GUARD_SCALE);
   EXPECT_LT(total, 0.5 * estimate);
 
   // The filter is usable again afterwards (the executive clears the flag on
@@ -1175,7 +1036,7 @@ TEST(RayCaster, BadInputIsReportedAndRecovered)
     msg->Clear();
     const auto t0 = Clock::now();
     rc->Update();
-    EXPECT_LT(Seconds(t0), 5.0) << what;
+    EXPECT_LT(Seconds(t0), 5.0 * CQ_TIME_GUARD_SCALE) << what;
     EXPECT_GE(msg->Errors, 1) << what << ": no error reported";
     for (const std::string& w : words)
     {

@@ -2,7 +2,8 @@
 // Helpers shared by the vtkCurvedQuadraticRayCaster tests (TestRayCaster and
 // TestRayCasterPaperScenes): timing, a seeded generator, DESIGN.md's rays
 // built independently of the filter's camera code, reading and comparing the
-// "RGBA" output, and the independent marcher of cqReference.h. One copy, so
+// "RGBA" output, transfer functions given once for the property and the
+// reference, cameras, and the independent marcher of cqReference.h. One copy, so
 // the two tests check the filter against the same yardstick.
 #ifndef cqRayCasterTestUtil_h
 #define cqRayCasterTestUtil_h
@@ -15,8 +16,10 @@
 #include "cqTypes.h"
 
 #include "vtkCamera.h"
+#include "vtkColorTransferFunction.h"
 #include "vtkDataArray.h"
 #include "vtkImageData.h"
+#include "vtkPiecewiseFunction.h"
 #include "vtkPointData.h"
 #include "vtkSmartPointer.h"
 #include "vtkUnstructuredGrid.h"
@@ -25,10 +28,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -288,6 +293,158 @@ struct Marcher
     cq::MarchRay(Locator, Intake.GetField().data(), TF, r, cq::RayExtent(Locator, r), step, rgba);
   }
 };
+//------------------------------------------------------------------------------
+// Transfer functions, given once and turned into both a vtkVolumeProperty and
+// an independent cq::TransferFunction (not through the pipeline utility).
+//------------------------------------------------------------------------------
+struct TFSpec
+{
+  std::vector<std::array<double, 2>> Opacity; // (x, a)
+  std::vector<std::array<double, 4>> Color;   // (x, r, g, b)
+  double Unit = 1;
+};
+
+inline vtkSmartPointer<vtkVolumeProperty> MakeProperty(const TFSpec& s)
+{
+  vtkNew<vtkPiecewiseFunction> o;
+  for (const auto& n : s.Opacity)
+  {
+    o->AddPoint(n[0], n[1]);
+  }
+  vtkNew<vtkColorTransferFunction> c;
+  c->SetColorSpaceToRGB();
+  for (const auto& n : s.Color)
+  {
+    c->AddRGBPoint(n[0], n[1], n[2], n[3]);
+  }
+  auto p = vtkSmartPointer<vtkVolumeProperty>::New();
+  p->SetScalarOpacity(o);
+  p->SetColor(c);
+  p->SetScalarOpacityUnitDistance(s.Unit);
+  p->SetInterpolationTypeToLinear();
+  p->ShadeOff();
+  return p;
+}
+
+inline cq::TransferFunction MakeCqTF(const TFSpec& s)
+{
+  cq::TransferFunction tf;
+  for (const auto& n : s.Opacity)
+  {
+    tf.OpacityX.push_back(n[0]);
+    tf.Opacity.push_back(n[1]);
+  }
+  for (const auto& n : s.Color)
+  {
+    tf.ColorX.push_back(n[0]);
+    tf.R.push_back(n[1]);
+    tf.G.push_back(n[2]);
+    tf.B.push_back(n[3]);
+  }
+  tf.UnitDistance = s.Unit;
+  EXPECT_TRUE(tf.Finalize());
+  return tf;
+}
+
+inline TFSpec ConstantTF(double a, const double c[3])
+{
+  TFSpec s;
+  s.Opacity = { { 0.0, a }, { 1.0, a } };
+  s.Color = { { 0.0, c[0], c[1], c[2] }, { 1.0, c[0], c[1], c[2] } };
+  s.Unit = 0.25;
+  return s;
+}
+
+/// Ray (unit direction) against the box [lo, hi] (per axis), clipped to s >= 0.
+inline bool BoxChord(
+  const cq::Ray& r, const cq::Vec3& lo, const cq::Vec3& hi, double& s0, double& s1)
+{
+  s0 = 0;
+  s1 = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 3; ++k)
+  {
+    const double o = r.Origin[k], d = r.Direction[k];
+    if (d == 0)
+    {
+      if (o < lo[k] || o > hi[k])
+      {
+        return false;
+      }
+      continue;
+    }
+    double a = (lo[k] - o) / d, b = (hi[k] - o) / d;
+    if (a > b)
+    {
+      std::swap(a, b);
+    }
+    s0 = std::max(s0, a);
+    s1 = std::min(s1, b);
+  }
+  return s1 > s0;
+}
+
+/// Ray (unit direction) against the box [lo, hi]^3, clipped to s >= 0.
+inline bool Slab(const cq::Ray& r, double lo, double hi, double& s0, double& s1)
+{
+  return BoxChord(r, cq::Vec3(lo, lo, lo), cq::Vec3(hi, hi, hi), s0, s1);
+}
+
+inline vtkSmartPointer<vtkCamera> MakeCamera(const cq::Vec3& pos, const cq::Vec3& focal,
+  const cq::Vec3& up, double angle = 30, bool parallel = false, double scale = 1)
+{
+  auto c = vtkSmartPointer<vtkCamera>::New();
+  c->SetPosition(pos.x, pos.y, pos.z);
+  c->SetFocalPoint(focal.x, focal.y, focal.z);
+  c->SetViewUp(up.x, up.y, up.z);
+  c->SetViewAngle(angle);
+  c->SetParallelProjection(parallel);
+  c->SetParallelScale(scale);
+  return c;
+}
+
+/// Reference settings: the exact method at tight tolerances, no early stop.
+/// 1e-9 (the default here) is converged to ~1e-8 (TestRayCasterPaperScenes
+/// asserts 1e-9 against 1e-11 within 1e-5 and prints ~1e-8), far below the
+/// 1e-3 these tests ask of the defaults, at a fraction of the cost of 1e-11.
+inline void SetReferenceAccuracy(vtkCurvedQuadraticRayCaster* rc, double tol = 1e-9)
+{
+  rc->SetMethodToExact();
+  rc->SetFieldTolerance(tol);
+  rc->SetIntegrationTolerance(tol);
+  rc->SetTerminationTransmittance(0);
+}
+
+/// Checks `img` against the marcher at `pixels`, with steps h and h/2.
+/// Returns the largest |img - march(h/2)| and the largest |march(h) - march(h/2)|.
+inline void MarchCheck(const Marcher& m, const ContractRays& rays, const Image& img,
+  const std::vector<std::array<int, 2>>& pixels, double h, double& maxErr, double& maxConv)
+{
+  maxErr = maxConv = 0;
+  for (const auto& p : pixels)
+  {
+    const cq::Ray r = rays.Pixel(p[0], p[1]);
+    double coarse[4], fine[4];
+    m.March(r, h, coarse);
+    m.March(r, h / 2, fine);
+    for (int c = 0; c < 4; ++c)
+    {
+      maxConv = std::max(maxConv, std::fabs(coarse[c] - fine[c]));
+      maxErr = std::max(maxErr, std::fabs(img.At(p[0], p[1], c) - fine[c]));
+    }
+  }
+}
+
+inline std::vector<std::array<int, 2>> SpreadPixels(int w, int h, int n, uint64_t seed)
+{
+  Rng rng(seed);
+  std::vector<std::array<int, 2>> out;
+  for (int k = 0; k < n; ++k)
+  {
+    out.push_back({ static_cast<int>(rng.Uniform() * w), static_cast<int>(rng.Uniform() * h) });
+  }
+  return out;
+}
+
 } // namespace cqtest
 
 #endif

@@ -8,6 +8,7 @@
 #include "vtkDataSet.h"
 #include "vtkNew.h"
 #include "vtkObject.h"
+#include "vtkPoints.h"
 #include "vtkSmartPointer.h"
 #include "vtkUnstructuredGrid.h"
 #include "vtkUnstructuredGridReader.h"
@@ -15,6 +16,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <string>
 
 namespace cqtest
@@ -54,6 +56,47 @@ inline vtkSmartPointer<vtkUnstructuredGrid> ReadGrid(const std::string& path)
     grid = r->GetOutput();
   }
   return grid;
+}
+
+/// A deep copy of `g` with every point mapped by `map(in, out)` (double
+/// points; cells and arrays unchanged). Quadratic maps are reproduced exactly
+/// by quadratic elements whose nodes are mapped.
+inline vtkSmartPointer<vtkUnstructuredGrid> MapPoints(
+  vtkUnstructuredGrid* g, const std::function<void(const double*, double*)>& map)
+{
+  auto out = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  out->DeepCopy(g);
+  vtkNew<vtkPoints> pts;
+  pts->SetDataTypeToDouble();
+  pts->SetNumberOfPoints(g->GetNumberOfPoints());
+  for (vtkIdType i = 0; i < g->GetNumberOfPoints(); ++i)
+  {
+    double p[3], q[3];
+    g->GetPoint(i, p);
+    map(p, q);
+    pts->SetPoint(i, q);
+  }
+  out->SetPoints(pts);
+  return out;
+}
+
+/// True when `part` occurs in `s` (for checking what a message says).
+inline bool Contains(const std::string& s, const std::string& part)
+{
+  return s.find(part) != std::string::npos;
+}
+
+/// The text of a VTK error or warning event without its "ERROR: In file, line
+/// N / vtkClass (0x...): " prefix, for printing.
+inline std::string MessageText(const std::string& m)
+{
+  const size_t k = m.find("): ");
+  std::string t = k == std::string::npos ? m : m.substr(k + 3);
+  while (!t.empty() && (t.back() == '\n' || t.back() == ' '))
+  {
+    t.pop_back();
+  }
+  return t;
 }
 
 /// Records the last error and warning an object emits (and how many), so a

@@ -1,0 +1,272 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// cqRayTrace.h's segment building (CollectHits + BuildSegments) on two
+// straight-sided quadratic tetrahedra sharing a face, where each element's
+// chord along a ray is known exactly from its barycentric coordinates
+// (linear along the ray). Seeded rays aimed at vertices, edge midpoints, the
+// shared face and random points, plus pinned regressions found by the kernel
+// fuzzer (Testing/Fuzz), with literal coordinates.
+#include "cqMesh.h"
+#include "cqRayTrace.h"
+#include "cqTypes.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <map>
+#include <random>
+#include <utility>
+#include <vector>
+
+namespace
+{
+using namespace cq;
+
+const Vec3 kCorner[5] = { Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1),
+  Vec3(0.7, 0.7, 0.7) };
+const int kTets[2][4] = { { 0, 1, 2, 3 }, { 1, 2, 3, 4 } };
+
+/// The two tetrahedra as VTK_QUADRATIC_TETRA with mid-edge nodes at the midpoints
+/// (shared between the two where the edge is), scaled by `scale` and moved by `shift`.
+struct TwoTets
+{
+  std::vector<Vec3> World; // corners, scaled and moved
+  Mesh M;
+  MeshReport Report;
+  TraceScene Scene;
+
+  explicit TwoTets(double scale = 1.0, const Vec3& shift = Vec3())
+  {
+    static const int kEdge[6][2] = { { 0, 1 }, { 1, 2 }, { 2, 0 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
+    std::vector<Vec3> pts(kCorner, kCorner + 5);
+    std::map<std::pair<int, int>, int64_t> mid;
+    std::vector<int64_t> conn;
+    for (const auto& c : kTets)
+    {
+      conn.insert(conn.end(), c, c + 4);
+      for (const auto& e : kEdge)
+      {
+        const std::pair<int, int> key(std::min(c[e[0]], c[e[1]]), std::max(c[e[0]], c[e[1]]));
+        auto it = mid.find(key);
+        if (it == mid.end())
+        {
+          it = mid.emplace(key, static_cast<int64_t>(pts.size())).first;
+          pts.push_back(0.5 * (kCorner[key.first] + kCorner[key.second]));
+        }
+        conn.push_back(it->second);
+      }
+    }
+    std::vector<double> xyz;
+    for (const Vec3& p : pts)
+    {
+      const Vec3 q = scale * p + shift;
+      xyz.insert(xyz.end(), { q.x, q.y, q.z });
+    }
+    for (const Vec3& c : kCorner)
+    {
+      this->World.push_back(scale * c + shift);
+    }
+    const unsigned char types[2] = { kCellQuadraticTetra, kCellQuadraticTetra };
+    const unsigned char dims[2] = { 3, 3 };
+    const int64_t offsets[3] = { 0, 10, 20 };
+    MeshInput in;
+    in.Points = xyz.data();
+    in.NumPoints = static_cast<int64_t>(pts.size());
+    in.CellTypes = types;
+    in.CellDimensions = dims;
+    in.NumCells = 2;
+    in.Offsets = offsets;
+    in.Connectivity = conn.data();
+    this->Report = BuildMesh(in, MeshOptions(), this->M);
+    BuildTraceScene(this->M, this->Scene);
+  }
+
+  /// Exact chord [s0, s1] of element e along the world ray within [0, sEnd]; false if empty.
+  bool Chord(int e, const Vec3& o, const Vec3& d, double sEnd, double& s0, double& s1) const
+  {
+    const Vec3& p0 = this->World[kTets[e][0]];
+    const Vec3 a = this->World[kTets[e][1]] - p0, b = this->World[kTets[e][2]] - p0,
+               c = this->World[kTets[e][3]] - p0;
+    const double det = Det3(a, b, c);
+    // uvw(s) = M^-1 (o - p0 + s d) by Cramer's rule; lambda = (1 - u - v - w, u, v, w).
+    const Vec3 r = o - p0;
+    const double u0 = Det3(r, b, c) / det, v0 = Det3(a, r, c) / det, w0 = Det3(a, b, r) / det;
+    const double u1 = Det3(d, b, c) / det, v1 = Det3(a, d, c) / det, w1 = Det3(a, b, d) / det;
+    const double A[4] = { 1 - u0 - v0 - w0, u0, v0, w0 };
+    const double B[4] = { -u1 - v1 - w1, u1, v1, w1 };
+    s0 = 0;
+    s1 = sEnd;
+    for (int k = 0; k < 4; ++k)
+    {
+      if (B[k] == 0)
+      {
+        if (A[k] < 0)
+        {
+          return false;
+        }
+        continue;
+      }
+      const double t = -A[k] / B[k];
+      if (B[k] > 0)
+      {
+        s0 = std::max(s0, t);
+      }
+      else
+      {
+        s1 = std::min(s1, t);
+      }
+    }
+    return s1 >= s0;
+  }
+
+  std::vector<RaySegment> Segments(const Vec3& o, const Vec3& d, double sEnd) const
+  {
+    Ray ray;
+    ray.Origin = o - this->M.Origin;
+    ray.Direction = d;
+    std::vector<RayHit> hits;
+    CollectHits(this->Scene, ray, 1e300, false, hits); // the whole ray (BuildSegments clips)
+    std::vector<RaySegment> segs;
+    // The grouping tolerance TraceRay uses.
+    BuildSegments(this->M, ray, hits, 1e-10 * this->Scene.Size / Norm(d), segs, sEnd);
+    return segs;
+  }
+};
+
+/// Segments against the exact chords: per element, the covered length must
+/// match, and every segment's end parameters must map to its end points.
+void CheckAgainstChords(
+  const TwoTets& t, const Vec3& o, const Vec3& d, double sEnd, const char* what)
+{
+  char ray[256];
+  std::snprintf(ray, sizeof(ray), "o = (%.17g, %.17g, %.17g), d = (%.17g, %.17g, %.17g), sEnd %.17g",
+    o.x, o.y, o.z, d.x, d.y, d.z, sEnd);
+  SCOPED_TRACE(ray);
+  const std::vector<RaySegment> segs = t.Segments(o, d, sEnd);
+  const double tol = 1e-9 * t.Scene.Size / Norm(d); // the 1e-10 grouping, with margin
+  double covered[2] = { 0, 0 };
+  for (size_t k = 0; k < segs.size(); ++k)
+  {
+    const RaySegment& s = segs[k];
+    ASSERT_TRUE(s.Element == 0 || s.Element == 1) << what;
+    ASSERT_LE(s.S0, s.S1) << what;
+    if (k > 0)
+    {
+      EXPECT_LE(segs[k - 1].S1, s.S0 + tol) << what << ": segments overlap";
+    }
+    EXPECT_GE(s.S0, -tol) << what;
+    EXPECT_LE(s.S1, sEnd + tol) << what;
+    covered[s.Element] += s.S1 - s.S0;
+    // End parameters come from the hits' float (U, V) (seeds that the field code refines
+    // by inversion), so they sit on the ray to float precision: 1e-6 of the mesh size.
+    const BezierTet tet = t.M.Element(s.Element);
+    const Vec3 local = o - t.M.Origin;
+    EXPECT_LE(Norm(EvalPosition(tet, s.Uvw0) - (local + s.S0 * d)), 1e-6 * t.Scene.Size)
+      << what << ": entry parameters off the ray";
+    EXPECT_LE(Norm(EvalPosition(tet, s.Uvw1) - (local + s.S1 * d)), 1e-6 * t.Scene.Size)
+      << what << ": exit parameters off the ray";
+  }
+  for (int e = 0; e < 2; ++e)
+  {
+    double s0, s1;
+    const double exact = t.Chord(e, o, d, sEnd, s0, s1) ? s1 - s0 : 0.0;
+    EXPECT_NEAR(covered[e], exact, 2 * tol) << what << ": element " << e << " chord";
+  }
+}
+
+TEST(RayTrace, SegmentsMatchExactChordsOnSeededRays)
+{
+  const TwoTets t;
+  ASSERT_TRUE(t.Report.Ok) << t.Report.Error;
+  ASSERT_EQ(t.Report.NumFaces, 7);
+  std::mt19937_64 rng(20261213);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  // Targets: the 5 vertices, the 9 edge midpoints, the shared face's centroid, random points.
+  std::vector<Vec3> targets(kCorner, kCorner + 5);
+  for (const auto& c : kTets)
+  {
+    for (int i = 0; i < 4; ++i)
+    {
+      for (int j = i + 1; j < 4; ++j)
+      {
+        targets.push_back(0.5 * (kCorner[c[i]] + kCorner[c[j]]));
+      }
+    }
+  }
+  targets.push_back((1.0 / 3.0) * (kCorner[1] + kCorner[2] + kCorner[3]));
+  int rays = 0;
+  for (int k = 0; k < 3000; ++k)
+  {
+    const Vec3 target = k % 3 == 0
+      ? Vec3(0.5 * uni(rng) + 0.3, 0.5 * uni(rng) + 0.3, 0.5 * uni(rng) + 0.3)
+      : targets[static_cast<size_t>(k) % targets.size()];
+    const Vec3 o = target + 3.0 * Vec3(uni(rng), uni(rng), uni(rng));
+    const Vec3 d = target - o;
+    if (!(Norm(d) > 1e-3))
+    {
+      continue;
+    }
+    // Unlimited, and ending at a depth inside the mesh half the time.
+    const double sEnd = k % 2 ? 4.0 : 0.5 + uni(rng) * 0.6;
+    CheckAgainstChords(t, o, d, sEnd, "seeded ray");
+    ++rays;
+  }
+  EXPECT_GT(rays, 2900);
+}
+
+TEST(RayTrace, RayThroughASharedVertexFromOutsideEndsThere)
+{
+  // Fuzzer regression (scaled 1e-6, curved nodes): a ray from outside through the
+  // vertex shared by both elements counted one net entry there and, with a depth
+  // limit, got a segment from the vertex to the depth limit entirely outside the
+  // mesh. Literal straight version at both scales.
+  for (double scale : { 1.0, 1e-6 })
+  {
+    const TwoTets t(scale);
+    ASSERT_TRUE(t.Report.Ok);
+    const Vec3 o = scale * Vec3(-0.4790921836975031, -1.4651823895401324, -1.4617924979538656);
+    const Vec3 d = t.World[1] - o; // through vertex 1 at s = 1
+    CheckAgainstChords(t, o, d, 4.0, "through vertex 1");
+    for (const RaySegment& s : t.Segments(o, d, 4.0))
+    {
+      EXPECT_LE(s.S1 - s.S0, 1e-9) << "a segment beyond the vertex, scale " << scale;
+    }
+  }
+}
+
+TEST(RayTrace, DepthLimitInsideAnElement)
+{
+  const TwoTets t;
+  const Vec3 o(0.1, 0.1, -1.0);
+  const Vec3 d(0, 0, 1);
+  // Enters element 0 at s = 1 (z = 0), would leave at z = 0.8: stopped at s = 1.5 (z = 0.5).
+  const std::vector<RaySegment> segs = t.Segments(o, d, 1.5);
+  ASSERT_EQ(segs.size(), 1u);
+  EXPECT_EQ(segs[0].Element, 0);
+  EXPECT_NEAR(segs[0].S0, 1.0, 1e-14);
+  EXPECT_EQ(segs[0].S1, 1.5);
+  EXPECT_NEAR(segs[0].Uvw1.z, 0.5, 1e-14); // located by inversion at the depth limit
+  CheckAgainstChords(t, o, d, 1.5, "depth limit");
+}
+
+TEST(RayTrace, FarFromTheOriginAndTiny)
+{
+  // The same seeded features with the mesh at 1e6 and scaled to 1e-6 (local frame).
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (const auto& placement :
+    { std::make_pair(1.0, Vec3(1e6, -1e6, 1e6)), std::make_pair(1e-6, Vec3()) })
+  {
+    const TwoTets t(placement.first, placement.second);
+    ASSERT_TRUE(t.Report.Ok);
+    for (int k = 0; k < 300; ++k)
+    {
+      const Vec3 target = t.World[static_cast<size_t>(k) % 5];
+      const Vec3 o = target + placement.first * 3.0 * Vec3(uni(rng), uni(rng), uni(rng));
+      CheckAgainstChords(t, o, target - o, 4.0, "placed");
+    }
+  }
+}
+} // namespace

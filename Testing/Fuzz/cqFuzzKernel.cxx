@@ -1,0 +1,489 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// libFuzzer target over the numeric kernel (Filters/Core, no VTK): random
+// control points, fields and rays drive ray/patch intersection, inversion,
+// polynomial root isolation and the whole per-ray path (mesh intake, face BVH,
+// hits, segments, integration). Each call checks the kernel's documented
+// invariants and aborts with a message when one fails, so libFuzzer reports it
+// and the replay driver (cqFuzzReplay.cxx, a ctest test) fails on it.
+//
+// Input format (all of it optional: a short input reads zeros):
+//   byte 0      mode: 0 patch, 1 inversion, 2 polynomial roots, 3 mesh + ray
+//   then        mode parameters, each read as a byte (a choice) or as two bytes
+//               mapped to [-1, 1] (Unit), so mutations move values smoothly;
+//               ray targets are picked among exact features (vertices, edge
+//               midpoints, face points) to reach the coincident cases.
+// Seeds: Testing/Fuzz/corpus (make_seeds.py says how they were made).
+#include "cqBVH.h"
+#include "cqElement.h"
+#include "cqIntegrate.h"
+#include "cqMesh.h"
+#include "cqPatch.h"
+#include "cqPolynomial.h"
+#include "cqRayTrace.h"
+#include "cqTypes.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <utility>
+#include <vector>
+
+namespace
+{
+using namespace cq;
+
+/// Reads the fuzzer's bytes as choices and smooth values; zeros once exhausted.
+struct Reader
+{
+  const uint8_t* Data;
+  size_t Size;
+  size_t Pos = 0;
+
+  uint8_t Byte() { return this->Pos < this->Size ? this->Data[this->Pos++] : 0; }
+  /// [-1, 1] from two bytes (65535 levels, 0 included exactly).
+  double Unit()
+  {
+    const int v = (this->Byte() << 8) | this->Byte();
+    return (v - 32768) / 32768.0;
+  }
+  /// [0, 1].
+  double Fraction() { return 0.5 * (this->Unit() + 1.0); }
+  Vec3 Unit3()
+  {
+    const double x = this->Unit();
+    const double y = this->Unit();
+    return Vec3(x, y, this->Unit());
+  }
+  /// A scale among the extreme ones the filters promise to handle.
+  double Scale()
+  {
+    static const double kScales[] = { 1.0, 1e-6, 1e6, 0.1, 10.0, 1e-3 };
+    return kScales[this->Byte() % 6];
+  }
+};
+
+[[noreturn]] void Fail(const char* what, double a = 0, double b = 0)
+{
+  std::fprintf(stderr, "cqFuzzKernel: invariant violated: %s (%.17g, %.17g)\n", what, a, b);
+  std::abort();
+}
+
+void Require(bool ok, const char* what, double a = 0, double b = 0)
+{
+  if (!ok)
+  {
+    Fail(what, a, b);
+  }
+}
+
+bool Finite(const Vec3& v)
+{
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+/// The reference tetrahedron's Bezier net with every node moved by amp * Unit3.
+BezierTet PerturbedTet(Reader& in, double amp)
+{
+  const Vec3 corners[4] = { Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1) };
+  BezierTet t = LinearTetToBezier(corners);
+  for (Vec3& p : t.P)
+  {
+    p += amp * in.Unit3();
+  }
+  return t;
+}
+
+//------------------------------------------------------------------------------
+// Mode 0: ray against one quadratic triangle. The ray is aimed at a point of
+// the patch chosen by its parameters, so one root is known exactly.
+//------------------------------------------------------------------------------
+void FuzzPatch(Reader& in)
+{
+  const double amp = 0.6 * in.Fraction();
+  const double scale = in.Scale();
+  BezierTri b;
+  const Vec3 flat[6] = { Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0.5, 0, 0),
+    Vec3(0.5, 0.5, 0), Vec3(0, 0.5, 0) };
+  for (int k = 0; k < 6; ++k)
+  {
+    b.P[k] = scale * (flat[k] + amp * in.Unit3());
+  }
+  // Target parameters: a corner, an edge midpoint, an edge point or an interior point.
+  double s = 0, t = 0;
+  switch (in.Byte() % 4)
+  {
+    case 0:
+      s = (in.Byte() % 3 == 1) ? 1.0 : 0.0;
+      t = s == 0 && in.Byte() % 2 ? 1.0 : 0.0;
+      break;
+    case 1:
+      s = 0.5;
+      t = (in.Byte() % 2) ? 0.5 : 0.0;
+      break;
+    case 2:
+      s = in.Fraction();
+      t = 1.0 - s;
+      break;
+    default:
+      s = in.Fraction();
+      t = (1.0 - s) * in.Fraction();
+      break;
+  }
+  const Vec3 target = PatchPoint(b, s, t);
+  Ray ray;
+  ray.Origin = target + scale * 2.0 * in.Unit3();
+  ray.Direction = target - ray.Origin;
+  if (in.Byte() % 4 == 0)
+  {
+    ray.Direction += scale * 1e-3 * in.Unit3(); // a near miss: no known root then
+  }
+  const double sMax = 4.0;
+  PatchHit hits[kMaxPatchHits];
+  PatchQueryStats stats;
+  const int n = IntersectPatch(b, ray, 0.0, sMax, hits, &stats);
+  Require(n >= 0 && n <= kMaxPatchHits, "patch: hit count", n);
+  const double size = Norm(PatchBounds(b).Max - PatchBounds(b).Min);
+  const double dn = Norm(ray.Direction);
+  for (int i = 0; i < n; ++i)
+  {
+    const PatchHit& h = hits[i];
+    Require(std::isfinite(h.S) && h.S >= 0.0 && h.S <= sMax, "patch: S outside [sMin, sMax]", h.S);
+    const double prev = i > 0 ? hits[i - 1].S : 0.0;
+    Require(prev <= h.S, "patch: hits not sorted", prev, h.S);
+    // The closed triangle, widened by at most kPatchMaxEdgeWidening for roots known only to
+    // that (nearly grazing rays), as documented.
+    const double edge = kPatchMaxEdgeWidening + 1e-15;
+    Require(h.U >= -edge && h.V >= -edge && h.U + h.V <= 1 + edge, "patch: (U, V) off the triangle",
+      h.U, h.V);
+    // Refined to round-off (documented ~1e-16 x (size + distance)); 1e-9 leaves room for
+    // nearly tangent hits, whose position along the ray is ill-conditioned.
+    const Vec3 gap = PatchPoint(b, h.U, h.V) - (ray.Origin + h.S * ray.Direction);
+    const double tol = 1e-9 * (size + Norm(ray.Origin) + h.S * dn);
+    Require(Norm(gap) <= tol, "patch: hit not on the patch", Norm(gap), tol);
+  }
+  // No root lost: the aimed-at point is hit at S = 1 unless the ray is nearly tangent there
+  // (where a double root may be reported once, within the tangent-merge tolerance) or the
+  // search gave up on a degenerate configuration, which it must say.
+  if (stats.Degenerate || stats.BudgetExceeded || !(dn > 0))
+  {
+    return;
+  }
+  const Vec3 nrm = PatchNormal(b, s, t);
+  const double cosine = std::fabs(Dot(nrm, ray.Direction)) / (Norm(nrm) * dn + 1e-300);
+  if (Norm(ray.Origin + ray.Direction - target) <= 1e-14 * (size + Norm(target)) && cosine > 1e-2 &&
+    Norm(nrm) > 1e-6 * size * size)
+  {
+    bool found = false;
+    for (int i = 0; i < n; ++i)
+    {
+      found = found || std::fabs(hits[i].S - 1.0) <= 1e-6;
+    }
+    Require(found, "patch: the aimed-at root was lost", s, t);
+  }
+}
+
+//------------------------------------------------------------------------------
+// Mode 1: inversion of a point given by its parameters.
+//------------------------------------------------------------------------------
+void FuzzInversion(Reader& in)
+{
+  const double amp = 0.3 * in.Fraction();
+  const double scale = in.Scale();
+  const double offset = (in.Byte() % 4 == 0) ? 1e6 : 0.0;
+  BezierTet tet = PerturbedTet(in, amp);
+  for (Vec3& p : tet.P)
+  {
+    p = scale * p + Vec3(offset, -offset, offset);
+  }
+  // Parameters inside (often on a face, edge or corner) or outside the element.
+  Vec3 u(in.Fraction(), in.Fraction(), in.Fraction());
+  switch (in.Byte() % 4)
+  {
+    case 0:
+      u = Vec3(std::round(u.x), std::round(u.y), std::round(u.z));
+      break;
+    case 1:
+      u = u * (1.0 / std::max(1.0, u.x + u.y + u.z));
+      break;
+    case 2:
+      u = 1.5 * u - Vec3(0.25, 0.25, 0.25);
+      break;
+    default:
+      break;
+  }
+  const Vec3 x = EvalPosition(tet, u);
+  const InverseResult r = Invert(tet, x);
+  const InverseOptions opt;
+  Require(r.Iterations >= 0 && r.Iterations <= opt.MaxIterations + opt.PolishIterations + 1,
+    "inversion: iteration limit not honoured", r.Iterations);
+  if (r.Status == InverseStatus::Inside)
+  {
+    Require(Finite(r.Uvw), "inversion: non-finite parameters");
+    double l[4];
+    BarycentricWeights(r.Uvw, l);
+    for (double w : l)
+    {
+      Require(w >= -1e-9, "inversion: Inside with a negative weight", w);
+    }
+    // Inside means converged at round-off: the point maps back (relative to the element size
+    // plus the offset's rounding).
+    const double L = ElementSize(tet);
+    const double back = Norm(EvalPosition(tet, r.Uvw) - x);
+    Require(back <= 1e-10 * L + 1e-14 * offset, "inversion: inverse does not map back", back, L);
+  }
+  // A valid element is injective: a point given by parameters well inside is found Inside.
+  double l[4];
+  BarycentricWeights(u, l);
+  const double margin = std::min(std::min(l[0], l[1]), std::min(l[2], l[3]));
+  if (margin > 1e-3 && amp < 0.1)
+  {
+    const ValidityResult v = CheckValidity(tet);
+    if (v.Valid && v.MinDetLowerBound > 1e-3 * std::pow(ElementSize(tet), 3))
+    {
+      Require(r.Status == InverseStatus::Inside,
+        "inversion: interior point of a valid element "
+        "not found Inside",
+        margin, static_cast<double>(r.Status));
+    }
+  }
+}
+
+//------------------------------------------------------------------------------
+// Mode 2: roots of a Bernstein polynomial (transfer-function breakpoints).
+//------------------------------------------------------------------------------
+void FuzzRoots(Reader& in)
+{
+  BernsteinPoly p;
+  p.Degree = in.Byte() % (kMaxPolyDegree + 1);
+  const double scale = in.Scale() * ((in.Byte() % 3 == 0) ? 1e-12 : 1.0);
+  double mag = 0;
+  for (int i = 0; i <= p.Degree; ++i)
+  {
+    // Repeated coefficients make flat stretches and multiple roots.
+    p.C[i] = (in.Byte() % 3 == 0 && i > 0) ? p.C[i - 1] : scale * in.Unit();
+    mag = std::max(mag, std::fabs(p.C[i]));
+  }
+  const double value = (in.Byte() % 2) ? p.C[in.Byte() % (p.Degree + 1)] : scale * in.Unit();
+  double roots[64];
+  const int n = RootsInUnitInterval(p, value, roots, 64);
+  Require(n >= 0 && n <= 64, "roots: count", n);
+  const double tol = 1e-10 * (mag + std::fabs(value)) + 1e-300;
+  for (int i = 0; i < n; ++i)
+  {
+    Require(roots[i] >= 0.0 && roots[i] <= 1.0, "roots: outside [0, 1]", roots[i]);
+    const double prev = i > 0 ? roots[i - 1] : 0.0;
+    Require(prev <= roots[i], "roots: not sorted", prev, roots[i]);
+    const double r = Eval(p, roots[i]) - value;
+    Require(std::fabs(r) <= tol, "roots: p(root) != value", r, tol);
+  }
+  // No root lost: a clear sign change over [0, 1] has at least one root.
+  const double a = p.C[0] - value;
+  const double b = p.C[p.Degree] - value;
+  if ((a > tol && b < -tol) || (a < -tol && b > tol))
+  {
+    Require(n >= 1, "roots: sign change over [0, 1] without a root", a, b);
+  }
+}
+
+//------------------------------------------------------------------------------
+// Mode 3: a two-element quadratic mesh (a shared curved face) and one ray
+// through the whole path: intake, BVH, hits, segments, integration.
+//------------------------------------------------------------------------------
+void FuzzMeshRay(Reader& in)
+{
+  const double amp = 0.25 * in.Fraction();
+  const double scale = in.Scale();
+  const double offset = (in.Byte() % 4 == 0) ? 1e6 : 0.0;
+  // Corners: the unit tet and a fifth point across face (1, 2, 3).
+  const Vec3 corner[5] = { Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1),
+    Vec3(0.7, 0.7, 0.7) };
+  const int tets[2][4] = { { 0, 1, 2, 3 }, { 1, 2, 3, 4 } };
+  static const int kEdge[6][2] = { { 0, 1 }, { 1, 2 }, { 2, 0 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
+  std::vector<Vec3> pts(corner, corner + 5);
+  std::map<std::pair<int, int>, int64_t> mid;
+  std::vector<int64_t> conn;
+  for (const auto& c : tets)
+  {
+    for (int k = 0; k < 4; ++k)
+    {
+      conn.push_back(c[k]);
+    }
+    for (const auto& e : kEdge)
+    {
+      const std::pair<int, int> key(std::min(c[e[0]], c[e[1]]), std::max(c[e[0]], c[e[1]]));
+      auto it = mid.find(key);
+      if (it == mid.end())
+      {
+        it = mid.emplace(key, static_cast<int64_t>(pts.size())).first;
+        pts.push_back(0.5 * (corner[key.first] + corner[key.second]) + amp * in.Unit3());
+      }
+      conn.push_back(it->second);
+    }
+  }
+  std::vector<double> xyz;
+  for (const Vec3& p : pts)
+  {
+    xyz.push_back(scale * p.x + offset);
+    xyz.push_back(scale * p.y - offset);
+    xyz.push_back(scale * p.z + offset);
+  }
+  const unsigned char types[2] = { kCellQuadraticTetra, kCellQuadraticTetra };
+  const unsigned char dims[2] = { 3, 3 };
+  const int64_t offsets[3] = { 0, 10, 20 };
+  MeshInput mi;
+  mi.Points = xyz.data();
+  mi.NumPoints = static_cast<int64_t>(pts.size());
+  mi.CellTypes = types;
+  mi.CellDimensions = dims;
+  mi.NumCells = 2;
+  mi.Offsets = offsets;
+  mi.Connectivity = conn.data();
+  Mesh mesh;
+  const MeshReport rep = BuildMesh(mi, MeshOptions(), mesh);
+  if (!rep.Ok)
+  {
+    Require(!rep.Error.empty(), "mesh: refused without a message");
+    return; // an invalid (folded) element is refused: correct
+  }
+  Require(rep.NumElements == 2 && rep.NumFaces == 7, "mesh: counts", rep.NumElements, rep.NumFaces);
+  std::vector<double> values(pts.size());
+  for (double& v : values)
+  {
+    v = in.Unit();
+  }
+  std::vector<double> coeffs;
+  std::string why;
+  Require(BuildBezierField(mesh, values.data(), false, coeffs, why), "mesh: field refused");
+  std::vector<double> bounds;
+  for (int e = 0; e < 2; ++e)
+  {
+    bounds.push_back(*std::min_element(coeffs.begin() + 10 * e, coeffs.begin() + 10 * e + 10));
+    bounds.push_back(*std::max_element(coeffs.begin() + 10 * e, coeffs.begin() + 10 * e + 10));
+  }
+  TraceScene scene;
+  BuildTraceScene(mesh, scene);
+
+  // A transfer function with a narrow peak placed by the input.
+  TransferFunction tf;
+  const double peak = 0.5 * in.Unit();
+  const double width = 0.4 * std::pow(10.0, -3.0 * in.Fraction()); // breakpoints stay sorted
+  tf.OpacityX = { -1.0, peak - width, peak, peak + width, 1.0 };
+  tf.Opacity = { 0.1 * in.Fraction(), 0.0, in.Fraction(), 0.0, 0.2 * in.Fraction() };
+  tf.ColorX = { -1.0, 1.0 };
+  tf.R = { 1.0, 0.0 };
+  tf.G = { 0.5, 0.5 };
+  tf.B = { 0.0, 1.0 };
+  tf.UnitDistance = scale * (0.05 + in.Fraction());
+  Require(tf.Finalize(), "tf: refused");
+
+  // Ray from a random origin at a mesh feature (mesh-local coordinates).
+  const Vec3 local0 = Vec3(xyz[0], xyz[1], xyz[2]) - mesh.Origin;
+  const int pick = in.Byte() % static_cast<int>(pts.size() + 2);
+  Vec3 target = scale * Vec3(in.Fraction(), in.Fraction(), in.Fraction());
+  if (pick < static_cast<int>(pts.size()))
+  {
+    target = scale * pts[pick];
+  }
+  else if (pick == static_cast<int>(pts.size()))
+  {
+    target = scale * (1.0 / 3.0) * (pts[1] + pts[2] + pts[3]); // on the shared face
+  }
+  target += local0;
+  Ray ray;
+  ray.Origin = target + scale * 3.0 * in.Unit3();
+  ray.Direction = target - ray.Origin;
+  if (!(Norm(ray.Direction) > 0))
+  {
+    return;
+  }
+  TraceOptions opt;
+  opt.Method = (in.Byte() % 3 == 1) ? TraceMethod::Paper : TraceMethod::Exact;
+  opt.TessellationLevel = 1 + in.Byte() % 8;
+  opt.SampleDistance = scale * 0.02;
+  if (opt.Method == TraceMethod::Paper)
+  {
+    PrepareTessellation(scene, opt.TessellationLevel);
+  }
+  TraceScratch scratch;
+  TraceStats stats;
+  double rgba[4];
+  double first = 0;
+  TraceRay(
+    scene, coeffs.data(), bounds.data(), 2.0, tf, ray, opt, scratch, rgba, &first, stats, 4.0);
+
+  for (int c = 0; c < 4; ++c)
+  {
+    Require(std::isfinite(rgba[c]), "trace: non-finite RGBA", c, rgba[c]);
+  }
+  Require(rgba[3] >= -1e-12 && rgba[3] <= 1.0 + 1e-12, "trace: alpha outside [0, 1]", rgba[3]);
+  // Premultiplied colour: integral of T c sigma with 0 <= c <= 1, so 0 <= rgb <= alpha.
+  for (int c = 0; c < 3; ++c)
+  {
+    Require(rgba[c] >= -1e-9 && rgba[c] <= rgba[3] + 1e-6,
+      "trace: premultiplied colour outside "
+      "[0, alpha]",
+      rgba[c], rgba[3]);
+  }
+  // Segments (as TraceRay built them): one element each, ordered, non-overlapping, with
+  // parameters in the element that map back to the ray.
+  const double dn = Norm(ray.Direction);
+  const double L = scene.Size;
+  for (size_t k = 0; k < scratch.Segments.size(); ++k)
+  {
+    const RaySegment& sg = scratch.Segments[k];
+    Require(sg.Element >= 0 && sg.Element < 2, "segments: element id", sg.Element);
+    Require(sg.S0 <= sg.S1, "segments: reversed", sg.S0, sg.S1);
+    if (k > 0)
+    {
+      Require(scratch.Segments[k - 1].S1 <= sg.S0 + 1e-9 * L / dn, "segments: overlap",
+        scratch.Segments[k - 1].S1, sg.S0);
+    }
+    const BezierTet tet = mesh.Element(sg.Element);
+    // The paper's method meets tessellated faces: its segment ends are within the
+    // tessellation's distance from the true faces (chordal error of a quadratic edge,
+    // ~1/(8 N^2) of its bulge), so their parameters may lie that far outside.
+    const double level = opt.TessellationLevel;
+    const double paramTol = opt.Method == TraceMethod::Exact ? 1e-6 : 0.5 / (level * level);
+    for (const auto& pr : { std::make_pair(sg.S0, sg.Uvw0), std::make_pair(sg.S1, sg.Uvw1) })
+    {
+      double l[4];
+      BarycentricWeights(pr.second, l);
+      for (double w : l)
+      {
+        Require(w >= -paramTol, "segments: end parameters outside the element", w, pr.first);
+      }
+      if (opt.Method == TraceMethod::Exact)
+      {
+        const double gap =
+          Norm(EvalPosition(tet, pr.second) - (ray.Origin + pr.first * ray.Direction));
+        Require(gap <= 1e-7 * L, "segments: end parameters do not map to the ray", gap, L);
+      }
+    }
+  }
+}
+} // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size)
+{
+  Reader in{ data, size };
+  switch (in.Byte() % 4)
+  {
+    case 0:
+      FuzzPatch(in);
+      break;
+    case 1:
+      FuzzInversion(in);
+      break;
+    case 2:
+      FuzzRoots(in);
+      break;
+    default:
+      FuzzMeshRay(in);
+      break;
+  }
+  return 0;
+}

@@ -1,0 +1,604 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Bad input to both filters, case by case: each must be a vtkErrorMacro that
+// names the class, what is wrong and where (point, cell, array or setting),
+// RequestData must return 0 (the executive reports the failure), the output
+// must be empty, nothing may crash or hang, and the same filter object must
+// give a correct image or cut on the next good update.
+#include "cqRayCasterTestUtil.h"
+#include "cqTestUtil.h"
+#include "vtkCurvedQuadraticCutter.h"
+#include "vtkCurvedQuadraticPaperSource.h"
+#include "vtkCurvedQuadraticRayCaster.h"
+
+#include "vtkCamera.h"
+#include "vtkCellData.h"
+#include "vtkDataArray.h"
+#include "vtkDoubleArray.h"
+#include "vtkExecutive.h"
+#include "vtkIdList.h"
+#include "vtkImageData.h"
+#include "vtkPiecewiseFunction.h"
+#include "vtkPlane.h"
+#include "vtkPointData.h"
+#include "vtkPoints.h"
+#include "vtkStringArray.h"
+#include "vtkUnstructuredGrid.h"
+#include "vtkVolumeProperty.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace
+{
+using cqtest::Clock;
+using cqtest::Seconds;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// The good mesh: the twisted cubes at resolution 2 (40 curved tetrahedra),
+/// point field "f", plus a cell field "g" (one value per tetrahedron).
+vtkSmartPointer<vtkUnstructuredGrid> GoodGrid(int cellType = VTK_QUADRATIC_TETRA)
+{
+  vtkNew<vtkCurvedQuadraticPaperSource> src;
+  src->SetScene(vtkCurvedQuadraticPaperSource::TWISTED_CUBES);
+  src->SetResolution(2);
+  src->SetOutputCellType(cellType);
+  src->Update();
+  auto g = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  g->DeepCopy(src->GetOutput());
+  vtkNew<vtkDoubleArray> cellField;
+  cellField->SetName("g");
+  cellField->SetNumberOfTuples(g->GetNumberOfCells());
+  for (vtkIdType c = 0; c < g->GetNumberOfCells(); ++c)
+  {
+    cellField->SetValue(c, 0.1 + 0.01 * static_cast<double>(c));
+  }
+  g->GetCellData()->AddArray(cellField);
+  return g;
+}
+
+vtkSmartPointer<vtkUnstructuredGrid> CopyOf(vtkUnstructuredGrid* g)
+{
+  auto c = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  c->DeepCopy(g);
+  return c;
+}
+
+/// Swaps two corners of cell `id` (and the edge nodes with them): det J < 0 everywhere.
+void InvertCell(vtkUnstructuredGrid* g, vtkIdType id)
+{
+  vtkNew<vtkIdList> ids;
+  g->GetCellPoints(id, ids);
+  vtkIdType c[10];
+  for (int k = 0; k < 10; ++k)
+  {
+    c[k] = ids->GetId(k);
+  }
+  // Corners 1 <-> 2; edges (0,1) <-> (2,0) and (1,3) <-> (2,3); (1,2) stays.
+  std::swap(c[1], c[2]);
+  std::swap(c[4], c[6]);
+  std::swap(c[8], c[9]);
+  g->ReplaceCell(id, 10, c);
+}
+
+/// Moves the edge node (0,1) of cell `id` past corner 1 along the edge: the
+/// corners keep det J > 0, but the map folds over near the edge (det J < 0
+/// there), the case a corner-only check misses.
+void FoldCell(vtkUnstructuredGrid* g, vtkIdType id)
+{
+  vtkNew<vtkIdList> ids;
+  g->GetCellPoints(id, ids);
+  double p0[3], p1[3];
+  g->GetPoint(ids->GetId(0), p0);
+  g->GetPoint(ids->GetId(1), p1);
+  // Mid-edge node at 0.9 of the edge: the edge parametrisation x(t) has
+  // x'(1) = (1 - 2 * 0.9 * 2 + ...) < 0, so det J changes sign inside.
+  const double t = 0.9;
+  const double q[3] = { p0[0] + t * (p1[0] - p0[0]), p0[1] + t * (p1[1] - p0[1]),
+    p0[2] + t * (p1[2] - p0[2]) };
+  // The node is shared with the neighbour across that edge: give this cell its own copy.
+  const vtkIdType fresh = g->GetPoints()->InsertNextPoint(q);
+  for (int a = 0; a < g->GetPointData()->GetNumberOfArrays(); ++a)
+  {
+    vtkDataArray* arr = g->GetPointData()->GetArray(a);
+    arr->InsertNextTuple(arr->GetTuple(ids->GetId(4)));
+  }
+  vtkIdType c[10];
+  for (int k = 0; k < 10; ++k)
+  {
+    c[k] = ids->GetId(k);
+  }
+  c[4] = fresh;
+  g->ReplaceCell(id, 10, c);
+}
+
+/// A 20-node third-order Lagrange tetrahedron (not supported) added to the grid.
+void AddCubicTet(vtkUnstructuredGrid* g)
+{
+  vtkIdType ids[20];
+  for (int k = 0; k < 20; ++k)
+  {
+    ids[k] = k;
+  }
+  g->InsertNextCell(VTK_LAGRANGE_TETRAHEDRON, 20, ids);
+}
+
+/// One bad-input case. Apply changes a copy of the good grid and/or the filter
+/// (the filter is reset to the good settings before every case).
+struct Case
+{
+  std::string Name;
+  std::function<void(vtkUnstructuredGrid*)> Grid; ///< edits the input copy (may be null)
+  std::vector<std::string> Words;                 ///< the error must contain all of them
+};
+
+/// The checks shared by both filters: error named, failure returned, empty
+/// output, bounded time, then recovery on the good input.
+template <typename Filter>
+void ExpectBadThenGood(Filter* f, vtkUnstructuredGrid* bad, const std::string& what,
+  const std::vector<std::string>& words, const std::function<void()>& restore,
+  const std::function<void()>& checkGood)
+{
+  vtkNew<cqtest::MessageObserver> msg;
+  msg->Watch(f);
+  vtkNew<cqtest::MessageObserver> exec;
+  exec->Watch(f->GetExecutive());
+  f->SetInputData(bad);
+  const auto t0 = Clock::now();
+  f->Update();
+  const double seconds = Seconds(t0);
+  std::printf("[ bad input ] %s, %s: %s\n", f->GetClassName(), what.c_str(),
+    cqtest::MessageText(msg->LastError).c_str());
+  EXPECT_LT(seconds, 5.0 * CQ_TIME_GUARD_SCALE) << what; // no hang
+  ASSERT_GE(msg->Errors, 1) << what << ": no error reported";
+  EXPECT_TRUE(cqtest::Contains(msg->LastError, f->GetClassName()))
+    << what << ": the error does not name the filter: " << msg->LastError;
+  for (const std::string& w : words)
+  {
+    EXPECT_TRUE(cqtest::Contains(msg->LastError, w))
+      << what << ": the error does not say '" << w << "': " << msg->LastError;
+  }
+  EXPECT_TRUE(cqtest::Contains(exec->LastError, "returned failure"))
+    << what << ": RequestData did not return 0 (" << exec->LastError << ")";
+  EXPECT_EQ(f->GetOutput()->GetNumberOfPoints(), 0) << what << ": the output is not empty";
+  EXPECT_EQ(f->GetOutput()->GetPointData()->GetNumberOfArrays(), 0) << what;
+
+  restore();
+  msg->Clear();
+  f->Update();
+  EXPECT_EQ(msg->Errors, 0) << "after " << what << ": " << msg->LastError;
+  checkGood();
+}
+
+/// The mesh and field cases, the same for both filters (the wording of the
+/// field errors differs: the caster names its scalar, the cutter each array).
+std::vector<Case> MeshCases(bool cutter)
+{
+  std::vector<Case> cases;
+  cases.push_back(
+    { "an empty mesh", [](vtkUnstructuredGrid* g) { g->Initialize(); }, { "empty" } });
+  cases.push_back({ "points but no cells",
+    [](vtkUnstructuredGrid* g)
+    {
+      vtkNew<vtkPoints> pts;
+      pts->DeepCopy(g->GetPoints());
+      g->Initialize();
+      g->SetPoints(pts);
+    },
+    { "points but no cells" } });
+  cases.push_back({ "only lower-dimensional cells",
+    [](vtkUnstructuredGrid* g)
+    {
+      vtkNew<vtkPoints> pts;
+      pts->DeepCopy(g->GetPoints());
+      vtkNew<vtkDoubleArray> f;
+      f->DeepCopy(g->GetPointData()->GetArray("f"));
+      g->Initialize();
+      g->SetPoints(pts);
+      g->GetPointData()->SetScalars(f);
+      g->Allocate(2); // Initialize() dropped the cell arrays
+      const vtkIdType tri[6] = { 0, 1, 2, 3, 4, 5 };
+      g->InsertNextCell(VTK_QUADRATIC_TRIANGLE, 6, tri);
+      const vtkIdType line[2] = { 0, 1 };
+      g->InsertNextCell(VTK_LINE, 2, line);
+    },
+    { "no tetrahedra" } });
+  cases.push_back({ "an unsupported 3D cell (hexahedron)",
+    [](vtkUnstructuredGrid* g)
+    {
+      const vtkIdType hex[8] = { 0, 1, 2, 3, 4, 5, 6, 7 };
+      g->InsertNextCell(VTK_HEXAHEDRON, 8, hex);
+      g->GetCellData()->GetArray("g")->InsertNextTuple1(0.5);
+    },
+    { "VTK_HEXAHEDRON (12)", "SkipUnsupportedCells" } });
+  cases.push_back({ "a third-order Lagrange tetrahedron",
+    [](vtkUnstructuredGrid* g)
+    {
+      AddCubicTet(g);
+      g->GetCellData()->GetArray("g")->InsertNextTuple1(0.5);
+    },
+    { "VTK_LAGRANGE_TETRAHEDRON", "20 points" } });
+  cases.push_back({ "an inverted element (cell 13)",
+    [](vtkUnstructuredGrid* g) { InvertCell(g, 13); }, { "inverted or folded", "13" } });
+  cases.push_back({ "a folded element (cell 7, corners valid)",
+    [](vtkUnstructuredGrid* g) { FoldCell(g, 7); }, { "inverted or folded", "7" } });
+  cases.push_back({ "NaN in the points (point 17)",
+    [](vtkUnstructuredGrid* g) { g->GetPoints()->SetPoint(17, 0.1, kNaN, 0.2); },
+    { "point 17", "non-finite" } });
+  cases.push_back({ "Inf in the points (point 3)",
+    [](vtkUnstructuredGrid* g) { g->GetPoints()->SetPoint(3, kInf, 0, 0); },
+    { "point 3", "non-finite" } });
+  cases.push_back({ "NaN in the point field (point 23)",
+    [](vtkUnstructuredGrid* g) { g->GetPointData()->GetArray("f")->SetComponent(23, 0, kNaN); },
+    { "'f'", "point 23" } });
+  cases.push_back({ "-Inf in the point field (point 0)",
+    [](vtkUnstructuredGrid* g) { g->GetPointData()->GetArray("f")->SetComponent(0, 0, -kInf); },
+    { "'f'", "point 0" } });
+  if (cutter)
+  {
+    // The caster reads one array (its own case below); the cutter all of them.
+    cases.push_back({ "Inf in a cell field (cell 5)",
+      [](vtkUnstructuredGrid* g) { g->GetCellData()->GetArray("g")->SetComponent(5, 0, kInf); },
+      { "'g'", "cell 5" } });
+  }
+  return cases;
+}
+
+//------------------------------------------------------------------------------
+// vtkCurvedQuadraticRayCaster
+//------------------------------------------------------------------------------
+struct CasterFixture
+{
+  vtkSmartPointer<vtkUnstructuredGrid> Good = GoodGrid();
+  vtkNew<vtkVolumeProperty> Property;
+  vtkNew<vtkCamera> Camera;
+  vtkNew<vtkCurvedQuadraticRayCaster> Caster;
+
+  CasterFixture()
+  {
+    vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
+      vtkCurvedQuadraticPaperSource::TWISTED_CUBES, this->Property);
+    vtkCurvedQuadraticPaperSource::ConfigureCamera(
+      vtkCurvedQuadraticPaperSource::TWISTED_CUBES, this->Camera);
+    this->Restore();
+  }
+  void Restore()
+  {
+    vtkCurvedQuadraticRayCaster* rc = this->Caster;
+    rc->SetInputData(this->Good);
+    rc->SetInputArrayToProcess(
+      0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_POINTS, vtkDataSetAttributes::SCALARS);
+    rc->SetCamera(this->Camera);
+    rc->SetVolumeProperty(this->Property);
+    rc->SetImageSize(24, 20);
+    rc->SetMaximumNumberOfPixels(vtkIdType(1) << 26);
+  }
+  void CheckGood()
+  {
+    vtkImageData* out = this->Caster->GetOutput();
+    ASSERT_EQ(out->GetNumberOfPoints(), 24 * 20);
+    const cqtest::Image img = cqtest::Grab(this->Caster);
+    EXPECT_GT(cqtest::MaxAlpha(img), 0.05) << "the good image after recovery is blank";
+    for (float v : img.RGBA)
+    {
+      ASSERT_TRUE(std::isfinite(v));
+    }
+  }
+  void Expect(
+    vtkUnstructuredGrid* bad, const std::string& what, const std::vector<std::string>& words)
+  {
+    ExpectBadThenGood<vtkCurvedQuadraticRayCaster>(
+      this->Caster, bad, what, words, [this] { this->Restore(); }, [this] { this->CheckGood(); });
+  }
+};
+
+TEST(BadInput, RayCasterMeshAndField)
+{
+  CasterFixture fx;
+  fx.Caster->Update();
+  fx.CheckGood();
+  for (const Case& c : MeshCases(false))
+  {
+    auto bad = CopyOf(fx.Good);
+    c.Grid(bad);
+    fx.Expect(bad, c.Name, c.Words);
+  }
+  // Rational Bezier weights other than 1.
+  {
+    auto bad = GoodGrid(VTK_BEZIER_TETRAHEDRON);
+    vtkNew<vtkDoubleArray> w;
+    w->SetName("RationalWeights");
+    w->SetNumberOfTuples(bad->GetNumberOfPoints());
+    w->Fill(1.0);
+    w->SetValue(9, 0.5);
+    bad->GetPointData()->SetRationalWeights(w);
+    fx.Expect(bad, "a rational Bezier weight of 0.5", { "rational weight" });
+  }
+  // The cell field with Inf, chosen as the scalar.
+  {
+    auto bad = CopyOf(fx.Good);
+    bad->GetCellData()->GetArray("g")->SetComponent(5, 0, kInf);
+    fx.Caster->SetInputArrayToProcess(0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_CELLS, "g");
+    fx.Expect(bad, "Inf in the chosen cell field (cell 5)", { "'g'", "cell 5" });
+  }
+}
+
+TEST(BadInput, RayCasterArrays)
+{
+  CasterFixture fx;
+  auto withArrays = CopyOf(fx.Good);
+  vtkNew<vtkStringArray> labels;
+  labels->SetName("labels");
+  labels->SetNumberOfValues(withArrays->GetNumberOfPoints());
+  withArrays->GetPointData()->AddArray(labels);
+  vtkNew<vtkDoubleArray> empty;
+  empty->SetName("nothing");
+  withArrays->GetPointData()->AddArray(empty);
+  vtkNew<vtkDoubleArray> shortArray;
+  shortArray->SetName("short");
+  shortArray->SetNumberOfTuples(10);
+  shortArray->Fill(0.3);
+  withArrays->GetPointData()->AddArray(shortArray);
+
+  const std::pair<const char*, std::vector<std::string>> arrays[] = {
+    { "no-such-array", { "'no-such-array'", "not found" } },
+    { "labels", { "'labels'", "numeric" } },
+    { "nothing", { "'nothing'", "empty" } },
+    { "short", { "'short'", "10 tuples" } },
+  };
+  for (const auto& a : arrays)
+  {
+    fx.Caster->SetInputArrayToProcess(0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_POINTS, a.first);
+    fx.Expect(withArrays, std::string("the point array '") + a.first + "'", a.second);
+  }
+  // No active scalars and none chosen.
+  {
+    auto bare = CopyOf(fx.Good);
+    bare->GetPointData()->SetActiveScalars(nullptr);
+    fx.Expect(bare, "no active scalars", { "no active point scalars" });
+  }
+  // A vector component that does not exist.
+  fx.Caster->SetVectorMode(vtkCurvedQuadraticRayCaster::COMPONENT);
+  fx.Caster->SetVectorComponent(3);
+  ExpectBadThenGood<vtkCurvedQuadraticRayCaster>(
+    fx.Caster, fx.Good, "component 3 of a 1-component array", { "'f'", "component 3" },
+    [&]
+    {
+      fx.Restore();
+      fx.Caster->SetVectorMode(vtkCurvedQuadraticRayCaster::MAGNITUDE);
+      fx.Caster->SetVectorComponent(0);
+    },
+    [&] { fx.CheckGood(); });
+}
+
+TEST(BadInput, RayCasterSettings)
+{
+  CasterFixture fx;
+  vtkCurvedQuadraticRayCaster* rc = fx.Caster;
+  struct Setting
+  {
+    const char* What;
+    std::function<void()> Apply;
+    std::vector<std::string> Words;
+  };
+  vtkNew<vtkCamera> atFocal;
+  atFocal->SetFocalPoint(1, 2, 3);
+  atFocal->SetPosition(1, 2, 3);
+  vtkNew<vtkCamera> upAlongView;
+  upAlongView->SetPosition(0, 0, 3);
+  upAlongView->SetFocalPoint(0, 0, 0);
+  upAlongView->SetViewUp(0, 0, 1);
+  vtkNew<vtkCamera> nanCamera;
+  nanCamera->SetPosition(kNaN, 0, 3);
+  vtkNew<vtkCamera> zeroScale;
+  zeroScale->DeepCopy(fx.Camera);
+  zeroScale->ParallelProjectionOn();
+  zeroScale->SetParallelScale(0.0);
+  vtkNew<vtkVolumeProperty> noOpacity;
+  noOpacity->DeepCopy(fx.Property);
+  vtkNew<vtkPiecewiseFunction> emptyOpacity;
+  noOpacity->SetScalarOpacity(emptyOpacity);
+  vtkNew<vtkVolumeProperty> badUnit;
+  badUnit->DeepCopy(fx.Property);
+  badUnit->SetScalarOpacityUnitDistance(0.0);
+
+  const Setting settings[] = {
+    { "camera position at the focal point", [&] { rc->SetCamera(atFocal); }, { "focal point" } },
+    { "view-up parallel to the view direction", [&] { rc->SetCamera(upAlongView); },
+      { "view-up" } },
+    { "a NaN camera position", [&] { rc->SetCamera(nanCamera); }, { "Camera", "not finite" } },
+    { "a parallel scale of 0", [&] { rc->SetCamera(zeroScale); }, { "parallel scale" } },
+    { "image width 0", [&] { rc->SetImageSize(0, 20); }, { "ImageSize 0 x 20" } },
+    { "negative image height", [&] { rc->SetImageSize(24, -3); }, { "ImageSize 24 x -3" } },
+    { "more pixels than MaximumNumberOfPixels",
+      [&]
+      {
+        rc->SetMaximumNumberOfPixels(1000);
+        rc->SetImageSize(40, 30);
+      },
+      { "ImageSize 40 x 30", "MaximumNumberOfPixels (1000" } },
+    { "an image above the default cap (2^26 pixels)", [&] { rc->SetImageSize(8193, 8193); },
+      { "MaximumNumberOfPixels (67108864" } },
+    { "an opacity function without nodes", [&] { rc->SetVolumeProperty(noOpacity); },
+      { "opacity" } },
+    { "an opacity unit distance of 0", [&] { rc->SetVolumeProperty(badUnit); },
+      { "unit distance" } },
+    { "a tessellation level of 0 (paper method)",
+      [&]
+      {
+        rc->SetMethodToPaper();
+        rc->SetTessellationLevel(0);
+      },
+      { "TessellationLevel 0" } },
+    { "a negative sample distance",
+      [&]
+      {
+        rc->SetMethodToSampled();
+        rc->SetSampleDistance(-1);
+      },
+      { "SampleDistance -1" } },
+    { "a zero field tolerance", [&] { rc->SetFieldTolerance(0); }, { "FieldTolerance" } },
+  };
+  for (const Setting& s : settings)
+  {
+    s.Apply();
+    ExpectBadThenGood<vtkCurvedQuadraticRayCaster>(
+      rc, fx.Good, s.What, s.Words,
+      [&]
+      {
+        fx.Restore();
+        rc->SetMethodToExact();
+        rc->SetTessellationLevel(20);
+        rc->SetSampleDistance(0);
+        rc->SetFieldTolerance(1e-7);
+      },
+      [&] { fx.CheckGood(); });
+  }
+}
+
+//------------------------------------------------------------------------------
+// vtkCurvedQuadraticCutter
+//------------------------------------------------------------------------------
+struct CutterFixture
+{
+  vtkSmartPointer<vtkUnstructuredGrid> Good = GoodGrid();
+  vtkNew<vtkCurvedQuadraticCutter> Cutter;
+
+  CutterFixture() { this->Restore(); }
+  void Restore()
+  {
+    vtkCurvedQuadraticCutter* c = this->Cutter;
+    c->SetInputData(this->Good);
+    c->SetOrigin(-0.3, -0.3, 0.1);
+    c->SetPoint1(0.3, -0.3, 0.1);
+    c->SetPoint2(-0.3, 0.3, 0.1);
+    c->SetResolution(33, 33);
+    c->SetMaximumNumberOfSamples(vtkIdType(1) << 26);
+    c->ClearArrayNames();
+  }
+  void CheckGood()
+  {
+    vtkImageData* out = this->Cutter->GetOutput();
+    ASSERT_EQ(out->GetNumberOfPoints(), 33 * 33);
+    vtkDataArray* f = out->GetPointData()->GetArray("f");
+    vtkDataArray* mask = out->GetPointData()->GetArray("vtkValidPointMask");
+    ASSERT_NE(f, nullptr);
+    ASSERT_NE(mask, nullptr);
+    // The rectangle lies inside the mesh: every sample is valid and finite.
+    for (vtkIdType i = 0; i < out->GetNumberOfPoints(); ++i)
+    {
+      ASSERT_EQ(mask->GetComponent(i, 0), 1) << i;
+      ASSERT_TRUE(std::isfinite(f->GetComponent(i, 0))) << i;
+    }
+  }
+  void Expect(
+    vtkUnstructuredGrid* bad, const std::string& what, const std::vector<std::string>& words)
+  {
+    ExpectBadThenGood<vtkCurvedQuadraticCutter>(
+      this->Cutter, bad, what, words, [this] { this->Restore(); }, [this] { this->CheckGood(); });
+  }
+};
+
+TEST(BadInput, CutterMeshAndField)
+{
+  CutterFixture fx;
+  fx.Cutter->Update();
+  fx.CheckGood();
+  for (const Case& c : MeshCases(true))
+  {
+    auto bad = CopyOf(fx.Good);
+    c.Grid(bad);
+    fx.Expect(bad, c.Name, c.Words);
+  }
+  {
+    auto bad = GoodGrid(VTK_BEZIER_TETRAHEDRON);
+    vtkNew<vtkDoubleArray> w;
+    w->SetName("RationalWeights");
+    w->SetNumberOfTuples(bad->GetNumberOfPoints());
+    w->Fill(1.0);
+    w->SetValue(9, 2.0);
+    bad->GetPointData()->SetRationalWeights(w);
+    fx.Expect(bad, "a rational Bezier weight of 2", { "rational weight" });
+  }
+  // A NaN in an array nobody asked for is no error: the arrays are restricted.
+  {
+    auto marked = CopyOf(fx.Good);
+    marked->GetCellData()->GetArray("g")->SetComponent(5, 0, kNaN);
+    fx.Cutter->SetInputData(marked);
+    fx.Cutter->AddArrayName("f");
+    vtkNew<cqtest::MessageObserver> msg;
+    msg->Watch(fx.Cutter);
+    fx.Cutter->Update();
+    EXPECT_EQ(msg->Errors, 0) << msg->LastError;
+    EXPECT_EQ(fx.Cutter->GetOutput()->GetPointData()->GetArray("g"), nullptr);
+    fx.Restore();
+  }
+}
+
+TEST(BadInput, CutterArraysAndRectangle)
+{
+  CutterFixture fx;
+  vtkCurvedQuadraticCutter* c = fx.Cutter;
+  auto withArrays = CopyOf(fx.Good);
+  vtkNew<vtkStringArray> labels;
+  labels->SetName("labels");
+  labels->SetNumberOfValues(withArrays->GetNumberOfPoints());
+  withArrays->GetPointData()->AddArray(labels);
+  vtkNew<vtkDoubleArray> empty;
+  empty->SetName("nothing");
+  withArrays->GetPointData()->AddArray(empty);
+
+  struct Setting
+  {
+    const char* What;
+    std::function<void()> Apply;
+    std::vector<std::string> Words;
+  };
+  const Setting settings[] = {
+    { "a missing array", [&] { c->AddArrayName("no-such-array"); }, { "'no-such-array'" } },
+    { "a string array", [&] { c->AddArrayName("labels"); }, { "'labels'", "numeric" } },
+    { "an empty array", [&] { c->AddArrayName("nothing"); }, { "'nothing'", "0 tuples" } },
+    { "Point1 at the origin", [&] { c->SetPoint1(-0.3, -0.3, 0.1); }, { "Degenerate rectangle" } },
+    { "collinear rectangle points", [&] { c->SetPoint2(1.5, -0.3, 0.1); },
+      { "Degenerate rectangle" } },
+    { "non-orthogonal axes", [&] { c->SetPoint2(0.0, 0.3, 0.1); }, { "not orthogonal" } },
+    { "a NaN corner", [&] { c->SetPoint2(-0.3, kNaN, 0.1); }, { "Degenerate rectangle" } },
+    { "a resolution of 1", [&] { c->SetResolution(1, 33); }, { "Resolution 1 x 33" } },
+    { "more samples than MaximumNumberOfSamples",
+      [&]
+      {
+        c->SetMaximumNumberOfSamples(100);
+        c->SetResolution(11, 11);
+      },
+      { "MaximumNumberOfSamples (100)" } },
+    { "a zero plane normal",
+      [&]
+      {
+        vtkNew<vtkPlane> plane;
+        plane->SetNormal(0, 0, 0);
+        c->SetPlane(plane);
+      },
+      { "normal" } },
+  };
+  for (const Setting& s : settings)
+  {
+    s.Apply();
+    ExpectBadThenGood<vtkCurvedQuadraticCutter>(
+      c, withArrays, s.What, s.Words,
+      [&]
+      {
+        fx.Restore();
+        c->SetInputData(withArrays);
+      },
+      [&] { fx.CheckGood(); });
+  }
+}
+} // namespace
