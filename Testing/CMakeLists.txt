@@ -9,7 +9,8 @@ file(GLOB cq_kernel_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/Core/Te
 foreach (src IN LISTS cq_kernel_tests)
   get_filename_component(name "${src}" NAME_WE)
   add_executable(${name} "${src}")
-  target_include_directories(${name} PRIVATE "${CurvedQuadratic_SOURCE_DIR}/Filters/Core")
+  target_include_directories(${name} PRIVATE "${CurvedQuadratic_SOURCE_DIR}/Filters/Core"
+    "${CMAKE_CURRENT_SOURCE_DIR}/Core")
   target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
   target_link_libraries(${name} PRIVATE GTest::gtest_main)
   gtest_discover_tests(${name} PROPERTIES LABELS kernel DISCOVERY_TIMEOUT 120)
@@ -18,7 +19,8 @@ endforeach ()
 # The kernel fuzz target (Fuzz/cqFuzzKernel.cxx) replayed over its seed corpus;
 # libFuzzer itself runs from scripts/fuzz.sh (clang, a build of its own).
 add_executable(cqFuzzReplay Fuzz/cqFuzzKernel.cxx Fuzz/cqFuzzReplay.cxx)
-target_include_directories(cqFuzzReplay PRIVATE "${CurvedQuadratic_SOURCE_DIR}/Filters/Core")
+target_include_directories(cqFuzzReplay PRIVATE "${CurvedQuadratic_SOURCE_DIR}/Filters/Core"
+  "${CMAKE_CURRENT_SOURCE_DIR}/Core")
 target_compile_options(cqFuzzReplay PRIVATE ${CQ_WARNING_FLAGS})
 add_test(NAME FuzzCorpusReplay COMMAND cqFuzzReplay "${CMAKE_CURRENT_SOURCE_DIR}/Fuzz/corpus")
 set_tests_properties(FuzzCorpusReplay PROPERTIES LABELS kernel TIMEOUT 120)

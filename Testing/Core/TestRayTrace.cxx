@@ -7,6 +7,7 @@
 // fuzzer (Testing/Fuzz), with literal coordinates.
 #include "cqMesh.h"
 #include "cqRayTrace.h"
+#include "cqTwoTets.h"
 #include "cqTypes.h"
 
 #include <gtest/gtest.h>
@@ -15,7 +16,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <map>
 #include <random>
 #include <utility>
 #include <vector>
@@ -24,12 +24,10 @@ namespace
 {
 using namespace cq;
 
-const Vec3 kCorner[5] = { Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1),
-  Vec3(0.7, 0.7, 0.7) };
-const int kTets[2][4] = { { 0, 1, 2, 3 }, { 1, 2, 3, 4 } };
+using cqtest::kTwoTetCorner;
+using cqtest::kTwoTetCorners;
 
-/// The two tetrahedra as VTK_QUADRATIC_TETRA with mid-edge nodes at the midpoints
-/// (shared between the two where the edge is), scaled by `scale` and moved by `shift`.
+/// cqTwoTets.h's mesh, straight-sided, scaled by `scale` and moved by `shift`.
 struct TwoTets
 {
   std::vector<Vec3> World; // corners, scaled and moved
@@ -39,56 +37,23 @@ struct TwoTets
 
   explicit TwoTets(double scale = 1.0, const Vec3& shift = Vec3())
   {
-    static const int kEdge[6][2] = { { 0, 1 }, { 1, 2 }, { 2, 0 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
-    std::vector<Vec3> pts(kCorner, kCorner + 5);
-    std::map<std::pair<int, int>, int64_t> mid;
-    std::vector<int64_t> conn;
-    for (const auto& c : kTets)
+    const auto place = [&](const Vec3& p) { return scale * p + shift; };
+    const cqtest::TwoTetArrays arrays = cqtest::MakeTwoTets(place);
+    for (const Vec3& c : kTwoTetCorner)
     {
-      conn.insert(conn.end(), c, c + 4);
-      for (const auto& e : kEdge)
-      {
-        const std::pair<int, int> key(std::min(c[e[0]], c[e[1]]), std::max(c[e[0]], c[e[1]]));
-        auto it = mid.find(key);
-        if (it == mid.end())
-        {
-          it = mid.emplace(key, static_cast<int64_t>(pts.size())).first;
-          pts.push_back(0.5 * (kCorner[key.first] + kCorner[key.second]));
-        }
-        conn.push_back(it->second);
-      }
+      this->World.push_back(place(c));
     }
-    std::vector<double> xyz;
-    for (const Vec3& p : pts)
-    {
-      const Vec3 q = scale * p + shift;
-      xyz.insert(xyz.end(), { q.x, q.y, q.z });
-    }
-    for (const Vec3& c : kCorner)
-    {
-      this->World.push_back(scale * c + shift);
-    }
-    const unsigned char types[2] = { kCellQuadraticTetra, kCellQuadraticTetra };
-    const unsigned char dims[2] = { 3, 3 };
-    const int64_t offsets[3] = { 0, 10, 20 };
-    MeshInput in;
-    in.Points = xyz.data();
-    in.NumPoints = static_cast<int64_t>(pts.size());
-    in.CellTypes = types;
-    in.CellDimensions = dims;
-    in.NumCells = 2;
-    in.Offsets = offsets;
-    in.Connectivity = conn.data();
-    this->Report = BuildMesh(in, MeshOptions(), this->M);
+    this->Report = BuildMesh(arrays.Input(), MeshOptions(), this->M);
     BuildTraceScene(this->M, this->Scene);
   }
 
   /// Exact chord [s0, s1] of element e along the world ray within [0, sEnd]; false if empty.
   bool Chord(int e, const Vec3& o, const Vec3& d, double sEnd, double& s0, double& s1) const
   {
-    const Vec3& p0 = this->World[kTets[e][0]];
-    const Vec3 a = this->World[kTets[e][1]] - p0, b = this->World[kTets[e][2]] - p0,
-               c = this->World[kTets[e][3]] - p0;
+    const Vec3& p0 = this->World[kTwoTetCorners[e][0]];
+    const Vec3 a = this->World[kTwoTetCorners[e][1]] - p0,
+               b = this->World[kTwoTetCorners[e][2]] - p0,
+               c = this->World[kTwoTetCorners[e][3]] - p0;
     const double det = Det3(a, b, c);
     // uvw(s) = M^-1 (o - p0 + s d) by Cramer's rule; lambda = (1 - u - v - w, u, v, w).
     const Vec3 r = o - p0;
@@ -141,8 +106,9 @@ void CheckAgainstChords(
   const TwoTets& t, const Vec3& o, const Vec3& d, double sEnd, const char* what)
 {
   char ray[256];
-  std::snprintf(ray, sizeof(ray), "o = (%.17g, %.17g, %.17g), d = (%.17g, %.17g, %.17g), sEnd %.17g",
-    o.x, o.y, o.z, d.x, d.y, d.z, sEnd);
+  std::snprintf(ray, sizeof(ray),
+    "o = (%.17g, %.17g, %.17g), d = (%.17g, %.17g, %.17g), sEnd %.17g", o.x, o.y, o.z, d.x, d.y,
+    d.z, sEnd);
   SCOPED_TRACE(ray);
   const std::vector<RaySegment> segs = t.Segments(o, d, sEnd);
   const double tol = 1e-9 * t.Scene.Size / Norm(d); // the 1e-10 grouping, with margin
@@ -184,18 +150,18 @@ TEST(RayTrace, SegmentsMatchExactChordsOnSeededRays)
   std::mt19937_64 rng(20261213);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
   // Targets: the 5 vertices, the 9 edge midpoints, the shared face's centroid, random points.
-  std::vector<Vec3> targets(kCorner, kCorner + 5);
-  for (const auto& c : kTets)
+  std::vector<Vec3> targets(kTwoTetCorner, kTwoTetCorner + 5);
+  for (const auto& c : kTwoTetCorners)
   {
     for (int i = 0; i < 4; ++i)
     {
       for (int j = i + 1; j < 4; ++j)
       {
-        targets.push_back(0.5 * (kCorner[c[i]] + kCorner[c[j]]));
+        targets.push_back(0.5 * (kTwoTetCorner[c[i]] + kTwoTetCorner[c[j]]));
       }
     }
   }
-  targets.push_back((1.0 / 3.0) * (kCorner[1] + kCorner[2] + kCorner[3]));
+  targets.push_back((1.0 / 3.0) * (kTwoTetCorner[1] + kTwoTetCorner[2] + kTwoTetCorner[3]));
   int rays = 0;
   for (int k = 0; k < 3000; ++k)
   {

@@ -20,8 +20,8 @@
 
 namespace
 {
-vtkSmartPointer<vtkUnstructuredGrid> PaperMesh(int scene, int cellType = VTK_QUADRATIC_TETRA,
-  int resolution = 4)
+vtkSmartPointer<vtkUnstructuredGrid> PaperMesh(
+  int scene, int cellType = VTK_QUADRATIC_TETRA, int resolution = 4)
 {
   vtkNew<vtkCurvedQuadraticPaperSource> src;
   src->SetScene(scene);
@@ -128,8 +128,8 @@ TEST(Intake, Figure7IsOneCurvedElement)
   }
   // Field: nodal corner 0, edge 0.5 -> Bezier 0 and 1 (the paper's coefficients).
   std::string err;
-  ASSERT_TRUE(intake.UpdateField(g->GetPointData()->GetScalars(), false,
-    vtkCurvedQuadraticIntake::MAGNITUDE, 0, err))
+  ASSERT_TRUE(intake.UpdateField(
+    g->GetPointData()->GetScalars(), false, vtkCurvedQuadraticIntake::MAGNITUDE, 0, err))
     << err;
   const std::vector<double>& c = intake.GetField();
   for (int k = 0; k < 4; ++k)
@@ -232,8 +232,7 @@ TEST(Intake, FarFromTheOriginKeepsLocalPrecision)
     double maxErr = 0;
     for (size_t k = 0; k < near.GetMesh().Control.size(); ++k)
     {
-      maxErr =
-        std::max(maxErr, cq::Norm(near.GetMesh().Control[k] - fi.GetMesh().Control[k]));
+      maxErr = std::max(maxErr, cq::Norm(near.GetMesh().Control[k] - fi.GetMesh().Control[k]));
     }
     EXPECT_LT(maxErr, 8 * offset * std::numeric_limits<double>::epsilon());
   }
@@ -316,18 +315,7 @@ TEST(Intake, BadInputIsNamed)
   {
     vtkNew<vtkUnstructuredGrid> bad;
     bad->DeepCopy(g);
-    vtkNew<vtkIdList> ids;
-    bad->GetCellPoints(41, ids);
-    vtkIdType c[10];
-    for (int k = 0; k < 10; ++k)
-    {
-      c[k] = ids->GetId(k);
-    }
-    // Swap corners 1 and 2 and the edge nodes accordingly: (0,1)<->(2,0), (1,3)<->(2,3).
-    std::swap(c[1], c[2]);
-    std::swap(c[4], c[6]);
-    std::swap(c[8], c[9]);
-    bad->ReplaceCell(41, 10, c);
+    cqtest::InvertCell(bad, 41);
     l = Load(intake, bad);
     EXPECT_FALSE(l.Ok);
     EXPECT_TRUE(Contains(l.Error, "1 inverted or folded")) << l.Error;

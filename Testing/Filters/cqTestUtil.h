@@ -6,6 +6,7 @@
 
 #include "vtkCommand.h"
 #include "vtkDataSet.h"
+#include "vtkIdList.h"
 #include "vtkNew.h"
 #include "vtkObject.h"
 #include "vtkPoints.h"
@@ -18,6 +19,7 @@
 #include <fstream>
 #include <functional>
 #include <string>
+#include <utility>
 
 namespace cqtest
 {
@@ -97,6 +99,23 @@ inline std::string MessageText(const std::string& m)
     t.pop_back();
   }
   return t;
+}
+
+/// Swaps corners 1 and 2 of the 10-node cell `id` and the edge nodes with them
+/// ((0,1) <-> (2,0), (1,3) <-> (2,3); (1,2) stays): det J < 0 everywhere.
+inline void InvertCell(vtkUnstructuredGrid* g, vtkIdType id)
+{
+  vtkNew<vtkIdList> ids;
+  g->GetCellPoints(id, ids);
+  vtkIdType c[10];
+  for (int k = 0; k < 10; ++k)
+  {
+    c[k] = ids->GetId(k);
+  }
+  std::swap(c[1], c[2]);
+  std::swap(c[4], c[6]);
+  std::swap(c[8], c[9]);
+  g->ReplaceCell(id, 10, c);
 }
 
 /// Records the last error and warning an object emits (and how many), so a

@@ -13,7 +13,8 @@ if (NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "the fuzzer needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
 endif ()
 add_executable(cqFuzzKernel cqFuzzKernel.cxx)
-target_include_directories(cqFuzzKernel PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../../Filters/Core")
+target_include_directories(cqFuzzKernel PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../../Filters/Core"
+  "${CMAKE_CURRENT_SOURCE_DIR}/../Core")
 target_compile_options(cqFuzzKernel PRIVATE -g -O1 -fno-omit-frame-pointer
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -Wall -Wextra)
 target_link_options(cqFuzzKernel PRIVATE -fsanitize=fuzzer,address,undefined)

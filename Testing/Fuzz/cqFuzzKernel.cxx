@@ -20,6 +20,7 @@
 #include "cqPatch.h"
 #include "cqPolynomial.h"
 #include "cqRayTrace.h"
+#include "cqTwoTets.h"
 #include "cqTypes.h"
 
 #include <algorithm>
@@ -28,7 +29,6 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <map>
 #include <utility>
 #include <vector>
 
@@ -298,50 +298,12 @@ void FuzzMeshRay(Reader& in)
   const double amp = 0.25 * in.Fraction();
   const double scale = in.Scale();
   const double offset = (in.Byte() % 4 == 0) ? 1e6 : 0.0;
-  // Corners: the unit tet and a fifth point across face (1, 2, 3).
-  const Vec3 corner[5] = { Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1),
-    Vec3(0.7, 0.7, 0.7) };
-  const int tets[2][4] = { { 0, 1, 2, 3 }, { 1, 2, 3, 4 } };
-  static const int kEdge[6][2] = { { 0, 1 }, { 1, 2 }, { 2, 0 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
-  std::vector<Vec3> pts(corner, corner + 5);
-  std::map<std::pair<int, int>, int64_t> mid;
-  std::vector<int64_t> conn;
-  for (const auto& c : tets)
-  {
-    for (int k = 0; k < 4; ++k)
-    {
-      conn.push_back(c[k]);
-    }
-    for (const auto& e : kEdge)
-    {
-      const std::pair<int, int> key(std::min(c[e[0]], c[e[1]]), std::max(c[e[0]], c[e[1]]));
-      auto it = mid.find(key);
-      if (it == mid.end())
-      {
-        it = mid.emplace(key, static_cast<int64_t>(pts.size())).first;
-        pts.push_back(0.5 * (corner[key.first] + corner[key.second]) + amp * in.Unit3());
-      }
-      conn.push_back(it->second);
-    }
-  }
-  std::vector<double> xyz;
-  for (const Vec3& p : pts)
-  {
-    xyz.push_back(scale * p.x + offset);
-    xyz.push_back(scale * p.y - offset);
-    xyz.push_back(scale * p.z + offset);
-  }
-  const unsigned char types[2] = { kCellQuadraticTetra, kCellQuadraticTetra };
-  const unsigned char dims[2] = { 3, 3 };
-  const int64_t offsets[3] = { 0, 10, 20 };
-  MeshInput mi;
-  mi.Points = xyz.data();
-  mi.NumPoints = static_cast<int64_t>(pts.size());
-  mi.CellTypes = types;
-  mi.CellDimensions = dims;
-  mi.NumCells = 2;
-  mi.Offsets = offsets;
-  mi.Connectivity = conn.data();
+  const Vec3 shift(offset, -offset, offset);
+  const cqtest::TwoTetArrays arrays = cqtest::MakeTwoTets(
+    [&](const Vec3& p) { return scale * p + shift; }, [&] { return amp * in.Unit3(); });
+  const std::vector<Vec3>& pts = arrays.Nodes;
+  const std::vector<double>& xyz = arrays.Xyz;
+  const MeshInput mi = arrays.Input();
   Mesh mesh;
   const MeshReport rep = BuildMesh(mi, MeshOptions(), mesh);
   if (!rep.Ok)

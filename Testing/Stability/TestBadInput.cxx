@@ -72,23 +72,6 @@ vtkSmartPointer<vtkUnstructuredGrid> CopyOf(vtkUnstructuredGrid* g)
   return c;
 }
 
-/// Swaps two corners of cell `id` (and the edge nodes with them): det J < 0 everywhere.
-void InvertCell(vtkUnstructuredGrid* g, vtkIdType id)
-{
-  vtkNew<vtkIdList> ids;
-  g->GetCellPoints(id, ids);
-  vtkIdType c[10];
-  for (int k = 0; k < 10; ++k)
-  {
-    c[k] = ids->GetId(k);
-  }
-  // Corners 1 <-> 2; edges (0,1) <-> (2,0) and (1,3) <-> (2,3); (1,2) stays.
-  std::swap(c[1], c[2]);
-  std::swap(c[4], c[6]);
-  std::swap(c[8], c[9]);
-  g->ReplaceCell(id, 10, c);
-}
-
 /// Moves the edge node (0,1) of cell `id` past corner 1 along the edge: the
 /// corners keep det J > 0, but the map folds over near the edge (det J < 0
 /// there), the case a corner-only check misses.
@@ -227,7 +210,7 @@ std::vector<Case> MeshCases(bool cutter)
     },
     { "VTK_LAGRANGE_TETRAHEDRON", "20 points" } });
   cases.push_back({ "an inverted element (cell 13)",
-    [](vtkUnstructuredGrid* g) { InvertCell(g, 13); }, { "inverted or folded", "13" } });
+    [](vtkUnstructuredGrid* g) { cqtest::InvertCell(g, 13); }, { "inverted or folded", "13" } });
   cases.push_back({ "a folded element (cell 7, corners valid)",
     [](vtkUnstructuredGrid* g) { FoldCell(g, 7); }, { "inverted or folded", "7" } });
   cases.push_back({ "NaN in the points (point 17)",
@@ -252,6 +235,30 @@ std::vector<Case> MeshCases(bool cutter)
   return cases;
 }
 
+/// The mesh cases, then a rational Bezier weight other than 1 at point 9, on
+/// a fixture (CasterFixture or CutterFixture) that starts from a good update.
+template <typename Fixture>
+void RunMeshCases(Fixture& fx, bool cutter, double weight)
+{
+  fx.Filter()->Update();
+  fx.CheckGood();
+  for (const Case& c : MeshCases(cutter))
+  {
+    auto bad = CopyOf(fx.Good);
+    c.Grid(bad);
+    fx.Expect(bad, c.Name, c.Words);
+  }
+  auto rational = GoodGrid(VTK_BEZIER_TETRAHEDRON);
+  vtkNew<vtkDoubleArray> w;
+  w->SetName("RationalWeights");
+  w->SetNumberOfTuples(rational->GetNumberOfPoints());
+  w->Fill(1.0);
+  w->SetValue(9, weight);
+  rational->GetPointData()->SetRationalWeights(w);
+  fx.Expect(
+    rational, "a rational Bezier weight of " + std::to_string(weight), { "rational weight" });
+}
+
 //------------------------------------------------------------------------------
 // vtkCurvedQuadraticRayCaster
 //------------------------------------------------------------------------------
@@ -262,6 +269,7 @@ struct CasterFixture
   vtkNew<vtkCamera> Camera;
   vtkNew<vtkCurvedQuadraticRayCaster> Caster;
 
+  vtkAlgorithm* Filter() { return this->Caster; }
   CasterFixture()
   {
     vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
@@ -303,25 +311,7 @@ struct CasterFixture
 TEST(BadInput, RayCasterMeshAndField)
 {
   CasterFixture fx;
-  fx.Caster->Update();
-  fx.CheckGood();
-  for (const Case& c : MeshCases(false))
-  {
-    auto bad = CopyOf(fx.Good);
-    c.Grid(bad);
-    fx.Expect(bad, c.Name, c.Words);
-  }
-  // Rational Bezier weights other than 1.
-  {
-    auto bad = GoodGrid(VTK_BEZIER_TETRAHEDRON);
-    vtkNew<vtkDoubleArray> w;
-    w->SetName("RationalWeights");
-    w->SetNumberOfTuples(bad->GetNumberOfPoints());
-    w->Fill(1.0);
-    w->SetValue(9, 0.5);
-    bad->GetPointData()->SetRationalWeights(w);
-    fx.Expect(bad, "a rational Bezier weight of 0.5", { "rational weight" });
-  }
+  RunMeshCases(fx, false, 0.5);
   // The cell field with Inf, chosen as the scalar.
   {
     auto bad = CopyOf(fx.Good);
@@ -472,6 +462,7 @@ struct CutterFixture
   vtkSmartPointer<vtkUnstructuredGrid> Good = GoodGrid();
   vtkNew<vtkCurvedQuadraticCutter> Cutter;
 
+  vtkAlgorithm* Filter() { return this->Cutter; }
   CutterFixture() { this->Restore(); }
   void Restore()
   {
@@ -510,24 +501,7 @@ struct CutterFixture
 TEST(BadInput, CutterMeshAndField)
 {
   CutterFixture fx;
-  fx.Cutter->Update();
-  fx.CheckGood();
-  for (const Case& c : MeshCases(true))
-  {
-    auto bad = CopyOf(fx.Good);
-    c.Grid(bad);
-    fx.Expect(bad, c.Name, c.Words);
-  }
-  {
-    auto bad = GoodGrid(VTK_BEZIER_TETRAHEDRON);
-    vtkNew<vtkDoubleArray> w;
-    w->SetName("RationalWeights");
-    w->SetNumberOfTuples(bad->GetNumberOfPoints());
-    w->Fill(1.0);
-    w->SetValue(9, 2.0);
-    bad->GetPointData()->SetRationalWeights(w);
-    fx.Expect(bad, "a rational Bezier weight of 2", { "rational weight" });
-  }
+  RunMeshCases(fx, true, 2.0);
   // A NaN in an array nobody asked for is no error: the arrays are restricted.
   {
     auto marked = CopyOf(fx.Good);
