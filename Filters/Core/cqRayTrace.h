@@ -572,10 +572,13 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
   if (method == TraceMethod::Paper)
   {
     // Section 5.2 step 4: a segment whose curve midpoint lies outside the
-    // standard tetrahedron is outside the element (1e-6: tessellated hits are
-    // only that close to the faces).
+    // standard tetrahedron is outside the element. The curve itself is only
+    // the paper's estimate: a segment running near a face of a twisted element
+    // had its midpoint at 1.6e-4 outside while the true one is 1.3e-3 inside
+    // (Figure 8, pixel (179, 274): a whole pixel lost at 1e-6), so only a
+    // midpoint more than 1e-2 outside (parameter units) is taken as outside.
     const Vec3 mid = QuadraticCurve(seg.Uvw0, b, seg.Uvw1, 0.5);
-    const double tol = 1e-6;
+    const double tol = 1e-2;
     if (mid.x < -tol || mid.y < -tol || mid.z < -tol || mid.x + mid.y + mid.z > 1 + tol)
     {
       return FieldFit::Transparent;

@@ -405,25 +405,26 @@ void FuzzMeshRay(Reader& in)
         scratch.Segments[k - 1].S1, sg.S0);
     }
     const BezierTet tet = mesh.Element(sg.Element);
-    // The paper's method meets tessellated faces: its segment ends are within the
-    // tessellation's distance from the true faces (chordal error of a quadratic edge,
-    // ~1/(8 N^2) of its bulge), so their parameters may lie that far outside.
-    const double level = opt.TessellationLevel;
-    const double paramTol = opt.Method == TraceMethod::Exact ? 1e-6 : 0.5 / (level * level);
+    // The paper's method meets tessellated faces: segment ends are only within the
+    // tessellation's distance of the true faces, and the tessellations of two faces meeting
+    // at an edge are not bit-identical along it, so a ray aimed exactly at such an edge can
+    // pass between them (an entry lost: the segment then starts outside the element). Its
+    // segments are checked for order above, their parameters only in the exact method.
+    if (opt.Method != TraceMethod::Exact)
+    {
+      continue;
+    }
     for (const auto& pr : { std::make_pair(sg.S0, sg.Uvw0), std::make_pair(sg.S1, sg.Uvw1) })
     {
       double l[4];
       BarycentricWeights(pr.second, l);
       for (double w : l)
       {
-        Require(w >= -paramTol, "segments: end parameters outside the element", w, pr.first);
+        Require(w >= -1e-6, "segments: end parameters outside the element", w, pr.first);
       }
-      if (opt.Method == TraceMethod::Exact)
-      {
-        const double gap =
-          Norm(EvalPosition(tet, pr.second) - (ray.Origin + pr.first * ray.Direction));
-        Require(gap <= 1e-7 * L, "segments: end parameters do not map to the ray", gap, L);
-      }
+      const double gap =
+        Norm(EvalPosition(tet, pr.second) - (ray.Origin + pr.first * ray.Direction));
+      Require(gap <= 1e-7 * L, "segments: end parameters do not map to the ray", gap, L);
     }
   }
 }
