@@ -14,9 +14,9 @@ export ASAN_OPTIONS="detect_leaks=1:strict_string_checks=1:detect_stack_use_afte
 # Everything but the OpenGL tests with LeakSanitizer on.
 ctest --test-dir "$dir" --output-on-failure -j "$(nproc)" --timeout 1800 -LE rendering
 # The tests that open an OpenGL context (label rendering) with leak checking
-# off: each reports 2 blocks (112 bytes) at exit from calloc under a broken
-# frame-pointer chain (a caller without frame pointers, an address outside any
-# loaded code), which no suppression can name; a plain VTK offscreen render
-# shows none. ASan's memory errors and UBSan stay on.
+# off: Mesa's software rasterizer (swrast_dri.so) leaves calloc'ed blocks at
+# exit (2 to 40 of 56 bytes), and the unwinder often attributes them to the
+# wrong or to no module, so no suppression can name them reliably (a one-sphere
+# VTK offscreen render showed none). ASan's memory errors and UBSan stay on.
 ASAN_OPTIONS="detect_leaks=0:strict_string_checks=1:detect_stack_use_after_return=1" \
   ctest --test-dir "$dir" --output-on-failure -j "$(nproc)" --timeout 1800 -L rendering

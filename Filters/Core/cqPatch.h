@@ -33,6 +33,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 #include <vector>
 
 namespace cq
@@ -1002,6 +1003,22 @@ struct TessellatedPatch
   int Index(int i, int j) const { return j * (N + 1) - j * (j - 1) / 2 + i; }
 };
 
+/// The point k/N of the way from a to b on the quadratic edge (a, m, b), evaluated
+/// the same way whichever end it is walked from (ends in lexicographic order), so
+/// the tessellations of two faces sharing an edge have bit-identical vertices
+/// along it and the watertight triangle test leaves no crack between them.
+inline Vec3 CanonicalEdgePoint(Vec3 a, const Vec3& m, Vec3 b, int k, int N)
+{
+  if (b.x < a.x || (b.x == a.x && (b.y < a.y || (b.y == a.y && b.z < a.z))))
+  {
+    std::swap(a, b);
+    k = N - k;
+  }
+  const double t = static_cast<double>(k) / N;
+  const double u = static_cast<double>(N - k) / N;
+  return (u * u) * a + (2.0 * u * t) * m + (t * t) * b;
+}
+
 inline TessellatedPatch Tessellate(const BezierTri& b, int N)
 {
   TessellatedPatch tp;
@@ -1013,9 +1030,25 @@ inline TessellatedPatch Tessellate(const BezierTri& b, int N)
   {
     for (int i = 0; i + j <= N; ++i)
     {
-      // Exact corners and edges: neighbouring faces sharing an edge get identical vertices.
-      const double s = (i == N) ? 1.0 : i * h, t = (j == N) ? 1.0 : j * h;
-      tp.Verts[tp.Index(i, j)] = PatchPoint(b, s, t);
+      // Edges (P0 P1: t = 0, P0 P2: s = 0, P1 P2: s + t = 1) evaluated canonically, so
+      // faces sharing an edge (neighbours, or two faces of one boundary) meet exactly.
+      Vec3& v = tp.Verts[tp.Index(i, j)];
+      if (j == 0)
+      {
+        v = CanonicalEdgePoint(b.P[0], b.P[3], b.P[1], i, N);
+      }
+      else if (i == 0)
+      {
+        v = CanonicalEdgePoint(b.P[0], b.P[5], b.P[2], j, N);
+      }
+      else if (i + j == N)
+      {
+        v = CanonicalEdgePoint(b.P[1], b.P[4], b.P[2], j, N);
+      }
+      else
+      {
+        v = PatchPoint(b, i * h, j * h);
+      }
     }
   }
   tp.RowBoxes.resize(N);

@@ -27,6 +27,6 @@ if (XVFB_RUN)
   add_test(NAME BenchmarkSmoke
     COMMAND "${XVFB_RUN}" -a -s "-noreset -screen 0 640x480x24" $<TARGET_FILE:cqbench> --smoke
       --out "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
-  set_tests_properties(BenchmarkSmoke PROPERTIES LABELS benchmark RESOURCE_LOCK xvfb TIMEOUT 300)
+  set_tests_properties(BenchmarkSmoke PROPERTIES LABELS "benchmark;rendering" RESOURCE_LOCK xvfb TIMEOUT 300)
   file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
 endif ()

@@ -824,6 +824,35 @@ TEST(Tessellated, HitOnSharedSubTriangleVertexReportedOnce)
   EXPECT_EQ(IntersectPatchTessellated(b, re, 4, 0, kInf, h, 16), 1);
 }
 
+TEST(Tessellated, FacesSharingAnEdgeMeetExactly)
+{
+  // Two faces of one curved tetrahedron share the edge (1, 2) but see it from different
+  // corners and directions (literal, non-dyadic coordinates so rounding differs by
+  // path). Their tessellations must agree bit for bit along it: the fuzzer found a ray
+  // aimed at such an edge passing between two faces (Fuzz/corpus/regress-paper-edge-crack).
+  const Vec3 c0(0.013, -0.021, 0.007), c1(1.031, 0.017, -0.013), c2(-0.019, 0.977, 0.029),
+    c3(0.023, 0.011, 1.043);
+  const Vec3 m12 = 0.5 * (c1 + c2) + Vec3(0.071, 0.093, -0.037);
+  BezierTri a, b;
+  // Face (0, 1, 2) walks the edge 1 -> 2; face (3, 2, 1) walks it 2 -> 1.
+  a.P[0] = c0, a.P[1] = c1, a.P[2] = c2;
+  a.P[3] = 0.5 * (c0 + c1), a.P[4] = m12, a.P[5] = 0.5 * (c2 + c0);
+  b.P[0] = c3, b.P[1] = c2, b.P[2] = c1;
+  b.P[3] = 0.5 * (c3 + c2), b.P[4] = m12, b.P[5] = 0.5 * (c1 + c3);
+  for (int N : { 3, 7, 20 })
+  {
+    const TessellatedPatch ta = Tessellate(a, N), tb = Tessellate(b, N);
+    for (int k = 0; k <= N; ++k)
+    {
+      // Edge (1, 2) is i + j = N: in a at j = k from corner 1, in b at j = N - k from corner 2.
+      const Vec3& va = ta.Verts[ta.Index(N - k, k)];
+      const Vec3& vb = tb.Verts[tb.Index(k, N - k)];
+      EXPECT_TRUE(va.x == vb.x && va.y == vb.y && va.z == vb.z) << "N " << N << ", k " << k;
+      EXPECT_LE(Norm(va - PatchPoint(a, double(N - k) / N, double(k) / N)), 1e-15) << N;
+    }
+  }
+}
+
 TEST(ExactPatch, MissesAndDegenerateRays)
 {
   Rng rng(3);

@@ -405,26 +405,25 @@ void FuzzMeshRay(Reader& in)
         scratch.Segments[k - 1].S1, sg.S0);
     }
     const BezierTet tet = mesh.Element(sg.Element);
-    // The paper's method meets tessellated faces: segment ends are only within the
-    // tessellation's distance of the true faces, and the tessellations of two faces meeting
-    // at an edge are not bit-identical along it, so a ray aimed exactly at such an edge can
-    // pass between them (an entry lost: the segment then starts outside the element). Its
-    // segments are checked for order above, their parameters only in the exact method.
-    if (opt.Method != TraceMethod::Exact)
-    {
-      continue;
-    }
+    // The paper's method meets tessellated faces: its segment ends are only within the
+    // tessellation's distance of the true faces (the chordal error of a quadratic edge,
+    // ~1/(8 N^2) of its bulge), so their parameters may lie that far outside and map to
+    // the ray only that closely. (Tessellations of faces sharing an edge meet exactly:
+    // CanonicalEdgePoint; regress-paper-edge-crack is the ray that passed between them.)
+    const double level = opt.TessellationLevel;
+    const double paramTol = opt.Method == TraceMethod::Exact ? 1e-6 : 0.5 / (level * level);
     for (const auto& pr : { std::make_pair(sg.S0, sg.Uvw0), std::make_pair(sg.S1, sg.Uvw1) })
     {
       double l[4];
       BarycentricWeights(pr.second, l);
       for (double w : l)
       {
-        Require(w >= -1e-6, "segments: end parameters outside the element", w, pr.first);
+        Require(w >= -paramTol, "segments: end parameters outside the element", w, pr.first);
       }
       const double gap =
         Norm(EvalPosition(tet, pr.second) - (ray.Origin + pr.first * ray.Direction));
-      Require(gap <= 1e-7 * L, "segments: end parameters do not map to the ray", gap, L);
+      Require(opt.Method != TraceMethod::Exact || gap <= 1e-7 * L,
+        "segments: end parameters do not map to the ray", gap, L);
     }
   }
 }
