@@ -14,7 +14,7 @@ mkdir -p "$dir/corpus"
 cd "$dir"
 # -timeout: one input running > 10 s is a hang; -rss_limit_mb: a runaway allocation.
 ./cqFuzzKernel -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
-  -print_final_stats=1 corpus ../Testing/Fuzz/corpus 2>&1 | grep -v '^#[0-9]' || {
+  -print_final_stats=1 corpus ../Testing/Fuzz/corpus 2>&1 | grep -v -e '^#[0-9]' -e 'NEW_FUNC' || {
   echo "fuzz: cqFuzzKernel found a failing input (reproducer in $dir/crash-* or timeout-*)"
   exit 1
 }
