@@ -224,14 +224,7 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   const std::vector<double>& field = in.Intake.GetField();
   if (in.FieldTime != in.Intake.GetFieldTime())
   {
-    const int64_t ne = mesh.NumElements();
-    in.FieldBounds.resize(static_cast<size_t>(2 * ne));
-    for (int64_t e = 0; e < ne; ++e)
-    {
-      const double* c = field.data() + 10 * e;
-      in.FieldBounds[2 * e] = *std::min_element(c, c + 10);
-      in.FieldBounds[2 * e + 1] = *std::max_element(c, c + 10);
-    }
+    cq::ElementFieldBounds(field, in.FieldBounds);
     in.FieldTime = in.Intake.GetFieldTime();
   }
   const double* range = in.Intake.GetFieldRange();

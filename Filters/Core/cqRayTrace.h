@@ -431,21 +431,24 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
     // several faces) the counts of curved faces meeting there can be off, e.g.
     // a ray through a mesh vertex from outside may count as entering: in both
     // cases one inversion in the middle of the next interval settles it.
-    const double sNext = j < nh ? hits[j].S : sGroup + groupTol * 1e3;
-    const Vec3 mid = ray.Origin + (0.5 * (sGroup + sNext)) * ray.Direction;
-    Vec3 uvwMid;
-    if (entered > 1 ||
-      (j - i > 1 && sNext > sGroup && !(after >= 0 && detail_trace::Locate(m, after, mid, uvwMid))))
+    if (entered > 1 || j - i > 1)
     {
-      after = -1;
-      entry = nullptr;
-      for (const Tally& t : tally)
+      const double sNext = j < nh ? hits[j].S : sGroup + groupTol * 1e3;
+      const Vec3 mid = ray.Origin + (0.5 * (sGroup + sNext)) * ray.Direction;
+      Vec3 uvwMid;
+      if (entered > 1 ||
+        (sNext > sGroup && !(after >= 0 && detail_trace::Locate(m, after, mid, uvwMid))))
       {
-        if (detail_trace::Locate(m, t.Element, mid, uvwMid))
+        after = -1;
+        entry = nullptr;
+        for (const Tally& t : tally)
         {
-          after = t.Element;
-          entry = &t;
-          break;
+          if (detail_trace::Locate(m, t.Element, mid, uvwMid))
+          {
+            after = t.Element;
+            entry = &t;
+            break;
+          }
         }
       }
     }
@@ -658,6 +661,20 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
   const FitResult fit = FitAdaptive(field, absTol, kMaxPolyDegree);
   poly = fit.P;
   return fit.Converged ? FieldFit::Fitted : FieldFit::NotConverged;
+}
+
+/// TraceRay's fieldBounds: per element the min and max of the field's 10
+/// Bezier coefficients (by the convex hull property they bound the field).
+inline void ElementFieldBounds(const std::vector<double>& coeffs, std::vector<double>& bounds)
+{
+  const size_t ne = coeffs.size() / 10;
+  bounds.resize(2 * ne);
+  for (size_t e = 0; e < ne; ++e)
+  {
+    const auto c = coeffs.begin() + 10 * e;
+    bounds[2 * e] = *std::min_element(c, c + 10);
+    bounds[2 * e + 1] = *std::max_element(c, c + 10);
+  }
 }
 
 /// Integrates one ray front to back into premultiplied rgba (rgba[3] = 1 - T).

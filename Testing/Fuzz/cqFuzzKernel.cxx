@@ -321,11 +321,7 @@ void FuzzMeshRay(Reader& in)
   std::string why;
   Require(BuildBezierField(mesh, values.data(), false, coeffs, why), "mesh: field refused");
   std::vector<double> bounds;
-  for (int e = 0; e < 2; ++e)
-  {
-    bounds.push_back(*std::min_element(coeffs.begin() + 10 * e, coeffs.begin() + 10 * e + 10));
-    bounds.push_back(*std::max_element(coeffs.begin() + 10 * e, coeffs.begin() + 10 * e + 10));
-  }
+  ElementFieldBounds(coeffs, bounds);
   TraceScene scene;
   BuildTraceScene(mesh, scene);
 
