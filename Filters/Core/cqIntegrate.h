@@ -708,30 +708,29 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
   {
     const auto first = std::lower_bound(tf.SplitX.begin(), tf.SplitX.end(), fmin);
     const auto last = std::upper_bound(tf.SplitX.begin(), tf.SplitX.end(), fmax);
-    double roots[kMaxPolyDegree + 2];
-    for (auto it = first; it != last; ++it)
+    LevelCrossing cross[kExactMaxSplits];
+    const int nc = first == last ? 0
+                                 : LevelCrossings(f, &*first, static_cast<int>(last - first),
+                                     cross, kExactMaxSplits);
+    if (nc > kExactMaxSplits && halvings < kExactMaxHalvings)
     {
-      const int nr = RootsInUnitInterval(f, *it, roots, kMaxPolyDegree + 2);
-      if (ns + nr > kExactMaxSplits && halvings < kExactMaxHalvings)
+      // Too many crossings for the fixed buffer: halve the segment instead.
+      BernsteinPoly left, right;
+      Split(f, 0.5, left, right);
+      IntegrateExactRange<M>(acc, left, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly,
+        halvings + 1);
+      if (!acc.Done)
       {
-        // Too many crossings for the fixed buffer: halve the segment instead.
-        BernsteinPoly left, right;
-        Split(f, 0.5, left, right);
-        IntegrateExactRange<M>(acc, left, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly,
-          halvings + 1);
-        if (!acc.Done)
-        {
-          IntegrateExactRange<M>(acc, right, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly,
-            halvings + 1);
-        }
-        return;
+        IntegrateExactRange<M>(
+          acc, right, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly, halvings + 1);
       }
-      for (int i = 0; i < nr && ns < kExactMaxSplits; ++i)
+      return;
+    }
+    for (int i = 0; i < std::min(nc, kExactMaxSplits); ++i)
+    {
+      if (cross[i].T > 0 && cross[i].T < 1)
       {
-        if (roots[i] > 0 && roots[i] < 1)
-        {
-          splits[ns++] = { roots[i], *it };
-        }
+        splits[ns++] = { cross[i].T, cross[i].Level };
       }
     }
     std::sort(splits, splits + ns, [](const SplitPoint& a, const SplitPoint& b) { return a.T < b.T; });
@@ -757,7 +756,8 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
 /// and on 1 - T (tol is clamped to >= 1e-15).
 ///
 /// Method: split [0, 1] at every t where f crosses a split point of the
-/// transfer function (RootsInUnitInterval, only for split points within f's
+/// transfer function (LevelCrossings: one root search for f', then one bracketed Newton per
+/// crossing; only split points within f's
 /// coefficient range), so on each piece a and c are linear in f and no narrow
 /// peak can be stepped over. Per piece: transparent -> skipped without
 /// evaluations; a and c constant -> closed form; otherwise the M-stage Gauss

@@ -6,8 +6,8 @@
 //
 // Bernstein form is used because (a) the coefficients bound the polynomial
 // (convex hull), which drives root isolation and transfer-function culling, and
-// (b) de Casteljau evaluation and subdivision are backward stable and exact at
-// the end points (p(0) = C[0], p(1) = C[n] bit for bit), so neighbouring
+// (b) evaluation (Horner on the weighted terms) and de Casteljau subdivision
+// are backward stable and exact at the end points (p(0) = C[0], p(1) = C[n] bit for bit), so neighbouring
 // segments of a ray stay C0 at their shared points.
 #ifndef cqPolynomial_h
 #define cqPolynomial_h
@@ -94,7 +94,33 @@ inline BernsteinPoly FromMonomial(const double a[], int degree)
 // Evaluation, derivative, subdivision, bounds, degree elevation
 //------------------------------------------------------------------------------
 
-/// de Casteljau evaluation, O(n^2), backward stable; exact at t = 0 and t = 1.
+namespace detail
+{
+/// binom(n, i) for n <= kMaxPolyDegree, exact in double.
+struct BinomialTable
+{
+  double B[kMaxPolyDegree + 1][kMaxPolyDegree + 1] = {};
+  constexpr BinomialTable()
+  {
+    for (int n = 0; n <= kMaxPolyDegree; ++n)
+    {
+      B[n][0] = 1;
+      for (int i = 1; i <= n; ++i)
+      {
+        B[n][i] = B[n - 1][i - 1] + (i < n ? B[n - 1][i] : 0.0);
+      }
+    }
+  }
+};
+inline constexpr BinomialTable kBinomial{};
+} // namespace detail
+
+/// Evaluation in O(n): Horner's scheme on the binomially weighted terms in
+/// q = t / (1 - t) for t <= 1/2 (times (1 - t)^n), in q = (1 - t) / t above
+/// (times t^n), so |q| <= 1 on [0, 1] and every weight is positive: the same
+/// backward error class as de Casteljau (Schumaker and Volk 1986) at a
+/// fraction of its n^2 / 2 operations, which matters in the integrators
+/// (degree 8 to 16 at every quadrature node). Exact at t = 0 and t = 1.
 inline double Eval(const BernsteinPoly& p, double t)
 {
   const int n = p.Degree;
@@ -110,22 +136,37 @@ inline double Eval(const BernsteinPoly& p, double t)
     const double b1 = s * p.C[1] + t * p.C[2];
     return s * b0 + t * b1;
   }
-  double b[kMaxPolyDegree + 1];
-  for (int i = 0; i <= n; ++i)
+  const double* w = detail::kBinomial.B[n];
+  double acc, pw, q;
+  if (t <= 0.5)
   {
-    b[i] = p.C[i];
-  }
-  for (int r = n; r > 0; --r)
-  {
-    for (int i = 0; i < r; ++i)
+    q = t / s;
+    pw = s;
+    acc = p.C[n];
+    for (int i = n - 1; i >= 0; --i)
     {
-      b[i] = s * b[i] + t * b[i + 1];
+      acc = acc * q + w[i] * p.C[i];
     }
   }
-  return b[0];
+  else
+  {
+    q = s / t;
+    pw = t;
+    acc = p.C[0];
+    for (int i = 1; i <= n; ++i)
+    {
+      acc = acc * q + w[i] * p.C[i];
+    }
+  }
+  double pn = pw;
+  for (int i = 1; i < n; ++i)
+  {
+    pn *= pw;
+  }
+  return acc * pn;
 }
 
-/// Value and first derivative from one de Casteljau pass.
+/// Value and first derivative, each by Eval (O(n)).
 inline double EvalWithDerivative(const BernsteinPoly& p, double t, double& dpdt)
 {
   const int n = p.Degree;
@@ -134,21 +175,14 @@ inline double EvalWithDerivative(const BernsteinPoly& p, double t, double& dpdt)
     dpdt = 0;
     return p.C[0];
   }
-  const double s = 1.0 - t;
-  double b[kMaxPolyDegree + 1] = {};
-  for (int i = 0; i <= n; ++i)
+  BernsteinPoly d;
+  d.Degree = n - 1;
+  for (int i = 0; i < n; ++i)
   {
-    b[i] = p.C[i];
+    d.C[i] = n * (p.C[i + 1] - p.C[i]);
   }
-  for (int r = n; r > 1; --r)
-  {
-    for (int i = 0; i < r; ++i)
-    {
-      b[i] = s * b[i] + t * b[i + 1];
-    }
-  }
-  dpdt = n * (b[1] - b[0]);
-  return s * b[0] + t * b[1];
+  dpdt = Eval(d, t);
+  return Eval(p, t);
 }
 
 /// p' as a polynomial of degree n - 1 (degree 0 stays degree 0, value 0).
@@ -575,6 +609,88 @@ inline int RootsInUnitInterval(const BernsteinPoly& p, double value, double root
     }
   }
   return m;
+}
+
+/// A t in (0, 1) where p crosses Level.
+struct LevelCrossing
+{
+  double T;
+  double Level;
+};
+
+/// Every t in (0, 1) where p crosses one of the levels (ascending, any count),
+/// in no particular order; returns the count (at most maxOut are written, the
+/// return value says how many there are). This is the splitting step of the
+/// transfer-function integral, one root search for all levels instead of one
+/// per level: the extrema of p (roots of p', RootsInUnitInterval) cut [0, 1]
+/// into monotone pieces, and each level strictly between a piece's end values
+/// is crossed there exactly once, found by safeguarded Newton (PolishRoot) to
+/// the round-off of p. Guarantee as RootsInUnitInterval's: a sign change of
+/// p' is never lost, so the pieces are monotone and no transversal crossing
+/// is lost; a level touched at an extremum (no crossing) is not reported, nor
+/// one met exactly at a piece end inside (0, 1) unless it is crossed there (it
+/// is then reported once, at that end).
+inline int LevelCrossings(
+  const BernsteinPoly& p, const double* levels, int nLevels, LevelCrossing out[], int maxOut)
+{
+  const int n = p.Degree;
+  if (n == 0 || nLevels <= 0)
+  {
+    return 0;
+  }
+  double cuts[kMaxPolyDegree + 2];
+  int nc = 0;
+  cuts[nc++] = 0.0;
+  if (n >= 2)
+  {
+    const BernsteinPoly d = Derivative(p);
+    double crit[kMaxPolyDegree + 1];
+    const int nr = RootsInUnitInterval(d, 0.0, crit, kMaxPolyDegree);
+    for (int i = 0; i < nr; ++i)
+    {
+      if (crit[i] > cuts[nc - 1] && crit[i] < 1.0)
+      {
+        cuts[nc++] = crit[i];
+      }
+    }
+  }
+  cuts[nc++] = 1.0;
+  int count = 0;
+  double va = p.C[0];
+  for (int k = 0; k + 1 < nc; ++k)
+  {
+    const double a = cuts[k], b = cuts[k + 1];
+    const double vb = (b >= 1.0) ? p.C[n] : Eval(p, b);
+    const double lo = std::min(va, vb), hi = std::max(va, vb);
+    // Levels strictly inside (lo, hi); one met exactly at an inner cut b is
+    // taken at b when the next piece carries p on past it.
+    const double* first = std::upper_bound(levels, levels + nLevels, lo);
+    const double* last = std::lower_bound(levels, levels + nLevels, hi);
+    for (const double* l = first; l < last; ++l)
+    {
+      if (count < maxOut)
+      {
+        detail::RootSearch rs{ &p, *l, 0, nullptr, 0, 0, 0 };
+        const double guess = a + (b - a) * (*l - va) / (vb - va);
+        out[count] = { detail::PolishRoot(rs, a, b, va - *l, guess), *l };
+      }
+      ++count;
+    }
+    if (b < 1.0 && std::binary_search(levels, levels + nLevels, vb))
+    {
+      const double vn = (k + 2 < nc && cuts[k + 2] < 1.0) ? Eval(p, cuts[k + 2]) : p.C[n];
+      if ((va < vb && vn > vb) || (va > vb && vn < vb))
+      {
+        if (count < maxOut)
+        {
+          out[count] = { b, vb };
+        }
+        ++count;
+      }
+    }
+    va = vb;
+  }
+  return count;
 }
 
 //------------------------------------------------------------------------------

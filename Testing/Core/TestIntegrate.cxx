@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cfloat>
 #include <chrono>
 #include <cmath>
@@ -484,6 +485,97 @@ TEST(Polynomial, RootsRandomVsDenseScan)
       prev = cur;
     }
   }
+}
+
+// LevelCrossings (the integrator's splitting step) against one
+// RootsInUnitInterval per level: the same crossings, each to round-off, on
+// random polynomials of every degree with levels inside their range.
+TEST(Polynomial, LevelCrossingsMatchRootsPerLevel)
+{
+  std::mt19937_64 rng(11);
+  double r[kMaxPolyDegree + 2];
+  LevelCrossing c[256];
+  for (int trial = 0; trial < 2000; ++trial)
+  {
+    const int n = 1 + static_cast<int>(rng() % kMaxPolyDegree);
+    const BernsteinPoly p = RandomPoly(rng, n);
+    double lo, hi;
+    CoefficientBounds(p, lo, hi);
+    std::vector<double> levels(1 + rng() % 12);
+    for (double& l : levels)
+    {
+      l = Uniform(rng, lo, hi);
+    }
+    std::sort(levels.begin(), levels.end());
+    const int nc = LevelCrossings(p, levels.data(), static_cast<int>(levels.size()), c, 256);
+    ASSERT_LE(nc, 256);
+    std::vector<std::pair<double, double>> got, want;
+    for (int i = 0; i < nc; ++i)
+    {
+      EXPECT_GT(c[i].T, 0.0);
+      EXPECT_LT(c[i].T, 1.0);
+      EXPECT_LE(std::fabs(Eval(p, c[i].T) - c[i].Level), 1e-12) << "trial " << trial;
+      got.emplace_back(c[i].Level, c[i].T);
+    }
+    for (double l : levels)
+    {
+      const int nr = RootsInUnitInterval(p, l, r, kMaxPolyDegree + 2);
+      for (int i = 0; i < nr; ++i)
+      {
+        // Crossings only: RootsInUnitInterval also reports touching points.
+        const double e = 1e-6;
+        const double a = Eval(p, std::max(0.0, r[i] - e)) - l, b = Eval(p, std::min(1.0, r[i] + e)) - l;
+        if (r[i] > 0 && r[i] < 1 && ((a < 0 && b > 0) || (a > 0 && b < 0)))
+        {
+          want.emplace_back(l, r[i]);
+        }
+      }
+    }
+    std::sort(got.begin(), got.end());
+    std::sort(want.begin(), want.end());
+    // Every transversal crossing is found (near-tangent pairs may differ).
+    for (const auto& w : want)
+    {
+      bool found = false;
+      for (const auto& g : got)
+      {
+        found = found || (g.first == w.first && std::fabs(g.second - w.second) <= 1e-9);
+      }
+      EXPECT_TRUE(found) << "trial " << trial << " level " << w.first << " t " << w.second;
+    }
+  }
+}
+
+// Pinned: p = 4 t (1 - t) (peak 1 at t = 1/2), levels 0.75 (crossed twice,
+// at 1/4 and 3/4), 1 (touched at the peak: no crossing), 0.2 (crossed twice).
+TEST(Polynomial, LevelCrossingsPinned)
+{
+  const BernsteinPoly p = FromQuadratic(0, 2, 0);
+  const double levels[] = { 0.2, 0.75, 1.0 };
+  LevelCrossing c[8];
+  const int nc = LevelCrossings(p, levels, 3, c, 8);
+  ASSERT_EQ(nc, 4);
+  std::vector<double> t75, t2;
+  for (int i = 0; i < nc; ++i)
+  {
+    (c[i].Level == 0.75 ? t75 : t2).push_back(c[i].T);
+    EXPECT_NE(c[i].Level, 1.0);
+  }
+  std::sort(t75.begin(), t75.end());
+  std::sort(t2.begin(), t2.end());
+  ASSERT_EQ(t75.size(), 2u);
+  EXPECT_NEAR(t75[0], 0.25, 1e-15);
+  EXPECT_NEAR(t75[1], 0.75, 1e-15);
+  const double d = 0.5 * std::sqrt(0.8); // 4 t (1 - t) = 0.2
+  EXPECT_NEAR(t2[0], 0.5 - d, 1e-15);
+  EXPECT_NEAR(t2[1], 0.5 + d, 1e-15);
+  // A monotone cubic through a level exactly at its inflection point: one crossing.
+  const BernsteinPoly cub = Elevate(FromQuadratic(0, 0.5, 1), 3);
+  const double half[] = { 0.5 };
+  ASSERT_EQ(LevelCrossings(cub, half, 1, c, 8), 1);
+  EXPECT_NEAR(c[0].T, 0.5, 1e-15);
+  // The count is returned even when the buffer is short.
+  EXPECT_EQ(LevelCrossings(p, levels, 3, c, 1), 4);
 }
 
 TEST(Polynomial, FitChebyshevExactForPolynomials)
