@@ -483,20 +483,22 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
   }
 }
 
-/// The paper's parameter curve C(t) (section 5.2, step 3): control points
-/// u0, b, u1 with b the midpoint of the closest points of the tangent lines
-/// u0 + a w0 and u1 + c w1, w = J^{-1} d carried into parameter space.
-inline void ParameterCurve(
-  const BezierTet& tet, const Vec3& dir, const Vec3& u0, const Vec3& u1, Vec3& b)
+/// Ray tangents carried into parameter space at both ends of a segment:
+/// w = J^{-1} d (parameter units per unit of the ray parameter s). False if a
+/// Jacobian is singular.
+inline bool ParameterTangents(
+  const BezierTet& tet, const Vec3& dir, const Vec3& u0, const Vec3& u1, Vec3& w0, Vec3& w1)
 {
-  Vec3 w0, w1;
   const bool ok0 = SolveJacobian(EvalJacobian(tet, u0), dir, w0);
   const bool ok1 = SolveJacobian(EvalJacobian(tet, u1), dir, w1);
-  b = 0.5 * (u0 + u1);
-  if (!ok0 || !ok1)
-  {
-    return;
-  }
+  return ok0 && ok1;
+}
+
+/// The paper's parameter curve C(t) (section 5.2, step 3): control points
+/// u0, b, u1 with b the midpoint of the closest points of the tangent lines
+/// u0 + a w0 and u1 + c w1 (w0, w1 from ParameterTangents).
+inline Vec3 ParameterCurveControl(const Vec3& u0, const Vec3& u1, const Vec3& w0, const Vec3& w1)
+{
   // Closest points of two lines p + a w0, q + c w1.
   const Vec3 r = u0 - u1;
   const double A = Dot(w0, w0), B = Dot(w0, w1), C = Dot(w1, w1);
@@ -504,13 +506,35 @@ inline void ParameterCurve(
   const double den = A * C - B * B;
   if (!(den > 1e-14 * A * C))
   {
-    return; // parallel tangents: the segment is straight in parameter space
+    return 0.5 * (u0 + u1); // parallel tangents: the segment is straight in parameter space
   }
   const double a = (B * E - C * D) / den;
   const double c = (A * E - B * D) / den;
   const Vec3 g0 = u0 + a * w0;
   const Vec3 g1 = u1 + c * w1;
-  b = 0.5 * (g0 + g1);
+  return 0.5 * (g0 + g1);
+}
+
+/// ParameterCurveControl from the element (b = the straight midpoint if a
+/// Jacobian is singular).
+inline void ParameterCurve(
+  const BezierTet& tet, const Vec3& dir, const Vec3& u0, const Vec3& u1, Vec3& b)
+{
+  Vec3 w0, w1;
+  b = ParameterTangents(tet, dir, u0, u1, w0, w1) ? ParameterCurveControl(u0, u1, w0, w1)
+                                                  : 0.5 * (u0 + u1);
+}
+
+/// The cubic Hermite curve in parameter space with end points u0, u1 and end
+/// derivatives d0, d1 (per unit t): the predictor of the exact field's
+/// inversions. It matches the parameter curve to fourth order where the
+/// paper's quadratic matches to second, so Newton starts about 40x closer and
+/// needs ~2 steps instead of ~3 (Figure 8: mean first step 7e-6 against 2.6e-4).
+inline Vec3 HermiteCurve(const Vec3& u0, const Vec3& d0, const Vec3& u1, const Vec3& d1, double t)
+{
+  const double s = 1 - t;
+  return ((1 + 2 * t) * s * s) * u0 + (t * s * s) * d0 + (t * t * (3 - 2 * t)) * u1 -
+    (t * t * s) * d1;
 }
 
 /// Point of the quadratic Bezier curve with control points a, b, c.
@@ -549,10 +573,12 @@ enum class FieldFit
 /// The field of element e along a segment as a polynomial in t in [0, 1].
 /// Linear-edge elements: exact quadratic. Paper method: eq. 13's quadratic.
 /// Exact method: a polynomial fit to absTol through exact inversions
-/// warm-started on the paper's parameter curve. The fit starts at degree 4
-/// (3 inversions); when that already shows, with a margin of twice its own
-/// error estimate, that the field stays where the opacity is 0, the segment is
-/// skipped without further work (the common case with narrow peaks).
+/// warm-started on the cubic Hermite parameter curve (HermiteCurve). First,
+/// one inversion at t = 1/2 and the end slopes give a quartic and an error
+/// estimate (how far the ends' cubic Hermite misses the sample); when the
+/// quartic, widened by twice that estimate, stays where the opacity is 0, the
+/// segment is skipped without further work (the common case with narrow
+/// peaks: 75 % of the fitted segments of Figure 8).
 inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ray& ray,
   const RaySegment& seg, TraceMethod method, double absTol, const TransferFunction* tf,
   BernsteinPoly& poly, TraceStats& stats)
@@ -570,10 +596,12 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
     return FieldFit::Fitted;
   }
   const BezierTet tet = m.Element(e);
-  Vec3 b;
-  ParameterCurve(tet, ray.Direction, seg.Uvw0, seg.Uvw1, b);
+  Vec3 w0, w1;
+  const bool haveTangents = ParameterTangents(tet, ray.Direction, seg.Uvw0, seg.Uvw1, w0, w1);
   if (method == TraceMethod::Paper)
   {
+    const Vec3 b =
+      haveTangents ? ParameterCurveControl(seg.Uvw0, seg.Uvw1, w0, w1) : 0.5 * (seg.Uvw0 + seg.Uvw1);
     // Section 5.2 step 4: a segment whose curve midpoint lies outside the
     // standard tetrahedron is outside the element. The curve itself is only
     // the paper's estimate: a segment running near a face of a twisted element
@@ -595,6 +623,8 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
   const Vec3 dx = (seg.S1 - seg.S0) * ray.Direction;
   InverseOptions io;
   io.OutsideBox = 0.5;
+  const double ds = seg.S1 - seg.S0;
+  const Vec3 d0 = ds * w0, d1 = ds * w1; // parameter-curve derivatives per unit t
   // Values at Lobatto nodes are memoised: the nodes of degree n are nodes of
   // degree 2n (the same doubles), so no inversion is done twice.
   double memoT[2 * kMaxPolyDegree + 2];
@@ -617,7 +647,8 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
         return memoV[k];
       }
     }
-    const Vec3 guess = QuadraticCurve(seg.Uvw0, b, seg.Uvw1, t);
+    const Vec3 guess = haveTangents ? HermiteCurve(seg.Uvw0, d0, seg.Uvw1, d1, t)
+                                    : (1 - t) * seg.Uvw0 + t * seg.Uvw1;
     const Vec3 x = x0 + t * dx;
     ++stats.FieldEvaluations;
     Vec3 uvw;
@@ -640,16 +671,23 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
     }
     return v;
   };
-  if (tf)
+  if (tf && haveTangents)
   {
-    const BernsteinPoly p2 = FitChebyshev(field, 2);
-    const BernsteinPoly p4 = FitChebyshev(field, 4);
-    double delta = 0;
-    for (int j = 1; j < 4; j += 2)
-    {
-      const double t = LobattoNode(4, j);
-      delta = std::max(delta, std::fabs(Eval(p2, t) - field(t)));
-    }
+    // Transparency pre-check for one inversion: the end values and slopes
+    // (the slopes come with the tangents) and the value at t = 1/2 give the
+    // quartic through all five; the cubic Hermite of the ends alone misses
+    // f(1/2) by delta, a fresh sample's measure of what the ends do not tell.
+    const double g0 = Dot(EvalScalarGradientParam(c, seg.Uvw0), d0);
+    const double g1 = Dot(EvalScalarGradientParam(c, seg.Uvw1), d1);
+    const double fm = field(0.5);
+    const double delta = std::fabs(0.5 * (f0 + f1) + 0.125 * (g0 - g1) - fm);
+    BernsteinPoly p4;
+    p4.Degree = 4;
+    p4.C[0] = f0;
+    p4.C[1] = f0 + 0.25 * g0;
+    p4.C[3] = f1 - 0.25 * g1;
+    p4.C[4] = f1;
+    p4.C[2] = (16 * fm - p4.C[0] - 4 * p4.C[1] - 4 * p4.C[3] - p4.C[4]) / 6;
     double lo, hi;
     CoefficientBounds(p4, lo, hi);
     const double margin = 2 * delta + absTol;
