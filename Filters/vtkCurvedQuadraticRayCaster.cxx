@@ -222,9 +222,13 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     return 0;
   }
   const std::vector<double>& field = in.Intake.GetField();
-  if (in.FieldTime != in.Intake.GetFieldTime())
+  if (in.FieldTime != in.Intake.GetFieldTime() ||
+    in.Scene.ElementSlope.size() != static_cast<size_t>(mesh.NumElements()))
   {
+    // Per element: field bounds and a bound on its gradient (the scene is
+    // rebuilt empty when the mesh changes, hence the size check).
     cq::ElementFieldBounds(field, in.FieldBounds);
+    cq::UpdateFieldSlopes(in.Scene, field);
     in.FieldTime = in.Intake.GetFieldTime();
   }
   const double* range = in.Intake.GetFieldRange();
@@ -259,6 +263,16 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   {
     cq::PrepareTessellation(in.Scene, this->TessellationLevel);
   }
+  // Leave out the elements this transfer function makes invisible (the image
+  // is the same bit for bit); depth and segment counts report every element.
+  if (this->ComputeDepth || this->ComputeSegmentCounts)
+  {
+    cq::DisableCulling(in.Scene);
+  }
+  else
+  {
+    cq::UpdateCulling(in.Scene, in.FieldBounds.data(), tf);
+  }
   const bool useLengths = in.RayLengthSize[0] == W && in.RayLengthSize[1] == H;
 
   // Output arrays.
@@ -288,7 +302,7 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     counts->SetName("SegmentCount");
     counts->SetNumberOfTuples(npix);
   }
-  // Zeros first: rows an abort leaves unrendered read as empty, not as garbage.
+  // Zeros first: pixels an abort leaves unrendered read as empty, not as garbage.
   rgba->FillValue(0.0f);
   colors->FillValue(0);
   float* rgbaPtr = rgba->GetPointer(0);
@@ -304,67 +318,69 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   const double fieldScale = range[1] > range[0]
     ? range[1] - range[0]
     : std::max(std::abs(range[0]), std::numeric_limits<double>::min());
-  auto renderRows = [&](vtkIdType r0, vtkIdType r1) {
+  auto renderPixels = [&](vtkIdType p0, vtkIdType p1) {
     cq::TraceScratch& s = scratch.Local();
     cq::TraceStats& st = stats.Local();
-    for (vtkIdType j = r0; j < r1; ++j)
+    for (vtkIdType p = p0; p < p1; ++p)
     {
-      for (int i = 0; i < W; ++i)
+      const int i = static_cast<int>(p % W), j = static_cast<int>(p / W);
+      cq::Ray ray = cam.PixelRay(i, j);
+      double px[4];
+      double first = -1;
+      const int64_t segBefore = st.Segments;
+      double sMax = 1e300;
+      if (useLengths)
       {
-        const vtkIdType p = j * W + i;
-        cq::Ray ray = cam.PixelRay(i, static_cast<int>(j));
-        double px[4];
-        double first = -1;
-        const int64_t segBefore = st.Segments;
-        double sMax = 1e300;
-        if (useLengths)
-        {
-          sMax = in.RayLengths[p] / cq::Norm(ray.Direction);
-        }
-        cq::TraceRay(in.Scene, fieldPtr, boundsPtr, fieldScale, tf, ray, opt, s, px,
-          depthPtr ? &first : nullptr, st, sMax);
-        for (int c = 0; c < 4; ++c)
-        {
-          rgbaPtr[4 * p + c] = static_cast<float>(px[c]);
-        }
-        for (int c = 0; c < 3; ++c)
-        {
-          const double v = std::min(1.0, std::max(0.0, px[c] + (1.0 - px[3]) * bg[c]));
-          colPtr[4 * p + c] = static_cast<unsigned char>(v * 255.0 + 0.5);
-        }
-        colPtr[4 * p + 3] = 255;
-        if (depthPtr)
-        {
-          depthPtr[p] = static_cast<float>(first);
-        }
-        if (countPtr)
-        {
-          countPtr[p] = static_cast<int>(st.Segments - segBefore);
-        }
+        sMax = in.RayLengths[p] / cq::Norm(ray.Direction);
+      }
+      cq::TraceRay(in.Scene, fieldPtr, boundsPtr, fieldScale, tf, ray, opt, s, px,
+        depthPtr ? &first : nullptr, st, sMax);
+      for (int c = 0; c < 4; ++c)
+      {
+        rgbaPtr[4 * p + c] = static_cast<float>(px[c]);
+      }
+      for (int c = 0; c < 3; ++c)
+      {
+        const double v = std::min(1.0, std::max(0.0, px[c] + (1.0 - px[3]) * bg[c]));
+        colPtr[4 * p + c] = static_cast<unsigned char>(v * 255.0 + 0.5);
+      }
+      colPtr[4 * p + 3] = 255;
+      if (depthPtr)
+      {
+        depthPtr[p] = static_cast<float>(first);
+      }
+      if (countPtr)
+      {
+        countPtr[p] = static_cast<int>(st.Segments - segBefore);
       }
     }
   };
 
-  // Rows in chunks sized to ~25 ms so progress is reported and an abort is
-  // honoured well within 0.1 s; inside a chunk the rows run in parallel.
-  vtkIdType row = 0;
-  vtkIdType chunk = std::max<vtkIdType>(1, 4096 / W);
+  // Pixels in row-major chunks sized to ~25 ms, so progress is reported and an
+  // abort is honoured well within 0.1 s; inside a chunk, runs of kGrain pixels
+  // go to the threads (rows would serialise a chunk of one slow row). Every
+  // pixel is computed alone, so the image does not depend on the split.
+  constexpr vtkIdType kGrain = 64;
+  const vtkIdType minChunk = 4 * kGrain * std::max(1, vtkSMPTools::GetEstimatedNumberOfThreads());
+  vtkIdType next = 0;
+  vtkIdType chunk = std::max<vtkIdType>(minChunk, 4096);
   this->UpdateProgress(0.0);
-  while (row < H)
+  while (next < npix)
   {
     if (this->GetAbortExecute())
     {
       break;
     }
-    const vtkIdType end = std::min<vtkIdType>(H, row + chunk);
+    const vtkIdType end = std::min<vtkIdType>(npix, next + chunk);
     const auto t0 = std::chrono::steady_clock::now();
-    vtkSMPTools::For(row, end, 1, renderRows);
+    vtkSMPTools::For(next, end, kGrain, renderPixels);
     const double dt =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    row = end;
-    this->UpdateProgress(static_cast<double>(row) / H);
+    next = end;
+    this->UpdateProgress(static_cast<double>(next) / npix);
     const double scale = dt > 1e-4 ? 0.025 / dt : 4.0;
-    chunk = std::max<vtkIdType>(1, static_cast<vtkIdType>(chunk * std::min(4.0, std::max(0.25, scale))));
+    chunk = std::max(minChunk,
+      static_cast<vtkIdType>(chunk * std::min(4.0, std::max(0.25, scale))));
   }
   for (const cq::TraceStats& st : stats)
   {

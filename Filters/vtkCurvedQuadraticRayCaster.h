@@ -35,7 +35,11 @@
  * - SAMPLED: exact segments and field, uniform samples every SampleDistance.
  *
  * What is left out: flat faces are intersected as triangles; elements whose
- * field range maps to zero opacity are skipped; a ray stops once its
+ * field range maps to zero opacity are treated as empty space, their faces
+ * never intersected (the image is the same bit for bit; with ComputeDepth or
+ * ComputeSegmentCounts every element is traced, as those report them all);
+ * segments whose fitted field stays where the opacity is 0 are skipped without
+ * integration; a ray stops once its
  * transmittance is below TerminationTransmittance (so alpha is at most that
  * much too small); Depth and SegmentCount cost nothing unless asked for; the
  * mesh tables and the face BVH are rebuilt only when the mesh changes.
@@ -53,7 +57,7 @@
  * <= 0), an image size <= 0 or above MaximumNumberOfPixels, bad accuracy
  * settings. The next update with good settings succeeds.
  *
- * Threads: vtkSMPTools over blocks of rows; every pixel is computed alone, so
+ * Threads: vtkSMPTools over runs of 64 pixels; every pixel is computed alone, so
  * the image is bit-for-bit the same for any number of threads.
  */
 #ifndef vtkCurvedQuadraticRayCaster_h

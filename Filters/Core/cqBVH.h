@@ -319,12 +319,15 @@ public:
   ///   (sMax = min(sMax, r); NaN is ignored); nodes and primitives whose padded
   ///   entry lies beyond it are pruned, so every primitive whose box passes
   ///   Hit for [sMin, final sMax] has been visited. r < sMin stops.
+  /// nodeMask (optional, from MarkNodes): subtrees whose entry is 0 are skipped
+  /// without a box test (the visitor still filters the primitives of a leaf).
   template <class Visitor>
-  void Traverse(const Ray& ray, double sMin, double sMax, Visitor&& visit) const
+  void Traverse(const Ray& ray, double sMin, double sMax, Visitor&& visit,
+    const uint8_t* nodeMask = nullptr) const
   {
     using R = decltype(visit(uint32_t{}, 0.0, 0.0));
     const BVHRay r(ray);
-    if (this->Nodes.empty() || !r.Valid() || !(sMin <= sMax))
+    if (this->Nodes.empty() || !r.Valid() || !(sMin <= sMax) || (nodeMask && !nodeMask[0]))
     {
       return;
     }
@@ -347,8 +350,10 @@ public:
       if (nd.Count == 0)
       {
         double tnL = 0, tfL = 0, tnR = 0, tfR = 0;
-        const bool hitL = r.Hit(this->Nodes[nd.Index].Box, sMin, sMax, tnL, tfL);
-        const bool hitR = r.Hit(this->Nodes[nd.Index + 1].Box, sMin, sMax, tnR, tfR);
+        const bool hitL = (!nodeMask || nodeMask[nd.Index]) &&
+          r.Hit(this->Nodes[nd.Index].Box, sMin, sMax, tnL, tfL);
+        const bool hitR = (!nodeMask || nodeMask[nd.Index + 1]) &&
+          r.Hit(this->Nodes[nd.Index + 1].Box, sMin, sMax, tnR, tfR);
         if (hitL && hitR)
         {
           const bool rightFirst = tnR < tnL;
@@ -412,6 +417,31 @@ public:
           break;
         }
       }
+    }
+  }
+
+  /// nodeMask[k] = 1 if node k holds a primitive with primFlag[id] != 0, else 0
+  /// (for Traverse: per-render culling without a rebuild). O(nodes +
+  /// primitives), bottom-up: children are stored after their parent.
+  void MarkNodes(const uint8_t* primFlag, std::vector<uint8_t>& nodeMask) const
+  {
+    nodeMask.assign(this->Nodes.size(), 0);
+    for (size_t k = this->Nodes.size(); k-- > 0;)
+    {
+      const BVHNode& nd = this->Nodes[k];
+      uint8_t any = 0;
+      if (nd.Count == 0)
+      {
+        any = nodeMask[nd.Index] | nodeMask[nd.Index + 1];
+      }
+      else
+      {
+        for (uint32_t s = nd.Index; s < nd.Index + nd.Count && !any; ++s)
+        {
+          any = primFlag[this->Order[s]] != 0;
+        }
+      }
+      nodeMask[k] = any;
     }
   }
 

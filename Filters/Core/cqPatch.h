@@ -592,50 +592,79 @@ inline void OrthonormalBasis(const Vec3& n, Vec3& e1, Vec3& e2)
 }
 } // namespace detail_patch
 
+/// A ray with what every patch test along it needs: |d|^2 and the orthonormal
+/// basis (E1, E2) of the plane orthogonal to it, onto which patches are
+/// projected. Made once per ray (MakePatchRay) rather than once per patch.
+struct PatchRay
+{
+  Ray R;
+  Vec3 E1, E2;
+  double D2 = 0;
+  bool Valid = false; ///< direction nonzero and finite
+};
+
+inline PatchRay MakePatchRay(const Ray& ray)
+{
+  PatchRay p;
+  p.R = ray;
+  p.D2 = Dot(ray.Direction, ray.Direction);
+  p.Valid = p.D2 > 0 && std::isfinite(p.D2);
+  if (p.Valid)
+  {
+    detail_patch::OrthonormalBasis((1.0 / std::sqrt(p.D2)) * ray.Direction, p.E1, p.E2);
+  }
+  return p;
+}
+
 /// Exact intersection of the ray segment [sMin, sMax] with the patch. Returns the number of
 /// hits written to `out` (at most kMaxPatchHits), sorted by S, each refined to round-off:
 /// |PatchPoint(U, V) - (Origin + S Direction)| ~ 1e-16 x (patch size + distance to the
 /// origin). S filtering against [sMin, sMax] is exact (no tolerance).
 /// Degenerate cases: a zero direction, a ray lying in the plane of a planar patch, or a ray
 /// lying in a curved surface along a curve (work budget exceeded) report no hits.
-inline int IntersectPatch(const BezierTri& B, const Ray& ray, double sMin, double sMax,
-  PatchHit out[kMaxPatchHits], PatchQueryStats* stats = nullptr)
+/// boxTested: the caller has already found the ray segment to touch the patch's control-point
+/// box (PatchBounds, e.g. through a BVH over them), so step 1 is skipped; the result is the same.
+inline int IntersectPatch(const BezierTri& B, const PatchRay& pray, double sMin, double sMax,
+  PatchHit out[kMaxPatchHits], PatchQueryStats* stats = nullptr, bool boxTested = false)
 {
   using namespace detail_patch;
   PatchQueryStats localStats;
   PatchQueryStats& st = stats ? *stats : localStats;
   st = PatchQueryStats();
 
+  const Ray& ray = pray.R;
   const Vec3& o = ray.Origin;
   const Vec3& d = ray.Direction;
-  const double d2 = Dot(d, d);
-  if (!(d2 > 0) || !std::isfinite(d2) || !(sMin <= sMax))
+  const double d2 = pray.D2;
+  if (!pray.Valid || !(sMin <= sMax))
   {
     return 0;
   }
 
   // 1. Control-point box against the ray segment (padded for round-off of the slab test).
-  Box3 box;
-  box.Min = box.Max = B.P[0];
-  for (int i = 1; i < 6; ++i)
+  if (!boxTested)
   {
-    const Vec3& p = B.P[i];
-    box.Min = Vec3(std::min(box.Min.x, p.x), std::min(box.Min.y, p.y), std::min(box.Min.z, p.z));
-    box.Max = Vec3(std::max(box.Max.x, p.x), std::max(box.Max.y, p.y), std::max(box.Max.z, p.z));
-  }
-  const double ext = (box.Max.x - box.Min.x) + (box.Max.y - box.Min.y) + (box.Max.z - box.Min.z);
-  const double mag = std::max(std::max(std::fabs(box.Min.x), std::fabs(box.Max.x)),
-    std::max(std::max(std::fabs(box.Min.y), std::fabs(box.Max.y)),
-      std::max(std::fabs(box.Min.z), std::fabs(box.Max.z))));
-  if (!RayHitsBox(box, 1e-9 * ext + 8 * kEps * mag, ray, sMin, sMax))
-  {
-    return 0;
+    Box3 box;
+    box.Min = box.Max = B.P[0];
+    for (int i = 1; i < 6; ++i)
+    {
+      const Vec3& p = B.P[i];
+      box.Min = Vec3(std::min(box.Min.x, p.x), std::min(box.Min.y, p.y), std::min(box.Min.z, p.z));
+      box.Max = Vec3(std::max(box.Max.x, p.x), std::max(box.Max.y, p.y), std::max(box.Max.z, p.z));
+    }
+    const double ext = (box.Max.x - box.Min.x) + (box.Max.y - box.Min.y) + (box.Max.z - box.Min.z);
+    const double mag = std::max(std::max(std::fabs(box.Min.x), std::fabs(box.Max.x)),
+      std::max(std::max(std::fabs(box.Min.y), std::fabs(box.Max.y)),
+        std::max(std::fabs(box.Min.z), std::fabs(box.Max.z))));
+    if (!RayHitsBox(box, 1e-9 * ext + 8 * kEps * mag, ray, sMin, sMax))
+    {
+      return 0;
+    }
   }
 
   // 2. Project onto the plane orthogonal to the ray, origin at the ray origin.
-  const Vec3 n = (1.0 / std::sqrt(d2)) * d;
-  Vec3 e1, e2;
-  OrthonormalBasis(n, e1, e2);
+  const Vec3& e1 = pray.E1;
+  const Vec3& e2 = pray.E2;
   Projected q;
   double dist = 0;
   double fMin = 1e300, fMax = -1e300, gMin = 1e300, gMax = -1e300;
@@ -986,6 +1015,13 @@ inline int IntersectPatch(const BezierTri& B, const Ray& ray, double sMin, doubl
     std::sort(out, out + nOut, [](const PatchHit& a, const PatchHit& b) { return a.S < b.S; });
   }
   return nOut;
+}
+
+/// IntersectPatch for a single query (makes the PatchRay).
+inline int IntersectPatch(const BezierTri& B, const Ray& ray, double sMin, double sMax,
+  PatchHit out[kMaxPatchHits], PatchQueryStats* stats = nullptr)
+{
+  return IntersectPatch(B, MakePatchRay(ray), sMin, sMax, out, stats);
 }
 
 // ---------------------------------------------------------------------------------------------

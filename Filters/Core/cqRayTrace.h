@@ -92,6 +92,17 @@ struct TraceScene
   std::vector<TessellatedPatch> Tessellations; ///< Paper only, per face (empty if affine)
   int TessellationLevel = 0;
   double Size = 1; ///< diagonal of the mesh bounds (scale of the tolerances)
+  /// Culling for one render (UpdateCulling; all empty: none). An element whose
+  /// field range maps to zero opacity adds nothing to any ray, so it is treated
+  /// as empty space: faces between two such elements (or such an element and
+  /// the outside) are never tested, and BVH subtrees holding only those are
+  /// never entered. The BVH itself is not rebuilt.
+  std::vector<uint8_t> ElementVisible; ///< per element: 1 if it may be seen
+  std::vector<uint8_t> FaceVisible;    ///< per face: bounds a visible element
+  std::vector<uint8_t> NodeVisible;    ///< per BVH node: holds a visible face
+  /// Per element a bound on |grad f| (UpdateFieldSlopes; empty: none), for
+  /// skipping segments whose end values show they stay where the opacity is 0.
+  std::vector<double> ElementSlope;
 
   size_t MemoryBytes() const
   {
@@ -101,7 +112,9 @@ struct TraceScene
       t += p.Verts.capacity() * sizeof(Vec3) + p.RowBoxes.capacity() * sizeof(Box3);
     }
     return this->Faces.MemoryBytes() + this->FaceAffine.capacity() + t +
-      this->Tessellations.capacity() * sizeof(TessellatedPatch);
+      this->Tessellations.capacity() * sizeof(TessellatedPatch) +
+      this->ElementVisible.capacity() + this->FaceVisible.capacity() +
+      this->NodeVisible.capacity() + this->ElementSlope.capacity() * sizeof(double);
   }
 };
 
@@ -123,6 +136,37 @@ inline void BuildTraceScene(const Mesh& m, TraceScene& scene)
   }
   scene.Size = all.Empty() ? 1.0 : std::max(Norm(all.Max - all.Min), 1e-300);
   scene.Faces.Build(boxes, 4);
+}
+
+/// Culls the elements whose field bounds (ElementFieldBounds) map to zero
+/// opacity, for the renders with this field and transfer function; O(elements
+/// + faces + BVH nodes). Images are bit for bit those without culling: such
+/// elements' segments are skipped anyway (TraceRay) and the segments of the
+/// others are bounded by their own faces, which all stay.
+inline void UpdateCulling(TraceScene& scene, const double* fieldBounds, const TransferFunction& tf)
+{
+  const Mesh& m = *scene.M;
+  const int64_t ne = m.NumElements(), nf = m.NumFaces();
+  scene.ElementVisible.resize(static_cast<size_t>(ne));
+  for (int64_t e = 0; e < ne; ++e)
+  {
+    scene.ElementVisible[e] = tf.IsTransparentOver(fieldBounds[2 * e], fieldBounds[2 * e + 1]) ? 0 : 1;
+  }
+  scene.FaceVisible.resize(static_cast<size_t>(nf));
+  for (int64_t f = 0; f < nf; ++f)
+  {
+    const int32_t o = m.FaceOwner[f].Element, t = m.FaceOther[f].Element;
+    scene.FaceVisible[f] = scene.ElementVisible[o] || (t >= 0 && scene.ElementVisible[t]);
+  }
+  scene.Faces.MarkNodes(scene.FaceVisible.data(), scene.NodeVisible);
+}
+
+/// Back to testing every face (depth and segment counts need every element).
+inline void DisableCulling(TraceScene& scene)
+{
+  scene.ElementVisible.clear();
+  scene.FaceVisible.clear();
+  scene.NodeVisible.clear();
 }
 
 /// Tessellates the curved faces for the paper method (cached per level).
@@ -169,9 +213,15 @@ inline void CollectHits(
   hits.clear();
   const Mesh& m = *scene.M;
   const WatertightRay wray = MakeWatertightRay(ray); // once per ray, for the flat faces
+  const PatchRay pray = MakePatchRay(ray);           // and for the curved ones
+  const uint8_t* faceVisible = scene.FaceVisible.empty() ? nullptr : scene.FaceVisible.data();
   scene.Faces.Traverse(ray, 0.0, sMax,
     [&](uint32_t f, double, double)
     {
+      if (faceVisible && !faceVisible[f])
+      {
+        return;
+      }
       PatchHit ph[kMaxPatchHits];
       int n = 0;
       const BezierTri patch = m.FacePatch(f);
@@ -185,14 +235,15 @@ inline void CollectHits(
       }
       else
       {
-        n = IntersectPatch(patch, ray, 0.0, sMax, ph);
+        n = IntersectPatch(patch, pray, 0.0, sMax, ph, nullptr, true); // box tested by the BVH
       }
       for (int k = 0; k < n; ++k)
       {
         hits.push_back(RayHit{ ph[k].S, static_cast<int32_t>(f), static_cast<float>(ph[k].U),
           static_cast<float>(ph[k].V), ph[k].DDotN, ph[k].Tangent });
       }
-    });
+    },
+    scene.NodeVisible.empty() ? nullptr : scene.NodeVisible.data());
   std::sort(hits.begin(), hits.end(),
     [](const RayHit& a, const RayHit& b) { return a.S < b.S || (a.S == b.S && a.Face < b.Face); });
 }
@@ -213,8 +264,11 @@ inline bool Locate(const Mesh& m, int32_t e, const Vec3& x, Vec3& uvw)
 /// groupTol: hits within it (ray units) are one crossing (edges, vertices).
 /// sEnd: where the ray ends (a depth-buffer limit): segments are clipped
 /// there. The hits must cover the whole ray, beyond sEnd too.
+/// visible (optional, TraceScene::ElementVisible): elements with 0 are empty
+/// space, as outside the mesh (the hits then need only the visible faces).
 inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHit>& hits,
-  double groupTol, std::vector<RaySegment>& segs, double sEnd = 1e300)
+  double groupTol, std::vector<RaySegment>& segs, double sEnd = 1e300,
+  const uint8_t* visible = nullptr)
 {
   segs.clear();
   const size_t nh = hits.size();
@@ -279,11 +333,16 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       {
         continue; // grazing: touches, does not cross
       }
-      const int32_t owner = m.FaceOwner[h.Face].Element;
-      const int32_t other = m.FaceOther[h.Face].Element;
+      int32_t owner = m.FaceOwner[h.Face].Element;
+      int32_t other = m.FaceOther[h.Face].Element;
+      if (visible)
+      {
+        owner = visible[owner] ? owner : -1;
+        other = other >= 0 && visible[other] ? other : -1;
+      }
       if (h.DDotN < 0) // into the owner
       {
-        add(owner, +1, true, HitParam(m, h, true));
+        add(owner, +1, owner >= 0, owner >= 0 ? HitParam(m, h, true) : Vec3());
         add(other, -1, false, Vec3());
       }
       else
@@ -715,6 +774,59 @@ inline void ElementFieldBounds(const std::vector<double>& coeffs, std::vector<do
   }
 }
 
+/// A bound G >= |grad_x f| over the whole element (f from its 10 Bezier
+/// coefficients c), or +inf where this argument gives none (strongly curved
+/// elements). The Jacobian J and grad_u f are affine in the parameters, so
+/// over the element they are convex combinations of their corner values:
+/// |grad_u f| <= its largest corner value, and (Weyl) sigma_min(J) >=
+/// sigma_min(Jc) - max_k |J_k - Jc|_F with Jc the corners' mean and
+/// sigma_min(Jc) >= 1 / |Jc^-1|_F. Then |grad_x f| <= |grad_u f| / sigma_min(J).
+inline double ElementSlopeBound(const BezierTet& tet, const double c[10])
+{
+  static const Vec3 corners[4] = { { 0, 0, 0 }, { 1, 0, 0 }, { 0, 1, 0 }, { 0, 0, 1 } };
+  Jacobian jk[4];
+  Vec3 jc[3];
+  double g = 0;
+  for (int k = 0; k < 4; ++k)
+  {
+    jk[k] = EvalJacobian(tet, corners[k]);
+    g = std::max(g, Norm(EvalScalarGradientParam(c, corners[k])));
+    for (int a = 0; a < 3; ++a)
+    {
+      jc[a] += 0.25 * jk[k].Col[a];
+    }
+  }
+  double dev = 0;
+  for (int k = 0; k < 4; ++k)
+  {
+    double d2 = 0;
+    for (int a = 0; a < 3; ++a)
+    {
+      const Vec3 d = jk[k].Col[a] - jc[a];
+      d2 += Dot(d, d);
+    }
+    dev = std::max(dev, std::sqrt(d2));
+  }
+  // Jc^-1 has the rows (c1 x c2, c2 x c0, c0 x c1) / det.
+  const Vec3 r0 = Cross(jc[1], jc[2]), r1 = Cross(jc[2], jc[0]), r2 = Cross(jc[0], jc[1]);
+  const double det = std::fabs(Dot(jc[0], r0));
+  const double invF = std::sqrt(Dot(r0, r0) + Dot(r1, r1) + Dot(r2, r2));
+  const double sigma = det / invF - dev;
+  const double bound = g / sigma * (1 + 1e-12); // round-off of the above
+  return sigma > 0 && std::isfinite(bound) ? bound : HUGE_VAL;
+}
+
+/// Per element ElementSlopeBound of the field (TraceScene::ElementSlope).
+inline void UpdateFieldSlopes(TraceScene& scene, const std::vector<double>& coeffs)
+{
+  const Mesh& m = *scene.M;
+  scene.ElementSlope.resize(static_cast<size_t>(m.NumElements()));
+  for (int64_t e = 0; e < m.NumElements(); ++e)
+  {
+    scene.ElementSlope[e] = ElementSlopeBound(m.Element(e), coeffs.data() + 10 * e);
+  }
+}
+
 /// Integrates one ray front to back into premultiplied rgba (rgba[3] = 1 - T).
 /// fieldRange: per-element min/max of the field's Bezier coefficients (2 per
 /// element), used to skip elements whose values map to zero opacity.
@@ -737,15 +849,27 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
   CollectHits(scene, ray, 1e300, opt.Method == TraceMethod::Paper, scratch.Hits);
   stats.Hits += static_cast<int64_t>(scratch.Hits.size());
   // Hits closer than 1e-10 of the mesh size are one crossing.
-  BuildSegments(m, ray, scratch.Hits, 1e-10 * scene.Size / dirLen, scratch.Segments, sMax);
+  const uint8_t* visible = scene.ElementVisible.empty() ? nullptr : scene.ElementVisible.data();
+  BuildSegments(m, ray, scratch.Hits, 1e-10 * scene.Size / dirLen, scratch.Segments, sMax, visible);
   double T = 1.0;
   const double absTol = opt.FieldTolerance * fieldScale;
   // The integration budget per unit length (world units): each segment gets
   // its share, so the tolerances of all segments add up to the ray's.
+  // Segments of elements that are transparent throughout take no share, so
+  // culling them (UpdateCulling) changes no bit.
+  // With culling every segment is in a visible element already.
+  auto invisible = [&](int32_t e)
+  {
+    const double* fb = fieldBounds + 2 * static_cast<int64_t>(e);
+    return visible ? !visible[e] : tf.IsTransparentOver(fb[0], fb[1]);
+  };
   double totalLength = 0;
   for (const RaySegment& seg : scratch.Segments)
   {
-    totalLength += (seg.S1 - seg.S0) * dirLen;
+    if (!invisible(seg.Element))
+    {
+      totalLength += (seg.S1 - seg.S0) * dirLen;
+    }
   }
   const double tolPerLength = totalLength > 0 ? opt.IntegrationTolerance / totalLength : 0.0;
   for (const RaySegment& seg : scratch.Segments)
@@ -756,11 +880,24 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
       *firstHit = seg.S0 * dirLen;
     }
     const double len = (seg.S1 - seg.S0) * dirLen;
-    const double* fb = fieldBounds + 2 * static_cast<int64_t>(seg.Element);
-    if (len <= 0 || tf.IsTransparentOver(fb[0], fb[1]))
+    if (len <= 0 || invisible(seg.Element))
     {
       ++stats.SkippedSegments;
       continue;
+    }
+    if (!scene.ElementSlope.empty() && opt.Method != TraceMethod::Paper)
+    {
+      // |f'| <= G along the segment, so f stays within (f0 + f1 -+ G len) / 2:
+      // nothing to do when the opacity is 0 there (no inversion needed).
+      const double* c = fieldCoeffs + 10 * static_cast<int64_t>(seg.Element);
+      const double* fb = fieldBounds + 2 * static_cast<int64_t>(seg.Element);
+      const double mid = 0.5 * (EvalScalar(c, seg.Uvw0) + EvalScalar(c, seg.Uvw1));
+      const double half = 0.5 * scene.ElementSlope[seg.Element] * len + absTol;
+      if (tf.IsTransparentOver(std::max(fb[0], mid - half), std::min(fb[1], mid + half)))
+      {
+        ++stats.SkippedSegments;
+        continue;
+      }
     }
     // Split segments whose field does not fit one polynomial (steep layers).
     struct Piece

@@ -994,9 +994,72 @@ TEST(RayCaster, ZeroOpacitySegmentsAreSkipped)
     EXPECT_EQ(maxRGB, 0.0);
     EXPECT_EQ(rc->GetLastNumberOfSkippedSegments(), rc->GetLastNumberOfSegments());
     EXPECT_EQ(rc->GetLastNumberOfFieldEvaluations(), 0);
+    // Every element is invisible, so none is even intersected.
+    EXPECT_EQ(rc->GetLastNumberOfHits(), 0);
     if (spec == &outside)
     {
+      // Segment counts keep every element: the rays do cross them, and the
+      // segments are skipped without a field evaluation.
+      rc->SetComputeSegmentCounts(1);
+      const Image counted = Render(rc);
+      EXPECT_EQ(MaxAlpha(counted), 0.0);
       EXPECT_GT(rc->GetLastNumberOfSegments(), 1000) << "rays must still cross the elements";
+      EXPECT_EQ(rc->GetLastNumberOfSkippedSegments(), rc->GetLastNumberOfSegments());
+      EXPECT_EQ(rc->GetLastNumberOfFieldEvaluations(), 0);
+    }
+  }
+}
+
+// Culling the elements whose field range maps to zero opacity (the default
+// when neither depth nor segment counts are asked for) must not change a bit
+// of the image: renders with it are compared with renders that keep every
+// element (ComputeSegmentCounts), for each method, from outside, from inside
+// an invisible element and along shared faces, on a mesh where most elements
+// are invisible under the paper's narrow peaks.
+TEST(RayCaster, CullingInvisibleElementsChangesNoBit)
+{
+  auto g = Cubes(8, M_PI / 2);
+  vtkNew<vtkVolumeProperty> prop;
+  vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
+    vtkCurvedQuadraticPaperSource::TWISTED_CUBES, prop);
+  vtkNew<vtkCamera> paper;
+  vtkCurvedQuadraticPaperSource::ConfigureCamera(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, paper);
+  auto inside = MakeCamera({ 0.031, -0.017, 0.011 }, { 1, 0.35, 0.2 }, { 0, 0, 1 }, 70);
+  auto lattice = LatticeCamera();
+  struct Case
+  {
+    const char* Name;
+    vtkCamera* Camera;
+  } cases[] = { { "paper camera", paper }, { "camera inside", inside }, { "along faces", lattice } };
+  for (const Case& c : cases)
+  {
+    for (int method : { vtkCurvedQuadraticRayCaster::EXACT, vtkCurvedQuadraticRayCaster::PAPER,
+           vtkCurvedQuadraticRayCaster::SAMPLED })
+    {
+      auto culled = MakeCaster(g, c.Camera, prop, 48, 44);
+      culled->SetMethod(method);
+      const Image a = Render(culled);
+      auto full = MakeCaster(g, c.Camera, prop, 48, 44);
+      full->SetMethod(method);
+      full->SetComputeSegmentCounts(1);
+      const Image b = Render(full);
+      ASSERT_EQ(a.RGBA.size(), b.RGBA.size());
+      size_t differ = 0;
+      for (size_t k = 0; k < a.RGBA.size(); ++k)
+      {
+        differ += a.RGBA[k] != b.RGBA[k];
+      }
+      std::printf("[ culling, %s, method %d ] hits %lld vs %lld, segments %lld vs %lld, "
+                  "max alpha %.3f, %zu values differ\n",
+        c.Name, method, static_cast<long long>(culled->GetLastNumberOfHits()),
+        static_cast<long long>(full->GetLastNumberOfHits()),
+        static_cast<long long>(culled->GetLastNumberOfSegments()),
+        static_cast<long long>(full->GetLastNumberOfSegments()), MaxAlpha(a), differ);
+      EXPECT_EQ(differ, 0u) << c.Name << ", method " << method;
+      EXPECT_GT(MaxAlpha(a), 0.05) << "nothing visible: the comparison would be empty";
+      // (measured: 35-60 % fewer face hits on this mesh)
+      EXPECT_LT(culled->GetLastNumberOfHits(), 0.8 * full->GetLastNumberOfHits())
+        << "culling left out less than a fifth of the face hits";
     }
   }
 }
