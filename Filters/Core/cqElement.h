@@ -294,6 +294,34 @@ inline double Det(const Jacobian& J)
 /// solution, about eps / ratio, exceeds a few percent: no usable digits are left.
 constexpr double kSingularRel = 1e-14;
 
+/// Solve J x = rhs by Cramer's rule: for predictors (ray tangents carried into
+/// parameter space, warm starts), where a few ulp more than SolveJacobian's
+/// pivoted elimination do not matter and its normalisations (three square
+/// roots, four divisions) would dominate. Same singularity test as SolveJacobian,
+/// on squares: false (x untouched) when |det| <= kSingularRel |c0| |c1| |c2|
+/// or the result is not finite.
+inline bool SolveJacobianCramer(const Jacobian& J, const Vec3& rhs, Vec3& x)
+{
+  const Vec3& c0 = J.Col[0];
+  const Vec3& c1 = J.Col[1];
+  const Vec3& c2 = J.Col[2];
+  const Vec3 r0 = Cross(c1, c2);
+  const double det = Dot(c0, r0);
+  const double n2 = Dot(c0, c0) * Dot(c1, c1) * Dot(c2, c2);
+  if (!(det * det > kSingularRel * kSingularRel * n2))
+  {
+    return false;
+  }
+  const double inv = 1.0 / det;
+  const Vec3 y(Dot(rhs, r0) * inv, Dot(c0, Cross(rhs, c2)) * inv, Dot(c0, Cross(c1, rhs)) * inv);
+  if (!(std::isfinite(y.x) && std::isfinite(y.y) && std::isfinite(y.z)))
+  {
+    return false;
+  }
+  x = y;
+  return true;
+}
+
 /// Solve J x = rhs by Gaussian elimination with partial pivoting. Returns false (x
 /// untouched) when J is singular relative to the size of its columns (kSingularRel)
 /// or contains non-finite values.

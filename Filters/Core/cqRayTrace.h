@@ -548,8 +548,8 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
 inline bool ParameterTangents(
   const BezierTet& tet, const Vec3& dir, const Vec3& u0, const Vec3& u1, Vec3& w0, Vec3& w1)
 {
-  const bool ok0 = SolveJacobian(EvalJacobian(tet, u0), dir, w0);
-  const bool ok1 = SolveJacobian(EvalJacobian(tet, u1), dir, w1);
+  const bool ok0 = SolveJacobianCramer(EvalJacobian(tet, u0), dir, w0);
+  const bool ok1 = SolveJacobianCramer(EvalJacobian(tet, u1), dir, w1);
   return ok0 && ok1;
 }
 
