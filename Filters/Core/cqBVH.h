@@ -319,11 +319,12 @@ public:
   ///   (sMax = min(sMax, r); NaN is ignored); nodes and primitives whose padded
   ///   entry lies beyond it are pruned, so every primitive whose box passes
   ///   Hit for [sMin, final sMax] has been visited. r < sMin stops.
-  /// nodeMask (optional, from MarkNodes): subtrees whose entry is 0 are skipped
-  /// without a box test (the visitor still filters the primitives of a leaf).
+  /// Optional masks for culling without a rebuild: primitives with
+  /// primMask[id] == 0 and subtrees with nodeMask[node] == 0 (MarkNodes of the
+  /// same primMask) are skipped without a box test.
   template <class Visitor>
   void Traverse(const Ray& ray, double sMin, double sMax, Visitor&& visit,
-    const uint8_t* nodeMask = nullptr) const
+    const uint8_t* primMask = nullptr, const uint8_t* nodeMask = nullptr) const
   {
     using R = decltype(visit(uint32_t{}, 0.0, 0.0));
     const BVHRay r(ray);
@@ -375,7 +376,7 @@ public:
       {
         for (uint32_t s = nd.Index; s < nd.Index + nd.Count; ++s)
         {
-          if (!r.Hit(this->Boxes[s], sMin, sMax, tn, tf))
+          if ((primMask && !primMask[this->Order[s]]) || !r.Hit(this->Boxes[s], sMin, sMax, tn, tf))
           {
             continue;
           }

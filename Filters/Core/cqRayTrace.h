@@ -214,14 +214,10 @@ inline void CollectHits(
   const Mesh& m = *scene.M;
   const WatertightRay wray = MakeWatertightRay(ray); // once per ray, for the flat faces
   const PatchRay pray = MakePatchRay(ray);           // and for the curved ones
-  const uint8_t* faceVisible = scene.FaceVisible.empty() ? nullptr : scene.FaceVisible.data();
+  const bool culled = !scene.FaceVisible.empty();
   scene.Faces.Traverse(ray, 0.0, sMax,
     [&](uint32_t f, double, double)
     {
-      if (faceVisible && !faceVisible[f])
-      {
-        return;
-      }
       PatchHit ph[kMaxPatchHits];
       int n = 0;
       const BezierTri patch = m.FacePatch(f);
@@ -243,7 +239,7 @@ inline void CollectHits(
           static_cast<float>(ph[k].V), ph[k].DDotN, ph[k].Tangent });
       }
     },
-    scene.NodeVisible.empty() ? nullptr : scene.NodeVisible.data());
+    culled ? scene.FaceVisible.data() : nullptr, culled ? scene.NodeVisible.data() : nullptr);
   std::sort(hits.begin(), hits.end(),
     [](const RayHit& a, const RayHit& b) { return a.S < b.S || (a.S == b.S && a.Face < b.Face); });
 }

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -398,6 +399,72 @@ TEST(BVH, RaysHugeAndTinyCoordinates)
 
 // Rays that touch boxes only at a corner/edge, with integer data so that the
 // contact is exact in real numbers while 1/d is not exact in floating point.
+// Culling masks (MarkNodes + Traverse's masks): the masked traversal visits
+// exactly the unmasked traversal's primitives whose flag is set, for sparse,
+// dense, empty and full masks, and a node is marked exactly when its subtree
+// holds a flagged primitive.
+TEST(BVH, MaskedTraversalKeepsExactlyTheFlagged)
+{
+  Rng rng(41);
+  const std::vector<Box3> boxes = RandomBoxes(rng, Kind::Uniform, 2000);
+  BVH bvh;
+  bvh.Build(boxes, 4);
+  for (double density : { 0.0, 0.02, 0.3, 1.0 })
+  {
+    std::vector<uint8_t> flag(boxes.size());
+    for (uint8_t& f : flag)
+    {
+      f = rng.U(0, 1) < density ? 1 : 0;
+    }
+    std::vector<uint8_t> nodeMask;
+    bvh.MarkNodes(flag.data(), nodeMask);
+    ASSERT_EQ(nodeMask.size(), bvh.NumNodes());
+    // Marks against a recursive count of flagged primitives per subtree.
+    const std::vector<cq::BVHNode>& nodes = bvh.NodeArray();
+    std::function<int(uint32_t)> count = [&](uint32_t k) -> int
+    {
+      const cq::BVHNode& n = nodes[k];
+      if (n.Count > 0)
+      {
+        int c = 0;
+        for (uint32_t s = n.Index; s < n.Index + n.Count; ++s)
+        {
+          c += flag[bvh.PrimitiveOrder()[s]];
+        }
+        return c;
+      }
+      return count(n.Index) + count(n.Index + 1);
+    };
+    for (uint32_t k = 0; k < nodes.size(); ++k)
+    {
+      ASSERT_EQ(nodeMask[k] != 0, count(k) > 0) << "node " << k << " density " << density;
+    }
+    size_t kept = 0;
+    for (int i = 0; i < 200; ++i)
+    {
+      const Segment s = RandomSegment(rng, boxes, 1, 0);
+      std::vector<uint32_t> want;
+      for (uint32_t id : Ids(Visit(bvh, s)))
+      {
+        if (flag[id])
+        {
+          want.push_back(id);
+        }
+      }
+      std::vector<uint32_t> got;
+      bvh.Traverse(s.R, s.SMin, s.SMax, [&got](uint32_t id, double, double) { got.push_back(id); },
+        flag.data(), nodeMask.data());
+      std::sort(got.begin(), got.end());
+      ASSERT_EQ(got, want) << "ray " << i << " density " << density;
+      kept += got.size();
+    }
+    if (density > 0)
+    {
+      EXPECT_GT(kept, 0u) << "density " << density << ": the masked rays visited nothing";
+    }
+  }
+}
+
 TEST(BVH, GrazingContactsAreVisited)
 {
   Rng rng(7);
