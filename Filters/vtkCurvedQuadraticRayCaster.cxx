@@ -318,12 +318,27 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   const double fieldScale = range[1] > range[0]
     ? range[1] - range[0]
     : std::max(std::abs(range[0]), std::numeric_limits<double>::min());
-  auto renderPixels = [&](vtkIdType p0, vtkIdType p1) {
+  // Pixels go in 8 x 8 tiles (tile-major, then row-major inside a tile), so
+  // consecutive rays meet the same BVH nodes and elements and find them in
+  // the cache; index q runs over the tiles' pixels, those past the image's
+  // right and top edges are left out.
+  constexpr int kTile = 8;
+  const vtkIdType tilesX = (W + kTile - 1) / kTile;
+  const vtkIdType tilesY = (H + kTile - 1) / kTile;
+  const vtkIdType nq = tilesX * tilesY * kTile * kTile;
+  auto renderPixels = [&](vtkIdType q0, vtkIdType q1) {
     cq::TraceScratch& s = scratch.Local();
     cq::TraceStats& st = stats.Local();
-    for (vtkIdType p = p0; p < p1; ++p)
+    for (vtkIdType q = q0; q < q1; ++q)
     {
-      const int i = static_cast<int>(p % W), j = static_cast<int>(p / W);
+      const vtkIdType tile = q / (kTile * kTile), k = q % (kTile * kTile);
+      const int i = static_cast<int>((tile % tilesX) * kTile + k % kTile);
+      const int j = static_cast<int>((tile / tilesX) * kTile + k / kTile);
+      if (i >= W || j >= H)
+      {
+        continue;
+      }
+      const vtkIdType p = static_cast<vtkIdType>(j) * W + i;
       cq::Ray ray = cam.PixelRay(i, j);
       double px[4];
       double first = -1;
@@ -356,28 +371,28 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     }
   };
 
-  // Pixels in row-major chunks sized to ~25 ms, so progress is reported and an
-  // abort is honoured well within 0.1 s; inside a chunk, runs of kGrain pixels
-  // go to the threads (rows would serialise a chunk of one slow row). Every
-  // pixel is computed alone, so the image does not depend on the split.
-  constexpr vtkIdType kGrain = 64;
+  // Tiles in chunks sized to ~25 ms, so progress is reported and an abort is
+  // honoured well within 0.1 s; inside a chunk, single tiles go to the threads
+  // (rows would serialise a chunk of one slow row). Every pixel is computed
+  // alone, so the image does not depend on the split.
+  constexpr vtkIdType kGrain = kTile * kTile;
   const vtkIdType minChunk = 4 * kGrain * std::max(1, vtkSMPTools::GetEstimatedNumberOfThreads());
   vtkIdType next = 0;
   vtkIdType chunk = std::max<vtkIdType>(minChunk, 4096);
   this->UpdateProgress(0.0);
-  while (next < npix)
+  while (next < nq)
   {
     if (this->GetAbortExecute())
     {
       break;
     }
-    const vtkIdType end = std::min<vtkIdType>(npix, next + chunk);
+    const vtkIdType end = std::min<vtkIdType>(nq, next + chunk);
     const auto t0 = std::chrono::steady_clock::now();
     vtkSMPTools::For(next, end, kGrain, renderPixels);
     const double dt =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     next = end;
-    this->UpdateProgress(static_cast<double>(next) / npix);
+    this->UpdateProgress(static_cast<double>(next) / nq);
     const double scale = dt > 1e-4 ? 0.025 / dt : 4.0;
     chunk = std::max(minChunk,
       static_cast<vtkIdType>(chunk * std::min(4.0, std::max(0.25, scale))));

@@ -57,7 +57,7 @@
  * <= 0), an image size <= 0 or above MaximumNumberOfPixels, bad accuracy
  * settings. The next update with good settings succeeds.
  *
- * Threads: vtkSMPTools over runs of 64 pixels; every pixel is computed alone, so
+ * Threads: vtkSMPTools over 8 x 8 pixel tiles; every pixel is computed alone, so
  * the image is bit-for-bit the same for any number of threads.
  */
 #ifndef vtkCurvedQuadraticRayCaster_h
