@@ -326,7 +326,8 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   const vtkIdType tilesX = (W + kTile - 1) / kTile;
   const vtkIdType tilesY = (H + kTile - 1) / kTile;
   const vtkIdType nq = tilesX * tilesY * kTile * kTile;
-  auto renderPixels = [&](vtkIdType q0, vtkIdType q1) {
+  auto renderPixels = [&](vtkIdType q0, vtkIdType q1)
+  {
     cq::TraceScratch& s = scratch.Local();
     cq::TraceStats& st = stats.Local();
     for (vtkIdType q = q0; q < q1; ++q)
@@ -394,8 +395,8 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     next = end;
     this->UpdateProgress(static_cast<double>(next) / nq);
     const double scale = dt > 1e-4 ? 0.025 / dt : 4.0;
-    chunk = std::max(minChunk,
-      static_cast<vtkIdType>(chunk * std::min(4.0, std::max(0.25, scale))));
+    chunk =
+      std::max(minChunk, static_cast<vtkIdType>(chunk * std::min(4.0, std::max(0.25, scale))));
   }
   for (const cq::TraceStats& st : stats)
   {

@@ -709,16 +709,16 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
     const auto first = std::lower_bound(tf.SplitX.begin(), tf.SplitX.end(), fmin);
     const auto last = std::upper_bound(tf.SplitX.begin(), tf.SplitX.end(), fmax);
     LevelCrossing cross[kExactMaxSplits];
-    const int nc = first == last ? 0
-                                 : LevelCrossings(f, &*first, static_cast<int>(last - first),
-                                     cross, kExactMaxSplits);
+    const int nc = first == last
+      ? 0
+      : LevelCrossings(f, &*first, static_cast<int>(last - first), cross, kExactMaxSplits);
     if (nc > kExactMaxSplits && halvings < kExactMaxHalvings)
     {
       // Too many crossings for the fixed buffer: halve the segment instead.
       BernsteinPoly left, right;
       Split(f, 0.5, left, right);
-      IntegrateExactRange<M>(acc, left, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly,
-        halvings + 1);
+      IntegrateExactRange<M>(
+        acc, left, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly, halvings + 1);
       if (!acc.Done)
       {
         IntegrateExactRange<M>(
@@ -767,13 +767,12 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
 /// (see kExactTolFloor; the difference is weighted by the transmittance in
 /// front), and the two halves are kept. A faint piece whose whole contribution
 /// is provably below its tolerance share costs one step. Typical cost (three
-/// narrow peaks, quadratic f): 40 field evaluations at tol 1e-6, 70 at 1e-10. Sub-intervals are composited front to back, so attenuation inside
-/// a piece is exact up to the quadrature error. Where a reaches 1 (an opaque
-/// interval, or a piece end at an a = 1 node) the ray stops: C += T c there,
-/// T = 0. The segment also stops early once T < 1e-3 tol / max(1, |c|max), an
-/// error below tol/1000. L <= 0 (or an invalid transfer function) gives C = 0,
-/// T = 1. A transfer function without Finalize() is finalized into a temporary
-/// copy (slow: allocates).
+/// narrow peaks, quadratic f): 40 field evaluations at tol 1e-6, 70 at 1e-10. Sub-intervals are
+/// composited front to back, so attenuation inside a piece is exact up to the quadrature error.
+/// Where a reaches 1 (an opaque interval, or a piece end at an a = 1 node) the ray stops: C += T c
+/// there, T = 0. The segment also stops early once T < 1e-3 tol / max(1, |c|max), an error below
+/// tol/1000. L <= 0 (or an invalid transfer function) gives C = 0, T = 1. A transfer function
+/// without Finalize() is finalized into a temporary copy (slow: allocates).
 inline SegmentResult IntegrateSegmentExact(
   const BernsteinPoly& f, double length, const TransferFunction& tf, double tol)
 {

@@ -7,8 +7,8 @@
 // Bernstein form is used because (a) the coefficients bound the polynomial
 // (convex hull), which drives root isolation and transfer-function culling, and
 // (b) evaluation (Horner on the weighted terms) and de Casteljau subdivision
-// are backward stable and exact at the end points (p(0) = C[0], p(1) = C[n] bit for bit), so neighbouring
-// segments of a ray stay C0 at their shared points.
+// are backward stable and exact at the end points (p(0) = C[0], p(1) = C[n] bit for bit), so
+// neighbouring segments of a ray stay C0 at their shared points.
 #ifndef cqPolynomial_h
 #define cqPolynomial_h
 

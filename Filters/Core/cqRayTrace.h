@@ -112,9 +112,9 @@ struct TraceScene
       t += p.Verts.capacity() * sizeof(Vec3) + p.RowBoxes.capacity() * sizeof(Box3);
     }
     return this->Faces.MemoryBytes() + this->FaceAffine.capacity() + t +
-      this->Tessellations.capacity() * sizeof(TessellatedPatch) +
-      this->ElementVisible.capacity() + this->FaceVisible.capacity() +
-      this->NodeVisible.capacity() + this->ElementSlope.capacity() * sizeof(double);
+      this->Tessellations.capacity() * sizeof(TessellatedPatch) + this->ElementVisible.capacity() +
+      this->FaceVisible.capacity() + this->NodeVisible.capacity() +
+      this->ElementSlope.capacity() * sizeof(double);
   }
 };
 
@@ -150,7 +150,8 @@ inline void UpdateCulling(TraceScene& scene, const double* fieldBounds, const Tr
   scene.ElementVisible.resize(static_cast<size_t>(ne));
   for (int64_t e = 0; e < ne; ++e)
   {
-    scene.ElementVisible[e] = tf.IsTransparentOver(fieldBounds[2 * e], fieldBounds[2 * e + 1]) ? 0 : 1;
+    scene.ElementVisible[e] =
+      tf.IsTransparentOver(fieldBounds[2 * e], fieldBounds[2 * e + 1]) ? 0 : 1;
   }
   scene.FaceVisible.resize(static_cast<size_t>(nf));
   for (int64_t f = 0; f < nf; ++f)
@@ -215,7 +216,8 @@ inline void CollectHits(
   const WatertightRay wray = MakeWatertightRay(ray); // once per ray, for the flat faces
   const PatchRay pray = MakePatchRay(ray);           // and for the curved ones
   const bool culled = !scene.FaceVisible.empty();
-  scene.Faces.Traverse(ray, 0.0, sMax,
+  scene.Faces.Traverse(
+    ray, 0.0, sMax,
     [&](uint32_t f, double, double)
     {
       PatchHit ph[kMaxPatchHits];
@@ -655,8 +657,8 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
   const bool haveTangents = ParameterTangents(tet, ray.Direction, seg.Uvw0, seg.Uvw1, w0, w1);
   if (method == TraceMethod::Paper)
   {
-    const Vec3 b =
-      haveTangents ? ParameterCurveControl(seg.Uvw0, seg.Uvw1, w0, w1) : 0.5 * (seg.Uvw0 + seg.Uvw1);
+    const Vec3 b = haveTangents ? ParameterCurveControl(seg.Uvw0, seg.Uvw1, w0, w1)
+                                : 0.5 * (seg.Uvw0 + seg.Uvw1);
     // Section 5.2 step 4: a segment whose curve midpoint lies outside the
     // standard tetrahedron is outside the element. The curve itself is only
     // the paper's estimate: a segment running near a face of a twisted element

@@ -452,7 +452,8 @@ TEST(BVH, MaskedTraversalKeepsExactlyTheFlagged)
         }
       }
       std::vector<uint32_t> got;
-      bvh.Traverse(s.R, s.SMin, s.SMax, [&got](uint32_t id, double, double) { got.push_back(id); },
+      bvh.Traverse(
+        s.R, s.SMin, s.SMax, [&got](uint32_t id, double, double) { got.push_back(id); },
         flag.data(), nodeMask.data());
       std::sort(got.begin(), got.end());
       ASSERT_EQ(got, want) << "ray " << i << " density " << density;

@@ -524,7 +524,8 @@ TEST(Polynomial, LevelCrossingsMatchRootsPerLevel)
       {
         // Crossings only: RootsInUnitInterval also reports touching points.
         const double e = 1e-6;
-        const double a = Eval(p, std::max(0.0, r[i] - e)) - l, b = Eval(p, std::min(1.0, r[i] + e)) - l;
+        const double a = Eval(p, std::max(0.0, r[i] - e)) - l,
+                     b = Eval(p, std::min(1.0, r[i] + e)) - l;
         if (r[i] > 0 && r[i] < 1 && ((a < 0 && b > 0) || (a > 0 && b < 0)))
         {
           want.emplace_back(l, r[i]);

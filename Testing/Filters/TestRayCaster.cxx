@@ -1023,14 +1023,16 @@ TEST(RayCaster, CullingInvisibleElementsChangesNoBit)
   vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
     vtkCurvedQuadraticPaperSource::TWISTED_CUBES, prop);
   vtkNew<vtkCamera> paper;
-  vtkCurvedQuadraticPaperSource::ConfigureCamera(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, paper);
+  vtkCurvedQuadraticPaperSource::ConfigureCamera(
+    vtkCurvedQuadraticPaperSource::TWISTED_CUBES, paper);
   auto inside = MakeCamera({ 0.031, -0.017, 0.011 }, { 1, 0.35, 0.2 }, { 0, 0, 1 }, 70);
   auto lattice = LatticeCamera();
   struct Case
   {
     const char* Name;
     vtkCamera* Camera;
-  } cases[] = { { "paper camera", paper }, { "camera inside", inside }, { "along faces", lattice } };
+  } cases[] = { { "paper camera", paper }, { "camera inside", inside },
+    { "along faces", lattice } };
   for (const Case& c : cases)
   {
     for (int method : { vtkCurvedQuadraticRayCaster::EXACT, vtkCurvedQuadraticRayCaster::PAPER,

@@ -386,6 +386,33 @@ void FuzzMeshRay(Reader& in)
       "[0, alpha]",
       rgba[c], rgba[3]);
   }
+  {
+    // Culling the elements the transfer function makes invisible changes no bit; the
+    // gradient-bound skip only leaves out segments whose true field is transparent, where
+    // the unskipped path may still integrate what its fit (FieldTolerance, against peaks
+    // down to 4e-4 wide) puts into a peak: ~1e-5 at most; a wrong skip would lose O(a).
+    TraceScene culled;
+    BuildTraceScene(mesh, culled);
+    if (opt.Method == TraceMethod::Paper)
+    {
+      PrepareTessellation(culled, opt.TessellationLevel);
+    }
+    UpdateCulling(culled, bounds.data(), tf);
+    TraceScratch s2;
+    TraceStats st2;
+    double c1[4], c2[4];
+    TraceRay(culled, coeffs.data(), bounds.data(), 2.0, tf, ray, opt, s2, c1, nullptr, st2, 4.0);
+    for (int c = 0; c < 4; ++c)
+    {
+      Require(c1[c] == rgba[c], "culling: RGBA changed", c1[c], rgba[c]);
+    }
+    UpdateFieldSlopes(culled, coeffs);
+    TraceRay(culled, coeffs.data(), bounds.data(), 2.0, tf, ray, opt, s2, c2, nullptr, st2, 4.0);
+    for (int c = 0; c < 4; ++c)
+    {
+      Require(std::fabs(c2[c] - rgba[c]) <= 1e-4, "slope skip: RGBA changed", c2[c], rgba[c]);
+    }
+  }
   // Segments (as TraceRay built them): one element each, ordered, non-overlapping, with
   // parameters in the element that map back to the ray.
   const double dn = Norm(ray.Direction);
