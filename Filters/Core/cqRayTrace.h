@@ -779,28 +779,37 @@ inline void ElementFieldBounds(const std::vector<double>& coeffs, std::vector<do
 /// |grad_u f| <= its largest corner value, and (Weyl) sigma_min(J) >=
 /// sigma_min(Jc) - max_k |J_k - Jc|_F with Jc the corners' mean and
 /// sigma_min(Jc) >= 1 / |Jc^-1|_F. Then |grad_x f| <= |grad_u f| / sigma_min(J).
+/// Corner derivatives in closed form: at corner i, d/dl_j = 2 (P_ij - ...) with
+/// P_ij the edge control point (P_ii the corner), so no basis is evaluated.
+/// Rounding: every computed quantity is relative-accurate to a few ulp; the
+/// 1e-13 factors make the bound hold over them.
 inline double ElementSlopeBound(const BezierTet& tet, const double c[10])
 {
-  static const Vec3 corners[4] = { { 0, 0, 0 }, { 1, 0, 0 }, { 0, 1, 0 }, { 0, 0, 1 } };
-  Jacobian jk[4];
+  // VTK quadratic-tetrahedron order: corners 0-3, edges 01, 12, 02, 03, 13, 23.
+  static constexpr int kE[4][4] = { { 0, 4, 6, 7 }, { 4, 1, 5, 8 }, { 6, 5, 2, 9 },
+    { 7, 8, 9, 3 } };
+  Vec3 jk[4][3];
   Vec3 jc[3];
   double g = 0;
-  for (int k = 0; k < 4; ++k)
+  for (int i = 0; i < 4; ++i)
   {
-    jk[k] = EvalJacobian(tet, corners[k]);
-    g = std::max(g, Norm(EvalScalarGradientParam(c, corners[k])));
+    Vec3 gu;
     for (int a = 0; a < 3; ++a)
     {
-      jc[a] += 0.25 * jk[k].Col[a];
+      // d/du_a = d/dl_{a+1} - d/dl_0 at corner i.
+      jk[i][a] = 2.0 * (tet.P[kE[i][a + 1]] - tet.P[kE[i][0]]);
+      gu[a] = 2.0 * (c[kE[i][a + 1]] - c[kE[i][0]]);
+      jc[a] += 0.25 * jk[i][a];
     }
+    g = std::max(g, Norm(gu));
   }
   double dev = 0;
-  for (int k = 0; k < 4; ++k)
+  for (int i = 0; i < 4; ++i)
   {
     double d2 = 0;
     for (int a = 0; a < 3; ++a)
     {
-      const Vec3 d = jk[k].Col[a] - jc[a];
+      const Vec3 d = jk[i][a] - jc[a];
       d2 += Dot(d, d);
     }
     dev = std::max(dev, std::sqrt(d2));
@@ -809,8 +818,8 @@ inline double ElementSlopeBound(const BezierTet& tet, const double c[10])
   const Vec3 r0 = Cross(jc[1], jc[2]), r1 = Cross(jc[2], jc[0]), r2 = Cross(jc[0], jc[1]);
   const double det = std::fabs(Dot(jc[0], r0));
   const double invF = std::sqrt(Dot(r0, r0) + Dot(r1, r1) + Dot(r2, r2));
-  const double sigma = det / invF - dev;
-  const double bound = g / sigma * (1 + 1e-12); // round-off of the above
+  const double sigma = det / invF * (1 - 1e-13) - dev * (1 + 1e-13);
+  const double bound = g / sigma * (1 + 1e-13);
   return sigma > 0 && std::isfinite(bound) ? bound : HUGE_VAL;
 }
 

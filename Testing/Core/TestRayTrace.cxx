@@ -236,3 +236,84 @@ TEST(RayTrace, FarFromTheOriginAndTiny)
   }
 }
 } // namespace
+
+// ElementSlopeBound: an upper bound of |grad_x f| over the element (the
+// gradient-bound skip relies on it), checked at random interior points of
+// random curved elements with random fields; pinned on the unit tetrahedron,
+// where the bound is sqrt(3) |grad f| (the Frobenius norm of the identity).
+TEST(RayTrace, ElementSlopeBoundHoldsInsideTheElement)
+{
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const Vec3 corner[4] = { { 0, 0, 0 }, { 1, 0, 0 }, { 0, 1, 0 }, { 0, 0, 1 } };
+  const int edge[6][2] = { { 0, 1 }, { 1, 2 }, { 0, 2 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
+  auto straight = [&]()
+  {
+    BezierTet t;
+    for (int i = 0; i < 4; ++i)
+    {
+      t.P[i] = corner[i];
+    }
+    for (int k = 0; k < 6; ++k)
+    {
+      t.P[4 + k] = 0.5 * (corner[edge[k][0]] + corner[edge[k][1]]);
+    }
+    return t;
+  };
+  // Pinned: f = u (coefficients: the u parameter's values at the nodes).
+  {
+    const BezierTet t = straight();
+    double c[10];
+    for (int i = 0; i < 10; ++i)
+    {
+      c[i] = t.P[i].x;
+    }
+    EXPECT_NEAR(ElementSlopeBound(t, c), std::sqrt(3.0), 1e-12);
+  }
+  int finite = 0, points = 0;
+  double tightest = 0;
+  for (int trial = 0; trial < 300; ++trial)
+  {
+    BezierTet t = straight();
+    const double amp = 0.15 * (trial % 5) / 4.0;
+    const double scale = std::pow(10.0, u(rng) * 3);
+    for (int i = 0; i < 10; ++i)
+    {
+      if (i >= 4)
+      {
+        t.P[i] += amp * Vec3(u(rng), u(rng), u(rng));
+      }
+      t.P[i] = scale * t.P[i];
+    }
+    double c[10];
+    for (double& v : c)
+    {
+      v = u(rng);
+    }
+    const double G = ElementSlopeBound(t, c);
+    if (!std::isfinite(G))
+    {
+      continue;
+    }
+    ++finite;
+    for (int k = 0; k < 200; ++k)
+    {
+      double l[4], sum = 0;
+      for (double& w : l)
+      {
+        w = -std::log(0.5 * (u(rng) + 1) + 1e-300); // uniform on the simplex
+        sum += w;
+      }
+      const Vec3 uvw(l[1] / sum, l[2] / sum, l[3] / sum);
+      const double gx = Norm(EvalScalarGradient(t, c, uvw));
+      ASSERT_LE(gx, G) << "trial " << trial << " amp " << amp;
+      tightest = std::max(tightest, gx / G);
+      ++points;
+    }
+  }
+  std::printf(
+    "[ slope bound ] %d of 300 elements bounded, %d points, largest |grad f| / bound %.3f\n",
+    finite, points, tightest);
+  EXPECT_GT(finite, 200) << "the bound should exist for moderately curved elements";
+  EXPECT_GT(tightest, 0.2) << "a bound this loose would skip nothing";
+}
