@@ -779,15 +779,12 @@ inline void ElementFieldBounds(const std::vector<double>& coeffs, std::vector<do
 /// |grad_u f| <= its largest corner value, and (Weyl) sigma_min(J) >=
 /// sigma_min(Jc) - max_k |J_k - Jc|_F with Jc the corners' mean and
 /// sigma_min(Jc) >= 1 / |Jc^-1|_F. Then |grad_x f| <= |grad_u f| / sigma_min(J).
-/// Corner derivatives in closed form: at corner i, d/dl_j = 2 (P_ij - ...) with
-/// P_ij the edge control point (P_ii the corner), so no basis is evaluated.
+/// Corner derivatives in closed form: at corner i, dx/dl_j = 2 P_ij with P_ij
+/// the control point of the corner pair (TetNode), so no basis is evaluated.
 /// Rounding: every computed quantity is relative-accurate to a few ulp; the
 /// 1e-13 factors make the bound hold over them.
 inline double ElementSlopeBound(const BezierTet& tet, const double c[10])
 {
-  // VTK quadratic-tetrahedron order: corners 0-3, edges 01, 12, 02, 03, 13, 23.
-  static constexpr int kE[4][4] = { { 0, 4, 6, 7 }, { 4, 1, 5, 8 }, { 6, 5, 2, 9 },
-    { 7, 8, 9, 3 } };
   Vec3 jk[4][3];
   Vec3 jc[3];
   double g = 0;
@@ -797,8 +794,9 @@ inline double ElementSlopeBound(const BezierTet& tet, const double c[10])
     for (int a = 0; a < 3; ++a)
     {
       // d/du_a = d/dl_{a+1} - d/dl_0 at corner i.
-      jk[i][a] = 2.0 * (tet.P[kE[i][a + 1]] - tet.P[kE[i][0]]);
-      gu[a] = 2.0 * (c[kE[i][a + 1]] - c[kE[i][0]]);
+      const int ia = TetNode(i, a + 1), i0 = TetNode(i, 0);
+      jk[i][a] = 2.0 * (tet.P[ia] - tet.P[i0]);
+      gu[a] = 2.0 * (c[ia] - c[i0]);
       jc[a] += 0.25 * jk[i][a];
     }
     g = std::max(g, Norm(gu));
@@ -863,8 +861,8 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
   // The integration budget per unit length (world units): each segment gets
   // its share, so the tolerances of all segments add up to the ray's.
   // Segments of elements that are transparent throughout take no share, so
-  // culling them (UpdateCulling) changes no bit.
-  // With culling every segment is in a visible element already.
+  // culling them (UpdateCulling, after which every segment is visible)
+  // changes no bit.
   auto invisible = [&](int32_t e)
   {
     const double* fb = fieldBounds + 2 * static_cast<int64_t>(e);

@@ -112,6 +112,25 @@ struct BezierTet
 /// Edge slots of the tetrahedron: kTetEdge[e] are the corners of slot 4 + e.
 constexpr int kTetEdge[6][2] = { { 0, 1 }, { 1, 2 }, { 2, 0 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
 
+/// Control-point slot of the corner pair (i, j): corner i when i == j, else
+/// the edge slot 4 + e with kTetEdge[e] = {i, j} in either order.
+constexpr int TetNode(int i, int j)
+{
+  if (i == j)
+  {
+    return i;
+  }
+  for (int e = 0; e < 6; ++e)
+  {
+    if ((kTetEdge[e][0] == i && kTetEdge[e][1] == j) ||
+      (kTetEdge[e][0] == j && kTetEdge[e][1] == i))
+    {
+      return 4 + e;
+    }
+  }
+  return -1;
+}
+
 /// Boundary faces, as corner triples ordered so that the right-hand normal
 /// points outward for a positively oriented tetrahedron (det J > 0); VTK's
 /// vtkTetra face order.

@@ -564,19 +564,28 @@ std::string Size(int w, int h)
   return std::to_string(w) + "x" + std::to_string(h);
 }
 
-/// One row of our ray caster: timed at the scene's size, error at its error size.
-void OursImage(const Options& opt, const Scene& s, const Image& ref, const std::string& method,
-  const std::string& setting, const CasterSettings& cs, int threads)
+/// An image row of the scene, at its size (ours or a peer's).
+Row ImageRow(
+  const Scene& s, const std::string& method, const std::string& setting, bool peer, int threads)
 {
   Row r;
   r.Scene = s.Name;
   r.Kind = "image";
   r.Method = method;
   r.Setting = setting;
+  r.Peer = peer;
   r.Threads = threads;
   r.W = s.W;
   r.H = s.H;
   r.Elements = s.Grid->GetNumberOfCells();
+  return r;
+}
+
+/// One row of our ray caster: timed at the scene's size, error at its error size.
+void OursImage(const Options& opt, const Scene& s, const Image& ref, const std::string& method,
+  const std::string& setting, const CasterSettings& cs, int threads)
+{
+  Row r = ImageRow(s, method, setting, false, threads);
   if (OutOfTime(opt, r))
   {
     return;
@@ -744,17 +753,7 @@ struct ProbeMarch
 
 Row PeerRow(const Scene& s, const std::string& method, const std::string& setting)
 {
-  Row r;
-  r.Scene = s.Name;
-  r.Kind = "image";
-  r.Method = method;
-  r.Setting = setting;
-  r.Peer = true;
-  r.Threads = 2;
-  r.W = s.W;
-  r.H = s.H;
-  r.Elements = s.Grid->GetNumberOfCells();
-  return r;
+  return ImageRow(s, method, setting, true, 2);
 }
 
 void PeerProbeMarch(const Options& opt, const Scene& s, const Image& ref, double step)
@@ -1294,8 +1293,7 @@ struct Sweep
 void RunImageScene(
   const Options& opt, const Scene& s, const Sweep& sweep, const std::string& seriesKey)
 {
-  Row all = PeerRow(s, "all", "");
-  all.Peer = false;
+  Row all = ImageRow(s, "all", "", false, 2);
   if (OutOfTime(opt, all))
   {
     return;
@@ -1370,8 +1368,7 @@ void RunPixelSeries(const Options& opt)
   {
     Scene s = PaperScene("pixels", vtkCurvedQuadraticPaperSource::TWISTED_CUBES, 4, n, n,
       std::min(n, 256), std::min(n, 256));
-    Row r = PeerRow(s, "ours EXACT", "default (1e-7, 1e-5)");
-    r.Peer = false;
+    const Row r = ImageRow(s, "ours EXACT", "default (1e-7, 1e-5)", false, 2);
     if (OutOfTime(opt, r))
     {
       return;

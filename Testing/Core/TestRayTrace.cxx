@@ -246,7 +246,6 @@ TEST(RayTrace, ElementSlopeBoundHoldsInsideTheElement)
   std::mt19937_64 rng(23);
   std::uniform_real_distribution<double> u(-1, 1);
   const Vec3 corner[4] = { { 0, 0, 0 }, { 1, 0, 0 }, { 0, 1, 0 }, { 0, 0, 1 } };
-  const int edge[6][2] = { { 0, 1 }, { 1, 2 }, { 0, 2 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
   auto straight = [&]()
   {
     BezierTet t;
@@ -256,7 +255,7 @@ TEST(RayTrace, ElementSlopeBoundHoldsInsideTheElement)
     }
     for (int k = 0; k < 6; ++k)
     {
-      t.P[4 + k] = 0.5 * (corner[edge[k][0]] + corner[edge[k][1]]);
+      t.P[4 + k] = 0.5 * (corner[kTetEdge[k][0]] + corner[kTetEdge[k][1]]);
     }
     return t;
   };

@@ -93,6 +93,22 @@ vtkSmartPointer<vtkUnstructuredGrid> Cubes(int resolution, double twist)
   return g;
 }
 
+/// The paper's transfer functions and camera for the twisted cubes (Figure 8).
+vtkSmartPointer<vtkVolumeProperty> TwistedProperty()
+{
+  auto prop = vtkSmartPointer<vtkVolumeProperty>::New();
+  vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
+    vtkCurvedQuadraticPaperSource::TWISTED_CUBES, prop);
+  return prop;
+}
+
+vtkSmartPointer<vtkCamera> TwistedCamera()
+{
+  auto cam = vtkSmartPointer<vtkCamera>::New();
+  vtkCurvedQuadraticPaperSource::ConfigureCamera(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, cam);
+  return cam;
+}
+
 /// The straight cubes [-1/2, 1/2]^3 of `resolution`^3 cubes with every edge
 /// node that is not on the cube's boundary moved by `amplitude` x the cube
 /// edge length in a seeded random direction: curved interior faces, flat outer
@@ -859,11 +875,8 @@ TEST(RayCaster, MTimeFollowsCameraPropertyAndMesh)
 TEST(RayCaster, SameBitsWithOneAndTwoThreads)
 {
   auto g = Cubes(4, M_PI / 2);
-  vtkNew<vtkVolumeProperty> prop;
-  vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
-    vtkCurvedQuadraticPaperSource::TWISTED_CUBES, prop);
-  vtkNew<vtkCamera> cam;
-  vtkCurvedQuadraticPaperSource::ConfigureCamera(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, cam);
+  auto prop = TwistedProperty();
+  auto cam = TwistedCamera();
   for (int method : { vtkCurvedQuadraticRayCaster::EXACT, vtkCurvedQuadraticRayCaster::PAPER })
   {
     std::vector<float> bits[2];
@@ -923,11 +936,8 @@ public:
 TEST(RayCaster, AbortExecuteStopsSoon)
 {
   auto g = Cubes(4, M_PI / 2);
-  vtkNew<vtkVolumeProperty> prop;
-  vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
-    vtkCurvedQuadraticPaperSource::TWISTED_CUBES, prop);
-  vtkNew<vtkCamera> cam;
-  vtkCurvedQuadraticPaperSource::ConfigureCamera(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, cam);
+  auto prop = TwistedProperty();
+  auto cam = TwistedCamera();
   // Throughput from a small render, to know how long the big one would take.
   auto small = MakeCaster(g, cam, prop, 24, 24);
   SetReferenceAccuracy(small, 1e-11);
@@ -1019,12 +1029,8 @@ TEST(RayCaster, ZeroOpacitySegmentsAreSkipped)
 TEST(RayCaster, CullingInvisibleElementsChangesNoBit)
 {
   auto g = Cubes(8, M_PI / 2);
-  vtkNew<vtkVolumeProperty> prop;
-  vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
-    vtkCurvedQuadraticPaperSource::TWISTED_CUBES, prop);
-  vtkNew<vtkCamera> paper;
-  vtkCurvedQuadraticPaperSource::ConfigureCamera(
-    vtkCurvedQuadraticPaperSource::TWISTED_CUBES, paper);
+  auto prop = TwistedProperty();
+  auto paper = TwistedCamera();
   auto inside = MakeCamera({ 0.031, -0.017, 0.011 }, { 1, 0.35, 0.2 }, { 0, 0, 1 }, 70);
   auto lattice = LatticeCamera();
   struct Case
