@@ -265,7 +265,10 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   }
   // Leave out the elements this transfer function makes invisible (the image
   // is the same bit for bit); depth and segment counts report every element.
-  if (this->ComputeDepth || this->ComputeSegmentCounts)
+  // The paper's method traces every element, as published: its tessellated
+  // faces can disagree with the true elements that BuildSegments' inversions
+  // see, and there leaving elements out could change which one a ray is in.
+  if (this->ComputeDepth || this->ComputeSegmentCounts || opt.Method == cq::TraceMethod::Paper)
   {
     cq::DisableCulling(in.Scene);
   }

@@ -37,7 +37,9 @@
  * What is left out: flat faces are intersected as triangles; elements whose
  * field range maps to zero opacity are treated as empty space, their faces
  * never intersected (the image is the same bit for bit; with ComputeDepth or
- * ComputeSegmentCounts every element is traced, as those report them all);
+ * ComputeSegmentCounts every element is traced, as those report them all, and
+ * so it is with PAPER, as published: its tessellated faces can disagree with
+ * the true elements, and leaving some out could then move a segment);
  * segments whose fitted field stays where the opacity is 0 are skipped without
  * integration; a ray stops once its
  * transmittance is below TerminationTransmittance (so alpha is at most that

@@ -264,6 +264,11 @@ inline bool Locate(const Mesh& m, int32_t e, const Vec3& x, Vec3& uvw)
 /// there. The hits must cover the whole ray, beyond sEnd too.
 /// visible (optional, TraceScene::ElementVisible): elements with 0 are empty
 /// space, as outside the mesh (the hits then need only the visible faces).
+/// A segment starts and ends at hits on its own element's faces (where the
+/// group holds several, the first exit and the last entry), never at another
+/// face's hit in the same group: so hits of faces that culling leaves out
+/// cannot move it, and consecutive segments at an edge or a vertex overlap or
+/// leave a gap of at most groupTol there (in practice the faces' round-off).
 inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHit>& hits,
   double groupTol, std::vector<RaySegment>& segs, double sEnd = 1e300,
   const uint8_t* visible = nullptr)
@@ -281,8 +286,9 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
     int32_t Element;
     int Net;
     bool HaveParam;
-    Vec3 Param; // parameters where the ray enters this element in this group
-    bool Left;
+    Vec3 Param;  // parameters where the ray enters this element in this group
+    double S;    // ... and the ray parameter there
+    double Last; // the last hit of this group on one of its faces
   };
   std::vector<Tally> tally;
   tally.reserve(32);
@@ -302,7 +308,7 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
     }
     const double sGroup = hits[i].S;
     tally.clear();
-    auto add = [&](int32_t e, int d, bool haveParam, const Vec3& p)
+    auto add = [&](int32_t e, int d, bool haveParam, const Vec3& p, double s)
     {
       if (e < 0)
       {
@@ -317,12 +323,13 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
           {
             t.HaveParam = true;
             t.Param = p;
+            t.S = s;
           }
-          t.Left = t.Left || d < 0;
+          t.Last = s;
           return;
         }
       }
-      tally.push_back(Tally{ e, d, d > 0 && haveParam, p, d < 0 });
+      tally.push_back(Tally{ e, d, d > 0 && haveParam, p, s, s });
     };
     for (size_t k = i; k < j; ++k)
     {
@@ -340,13 +347,13 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       }
       if (h.DDotN < 0) // into the owner
       {
-        add(owner, +1, owner >= 0, owner >= 0 ? HitParam(m, h, true) : Vec3());
-        add(other, -1, false, Vec3());
+        add(owner, +1, owner >= 0, owner >= 0 ? HitParam(m, h, true) : Vec3(), h.S);
+        add(other, -1, false, Vec3(), h.S);
       }
       else
       {
-        add(owner, -1, false, Vec3());
-        add(other, +1, true, other >= 0 ? HitParam(m, h, false) : Vec3());
+        add(owner, -1, false, Vec3(), h.S);
+        add(other, +1, true, other >= 0 ? HitParam(m, h, false) : Vec3(), h.S);
       }
     }
     // Which element was the ray in before this group? Trust the exits when
@@ -368,20 +375,28 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       // where curved faces meet, the counts of one group can be off by one,
       // and one inversion settles it. There (a group of several faces) every
       // element of the group is a candidate, so a ray leaving through a
-      // vertex from inside (counts inconclusive) keeps its segment.
+      // vertex from inside (counts inconclusive) keeps its segment. A segment
+      // from the ray's origin also needs the origin inside: where faces are
+      // tessellated (the paper's method) the true element can bulge across the
+      // ray with no hit on its tessellation.
       const double s0 = known ? sPrev : 0.0;
       const Vec3 mid = ray.Origin + (0.5 * (s0 + sGroup)) * ray.Direction;
       Vec3 uvw;
+      auto wasIn = [&](int32_t e)
+      {
+        return detail_trace::Locate(m, e, mid, uvw) &&
+          (known || detail_trace::Locate(m, e, ray.Origin, uvw));
+      };
       int32_t found = -1;
       if (sGroup > s0)
       {
-        if (count == 1 && detail_trace::Locate(m, exited, mid, uvw))
+        if (count == 1 && wasIn(exited))
         {
           found = exited;
         }
         for (size_t t = 0; found < 0 && j - i > 1 && t < tally.size(); ++t)
         {
-          if (tally[t].Element != exited && detail_trace::Locate(m, tally[t].Element, mid, uvw))
+          if (tally[t].Element != exited && wasIn(tally[t].Element))
           {
             found = tally[t].Element;
           }
@@ -394,82 +409,36 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
         sPrev = s0;
       }
     }
-    if (before >= 0 && sGroup > sPrev)
+    // Where the ray leaves `before`: the group's first crossing of one of its
+    // faces (a grazing hit from inside leaves nothing).
+    bool haveExit = false;
+    double sExit = sGroup;
+    Vec3 uvwExit;
+    for (size_t k = i; k < j && before >= 0 && !haveExit; ++k)
     {
-      RaySegment seg;
-      seg.Element = before;
-      seg.S0 = sPrev;
-      seg.S1 = sGroup;
-      // Exit parameters: the hit of this group on a face of `before`.
-      bool haveExit = false;
-      for (size_t k = i; k < j && !haveExit; ++k)
+      const RayHit& h = hits[k];
+      if (!h.Tangent &&
+        (m.FaceOwner[h.Face].Element == before || m.FaceOther[h.Face].Element == before))
       {
-        const RayHit& h = hits[k];
-        if (m.FaceOwner[h.Face].Element == before)
-        {
-          seg.Uvw1 = HitParam(m, h, true);
-          haveExit = true;
-        }
-        else if (m.FaceOther[h.Face].Element == before)
-        {
-          seg.Uvw1 = HitParam(m, h, false);
-          haveExit = true;
-        }
-      }
-      const Vec3 x0 = ray.Origin + seg.S0 * ray.Direction;
-      const Vec3 x1 = ray.Origin + seg.S1 * ray.Direction;
-      if (!haveUvwPrev)
-      {
-        detail_trace::Locate(m, before, x0, seg.Uvw0);
-      }
-      else
-      {
-        seg.Uvw0 = uvwPrev;
-      }
-      if (!haveExit)
-      {
-        detail_trace::Locate(m, before, x1, seg.Uvw1);
-      }
-      segs.push_back(seg);
-    }
-    // A contact that enters and leaves at once from outside (a ray touching an
-    // edge or a vertex of the mesh): a zero-length segment, so that a point
-    // sample there (the cutter) is inside; it adds nothing to an integral.
-    if (before < 0 && !tally.empty())
-    {
-      bool touching = true;
-      for (const Tally& t : tally)
-      {
-        touching = touching && t.Net == 0;
-      }
-      for (const Tally& t : tally)
-      {
-        if (touching && t.HaveParam)
-        {
-          RaySegment seg;
-          seg.Element = t.Element;
-          seg.S0 = seg.S1 = sGroup;
-          seg.Uvw0 = seg.Uvw1 = t.Param;
-          segs.push_back(seg);
-          break;
-        }
+        uvwExit = HitParam(m, h, m.FaceOwner[h.Face].Element == before);
+        sExit = h.S;
+        haveExit = true;
       }
     }
     // After the group: the element with a net entry, if exactly one.
     int32_t after = -1;
     int entered = 0;
-    const Tally* entry = nullptr;
     for (const Tally& t : tally)
     {
       if (t.Net > 0)
       {
         ++entered;
-        entry = &t;
+        after = t.Element;
       }
     }
-    if (entered == 1)
+    if (entered > 1)
     {
-      after = entry->Element;
+      after = -1;
     }
     else if (entered == 0)
     {
@@ -497,27 +466,92 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
         (sNext > sGroup && !(after >= 0 && detail_trace::Locate(m, after, mid, uvwMid))))
       {
         after = -1;
-        entry = nullptr;
         for (const Tally& t : tally)
         {
           if (detail_trace::Locate(m, t.Element, mid, uvwMid))
           {
             after = t.Element;
-            entry = &t;
             break;
           }
         }
       }
     }
+    if (before >= 0 && !haveExit && after == before && j < nh)
+    {
+      // Other elements' faces only, and the ray goes on in `before` (one
+      // inversion checks: counts across a glancing face can be wrong): not a
+      // crossing of this segment (a neighbour's face within round-off, or
+      // one that culling leaves out), so the segment goes on unsplit.
+      const Vec3 mid = ray.Origin + (0.5 * (hits[j - 1].S + hits[j].S)) * ray.Direction;
+      Vec3 uvwMid;
+      if (detail_trace::Locate(m, before, mid, uvwMid))
+      {
+        known = true;
+        i = j;
+        continue;
+      }
+    }
+    if (before >= 0 && sExit > sPrev)
+    {
+      RaySegment seg;
+      seg.Element = before;
+      seg.S0 = sPrev;
+      seg.S1 = sExit;
+      if (!haveUvwPrev)
+      {
+        detail_trace::Locate(m, before, ray.Origin + seg.S0 * ray.Direction, seg.Uvw0);
+      }
+      else
+      {
+        seg.Uvw0 = uvwPrev;
+      }
+      if (haveExit)
+      {
+        seg.Uvw1 = uvwExit;
+      }
+      else
+      {
+        detail_trace::Locate(m, before, ray.Origin + seg.S1 * ray.Direction, seg.Uvw1);
+      }
+      segs.push_back(seg);
+    }
+    // A contact that enters and leaves at once from outside (a ray touching an
+    // edge or a vertex of the mesh): a zero-length segment, so that a point
+    // sample there (the cutter) is inside; it adds nothing to an integral.
+    if (before < 0 && !tally.empty())
+    {
+      bool touching = true;
+      for (const Tally& t : tally)
+      {
+        touching = touching && t.Net == 0;
+      }
+      for (const Tally& t : tally)
+      {
+        if (touching && t.HaveParam)
+        {
+          RaySegment seg;
+          seg.Element = t.Element;
+          seg.S0 = seg.S1 = t.S;
+          seg.Uvw0 = seg.Uvw1 = t.Param;
+          segs.push_back(seg);
+          break;
+        }
+      }
+    }
+    // The next segment starts at its element's entry hit (or, entered by no
+    // hit of this group, at the last hit on one of its faces).
     current = after;
     known = true;
     sPrev = hits[j - 1].S;
     haveUvwPrev = false;
-    if (after >= 0 && entry && entry->Element == after && entry->HaveParam)
+    for (const Tally& t : tally)
     {
-      uvwPrev = entry->Param;
-      haveUvwPrev = true;
-      sPrev = sGroup;
+      if (t.Element == after)
+      {
+        sPrev = t.HaveParam ? t.S : t.Last;
+        uvwPrev = t.Param;
+        haveUvwPrev = t.HaveParam;
+      }
     }
     i = j;
   }

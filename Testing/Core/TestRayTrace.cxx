@@ -217,6 +217,54 @@ TEST(RayTrace, DepthLimitInsideAnElement)
   CheckAgainstChords(t, o, d, 1.5, "depth limit");
 }
 
+TEST(RayTrace, OtherElementsHitsMoveNoSegmentEnd)
+{
+  // Fuzzer regression (regress-culling-group-start): an exterior face of element 0,
+  // crossed by round-off 3e-16 before the ray left element 1 at an edge, began that
+  // group of hits, and element 1's segment ended there -- but at its own exit once
+  // culling left the face out, so culling changed the image's last bit. A ray through
+  // element 1 only (x + y + z = 1.35 > 1 throughout), with such a hit put in by hand:
+  // inside the exit's group, in a group of its own and in the middle of the segment.
+  const TwoTets t;
+  ASSERT_TRUE(t.Report.Ok);
+  Ray ray;
+  ray.Origin = Vec3(2.45, -1.55, 0.45) - t.M.Origin;
+  ray.Direction = Vec3(-1, 1, 0);
+  std::vector<RayHit> hits;
+  CollectHits(t.Scene, ray, 1e300, false, hits);
+  ASSERT_EQ(hits.size(), 2u);
+  const double tol = 1e-10 * t.Scene.Size / Norm(ray.Direction);
+  std::vector<RaySegment> ref;
+  BuildSegments(t.M, ray, hits, tol, ref);
+  ASSERT_EQ(ref.size(), 1u);
+  ASSERT_EQ(ref[0].Element, 1);
+  int32_t outer0 = -1; // a face of element 0 on the mesh boundary
+  for (int32_t f = 0; f < static_cast<int32_t>(t.M.FaceOwner.size()); ++f)
+  {
+    if (t.M.FaceOwner[f].Element == 0 && t.M.FaceOther[f].Element < 0)
+    {
+      outer0 = f;
+    }
+  }
+  ASSERT_GE(outer0, 0);
+  for (double s : { hits[1].S - 0.5 * tol, hits[1].S - 3 * tol, 0.5 * (hits[0].S + hits[1].S) })
+  {
+    std::vector<RayHit> extra = hits;
+    extra.insert(extra.begin() + 1, RayHit{ s, outer0, 0.25f, 0.25f, 1.0, false }); // leaves 0
+    std::vector<RaySegment> segs;
+    BuildSegments(t.M, ray, extra, tol, segs);
+    ASSERT_EQ(segs.size(), 1u) << "extra hit at " << s;
+    EXPECT_EQ(segs[0].Element, 1);
+    EXPECT_EQ(segs[0].S0, ref[0].S0);
+    EXPECT_EQ(segs[0].S1, ref[0].S1) << "extra hit at " << s;
+    for (int c = 0; c < 3; ++c)
+    {
+      EXPECT_EQ(segs[0].Uvw0[c], ref[0].Uvw0[c]);
+      EXPECT_EQ(segs[0].Uvw1[c], ref[0].Uvw1[c]);
+    }
+  }
+}
+
 TEST(RayTrace, FarFromTheOriginAndTiny)
 {
   // The same seeded features with the mesh at 1e6 and scaled to 1e-6 (local frame).

@@ -1065,6 +1065,13 @@ TEST(RayCaster, CullingInvisibleElementsChangesNoBit)
         static_cast<long long>(full->GetLastNumberOfSegments()), MaxAlpha(a), differ);
       EXPECT_EQ(differ, 0u) << c.Name << ", method " << method;
       EXPECT_GT(MaxAlpha(a), 0.05) << "nothing visible: the comparison would be empty";
+      if (method == vtkCurvedQuadraticRayCaster::PAPER)
+      {
+        // The paper's method traces every element (its tessellated faces can disagree
+        // with the true elements; see the class documentation).
+        EXPECT_EQ(culled->GetLastNumberOfHits(), full->GetLastNumberOfHits());
+        continue;
+      }
       // (measured: 35-60 % fewer face hits on this mesh)
       EXPECT_LT(culled->GetLastNumberOfHits(), 0.8 * full->GetLastNumberOfHits())
         << "culling left out less than a fifth of the face hits";

@@ -386,17 +386,16 @@ void FuzzMeshRay(Reader& in)
       "[0, alpha]",
       rgba[c], rgba[3]);
   }
+  if (opt.Method != TraceMethod::Paper)
   {
     // Culling the elements the transfer function makes invisible changes no bit; the
     // gradient-bound skip only leaves out segments whose true field is transparent, where
     // the unskipped path may still integrate what its fit (FieldTolerance, against peaks
     // down to 4e-4 wide) puts into a peak: ~1e-5 at most; a wrong skip would lose O(a).
+    // Neither is used with the paper's method (its tessellated faces can disagree with
+    // the true elements: regress-paper-culled-vertex).
     TraceScene culled;
     BuildTraceScene(mesh, culled);
-    if (opt.Method == TraceMethod::Paper)
-    {
-      PrepareTessellation(culled, opt.TessellationLevel);
-    }
     UpdateCulling(culled, bounds.data(), tf);
     TraceScratch s2;
     TraceStats st2;
