@@ -182,7 +182,8 @@ public:
   /// Conservative test of the segment [sMin, sMax] against b. On success sNear
   /// and sFar are the PADDED slab parameters of b, not clamped to [sMin, sMax]
   /// (sNear may be -inf and sFar +inf for parallel axes).
-  bool Hit(const BVHBox& b, double sMin, double sMax, double& sNear, double& sFar) const
+  CQ_ALWAYS_INLINE bool Hit(
+    const BVHBox& b, double sMin, double sMax, double& sNear, double& sFar) const
   {
     double tn = -std::numeric_limits<double>::infinity();
     double tf = std::numeric_limits<double>::infinity();

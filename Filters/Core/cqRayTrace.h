@@ -382,24 +382,23 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       const double s0 = known ? sPrev : 0.0;
       const Vec3 mid = ray.Origin + (0.5 * (s0 + sGroup)) * ray.Direction;
       Vec3 uvw;
-      auto wasIn = [&](int32_t e)
-      {
-        return detail_trace::Locate(m, e, mid, uvw) &&
-          (known || detail_trace::Locate(m, e, ray.Origin, uvw));
-      };
       int32_t found = -1;
       if (sGroup > s0)
       {
-        if (count == 1 && wasIn(exited))
+        if (count == 1 && detail_trace::Locate(m, exited, mid, uvw))
         {
           found = exited;
         }
         for (size_t t = 0; found < 0 && j - i > 1 && t < tally.size(); ++t)
         {
-          if (tally[t].Element != exited && wasIn(tally[t].Element))
+          if (tally[t].Element != exited && detail_trace::Locate(m, tally[t].Element, mid, uvw))
           {
             found = tally[t].Element;
           }
+        }
+        if (found >= 0 && !known && !detail_trace::Locate(m, found, ray.Origin, uvw))
+        {
+          found = -1;
         }
       }
       if (found >= 0)

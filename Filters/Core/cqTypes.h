@@ -18,6 +18,16 @@
 
 #include <cmath>
 
+/// For the few tiny functions of the innermost loops: GCC's inlining choice
+/// for them flips with unrelated growth of the caller (BVHRay::Hit out of
+/// line cost 6 % of the traversal's instructions after a 4-line change
+/// elsewhere in cqRayTrace.h).
+#if defined(__GNUC__) || defined(__clang__)
+#define CQ_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define CQ_ALWAYS_INLINE inline
+#endif
+
 namespace cq
 {
 
