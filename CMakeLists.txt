@@ -25,6 +25,12 @@ set(CQ_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
 
 # Warnings for our code only (VTK's headers come in as system includes).
 set(CQ_WARNING_FLAGS -Wall -Wextra)
+# Functions and loops aligned (GCC, Clang; x86-64): at the default alignment
+# the same instructions ran 12-25 % slower on Figure 8 after unrelated edits
+# moved the hot code (BENCHMARKS.md, "Code placement"). Changes no result.
+if (CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_compile_options("$<$<COMPILE_LANGUAGE:CXX>:-falign-functions=64;-falign-loops=32>")
+endif ()
 # Tests guard against hangs with generous wall-time limits (never speed
 # targets: those live in the benchmark); sanitized code runs ~5-20x slower.
 set(cq_time_guard_scale 1)
