@@ -16,4 +16,4 @@ fi
 echo "test: the suite under AddressSanitizer + UndefinedBehaviorSanitizer"
 bash scripts/sanitize.sh
 echo "test: fuzzing the kernel"
-bash scripts/fuzz.sh 60
+bash scripts/fuzz.sh 60 1 # fixed seed: the same mutations on every run

@@ -297,6 +297,7 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
   double sPrev = 0;
   Vec3 uvwPrev;
   bool haveUvwPrev = false;
+  size_t grazePrev = nh; // a grazing hit of the previous group (nh: none)
 
   size_t i = 0;
   while (i < nh)
@@ -406,22 +407,38 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
         before = found;
         haveUvwPrev = false;
         sPrev = s0;
+        // Entered where the previous group grazed one of its faces (no
+        // crossing counted there): that hit's parameters, as at an exit.
+        if (known && grazePrev < nh)
+        {
+          const RayHit& g = hits[grazePrev];
+          const bool own = m.FaceOwner[g.Face].Element == found;
+          if (own || m.FaceOther[g.Face].Element == found)
+          {
+            uvwPrev = HitParam(m, g, own);
+            haveUvwPrev = true;
+            sPrev = g.S;
+          }
+        }
       }
     }
     // Where the ray leaves `before`: the group's first crossing of one of its
-    // faces (a grazing hit from inside leaves nothing).
-    bool haveExit = false;
+    // faces (a grazing hit from inside leaves nothing, but where the segment
+    // ends there anyway its parameters are the best end parameters: a grazing
+    // hit's s is ill-conditioned, inverting the ray point there is not).
+    bool haveExit = false, haveGraze = false;
     double sExit = sGroup;
     Vec3 uvwExit;
     for (size_t k = i; k < j && before >= 0 && !haveExit; ++k)
     {
       const RayHit& h = hits[k];
-      if (!h.Tangent &&
-        (m.FaceOwner[h.Face].Element == before || m.FaceOther[h.Face].Element == before))
+      const bool own = m.FaceOwner[h.Face].Element == before;
+      if ((own || m.FaceOther[h.Face].Element == before) && (!h.Tangent || !haveGraze))
       {
-        uvwExit = HitParam(m, h, m.FaceOwner[h.Face].Element == before);
+        uvwExit = HitParam(m, h, own);
         sExit = h.S;
-        haveExit = true;
+        haveExit = !h.Tangent;
+        haveGraze = h.Tangent;
       }
     }
     // After the group: the element with a net entry, if exactly one.
@@ -504,7 +521,7 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       {
         seg.Uvw0 = uvwPrev;
       }
-      if (haveExit)
+      if (haveExit || haveGraze)
       {
         seg.Uvw1 = uvwExit;
       }
@@ -543,6 +560,11 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
     known = true;
     sPrev = hits[j - 1].S;
     haveUvwPrev = false;
+    grazePrev = nh;
+    for (size_t k = i; k < j && grazePrev == nh; ++k)
+    {
+      grazePrev = hits[k].Tangent ? k : nh;
+    }
     for (const Tally& t : tally)
     {
       if (t.Element == after)
@@ -565,8 +587,17 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       RaySegment& sg = segs[keep++];
       if (sg.S1 > sEnd)
       {
+        const double a = (sEnd - sg.S0) / (sg.S1 - sg.S0);
+        const Vec3 u1 = sg.Uvw1;
         sg.S1 = sEnd;
-        detail_trace::Locate(m, sg.Element, ray.Origin + sEnd * ray.Direction, sg.Uvw1);
+        Vec3& p = sg.Uvw1;
+        if (!detail_trace::Locate(m, sg.Element, ray.Origin + sEnd * ray.Direction, p) &&
+          std::min(std::min(p.x, p.y), std::min(p.z, 1.0 - p.x - p.y - p.z)) < -1e-9)
+        {
+          // Far from the true element (tessellated faces, the paper's method):
+          // between the segment's end parameters, so inside, by convexity.
+          p = sg.Uvw0 + a * (u1 - sg.Uvw0);
+        }
       }
     }
     segs.resize(keep);
