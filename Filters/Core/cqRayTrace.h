@@ -423,9 +423,9 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       }
     }
     // Where the ray leaves `before`: the group's first crossing of one of its
-    // faces (a grazing hit from inside leaves nothing, but where the segment
-    // ends there anyway its parameters are the best end parameters: a grazing
-    // hit's s is ill-conditioned, inverting the ray point there is not).
+    // faces. A grazing hit from inside leaves nothing, but where the segment
+    // ends there anyway its parameters are the end parameters: its s is
+    // ill-conditioned, and the ray point there may lie outside the element.
     bool haveExit = false, haveGraze = false;
     double sExit = sGroup;
     Vec3 uvwExit;
