@@ -168,6 +168,15 @@ inline void BarycentricWeights(const Vec3& uvw, double l[4])
   l[3] = uvw.z;
 }
 
+/// The smallest barycentric weight: >= 0 inside the standard tetrahedron,
+/// minus the distance (in weight) outside it.
+inline double MinWeight(const Vec3& uvw)
+{
+  double l[4];
+  BarycentricWeights(uvw, l);
+  return std::min(std::min(l[0], l[1]), std::min(l[2], l[3]));
+}
+
 /// Quadratic Bernstein basis: corner k: l_k^2, edge (i, j): 2 l_i l_j.
 inline void BernsteinBasis(const Vec3& uvw, double B[10])
 {
@@ -1097,12 +1106,6 @@ constexpr double kStepTol = 1e-15;
 /// Backtracking halvings per Newton step before declaring "no decrease" (2^-30 ~ 1e-9).
 constexpr int kMaxHalvings = 30;
 
-inline double MinWeight(const Vec3& uvw)
-{
-  double l[4];
-  BarycentricWeights(uvw, l);
-  return std::min(std::min(l[0], l[1]), std::min(l[2], l[3]));
-}
 } // namespace elementdetail
 
 /// Exact affine inverse through the four corners (for LinearEdge elements, where T is
@@ -1138,8 +1141,8 @@ inline InverseResult InvertAffine(const BezierTet& b, const Vec3& x, const Inver
     d[i] = b.P[i] - b.P[0];
   }
   res.Residual = Norm(elementdetail::LocalResidual(d, xl, uvw, mag)) / L;
-  res.Status = elementdetail::MinWeight(uvw) >= -opt.InsideTolerance ? InverseStatus::Inside
-                                                                     : InverseStatus::Outside;
+  res.Status =
+    MinWeight(uvw) >= -opt.InsideTolerance ? InverseStatus::Inside : InverseStatus::Outside;
   return res;
 }
 
@@ -1298,7 +1301,7 @@ inline InverseResult Invert(const BezierTet& b, const Vec3& x, const Vec3* initi
     r = rt;
     rn = rnT;
     mag = magT;
-    if (elementdetail::MinWeight(uvw) < -opt.OutsideBox)
+    if (MinWeight(uvw) < -opt.OutsideBox)
     {
       leftBox = true;
       break;
@@ -1325,8 +1328,8 @@ inline InverseResult Invert(const BezierTet& b, const Vec3& x, const Vec3* initi
   }
   else if (converged && rn <= elementdetail::kResidualUlps * eps * mag)
   {
-    res.Status = elementdetail::MinWeight(uvw) >= -opt.InsideTolerance ? InverseStatus::Inside
-                                                                       : InverseStatus::Outside;
+    res.Status =
+      MinWeight(uvw) >= -opt.InsideTolerance ? InverseStatus::Inside : InverseStatus::Outside;
   }
   else
   {

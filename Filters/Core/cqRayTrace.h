@@ -207,6 +207,18 @@ inline Vec3 HitParam(const Mesh& m, const RayHit& h, bool ownerSide)
   return FaceParamToTet(t.LocalFace, v[1], v[2]);
 }
 
+/// Parameter point of hit h in element e, if h's face bounds e.
+inline bool HitParamIn(const Mesh& m, const RayHit& h, int32_t e, Vec3& uvw)
+{
+  const bool own = m.FaceOwner[h.Face].Element == e;
+  if (!own && m.FaceOther[h.Face].Element != e)
+  {
+    return false;
+  }
+  uvw = HitParam(m, h, own);
+  return true;
+}
+
 /// All face hits of the ray with s in [0, sMax], sorted by s.
 inline void CollectHits(
   const TraceScene& scene, const Ray& ray, double sMax, bool tessellated, std::vector<RayHit>& hits)
@@ -409,16 +421,10 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
         sPrev = s0;
         // Entered where the previous group grazed one of its faces (no
         // crossing counted there): that hit's parameters, as at an exit.
-        if (known && grazePrev < nh)
+        if (known && grazePrev < nh && HitParamIn(m, hits[grazePrev], found, uvwPrev))
         {
-          const RayHit& g = hits[grazePrev];
-          const bool own = m.FaceOwner[g.Face].Element == found;
-          if (own || m.FaceOther[g.Face].Element == found)
-          {
-            uvwPrev = HitParam(m, g, own);
-            haveUvwPrev = true;
-            sPrev = g.S;
-          }
+          haveUvwPrev = true;
+          sPrev = hits[grazePrev].S;
         }
       }
     }
@@ -432,10 +438,8 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
     for (size_t k = i; k < j && before >= 0 && !haveExit; ++k)
     {
       const RayHit& h = hits[k];
-      const bool own = m.FaceOwner[h.Face].Element == before;
-      if ((own || m.FaceOther[h.Face].Element == before) && (!h.Tangent || !haveGraze))
+      if ((!h.Tangent || !haveGraze) && HitParamIn(m, h, before, uvwExit))
       {
-        uvwExit = HitParam(m, h, own);
         sExit = h.S;
         haveExit = !h.Tangent;
         haveGraze = h.Tangent;
@@ -592,7 +596,7 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
         sg.S1 = sEnd;
         Vec3& p = sg.Uvw1;
         if (!detail_trace::Locate(m, sg.Element, ray.Origin + sEnd * ray.Direction, p) &&
-          std::min(std::min(p.x, p.y), std::min(p.z, 1.0 - p.x - p.y - p.z)) < -1e-9)
+          MinWeight(p) < -1e-9)
         {
           // Far from the true element (tessellated faces, the paper's method):
           // between the segment's end parameters, so inside, by convexity.

@@ -54,9 +54,7 @@ struct PointLocator
       {
         return;
       }
-      double l[4];
-      BarycentricWeights(r.Uvw, l);
-      const double w = std::min(std::min(l[0], l[1]), std::min(l[2], l[3]));
+      const double w = MinWeight(r.Uvw);
       if (w > bestWeight)
       {
         bestWeight = w;

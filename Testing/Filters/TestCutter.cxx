@@ -300,7 +300,7 @@ public:
         {
           return;
         }
-        best = std::max(best, cq::elementdetail::MinWeight(r.Uvw));
+        best = std::max(best, cq::MinWeight(r.Uvw));
       });
     return best;
   }
@@ -537,7 +537,7 @@ ProbeCheck CompareToProbe(
         {
           const cq::InverseResult inv = cq::Invert(ref.Mesh().Element(e), x);
           if (inv.Status == cq::InverseStatus::Failed ||
-            cq::elementdetail::MinWeight(inv.Uvw) < -1e-3)
+            cq::MinWeight(inv.Uvw) < -1e-3)
           {
             return;
           }
@@ -1060,7 +1060,7 @@ TEST(Cutter, OutputGeometryArraysAndMask)
       }
       Vec3 uvw;
       const int32_t e = ref.Loc.Locate(ref.Local(r, i, j), uvw);
-      if (e >= 0 && cq::elementdetail::MinWeight(uvw) > 1e-6)
+      if (e >= 0 && cq::MinWeight(uvw) > 1e-6)
       {
         ++interior;
         const double cid = static_cast<double>(ref.Mesh().CellIds[e]);
