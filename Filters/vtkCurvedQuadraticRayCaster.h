@@ -149,7 +149,8 @@ public:
   ///@{
   /// EXACT: accuracy of the field along a segment, relative to the field's
   /// range (default 1e-7), and absolute tolerance of each ray's RGBA integral
-  /// (default 1e-5), shared out among the ray's segments by length.
+  /// (default 1e-4; the delivered error is 20-40x smaller), shared out among
+  /// the ray's segments by length.
   vtkSetMacro(FieldTolerance, double);
   vtkGetMacro(FieldTolerance, double);
   vtkSetMacro(IntegrationTolerance, double);
@@ -229,7 +230,7 @@ protected:
   int TessellationLevel = 20;
   double SampleDistance = 0;
   double FieldTolerance = 1e-7;
-  double IntegrationTolerance = 1e-5;
+  double IntegrationTolerance = 1e-4;
   double TerminationTransmittance = 1e-6;
   int VectorMode = MAGNITUDE;
   int VectorComponent = 0;

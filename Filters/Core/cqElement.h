@@ -1150,7 +1150,14 @@ inline InverseResult InvertAffine(const BezierTet& b, const Vec3& x, const Inver
 /// (samples between two face hits of a ray): plain Newton steps without line
 /// search, at most kNearIterations; converged when the step is below 1e-13 in
 /// parameter units (then the error is already at round-off, Newton being
-/// quadratic). Returns false if not converged: callers then use Invert.
+/// quadratic), or when two contracting steps s1 > s2, s2 <= 1e-7, predict the
+/// next one, K s2^2 with K = s2 / s1^2, at <= 1e-16: that step would only
+/// confirm (a third of an inversion's cost on Figure 7, whose first steps
+/// from the predictor reach 1e-4). Were the convergence only linear (ratio
+/// r = s2 / s1, next step r s2 > K s2^2), the error left is
+/// sqrt(1e-16 s2) <= 3.2e-12, still far below the field fit's 1e-7 of the
+/// range and the cutter's 1e-10. Returns false if not converged: callers then
+/// use Invert.
 /// Evaluation uses the homogeneous form: with G_k = dX/dl_k, the Jacobian
 /// columns are G_k - G_0 and X = P0 + (1/2) sum_k l_k G_k (Euler, degree 2),
 /// all relative to P0 so far-off meshes keep their precision.
@@ -1164,6 +1171,7 @@ inline bool InvertNear(const BezierTet& b, const Vec3& x, const Vec3& guess, Vec
   }
   const Vec3 xl = x - b.P[0];
   uvw = guess;
+  double prev = 0; // the previous step's size
   for (int it = 0; it < kNearIterations; ++it)
   {
     const double l0 = 1.0 - uvw.x - uvw.y - uvw.z, l1 = uvw.x, l2 = uvw.y, l3 = uvw.z;
@@ -1192,6 +1200,15 @@ inline bool InvertNear(const BezierTet& b, const Vec3& x, const Vec3& guess, Vec
     {
       return true;
     }
+    if (sn <= 1e-7 && sn < prev)
+    {
+      const double ratio = sn / prev;
+      if (sn * ratio * ratio <= 1e-16) // K sn^2 = sn^3 / prev^2
+      {
+        return true;
+      }
+    }
+    prev = sn;
   }
   return false;
 }

@@ -57,8 +57,11 @@ struct TraceOptions
   double FieldTolerance = 1e-7;
   /// Exact: absolute tolerance of a ray's RGB and alpha integral, shared out
   /// among its segments by length (so it bounds the whole ray, however many
-  /// elements it crosses).
-  double IntegrationTolerance = 1e-5;
+  /// elements it crosses). 1e-4: the integrator's error control is
+  /// conservative (measured errors 20-40x below the request, BENCHMARKS.md
+  /// 2026-12-17), so 1e-4 delivers a few 1e-6, below the field fit's share on
+  /// the paper's scenes; 1e-5 cost 7-13 % more time for no measured change.
+  double IntegrationTolerance = 1e-4;
   /// A ray stops once its transmittance drops below this (its remaining
   /// contribution is then below it too).
   double TerminationTransmittance = 1e-6;
@@ -228,11 +231,13 @@ inline void CollectHits(
   const WatertightRay wray = MakeWatertightRay(ray); // once per ray, for the flat faces
   const PatchRay pray = MakePatchRay(ray);           // and for the curved ones
   const bool culled = !scene.FaceVisible.empty();
+  // Once per ray, not per visited face: PatchHit's member initialisers made
+  // this a 384-byte memset per face (8 % of the traversal, 1.31 M scene).
+  PatchHit ph[kMaxPatchHits];
   scene.Faces.Traverse(
     ray, 0.0, sMax,
     [&](uint32_t f, double, double)
     {
-      PatchHit ph[kMaxPatchHits];
       int n = 0;
       const BezierTri patch = m.FacePatch(f);
       if (scene.FaceAffine[f])

@@ -512,8 +512,10 @@ struct CasterSettings
   int Method = vtkCurvedQuadraticRayCaster::EXACT;
   int N = 20;
   double Step = 0; // world units, 0: the filter's default (diagonal / 500)
-  double FieldTol = 1e-7, IntTol = 1e-5, Termination = 1e-6;
+  double FieldTol = 1e-7, IntTol = 1e-4, Termination = 1e-6; // the filter's defaults
 };
+/// The row label of our EXACT default (FieldTolerance, IntegrationTolerance).
+const std::string kDefaultSetting = "default (1e-7, 1e-4)";
 
 vtkSmartPointer<vtkCurvedQuadraticRayCaster> MakeCaster(
   const Scene& s, const CasterSettings& cs, int w, int h)
@@ -1288,6 +1290,7 @@ struct Sweep
   std::vector<int> Tessellations; // PAPER at the default step
   std::vector<double> PaperSteps; // PAPER N=20
   std::vector<double> SampledSteps;
+  std::vector<double> IntTolerances; // IntegrationTolerance alone, FieldTolerance 1e-7
 };
 
 void RunImageScene(
@@ -1307,7 +1310,7 @@ void RunImageScene(
     return;
   }
   const double d = s.Diagonal() / 500; // the filters' default step
-  OursImage(opt, s, ref, "ours EXACT", "default (1e-7, 1e-5)", CasterSettings(), 2);
+  OursImage(opt, s, ref, "ours EXACT", kDefaultSetting, CasterSettings(), 2);
 
   // The peers before our sweep, so a spent time budget cuts our sweep first.
   Row probeRow = PeerRow(s, "vtkProbeFilter march", "step " + Fmt(d));
@@ -1327,13 +1330,19 @@ void RunImageScene(
 
   if (sweep.OneThread)
   {
-    OursImage(opt, s, ref, "ours EXACT", "default (1e-7, 1e-5)", CasterSettings(), 1);
+    OursImage(opt, s, ref, "ours EXACT", kDefaultSetting, CasterSettings(), 1);
   }
   for (double tol : sweep.Tolerances)
   {
     CasterSettings cs;
     cs.FieldTol = cs.IntTol = tol;
     OursImage(opt, s, ref, "ours EXACT", "tolerance " + Fmt(tol), cs, 2);
+  }
+  for (double tol : sweep.IntTolerances)
+  {
+    CasterSettings cs;
+    cs.IntTol = tol;
+    OursImage(opt, s, ref, "ours EXACT", "integration " + Fmt(tol) + ", field 1e-7", cs, 2);
   }
   for (int n : sweep.Tessellations)
   {
@@ -1368,13 +1377,13 @@ void RunPixelSeries(const Options& opt)
   {
     Scene s = PaperScene("pixels", vtkCurvedQuadraticPaperSource::TWISTED_CUBES, 4, n, n,
       std::min(n, 256), std::min(n, 256));
-    const Row r = ImageRow(s, "ours EXACT", "default (1e-7, 1e-5)", false, 2);
+    const Row r = ImageRow(s, "ours EXACT", kDefaultSetting, false, 2);
     if (OutOfTime(opt, r))
     {
       return;
     }
     const Image ref = Reference(s, s.EW, s.EH);
-    OursImage(opt, s, ref, "ours EXACT", "default (1e-7, 1e-5)", CasterSettings(), 2);
+    OursImage(opt, s, ref, "ours EXACT", kDefaultSetting, CasterSettings(), 2);
   }
 }
 
@@ -1422,7 +1431,7 @@ std::vector<Fit> Fits()
       const bool scene = std::any_of(prefixes.begin(), prefixes.end(),
         [&](const std::string& p) { return r.Scene.compare(0, p.size(), p) == 0; });
       if (scene && r.Method == method && r.Threads == 2 && r.Kind == "image" &&
-        !std::isnan(r.Median) && (method != "ours EXACT" || r.Setting == "default (1e-7, 1e-5)"))
+        !std::isnan(r.Median) && (method != "ours EXACT" || r.Setting == kDefaultSetting))
       {
         x.push_back(byPixels ? double(r.W) * r.H : double(r.Elements));
         y.push_back(r.Median);
@@ -1514,8 +1523,7 @@ const Row* Find(const std::string& scene, const std::string& method, int threads
   for (const Row& r : Rows)
   {
     if (r.Scene == scene && r.Method == method && r.Threads == threads &&
-      (r.Kind != "image" || method != "ours EXACT" || r.Setting == "default (1e-7, 1e-5)") &&
-      !r.Skipped)
+      (r.Kind != "image" || method != "ours EXACT" || r.Setting == kDefaultSetting) && !r.Skipped)
     {
       return &r;
     }
@@ -1918,13 +1926,15 @@ int main(int argc, char** argv)
   full.OneThread = medium.OneThread = true;
   if (sm)
   {
-    full = { true, { 1e-3 }, { 2, 20 }, { 2 }, { 1 } };
+    full = { true, { 1e-3 }, { 2, 20 }, { 2 }, { 1 }, { 1e-3 } };
     medium = full;
   }
   else
   {
-    full = { true, { 1e-3, 1e-5, 1e-9 }, { 2, 4, 8, 20, 40 }, { 4, 2, 0.5 }, { 4, 2, 1, 0.5 } };
-    medium = { true, { 1e-3, 1e-9 }, { 2, 8, 20, 40 }, { 2 }, { 4, 1 } };
+    // IntegrationTolerance alone: 1e-5 was the default until 2026-12-17.
+    full = { true, { 1e-3, 1e-5, 1e-9 }, { 2, 4, 8, 20, 40 }, { 4, 2, 0.5 }, { 4, 2, 1, 0.5 },
+      { 1e-5, 1e-3 } };
+    medium = { true, { 1e-3, 1e-9 }, { 2, 8, 20, 40 }, { 2 }, { 4, 1 }, { 1e-5, 1e-3 } };
   }
   shortSweep.Tessellations = { 20 };
   shortSweep.SampledSteps = { 1 };

@@ -1301,6 +1301,42 @@ TEST(Invert, RandomInsidePoints)
     "[ info ] %d points: max parameter error %.3g, max iterations %d\n", total, maxErr, maxIt);
 }
 
+// InvertNear from guesses as far off as the ray tracer's predictor gets
+// (1e-8 .. 1e-3 in parameter units): it converges, agrees with the robust
+// Invert to 1e-12 (its early stop leaves at most 3.2e-12 even under linear
+// convergence, ~1e-16 in the quadratic regime).
+TEST(Invert, NearFromCloseGuesses)
+{
+  Rng rng(20261217);
+  int total = 0, converged = 0;
+  double maxDiff = 0;
+  for (int n = 0; n < 60; ++n)
+  {
+    const BezierTet b = RandomValidCurvedTet(rng, 0.15);
+    for (int k = 0; k < 25; ++k)
+    {
+      const Vec3 uvw = RandomUvwInside(rng, 1e-3);
+      const Vec3 x = EvalPosition(b, uvw);
+      const double off = std::pow(10.0, -Uniform(rng, 3, 8));
+      const Vec3 guess = uvw + off * RandomInBall(rng, 1.0);
+      Vec3 near;
+      ++total;
+      if (!InvertNear(b, x, guess, near))
+      {
+        continue;
+      }
+      ++converged;
+      const InverseResult r = Invert(b, x, &guess);
+      ASSERT_EQ(r.Status, InverseStatus::Inside);
+      maxDiff = std::max(maxDiff, MaxDiff(near, r.Uvw));
+      EXPECT_LE(MaxDiff(near, r.Uvw), 1e-12) << "element " << n << " point " << k;
+    }
+  }
+  std::printf(
+    "[ info ] %d of %d converged, max difference to Invert %.3g\n", converged, total, maxDiff);
+  EXPECT_EQ(converged, total);
+}
+
 TEST(Invert, JustOutsideAndJustInside)
 {
   Rng rng(1616);

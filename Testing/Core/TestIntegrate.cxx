@@ -704,6 +704,54 @@ TEST(Polynomial, FitAdaptive)
 // Transfer functions
 //==============================================================================
 
+// LogOneMinus replaces std::log1p(-a) in the integrators: relative error within
+// 2 * 2^-52 (2 ulp; 1.11 measured, std::log1p 0.65) of the long double value on seeded samples
+// spread over [0, 1) (tiny, moderate and within 1e-12 of 1, where 1 - a is exact), plus pinned
+// values.
+TEST(Integrate, LogOneMinusWithinTwoUlp)
+{
+  std::mt19937_64 rng(20261217);
+  double worst = 0;
+  for (int i = 0; i < 200000; ++i)
+  {
+    double a = Uniform(rng, 0, 1);
+    switch (i % 4)
+    {
+      case 1:
+        a *= std::pow(10.0, -Uniform(rng, 1, 300));
+        break;
+      case 2:
+        a = 1 - a * std::pow(10.0, -Uniform(rng, 0, 15));
+        break;
+      default:
+        break;
+    }
+    if (!(a < 1))
+    {
+      continue;
+    }
+    const long double ref = log1pl(-static_cast<long double>(a));
+    const double got = detail::LogOneMinus(a);
+    if (ref != 0)
+    {
+      // Relative error in units of 2^-52 (one ulp at the bottom of a binade).
+      const double e = static_cast<double>(std::fabs((got - ref) / ref)) / DBL_EPSILON;
+      worst = std::max(worst, e);
+    }
+    else
+    {
+      ASSERT_EQ(got, 0.0) << "a = " << a;
+    }
+  }
+  std::cout << "[ LogOneMinus ] max relative error " << worst << " x 2^-52\n";
+  EXPECT_LE(worst, 2.0);
+  EXPECT_EQ(detail::LogOneMinus(0.0), 0.0);
+  EXPECT_EQ(detail::LogOneMinus(1e-300), -1e-300);
+  EXPECT_DOUBLE_EQ(detail::LogOneMinus(0.5), -std::log(2.0));
+  EXPECT_DOUBLE_EQ(detail::LogOneMinus(1.0 - DBL_EPSILON / 2), -53 * std::log(2.0));
+  EXPECT_EQ(detail::LogOneMinus(1.0), -HUGE_VAL);
+}
+
 TEST(TransferFunction, EvaluationClampingBreakpoints)
 {
   TransferFunction tf = SimpleTF({ 0.0, 1.0, 1.0, 2.0 }, { 0.0, 0.5, 0.2, 0.4 }, 1.0,

@@ -321,9 +321,9 @@ Image CellConstantReference(vtkUnstructuredGrid* g, const std::vector<double>& v
 //
 // Why 1e-6 holds: on linear-edge elements the field along a segment is the
 // exact quadratic (no fit error), faces are planes (hits to round-off), and
-// each segment is integrated to IntegrationTolerance 1e-7 (the default) with
-// an error estimate that is conservative by orders of magnitude; the segments
-// of one ray (at most ~12 here) then add up to well below 1e-6. The output is
+// each ray is integrated to IntegrationTolerance 1e-4 (the default) with an
+// error estimate that is conservative by orders of magnitude on these smooth
+// integrands (max 4e-8 measured, float output included). The output is
 // float (relative rounding 6e-8 on values <= 1). The reference is computed
 // without the mesh at all (slab chord + the global polynomial 3/4 |x|^2).
 //==============================================================================

@@ -11,10 +11,13 @@
 // - kFloat = 1e-6 (the exact path at 1e-9): float output (half an ulp at 1
 //   is 6e-8) + the integration tolerance 1e-9 per ray + the field fit (exact
 //   on the straight cubes; 1e-9 x range x the opacity slope on curved ones).
-// - kDefaults = 2e-5 (defaults): IntegrationTolerance 1e-5 per ray +
-//   TerminationTransmittance 1e-6 + FieldTolerance 1e-7 x range x slope,
-//   the README's bound, where the slope is moderate; for the narrow peaks the
-//   slope is ~2000 / range and the issue-3 promise 1e-3 is asserted instead.
+// - kDefaults = 2e-5 (defaults), where the slope is moderate: tighter than the
+//   README's bound (IntegrationTolerance 1e-4 per ray + TerminationTransmittance
+//   1e-6 + FieldTolerance 1e-7 x range x slope) because the integrator's error
+//   control delivers 20-40x below its request (these cases: <= 1.1e-6 at
+//   IntegrationTolerance 1e-4), so a regression of the default path shows; for
+//   the narrow peaks the slope is ~2000 / range and the issue-3 promise 1e-3 is
+//   asserted instead.
 #include "cqStabilityUtil.h"
 
 #include <gtest/gtest.h>

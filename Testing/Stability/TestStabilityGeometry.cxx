@@ -34,10 +34,12 @@ using namespace cqstab;
 constexpr double kFloat = 1e-6;
 constexpr double kCut = 1e-10;
 constexpr double kTangent = 1e-5; // see GrazingRaysWhereTwoRootsMerge
-// Defaults (FieldTolerance 1e-7, IntegrationTolerance 1e-5, termination 1e-6):
-// the README's bound is 1e-5 per ray + 1e-6 + 1e-7 x range x the opacity
-// slope x chord / unit (~1e-7 here: the field along a curved segment is a fit),
-// so 2e-5; a missed or doubled segment costs orders of magnitude more.
+// Defaults (FieldTolerance 1e-7, IntegrationTolerance 1e-4, termination 1e-6):
+// the README's bound is 1e-4 per ray + 1e-6 + 1e-7 x range x the opacity
+// slope x chord / unit (~1e-7 here: the field along a curved segment is a fit);
+// 2e-5 is tighter, since the integrator delivers 20-40x below its request
+// (these cases: <= 5e-8), so a regression of the default path shows; a missed
+// or doubled segment costs orders of magnitude more.
 constexpr double kDefaults = 2e-5;
 constexpr double kLimit = 30; // s per case: ~100x the Release time (x CQ_TIME_GUARD_SCALE)
 const char* kSuite = "geometry";

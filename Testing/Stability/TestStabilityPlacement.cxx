@@ -11,8 +11,10 @@
 // Tolerances used below, and why they hold:
 // - kFloat = 1e-6 against the closed form at the exact path (1e-9): float
 //   output (6e-8) + 1e-9 per ray + the field fit (1e-9 x range x slope ~1).
-// - kDefaults = 2e-5 at the defaults: IntegrationTolerance 1e-5 + termination
-//   1e-6 + FieldTolerance 1e-7 x range x slope (the README's bound).
+// - kDefaults = 2e-5 at the defaults: tighter than the README's bound
+//   (IntegrationTolerance 1e-4 + termination 1e-6 + FieldTolerance 1e-7 x range
+//   x slope) since the integrator delivers 20-40x below its request (these
+//   cases: <= 4e-8), so a regression of the default path shows.
 // - Offset / scaled against the original, both at the exact path: the input
 //   differs by its rounding, delta = half an ulp of the offset per coordinate
 //   (offset 1e6: 5.8e-11, 1e9: 6.0e-8; a scale by k: a relative 1.1e-16), for
