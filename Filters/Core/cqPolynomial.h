@@ -316,19 +316,40 @@ inline void PushRoot(RootSearch& rs, double t)
 /// Safeguarded Newton (Newton inside a shrinking bisection bracket) on the
 /// original polynomial, so the root is accurate to the round-off of p itself,
 /// not of the subdivided pieces. [a, b] brackets a sign change of q; qaSign is
-/// the sign of q at a as seen by the subdivision. At most 100 iterations
-/// (bisection alone needs <= 60 on [0, 1]).
-inline double PolishRoot(const RootSearch& rs, double a, double b, double qaSign, double guess)
+/// the sign of q at a as seen by the subdivision. Stops when a step is below
+/// 2 ulp of x, the bracket is 2 ulp wide, or |q| <= 4 eps (|value| +
+/// sum |C_i| B_i(x)): q is then at the round-off of its own evaluation, and
+/// further steps only chased that noise, by bisections until the bracket
+/// closed (Figure 7's crossings took 10.8 iterations each, 8 and more in a
+/// tenth of them). At most 100 iterations (bisection alone needs <= 60 on
+/// [0, 1]).
+inline double PolishRoot(
+  const RootSearch& rs, double a, double b, double qaSign, double guess, double* slope = nullptr)
 {
   double lo = a, hi = b;
   double x = std::min(hi, std::max(lo, guess));
+  const BernsteinPoly& p = *rs.P;
+  const BernsteinPoly d = Derivative(p); // once, not per iteration
+  BernsteinPoly absP = p;
+  double scale = std::fabs(rs.Value);
+  for (int i = 0; i <= p.Degree; ++i)
+  {
+    absP.C[i] = std::fabs(p.C[i]);
+    scale = std::max(scale, absP.C[i]);
+  }
   for (int it = 0; it < 100; ++it)
   {
-    double dq;
-    const double q = EvalWithDerivative(*rs.P, x, dq) - rs.Value;
-    if (q == 0)
+    const double q = Eval(p, x) - rs.Value;
+    const double dq = Eval(d, x);
+    if (slope)
     {
-      return x;
+      *slope = dq; // p' at the last iterate: within round-off of p'(root)
+    }
+    // The local bound only when the global one (max |C_i|) says it may hold.
+    if (std::fabs(q) <= 4 * DBL_EPSILON * scale &&
+      std::fabs(q) <= 4 * DBL_EPSILON * (std::fabs(rs.Value) + Eval(absP, x)))
+    {
+      return x; // at the round-off of p (q == 0 included)
     }
     if ((q > 0) == (qaSign > 0))
     {
@@ -666,13 +687,39 @@ inline int LevelCrossings(
     // taken at b when the next piece carries p on past it.
     const double* first = std::upper_bound(levels, levels + nLevels, lo);
     const double* last = std::lower_bound(levels, levels + nLevels, hi);
+    // Levels ascend, so on a rising piece their crossings move right, on a
+    // falling one left: each crossing narrows the bracket of the next, and a
+    // Newton step from it (its slope is known) starts the next search. Levels
+    // of one narrow peak lie close together, where that guess is near exact:
+    // Figure 7 took 10.8 iterations per crossing from the secant guess alone.
+    const bool rising = vb > va;
+    double ca = a, cb = b; // bracket of the remaining crossings
+    double tPrev = 0, lPrev = 0, dPrev = 0;
+    bool havePrev = false;
     for (const double* l = first; l < last; ++l)
     {
       if (count < maxOut)
       {
         detail::RootSearch rs{ &p, *l, 0, nullptr, 0, 0, 0 };
-        const double guess = a + (b - a) * (*l - va) / (vb - va);
-        out[count] = { detail::PolishRoot(rs, a, b, va - *l, guess), *l };
+        const double qa = (ca == a) ? va : lPrev; // p(ca), p(cb) (in exact arithmetic)
+        const double qb = (cb == b) ? vb : lPrev;
+        double guess = ca + (cb - ca) * (*l - qa) / (qb - qa);
+        if (havePrev && dPrev != 0)
+        {
+          const double g = tPrev + (*l - lPrev) / dPrev;
+          if (g > ca && g < cb)
+          {
+            guess = g;
+          }
+        }
+        double slope = 0;
+        const double t = detail::PolishRoot(rs, ca, cb, va - *l, guess, &slope);
+        out[count] = { t, *l };
+        tPrev = t;
+        lPrev = *l;
+        dPrev = slope;
+        havePrev = true;
+        (rising ? ca : cb) = t;
       }
       ++count;
     }

@@ -547,6 +547,73 @@ TEST(Polynomial, LevelCrossingsMatchRootsPerLevel)
   }
 }
 
+// Crossing accuracy against a long double bisection: each crossing lies
+// within the round-off of p itself, 16 eps (|level| + sum |C_i| B_i(t)) /
+// |p'(t)| + 4 ulp, of the true one; levels come in narrow-peak clusters
+// (three 1e-2 of the range apart, as the paper's transfer functions), where
+// each crossing starts from a Newton step off its neighbour's.
+TEST(Polynomial, LevelCrossingsToRoundOff)
+{
+  std::mt19937_64 rng(20261217);
+  LevelCrossing c[256];
+  double worst = 0; // error / allowed
+  int checked = 0;
+  for (int trial = 0; trial < 300; ++trial)
+  {
+    const int n = 2 + static_cast<int>(rng() % (kMaxPolyDegree - 1));
+    const BernsteinPoly p = RandomPoly(rng, n);
+    double lo, hi;
+    CoefficientBounds(p, lo, hi);
+    std::vector<double> levels;
+    for (int k = 0; k < 3; ++k)
+    {
+      const double centre = Uniform(rng, lo, hi), w = 1e-2 * (hi - lo);
+      levels.insert(levels.end(), { centre - w, centre, centre + w });
+    }
+    std::sort(levels.begin(), levels.end());
+    levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
+    const int nc = LevelCrossings(p, levels.data(), static_cast<int>(levels.size()), c, 256);
+    ASSERT_LE(nc, 256);
+    BernsteinPoly absP = p;
+    for (int i = 0; i <= n; ++i)
+    {
+      absP.C[i] = std::fabs(p.C[i]);
+    }
+    const BernsteinPoly d = Derivative(p);
+    for (int i = 0; i < nc; ++i)
+    {
+      const double t = c[i].T, level = c[i].Level;
+      const double slope = std::fabs(Eval(d, t));
+      if (slope < 1e-3)
+      {
+        continue; // near an extremum the crossing is ill-conditioned: skip
+      }
+      // Long double bisection on a bracket of +-1e-6 around t.
+      long double a = std::max(0.0, t - 1e-6), b = std::min(1.0, t + 1e-6);
+      const long double fa = DirectBernstein(p, a) - level;
+      if ((fa < 0) == (DirectBernstein(p, b) - level < 0))
+      {
+        ADD_FAILURE() << "trial " << trial << ": no sign change within 1e-6 of t = " << t;
+        continue;
+      }
+      for (int it = 0; it < 64; ++it) // 2e-6 / 2^64 ~ 1e-25
+      {
+        const long double m = 0.5L * (a + b);
+        ((DirectBernstein(p, m) - level < 0) == (fa < 0) ? a : b) = m;
+      }
+      const double allowed =
+        16 * DBL_EPSILON * (std::fabs(level) + Eval(absP, t)) / slope + 4 * DBL_EPSILON;
+      const double err = std::fabs(t - static_cast<double>(0.5L * (a + b)));
+      worst = std::max(worst, err / allowed);
+      EXPECT_LE(err, allowed) << "trial " << trial << " level " << level << " t " << t;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 1000);
+  std::cout << "[ LevelCrossings ] " << checked << " crossings, worst error " << worst
+            << " of the round-off allowance\n";
+}
+
 // Pinned: p = 4 t (1 - t) (peak 1 at t = 1/2), levels 0.75 (crossed twice,
 // at 1/4 and 3/4), 1 (touched at the peak: no crossing), 0.2 (crossed twice).
 TEST(Polynomial, LevelCrossingsPinned)
