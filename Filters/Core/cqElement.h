@@ -177,6 +177,27 @@ inline double MinWeight(const Vec3& uvw)
   return std::min(std::min(l[0], l[1]), std::min(l[2], l[3]));
 }
 
+/// The point of the parameter segment from `inside` (in the standard
+/// tetrahedron) to p where it leaves the tetrahedron, or p itself if p is in
+/// it: the weights are affine along the segment, so the first to reach 0 ends
+/// it. For end parameters found outside the element (the paper's tessellated
+/// faces disagreeing with the true element): on its boundary, never beyond.
+inline Vec3 ClipToElement(const Vec3& inside, const Vec3& p)
+{
+  double li[4], lp[4];
+  BarycentricWeights(inside, li);
+  BarycentricWeights(p, lp);
+  double a = 1;
+  for (int k = 0; k < 4; ++k)
+  {
+    if (lp[k] < 0 && li[k] > lp[k])
+    {
+      a = std::min(a, std::max(0.0, li[k]) / (li[k] - lp[k]));
+    }
+  }
+  return a < 1 ? inside + a * (p - inside) : p;
+}
+
 /// Quadratic Bernstein basis: corner k: l_k^2, edge (i, j): 2 l_i l_j.
 inline void BernsteinBasis(const Vec3& uvw, double B[10])
 {

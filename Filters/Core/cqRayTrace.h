@@ -534,9 +534,14 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
       {
         seg.Uvw1 = uvwExit;
       }
-      else
+      else if (!detail_trace::Locate(m, before, ray.Origin + seg.S1 * ray.Direction, seg.Uvw1) &&
+        MinWeight(seg.Uvw1) < -1e-9 && MinWeight(seg.Uvw0) >= -1e-9)
       {
-        detail_trace::Locate(m, before, ray.Origin + seg.S1 * ray.Direction, seg.Uvw1);
+        // No exit on this element's faces and the end point far outside it:
+        // with tessellated faces (the paper's method) the hits and the true
+        // elements can disagree about the element after a vertex (Testing/
+        // Fuzz/corpus/regress-paper-exit-outside-*). End on its boundary.
+        seg.Uvw1 = ClipToElement(seg.Uvw0, seg.Uvw1);
       }
       segs.push_back(seg);
     }

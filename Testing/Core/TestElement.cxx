@@ -1305,6 +1305,34 @@ TEST(Invert, RandomInsidePoints)
 // (1e-8 .. 1e-3 in parameter units): it converges, agrees with the robust
 // Invert to 1e-12 (its early stop leaves at most 3.2e-12 even under linear
 // convergence, ~1e-16 in the quadratic regime).
+// ClipToElement: pinned (the segment from the centre-ish point to one below
+// the face w = 0 ends on it at a = 1/3) and seeded: the result lies on the
+// segment, in the closed tetrahedron, and is p itself when p is inside.
+TEST(Invert, ClipToElement)
+{
+  const Vec3 c = ClipToElement(Vec3(0.25, 0.25, 0.25), Vec3(1, 0.25, -0.5));
+  EXPECT_NEAR(c.x, 0.5, 1e-15);
+  EXPECT_NEAR(c.y, 0.25, 1e-15);
+  EXPECT_NEAR(c.z, 0.0, 1e-15);
+  Rng rng(4);
+  for (int k = 0; k < 2000; ++k)
+  {
+    const Vec3 in = RandomUvwInside(rng, 0);
+    const Vec3 p = in + Uniform(rng, 0, 3) * RandomInBall(rng, 1.0);
+    const Vec3 q = ClipToElement(in, p);
+    EXPECT_GE(MinWeight(q), -1e-15) << k;
+    if (MinWeight(p) >= 0)
+    {
+      EXPECT_EQ(MaxDiff(q, p), 0.0) << k;
+    }
+    // On the segment from in to p: q - in parallel to p - in, not beyond p.
+    const Vec3 d = p - in, e = q - in;
+    EXPECT_LE(Norm(Cross(d, e)), 1e-12 * (1 + Norm(d))) << k;
+    EXPECT_LE(Dot(e, d), Dot(d, d) * (1 + 1e-15)) << k;
+    EXPECT_GE(Dot(e, d), -1e-15) << k;
+  }
+}
+
 TEST(Invert, NearFromCloseGuesses)
 {
   Rng rng(20261217);
