@@ -266,10 +266,13 @@ inline void CollectHits(
 namespace detail_trace
 {
 /// Is x inside element e (exact inversion)? Returns the parameters too.
-inline bool Locate(const Mesh& m, int32_t e, const Vec3& x, Vec3& uvw)
+/// guess (optional): a start for Newton near the wanted preimage; without it
+/// Newton starts from the corners' affine inverse, from which a strongly
+/// curved element's map can lead to another preimage outside it.
+inline bool Locate(const Mesh& m, int32_t e, const Vec3& x, Vec3& uvw, const Vec3* guess = nullptr)
 {
   const BezierTet tet = m.Element(e);
-  const InverseResult r = m.IsLinearEdge(e) ? InvertAffine(tet, x) : Invert(tet, x, nullptr);
+  const InverseResult r = m.IsLinearEdge(e) ? InvertAffine(tet, x) : Invert(tet, x, guess);
   uvw = r.Uvw;
   return r.Status == InverseStatus::Inside;
 }
@@ -605,12 +608,18 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
         const Vec3 u1 = sg.Uvw1;
         sg.S1 = sEnd;
         Vec3& p = sg.Uvw1;
-        if (!detail_trace::Locate(m, sg.Element, ray.Origin + sEnd * ray.Direction, p) &&
-          MinWeight(p) < -1e-9)
+        // Newton from between the segment's end parameters: the point is on the
+        // segment, and from the affine guess a strongly curved element's map
+        // can lead to a preimage outside it (regress-exact-clip-not-in-element:
+        // -0.49 for a point 1e-5 inside).
+        const Vec3 guess = sg.Uvw0 + a * (u1 - sg.Uvw0);
+        const Vec3 x = ray.Origin + sEnd * ray.Direction;
+        if (!detail_trace::Locate(m, sg.Element, x, p, &guess) && MinWeight(p) < -1e-9 &&
+          !detail_trace::Locate(m, sg.Element, x, p) && MinWeight(p) < -1e-9)
         {
           // Far from the true element (tessellated faces, the paper's method):
           // between the segment's end parameters, so inside, by convexity.
-          p = sg.Uvw0 + a * (u1 - sg.Uvw0);
+          p = guess;
         }
       }
     }
