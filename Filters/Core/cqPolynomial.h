@@ -158,10 +158,16 @@ inline double Eval(const BernsteinPoly& p, double t)
       acc = acc * q + w[i] * p.C[i];
     }
   }
-  double pn = pw;
-  for (int i = 1; i < n; ++i)
+  // pw^n by squaring: ~log2(n) dependent products instead of n - 1 (that loop
+  // was 6 % of Figure 7's instructions, and its chain delayed every node).
+  double pn = 1, b = pw;
+  for (int e = n; e > 0; e >>= 1)
   {
-    pn *= pw;
+    if (e & 1)
+    {
+      pn *= b;
+    }
+    b *= b;
   }
   return acc * pn;
 }

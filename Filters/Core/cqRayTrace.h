@@ -769,11 +769,10 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
   io.OutsideBox = 0.5;
   const double ds = seg.S1 - seg.S0;
   const Vec3 d0 = ds * w0, d1 = ds * w1; // parameter-curve derivatives per unit t
-  // Values at Lobatto nodes are memoised: the nodes of degree n are nodes of
-  // degree 2n (the same doubles), so no inversion is done twice.
-  double memoT[2 * kMaxPolyDegree + 2];
-  double memoV[2 * kMaxPolyDegree + 2];
-  int memoN = 0;
+  // FitAdaptive keeps its own samples (its grids are nested); only t = 1/2,
+  // the pre-check's sample and a node of every grid, is kept here.
+  double halfValue = 0;
+  bool haveHalf = false;
   auto field = [&](double t) -> double
   {
     if (t <= 0)
@@ -784,12 +783,9 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
     {
       return f1;
     }
-    for (int k = 0; k < memoN; ++k)
+    if (t == 0.5 && haveHalf)
     {
-      if (memoT[k] == t)
-      {
-        return memoV[k];
-      }
+      return halfValue;
     }
     const Vec3 guess = haveTangents ? HermiteCurve(seg.Uvw0, d0, seg.Uvw1, d1, t)
                                     : (1 - t) * seg.Uvw0 + t * seg.Uvw1;
@@ -808,10 +804,10 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
       const InverseResult r = Invert(tet, x, &guess, io);
       v = EvalScalar(c, r.Status == InverseStatus::Failed ? guess : r.Uvw);
     }
-    if (memoN < 2 * kMaxPolyDegree + 2)
+    if (t == 0.5)
     {
-      memoT[memoN] = t;
-      memoV[memoN++] = v;
+      halfValue = v;
+      haveHalf = true;
     }
     return v;
   };
