@@ -528,10 +528,15 @@ inline SubResult GaussStep(const PieceContext& pc, double p, double q)
   const TFInterval& I = *pc.I;
   const double dt = q - p;
   const double h = pc.Length * dt;
-  double sig[M], col[M][3];
+  double sig[M], col[M][3], t[M], f[M];
   for (int i = 0; i < M; ++i)
   {
-    const double x = Eval(*pc.F, p + dt * g.X[i]) - I.XRef;
+    t[i] = p + dt * g.X[i];
+  }
+  EvalMany<M>(*pc.F, t, f);
+  for (int i = 0; i < M; ++i)
+  {
+    const double x = f[i] - I.XRef;
     sig[i] = Sigma(I.ARef + x * I.SA, pc.InvUnit);
     for (int k = 0; k < 3; ++k)
     {

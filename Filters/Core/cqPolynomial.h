@@ -172,6 +172,63 @@ inline double Eval(const BernsteinPoly& p, double t)
   return acc * pn;
 }
 
+/// Eval at M points at once, bit for bit Eval's results (the same operations
+/// per point), with the M Horner chains interleaved: each chain is n dependent
+/// products, so one point at a time the quadrature nodes waited on each other.
+template <int M>
+inline void EvalMany(const BernsteinPoly& p, const double* t, double* out)
+{
+  const int n = p.Degree;
+  if (n <= 2)
+  {
+    for (int m = 0; m < M; ++m)
+    {
+      out[m] = Eval(p, t[m]);
+    }
+    return;
+  }
+  const double* w = detail::kBinomial.B[n];
+  double q[M], pw[M], acc[M];
+  bool up[M]; // t > 1/2: Eval's second branch, coefficients in ascending order
+  for (int m = 0; m < M; ++m)
+  {
+    const double s = 1.0 - t[m];
+    up[m] = !(t[m] <= 0.5);
+    q[m] = up[m] ? s / t[m] : t[m] / s;
+    pw[m] = up[m] ? t[m] : s;
+    acc[m] = up[m] ? p.C[0] : p.C[n];
+  }
+  for (int k = 1; k <= n; ++k)
+  {
+    for (int m = 0; m < M; ++m)
+    {
+      const int i = up[m] ? k : n - k;
+      acc[m] = acc[m] * q[m] + w[i] * p.C[i];
+    }
+  }
+  double pn[M], b[M];
+  for (int m = 0; m < M; ++m)
+  {
+    pn[m] = 1;
+    b[m] = pw[m];
+  }
+  for (int e = n; e > 0; e >>= 1)
+  {
+    for (int m = 0; m < M; ++m)
+    {
+      if (e & 1)
+      {
+        pn[m] *= b[m];
+      }
+      b[m] *= b[m];
+    }
+  }
+  for (int m = 0; m < M; ++m)
+  {
+    out[m] = acc[m] * pn[m];
+  }
+}
+
 /// Value and first derivative, each by Eval (O(n)).
 inline double EvalWithDerivative(const BernsteinPoly& p, double t, double& dpdt)
 {

@@ -288,6 +288,26 @@ TEST(Polynomial, EvalMatchesMonomialAndDirectSum)
   EXPECT_DOUBLE_EQ(Eval(FromQuadratic(1, -2, 3), 0.25), 0.5625 * 1 - 2 * 0.375 + 3 * 0.0625);
 }
 
+// EvalMany (the quadrature's interleaved evaluation) gives Eval's bits.
+TEST(Polynomial, EvalManyIsEvalBitForBit)
+{
+  std::mt19937_64 rng(17);
+  for (int trial = 0; trial < 2000; ++trial)
+  {
+    const BernsteinPoly p = RandomPoly(rng, static_cast<int>(rng() % (kMaxPolyDegree + 1)));
+    double t[5], got[5];
+    for (double& x : t)
+    {
+      x = (rng() % 8 == 0) ? static_cast<double>(rng() % 3) * 0.5 : Uniform(rng, 0, 1);
+    }
+    EvalMany<5>(p, t, got);
+    for (int m = 0; m < 5; ++m)
+    {
+      ASSERT_EQ(got[m], Eval(p, t[m])) << "degree " << p.Degree << " t " << t[m];
+    }
+  }
+}
+
 TEST(Polynomial, SplitRestrictElevateConsistency)
 {
   std::mt19937_64 rng(2);
