@@ -26,15 +26,16 @@
 // they are never visited and do not appear in PrimitiveOrder().
 //
 // Box test (BVHRay::Hit): slab method in double on the float boxes, with the
-// precomputed inverse direction. A zero direction component is handled as a
-// separate "parallel" case (origin inside the closed slab), so 0 * inf never
-// occurs; a NaN that could still appear (denormal directions) only ever widens
-// the interval. The entry/exit parameters are padded by the relative amount
-// kSlabRelPad (64 ulp; the three roundings of (lo - o) * (1 / d) cost <= 3 ulp),
-// so a box that the real-number ray segment touches is always reported, down
-// to the closed face/edge/corner (barring underflow of s to denormals).
-// Tolerances the caller's exact primitive test needs in space (not in s)
-// belong in the boxes the caller passes to Build().
+// precomputed inverse direction. A zero direction component gets an infinite
+// inverse (of its sign): with the origin outside that slab one product is
+// +inf (a miss), inside both are -inf / +inf (no constraint), and on its
+// boundary 0 * inf = NaN, which, like any NaN (denormal directions), only ever
+// drops a constraint (the closed slab holds the origin): no branch per axis. The entry/exit
+// parameters are padded by the relative amount kSlabRelPad (64 ulp; the three roundings of (lo - o)
+// * (1 / d) cost <= 3 ulp), so a box that the real-number ray segment touches is always reported,
+// down to the closed face/edge/corner (barring underflow of s to denormals). Tolerances the
+// caller's exact primitive test needs in space (not in s) belong in the boxes the caller passes to
+// Build().
 #ifndef cqBVH_h
 #define cqBVH_h
 
@@ -164,15 +165,15 @@ public:
   explicit BVHRay(const Ray& ray)
   {
     this->IsValid = true;
+    this->IsPoint = ray.Direction.x == 0 && ray.Direction.y == 0 && ray.Direction.z == 0;
     for (int a = 0; a < 3; ++a)
     {
       const double o = ray.Origin[a];
       const double d = ray.Direction[a];
       this->IsValid = this->IsValid && std::isfinite(o) && std::isfinite(d);
       this->O[a] = o;
-      this->Parallel[a] = (d == 0);
-      this->Inv[a] = d == 0 ? 0.0 : 1.0 / d;
-      this->Neg[a] = this->Inv[a] < 0;
+      this->Inv[a] = d == 0 ? std::copysign(std::numeric_limits<double>::infinity(), d) : 1.0 / d;
+      this->Neg[a] = std::signbit(this->Inv[a]);
     }
   }
 
@@ -191,14 +192,6 @@ public:
     {
       const double lo = b.Min[a];
       const double hi = b.Max[a];
-      if (this->Parallel[a])
-      {
-        if (this->O[a] < lo || this->O[a] > hi)
-        {
-          return false;
-        }
-        continue;
-      }
       const double t0 = ((this->Neg[a] ? hi : lo) - this->O[a]) * this->Inv[a];
       const double t1 = ((this->Neg[a] ? lo : hi) - this->O[a]) * this->Inv[a];
       // Written so that a NaN t drops its constraint (widens, never narrows).
@@ -210,15 +203,19 @@ public:
     tf = tf > 0 ? tf * (1 + kSlabRelPad) : tf * (1 - kSlabRelPad);
     sNear = tn;
     sFar = tf;
-    return !(tn > tf || tn > sMax || tf < sMin);
+    // A zero direction (a point query) has no finite axis to make tf finite:
+    // there tn = +inf means the origin is below a slab. (Elsewhere tn = +inf
+    // can be a true entry beyond double range, 1 / d overflowing.)
+    return !(tn > tf || tn > sMax || tf < sMin ||
+      (this->IsPoint && tn == std::numeric_limits<double>::infinity()));
   }
 
 private:
   double O[3];
   double Inv[3];
-  bool Parallel[3];
   bool Neg[3];
   bool IsValid;
+  bool IsPoint; // zero direction
 };
 
 class BVH

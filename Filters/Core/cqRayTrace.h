@@ -960,6 +960,12 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
     }
   }
   const double tolPerLength = totalLength > 0 ? opt.IntegrationTolerance / totalLength : 0.0;
+  struct Piece
+  {
+    RaySegment Seg;
+    int Depth;
+  };
+  Piece stack[32]; // once per ray: its Vec3s are zeroed on construction
   for (const RaySegment& seg : scratch.Segments)
   {
     ++stats.Segments;
@@ -988,12 +994,6 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
       }
     }
     // Split segments whose field does not fit one polynomial (steep layers).
-    struct Piece
-    {
-      RaySegment Seg;
-      int Depth;
-    };
-    Piece stack[32];
     int top = 0;
     stack[top++] = Piece{ seg, 0 };
     while (top > 0)
