@@ -699,10 +699,19 @@ struct TraceStats
 };
 
 /// Per-ray scratch space (one per thread).
+/// A piece of a segment waiting on TraceRay's split stack (segments whose
+/// field does not fit one polynomial are halved, at most 12 times).
+struct SegmentPiece
+{
+  RaySegment Seg;
+  int Depth;
+};
+
 struct TraceScratch
 {
   std::vector<RayHit> Hits;
   std::vector<RaySegment> Segments;
+  SegmentPiece Pieces[32]; // here, not on TraceRay's stack: its Vec3s zero on construction
 };
 
 /// What FieldAlongSegment found.
@@ -960,12 +969,7 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
     }
   }
   const double tolPerLength = totalLength > 0 ? opt.IntegrationTolerance / totalLength : 0.0;
-  struct Piece
-  {
-    RaySegment Seg;
-    int Depth;
-  };
-  Piece stack[32]; // once per ray: its Vec3s are zeroed on construction
+  SegmentPiece* stack = scratch.Pieces;
   for (const RaySegment& seg : scratch.Segments)
   {
     ++stats.Segments;
@@ -995,10 +999,10 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
     }
     // Split segments whose field does not fit one polynomial (steep layers).
     int top = 0;
-    stack[top++] = Piece{ seg, 0 };
+    stack[top++] = SegmentPiece{ seg, 0 };
     while (top > 0)
     {
-      const Piece p = stack[--top];
+      const SegmentPiece p = stack[--top];
       BernsteinPoly poly;
       const FieldFit fit =
         FieldAlongSegment(m, fieldCoeffs, ray, p.Seg, opt.Method, absTol, &tf, poly, stats);
@@ -1023,8 +1027,8 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
         a.Uvw1 = um;
         b.S0 = sm;
         b.Uvw0 = um;
-        stack[top++] = Piece{ b, p.Depth + 1 }; // far half below: processed second
-        stack[top++] = Piece{ a, p.Depth + 1 };
+        stack[top++] = SegmentPiece{ b, p.Depth + 1 }; // far half below: processed second
+        stack[top++] = SegmentPiece{ a, p.Depth + 1 };
         continue;
       }
       const double plen = (p.Seg.S1 - p.Seg.S0) * dirLen;
