@@ -70,7 +70,7 @@ image and accuracy
   --tessellation N       paper method: N x N triangles per face (default 20)
   --step D               paper/sampled: sample distance (default diagonal/500)
   --field-tol T          exact: field accuracy relative to the range (1e-7)
-  --integration-tol T    exact: integral tolerance per ray (1e-5)
+  --integration-tol T    exact: integral tolerance per ray (1e-4)
   --threads N            worker threads (default: all cores)
 output
   --output FILE.png      image (default out/default.png or out/<mesh>.png)
@@ -94,7 +94,7 @@ struct Options
   int W = 766, H = 717, NX = 512, NY = 512;
   std::string Method = "exact";
   int Tessellation = 20, Threads = 0;
-  double Step = 0, FieldTol = 1e-7, IntegrationTol = 1e-5;
+  double Step = 0, FieldTol = 1e-7, IntegrationTol = 1e-4; // the filter's defaults
 };
 
 [[noreturn]] void Fail(const std::string& msg)
