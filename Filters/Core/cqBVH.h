@@ -29,13 +29,14 @@
 // precomputed inverse direction. A zero direction component gets an infinite
 // inverse (of its sign): with the origin outside that slab one product is
 // +inf (a miss), inside both are -inf / +inf (no constraint), and on its
-// boundary 0 * inf = NaN, which, like any NaN (denormal directions), only ever
-// drops a constraint (the closed slab holds the origin): no branch per axis. The entry/exit
-// parameters are padded by the relative amount kSlabRelPad (64 ulp; the three roundings of (lo - o)
-// * (1 / d) cost <= 3 ulp), so a box that the real-number ray segment touches is always reported,
-// down to the closed face/edge/corner (barring underflow of s to denormals). Tolerances the
-// caller's exact primitive test needs in space (not in s) belong in the boxes the caller passes to
-// Build().
+// boundary 0 * inf = NaN, which, like any NaN (denormal directions), only
+// ever drops a constraint (the closed slab holds the origin): no branch per
+// axis. The entry/exit parameters are padded by the relative amount
+// kSlabRelPad (64 ulp; the three roundings of (lo - o) * (1 / d) cost <= 3
+// ulp), so a box that the real-number ray segment touches is always reported,
+// down to the closed face/edge/corner (barring underflow of s to denormals).
+// Tolerances the caller's exact primitive test needs in space (not in s)
+// belong in the boxes the caller passes to Build().
 #ifndef cqBVH_h
 #define cqBVH_h
 

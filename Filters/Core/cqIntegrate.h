@@ -77,7 +77,7 @@ inline double ClampUnit(double a)
 /// residual (1 - a) - u = -((u - 1) + a) (u - 1 is exact by Sterbenz for u in
 /// [1/2, 1], and for a >= 1/2 u itself is exact, the residual 0) gives the
 /// first-order correction ln(1 + r/u) ~ r/u, whose dropped r^2/2u^2 is below
-/// 2^-107. a = 1 gives -inf.
+/// 2^-105 (|r| <= 2^-54, u >= 1/2). a = 1 gives -inf.
 inline double LogOneMinus(double a)
 {
   const double u = 1 - a;

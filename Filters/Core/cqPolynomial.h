@@ -383,9 +383,9 @@ inline void PushRoot(RootSearch& rs, double t)
 /// 2 ulp of x, the bracket is 2 ulp wide, or |q| <= 4 eps (|value| +
 /// sum |C_i| B_i(x)): q is then at the round-off of its own evaluation, and
 /// further steps only chased that noise, by bisections until the bracket
-/// closed (Figure 7's crossings took 10.8 iterations each, 8 and more in a
-/// tenth of them). At most 100 iterations (bisection alone needs <= 60 on
-/// [0, 1]).
+/// closed (Figure 7's crossings took 10.8 iterations each on average, the
+/// last ones on a bracket a few ulp wide). At most 100 iterations (bisection
+/// alone needs <= 60 on [0, 1]).
 inline double PolishRoot(
   const RootSearch& rs, double a, double b, double qaSign, double guess, double* slope = nullptr)
 {

@@ -611,7 +611,7 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
         // Newton from between the segment's end parameters: the point is on the
         // segment, and from the affine guess a strongly curved element's map
         // can lead to a preimage outside it (regress-exact-clip-not-in-element:
-        // -0.49 for a point 1e-5 inside).
+        // weight -0.49 for a point whose true weights are all >= 0.027).
         const Vec3 guess = sg.Uvw0 + a * (u1 - sg.Uvw0);
         const Vec3 x = ray.Origin + sEnd * ray.Direction;
         if (!detail_trace::Locate(m, sg.Element, x, p, &guess) && MinWeight(p) < -1e-9 &&
@@ -698,7 +698,6 @@ struct TraceStats
   int64_t FitFailures = 0; ///< fits that needed subdivision
 };
 
-/// Per-ray scratch space (one per thread).
 /// A piece of a segment waiting on TraceRay's split stack (segments whose
 /// field does not fit one polynomial are halved, at most 12 times).
 struct SegmentPiece
@@ -707,6 +706,7 @@ struct SegmentPiece
   int Depth;
 };
 
+/// Per-ray scratch space (one per thread).
 struct TraceScratch
 {
   std::vector<RayHit> Hits;
