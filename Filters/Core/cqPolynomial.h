@@ -113,6 +113,23 @@ struct BinomialTable
   }
 };
 inline constexpr BinomialTable kBinomial{};
+
+/// b^n (n >= 0) by squaring: ~log2(n) dependent products instead of n - 1
+/// (that loop was 6 % of Figure 7's instructions, and its chain delayed every
+/// quadrature node). Exact for b = 0 and b = 1.
+inline double PowN(double b, int n)
+{
+  double r = 1;
+  for (int e = n; e > 0; e >>= 1)
+  {
+    if (e & 1)
+    {
+      r *= b;
+    }
+    b *= b;
+  }
+  return r;
+}
 } // namespace detail
 
 /// Evaluation in O(n): Horner's scheme on the binomially weighted terms in
@@ -158,18 +175,7 @@ inline double Eval(const BernsteinPoly& p, double t)
       acc = acc * q + w[i] * p.C[i];
     }
   }
-  // pw^n by squaring: ~log2(n) dependent products instead of n - 1 (that loop
-  // was 6 % of Figure 7's instructions, and its chain delayed every node).
-  double pn = 1, b = pw;
-  for (int e = n; e > 0; e >>= 1)
-  {
-    if (e & 1)
-    {
-      pn *= b;
-    }
-    b *= b;
-  }
-  return acc * pn;
+  return acc * detail::PowN(pw, n);
 }
 
 /// Eval at M points at once, bit for bit Eval's results (the same operations
@@ -206,26 +212,9 @@ inline void EvalMany(const BernsteinPoly& p, const double* t, double* out)
       acc[m] = acc[m] * q[m] + w[i] * p.C[i];
     }
   }
-  double pn[M], b[M];
   for (int m = 0; m < M; ++m)
   {
-    pn[m] = 1;
-    b[m] = pw[m];
-  }
-  for (int e = n; e > 0; e >>= 1)
-  {
-    for (int m = 0; m < M; ++m)
-    {
-      if (e & 1)
-      {
-        pn[m] *= b[m];
-      }
-      b[m] *= b[m];
-    }
-  }
-  for (int m = 0; m < M; ++m)
-  {
-    out[m] = acc[m] * pn[m];
+    out[m] = acc[m] * detail::PowN(pw[m], n);
   }
 }
 
