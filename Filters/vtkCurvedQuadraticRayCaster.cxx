@@ -223,12 +223,16 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   }
   const std::vector<double>& field = in.Intake.GetField();
   if (in.FieldTime != in.Intake.GetFieldTime() ||
-    in.Scene.ElementSlope.size() != static_cast<size_t>(mesh.NumElements()))
+    in.Scene.ElementDerivatives.size() != static_cast<size_t>(mesh.NumElements()))
   {
-    // Per element: field bounds and a bound on its gradient (the scene is
-    // rebuilt empty when the mesh changes, hence the size check).
+    // Per element: field bounds and bounds on its first and second
+    // derivatives (the scene is rebuilt empty when the mesh changes, hence the
+    // size check). Twisted elements take up to 7 us each: threaded.
     cq::ElementFieldBounds(field, in.FieldBounds);
-    cq::UpdateFieldSlopes(in.Scene, field);
+    in.Scene.ElementDerivatives.resize(static_cast<size_t>(mesh.NumElements()));
+    vtkSMPTools::For(0, mesh.NumElements(), 4096,
+      [&](vtkIdType begin, vtkIdType end)
+      { cq::ComputeFieldDerivatives(in.Scene, field, begin, end); });
     in.FieldTime = in.Intake.GetFieldTime();
   }
   const double* range = in.Intake.GetFieldRange();

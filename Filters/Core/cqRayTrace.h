@@ -103,9 +103,10 @@ struct TraceScene
   std::vector<uint8_t> ElementVisible; ///< per element: 1 if it may be seen
   std::vector<uint8_t> FaceVisible;    ///< per face: bounds a visible element
   std::vector<uint8_t> NodeVisible;    ///< per BVH node: holds a visible face
-  /// Per element a bound on |grad f| (UpdateFieldSlopes; empty: none), for
-  /// skipping segments whose end values show they stay where the opacity is 0.
-  std::vector<double> ElementSlope;
+  /// Per element bounds on the field's first and second derivatives along a
+  /// line (UpdateFieldDerivatives; empty: none), for skipping segments whose end
+  /// values show they stay where the opacity is 0.
+  std::vector<FieldDerivativeBounds> ElementDerivatives;
 
   size_t MemoryBytes() const
   {
@@ -117,7 +118,7 @@ struct TraceScene
     return this->Faces.MemoryBytes() + this->FaceAffine.capacity() + t +
       this->Tessellations.capacity() * sizeof(TessellatedPatch) + this->ElementVisible.capacity() +
       this->FaceVisible.capacity() + this->NodeVisible.capacity() +
-      this->ElementSlope.capacity() * sizeof(double);
+      this->ElementDerivatives.capacity() * sizeof(FieldDerivativeBounds);
   }
 };
 
@@ -730,8 +731,8 @@ enum class FieldFit
 /// one inversion at t = 1/2 and the end slopes give a quartic and an error
 /// estimate (how far the ends' cubic Hermite misses the sample); when the
 /// quartic, widened by twice that estimate, stays where the opacity is 0, the
-/// segment is skipped without further work (the common case with narrow
-/// peaks: 75 % of the fitted segments of Figure 8).
+/// segment is skipped without further work (Figure 8: 38 % of the segments
+/// that get here; TraceRay's derivative bounds skip 56 % of all before).
 inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ray& ray,
   const RaySegment& seg, TraceMethod method, double absTol, const TransferFunction* tf,
   BernsteinPoly& poly, TraceStats& stats)
@@ -864,64 +865,24 @@ inline void ElementFieldBounds(const std::vector<double>& coeffs, std::vector<do
   }
 }
 
-/// A bound G >= |grad_x f| over the whole element (f from its 10 Bezier
-/// coefficients c), or +inf where this argument gives none (strongly curved
-/// elements). The Jacobian J and grad_u f are affine in the parameters, so
-/// over the element they are convex combinations of their corner values:
-/// |grad_u f| <= its largest corner value, and (Weyl) sigma_min(J) >=
-/// sigma_min(Jc) - max_k |J_k - Jc|_F with Jc the corners' mean and
-/// sigma_min(Jc) >= 1 / |Jc^-1|_F. Then |grad_x f| <= |grad_u f| / sigma_min(J).
-/// Corner derivatives in closed form: at corner i, dx/dl_j = 2 P_ij with P_ij
-/// the control point of the corner pair (TetNode), so no basis is evaluated.
-/// Rounding: every computed quantity is relative-accurate to a few ulp; the
-/// 1e-13 factors make the bound hold over them.
-inline double ElementSlopeBound(const BezierTet& tet, const double c[10])
-{
-  Vec3 jk[4][3];
-  Vec3 jc[3];
-  double g = 0;
-  for (int i = 0; i < 4; ++i)
-  {
-    Vec3 gu;
-    for (int a = 0; a < 3; ++a)
-    {
-      // d/du_a = d/dl_{a+1} - d/dl_0 at corner i.
-      const int ia = TetNode(i, a + 1), i0 = TetNode(i, 0);
-      jk[i][a] = 2.0 * (tet.P[ia] - tet.P[i0]);
-      gu[a] = 2.0 * (c[ia] - c[i0]);
-      jc[a] += 0.25 * jk[i][a];
-    }
-    g = std::max(g, Norm(gu));
-  }
-  double dev = 0;
-  for (int i = 0; i < 4; ++i)
-  {
-    double d2 = 0;
-    for (int a = 0; a < 3; ++a)
-    {
-      const Vec3 d = jk[i][a] - jc[a];
-      d2 += Dot(d, d);
-    }
-    dev = std::max(dev, std::sqrt(d2));
-  }
-  // Jc^-1 has the rows (c1 x c2, c2 x c0, c0 x c1) / det.
-  const Vec3 r0 = Cross(jc[1], jc[2]), r1 = Cross(jc[2], jc[0]), r2 = Cross(jc[0], jc[1]);
-  const double det = std::fabs(Dot(jc[0], r0));
-  const double invF = std::sqrt(Dot(r0, r0) + Dot(r1, r1) + Dot(r2, r2));
-  const double sigma = det / invF * (1 - 1e-13) - dev * (1 + 1e-13);
-  const double bound = g / sigma * (1 + 1e-13);
-  return sigma > 0 && std::isfinite(bound) ? bound : HUGE_VAL;
-}
-
-/// Per element ElementSlopeBound of the field (TraceScene::ElementSlope).
-inline void UpdateFieldSlopes(TraceScene& scene, const std::vector<double>& coeffs)
+/// ElementDerivativeBounds of the field for elements [begin, end) into
+/// TraceScene::ElementDerivatives, which must hold one entry per element
+/// (ranges are independent: callers may fill them in parallel).
+inline void ComputeFieldDerivatives(
+  TraceScene& scene, const std::vector<double>& coeffs, int64_t begin, int64_t end)
 {
   const Mesh& m = *scene.M;
-  scene.ElementSlope.resize(static_cast<size_t>(m.NumElements()));
-  for (int64_t e = 0; e < m.NumElements(); ++e)
+  for (int64_t e = begin; e < end; ++e)
   {
-    scene.ElementSlope[e] = ElementSlopeBound(m.Element(e), coeffs.data() + 10 * e);
+    scene.ElementDerivatives[e] = ElementDerivativeBounds(m.Element(e), coeffs.data() + 10 * e);
   }
+}
+
+/// TraceScene::ElementDerivatives for every element, serially.
+inline void UpdateFieldDerivatives(TraceScene& scene, const std::vector<double>& coeffs)
+{
+  scene.ElementDerivatives.resize(static_cast<size_t>(scene.M->NumElements()));
+  ComputeFieldDerivatives(scene, coeffs, 0, scene.M->NumElements());
 }
 
 /// Integrates one ray front to back into premultiplied rgba (rgba[3] = 1 - T).
@@ -983,15 +944,21 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
       ++stats.SkippedSegments;
       continue;
     }
-    if (!scene.ElementSlope.empty() && opt.Method != TraceMethod::Paper)
+    if (!scene.ElementDerivatives.empty() && opt.Method != TraceMethod::Paper)
     {
-      // |f'| <= G along the segment, so f stays within (f0 + f1 -+ G len) / 2:
-      // nothing to do when the opacity is 0 there (no inversion needed).
+      // Nothing to do when the opacity is 0 wherever f can be (no inversion
+      // needed): |f'| <= G along the segment keeps f within (f0 + f1 -+ G len)
+      // / 2, and |f''| <= K within K len^2 / 8 of the chord from f0 to f1.
       const double* c = fieldCoeffs + 10 * static_cast<int64_t>(seg.Element);
       const double* fb = fieldBounds + 2 * static_cast<int64_t>(seg.Element);
-      const double mid = 0.5 * (EvalScalar(c, seg.Uvw0) + EvalScalar(c, seg.Uvw1));
-      const double half = 0.5 * scene.ElementSlope[seg.Element] * len + absTol;
-      if (tf.IsTransparentOver(std::max(fb[0], mid - half), std::min(fb[1], mid + half)))
+      const FieldDerivativeBounds& db = scene.ElementDerivatives[seg.Element];
+      const double f0 = EvalScalar(c, seg.Uvw0), f1 = EvalScalar(c, seg.Uvw1);
+      const double mid = 0.5 * (f0 + f1);
+      const double half = 0.5 * db.Slope * len + absTol;
+      const double bow = 0.125 * db.Curvature * len * len + absTol;
+      const double lo = std::max(std::max(fb[0], mid - half), std::min(f0, f1) - bow);
+      const double hi = std::min(std::min(fb[1], mid + half), std::max(f0, f1) + bow);
+      if (lo <= hi && tf.IsTransparentOver(lo, hi))
       {
         ++stats.SkippedSegments;
         continue;

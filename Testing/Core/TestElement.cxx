@@ -1587,3 +1587,79 @@ TEST(Invert, AffineElements)
   Vec3 flat[4] = { Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(1, 1, 0) };
   EXPECT_EQ(InvertAffine(LinearTetToBezier(flat), Vec3(0.1, 0.1, 0)).Status, InverseStatus::Failed);
 }
+
+// ElementDerivativeBounds: Slope >= |grad_x f| and Curvature >= |f''| along
+// every unit line, everywhere in the element (the ray tracer's transparency
+// skip relies on both). Pinned on the unit tetrahedron, where both are exact:
+// f = x gives |grad f| = 1, f = x^2 (Bezier coefficients x_i x_j: the
+// blossom) gives f'' = 2 d_x^2 <= 2. Seeded: random strongly curved valid
+// elements at scales 1e-3 .. 1e3 with random fields, against |grad_x f| and a
+// central second difference of f along random unit lines through interior
+// points (step 1e-3 of the element: truncation ~1e-6 relative, round-off
+// ~1e-10; checked with 1e-5 relative slack).
+TEST(Derivatives, FieldDerivativeBoundsHold)
+{
+  const Vec3 corner[4] = { { 0, 0, 0 }, { 1, 0, 0 }, { 0, 1, 0 }, { 0, 0, 1 } };
+  {
+    const BezierTet unit = LinearTetToBezier(corner);
+    double fx[10], fx2[10];
+    for (int i = 0; i < 10; ++i)
+    {
+      const int a = i < 4 ? i : kTetEdge[i - 4][0], b = i < 4 ? i : kTetEdge[i - 4][1];
+      fx[i] = unit.P[i].x;
+      fx2[i] = corner[a].x * corner[b].x;
+    }
+    const FieldDerivativeBounds lin = ElementDerivativeBounds(unit, fx);
+    EXPECT_NEAR(lin.Slope, 1.0, 1e-12);
+    EXPECT_NEAR(lin.Curvature, 0.0, 1e-12);
+    const FieldDerivativeBounds quad = ElementDerivativeBounds(unit, fx2);
+    EXPECT_NEAR(quad.Curvature, 2.0, 1e-10); // 2 + 4e-12: the rounding margins
+  }
+  Rng rng(2027);
+  int bounded = 0, points = 0;
+  double tightSlope = 0, tightCurv = 0;
+  for (int trial = 0; trial < 200; ++trial)
+  {
+    const double scale = std::pow(10.0, Uniform(rng, -3, 3));
+    const BezierTet b = Transformed(RandomValidCurvedTet(rng, 0.05 * (trial % 4)), Vec3(), scale);
+    double c[10];
+    for (double& v : c)
+    {
+      v = Uniform(rng, -1, 1);
+    }
+    const FieldDerivativeBounds fb = ElementDerivativeBounds(b, c);
+    if (!std::isfinite(fb.Curvature))
+    {
+      EXPECT_FALSE(std::isfinite(fb.Slope)); // both or neither
+      continue;
+    }
+    ++bounded;
+    const double h = 1e-3 * ElementSize(b);
+    for (int k = 0; k < 40; ++k)
+    {
+      const Vec3 uvw = RandomUvwInside(rng, 0.02);
+      const Vec3 x = EvalPosition(b, uvw);
+      const double gx = Norm(EvalScalarGradient(b, c, uvw));
+      ASSERT_LE(gx, fb.Slope) << "trial " << trial;
+      tightSlope = std::max(tightSlope, gx / fb.Slope);
+      const Vec3 d = Normalized(RandomInBall(rng, 1.0) + Vec3(1e-9, 0, 0));
+      const InverseResult rp = Invert(b, x + h * d, &uvw), rm = Invert(b, x - h * d, &uvw);
+      if (rp.Status != InverseStatus::Inside || rm.Status != InverseStatus::Inside)
+      {
+        continue; // the line leaves the element within h: no second difference
+      }
+      const double f0 = EvalScalar(c, uvw);
+      const double f2 = (EvalScalar(c, rp.Uvw) - 2 * f0 + EvalScalar(c, rm.Uvw)) / (h * h);
+      ASSERT_LE(std::fabs(f2), fb.Curvature * (1 + 1e-5)) << "trial " << trial;
+      tightCurv = std::max(tightCurv, std::fabs(f2) / fb.Curvature);
+      ++points;
+    }
+  }
+  std::printf("[ derivative bounds ] %d of 200 elements bounded, %d lines, largest |grad f| / "
+              "Slope %.3f, |f''| / Curvature %.3f\n",
+    bounded, points, tightSlope, tightCurv);
+  EXPECT_GT(bounded, 150) << "the bounds should exist for moderately curved elements";
+  EXPECT_GT(points, 4000);
+  EXPECT_GT(tightSlope, 0.3) << "a bound this loose would skip nothing";
+  EXPECT_GT(tightCurv, 0.1) << "a bound this loose would skip nothing";
+}

@@ -389,7 +389,7 @@ void FuzzMeshRay(Reader& in)
   if (opt.Method != TraceMethod::Paper)
   {
     // Culling the elements the transfer function makes invisible changes no bit; the
-    // gradient-bound skip only leaves out segments whose true field is transparent, where
+    // derivative-bound skip only leaves out segments whose true field is transparent, where
     // the unskipped path may still integrate what its fit (FieldTolerance, against peaks
     // down to 4e-4 wide) puts into a peak: ~1e-5 at most; a wrong skip would lose O(a).
     // Neither is used with the paper's method (its tessellated faces can disagree with
@@ -405,11 +405,12 @@ void FuzzMeshRay(Reader& in)
     {
       Require(c1[c] == rgba[c], "culling: RGBA changed", c1[c], rgba[c]);
     }
-    UpdateFieldSlopes(culled, coeffs);
+    UpdateFieldDerivatives(culled, coeffs);
     TraceRay(culled, coeffs.data(), bounds.data(), 2.0, tf, ray, opt, s2, c2, nullptr, st2, 4.0);
     for (int c = 0; c < 4; ++c)
     {
-      Require(std::fabs(c2[c] - rgba[c]) <= 1e-4, "slope skip: RGBA changed", c2[c], rgba[c]);
+      Require(
+        std::fabs(c2[c] - rgba[c]) <= 1e-4, "derivative-bound skip: RGBA changed", c2[c], rgba[c]);
     }
   }
   // Segments (as TraceRay built them): one element each, ordered, non-overlapping, with
