@@ -67,10 +67,10 @@ transfer function
 image and accuracy
   --size WxH             image size (default 766x717)
   --method exact|paper|sampled   (default exact)
-  --tessellation N       paper method: N x N triangles per face (default 20)
+  --tessellation N       paper method: N x N triangles per face (default {tessellation})
   --step D               paper/sampled: sample distance (default diagonal/500)
-  --field-tol T          exact: field accuracy relative to the range (1e-7)
-  --integration-tol T    exact: integral tolerance per ray (1e-4)
+  --field-tol T          exact: field accuracy relative to the range ({field-tol})
+  --integration-tol T    exact: integral tolerance per ray ({integration-tol})
   --threads N            worker threads (default: all cores)
 output
   --output FILE.png      image (default out/default.png or out/<mesh>.png)
@@ -93,9 +93,38 @@ struct Options
   double Width = -1, Opacity = -1, UnitDistance = -1;
   int W = 766, H = 717, NX = 512, NY = 512;
   std::string Method = "exact";
-  int Tessellation = 20, Threads = 0;
-  double Step = 0, FieldTol = 1e-7, IntegrationTol = 1e-4; // the filter's defaults
+  int Tessellation, Threads = 0;
+  double Step = 0, FieldTol, IntegrationTol;
+
+  Options()
+  {
+    // The filter's own defaults, so the options and --help cannot drift from them.
+    vtkNew<vtkCurvedQuadraticRayCaster> defaults;
+    this->Tessellation = defaults->GetTessellationLevel();
+    this->FieldTol = defaults->GetFieldTolerance();
+    this->IntegrationTol = defaults->GetIntegrationTolerance();
+  }
 };
+
+/// kUsage with the {placeholders} filled from the defaults in o.
+std::string Usage(const Options& o)
+{
+  std::string u = kUsage;
+  auto fill = [&u](const std::string& key, double v)
+  {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", v);
+    const size_t at = u.find(key);
+    if (at != std::string::npos)
+    {
+      u.replace(at, key.size(), b);
+    }
+  };
+  fill("{tessellation}", o.Tessellation);
+  fill("{field-tol}", o.FieldTol);
+  fill("{integration-tol}", o.IntegrationTol);
+  return u;
+}
 
 [[noreturn]] void Fail(const std::string& msg)
 {
@@ -153,7 +182,7 @@ Options Parse(int argc, char** argv)
     };
     if (a == "--help" || a == "-h")
     {
-      std::fputs(kUsage, stdout);
+      std::fputs(Usage(o).c_str(), stdout);
       std::exit(0);
     }
     else if (a == "--array")

@@ -76,6 +76,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -507,15 +508,71 @@ void SaveImage(const Options& opt, const Image& img, const std::string& name)
 //------------------------------------------------------------------------------
 // Our ray caster
 //------------------------------------------------------------------------------
+/// The filter's defaults, read once from a default-constructed caster, so the
+/// rows labelled "default" always run (and name) what the filter does.
+struct FilterDefaults
+{
+  int N;
+  double Step, FieldTol, IntTol, Termination;
+  FilterDefaults()
+  {
+    vtkNew<vtkCurvedQuadraticRayCaster> c;
+    this->N = c->GetTessellationLevel();
+    this->Step = c->GetSampleDistance();
+    this->FieldTol = c->GetFieldTolerance();
+    this->IntTol = c->GetIntegrationTolerance();
+    this->Termination = c->GetTerminationTransmittance();
+  }
+};
+
+const FilterDefaults& Defaults()
+{
+  static const FilterDefaults d;
+  return d;
+}
+
 struct CasterSettings
 {
   int Method = vtkCurvedQuadraticRayCaster::EXACT;
-  int N = 20;
-  double Step = 0; // world units, 0: the filter's default (diagonal / 500)
-  double FieldTol = 1e-7, IntTol = 1e-4, Termination = 1e-6; // the filter's defaults
+  int N = Defaults().N;
+  double Step = Defaults().Step; // world units, 0: diagonal / 500
+  double FieldTol = Defaults().FieldTol, IntTol = Defaults().IntTol;
+  double Termination = Defaults().Termination;
 };
+
+/// A tolerance as it is written by hand: 1e-7, 2.5e-5 (not 1e-07, 0.0001).
+std::string ShortSci(double v)
+{
+  char b[64];
+  std::snprintf(b, sizeof b, "%.2e", v);
+  std::string m(b), e;
+  const size_t ep = m.find('e');
+  if (ep != std::string::npos)
+  {
+    e = m.substr(ep + 1);
+    m = m.substr(0, ep);
+  }
+  while (m.find('.') != std::string::npos && (m.back() == '0' || m.back() == '.'))
+  {
+    m.pop_back();
+  }
+  const bool negative = !e.empty() && e[0] == '-';
+  size_t k = (!e.empty() && (e[0] == '-' || e[0] == '+')) ? 1 : 0;
+  while (k + 1 < e.size() && e[k] == '0')
+  {
+    ++k;
+  }
+  const std::string digits = e.substr(k);
+  return digits == "0" ? m : m + "e" + (negative ? "-" : "") + digits;
+}
+
 /// The row label of our EXACT default (FieldTolerance, IntegrationTolerance).
-const std::string kDefaultSetting = "default (1e-7, 1e-4)";
+const std::string& DefaultSetting()
+{
+  static const std::string label =
+    "default (" + ShortSci(Defaults().FieldTol) + ", " + ShortSci(Defaults().IntTol) + ")";
+  return label;
+}
 
 vtkSmartPointer<vtkCurvedQuadraticRayCaster> MakeCaster(
   const Scene& s, const CasterSettings& cs, int w, int h)
@@ -1290,7 +1347,7 @@ struct Sweep
   std::vector<int> Tessellations; // PAPER at the default step
   std::vector<double> PaperSteps; // PAPER N=20
   std::vector<double> SampledSteps;
-  std::vector<double> IntTolerances; // IntegrationTolerance alone, FieldTolerance 1e-7
+  std::vector<double> IntTolerances; // IntegrationTolerance alone, the default FieldTolerance
 };
 
 void RunImageScene(
@@ -1310,7 +1367,7 @@ void RunImageScene(
     return;
   }
   const double d = s.Diagonal() / 500; // the filters' default step
-  OursImage(opt, s, ref, "ours EXACT", kDefaultSetting, CasterSettings(), 2);
+  OursImage(opt, s, ref, "ours EXACT", DefaultSetting(), CasterSettings(), 2);
 
   // The peers before our sweep, so a spent time budget cuts our sweep first.
   Row probeRow = PeerRow(s, "vtkProbeFilter march", "step " + Fmt(d));
@@ -1330,7 +1387,7 @@ void RunImageScene(
 
   if (sweep.OneThread)
   {
-    OursImage(opt, s, ref, "ours EXACT", kDefaultSetting, CasterSettings(), 1);
+    OursImage(opt, s, ref, "ours EXACT", DefaultSetting(), CasterSettings(), 1);
   }
   for (double tol : sweep.Tolerances)
   {
@@ -1342,7 +1399,8 @@ void RunImageScene(
   {
     CasterSettings cs;
     cs.IntTol = tol;
-    OursImage(opt, s, ref, "ours EXACT", "integration " + Fmt(tol) + ", field 1e-7", cs, 2);
+    OursImage(opt, s, ref, "ours EXACT",
+      "integration " + Fmt(tol) + ", field " + ShortSci(cs.FieldTol), cs, 2);
   }
   for (int n : sweep.Tessellations)
   {
@@ -1377,13 +1435,13 @@ void RunPixelSeries(const Options& opt)
   {
     Scene s = PaperScene("pixels", vtkCurvedQuadraticPaperSource::TWISTED_CUBES, 4, n, n,
       std::min(n, 256), std::min(n, 256));
-    const Row r = ImageRow(s, "ours EXACT", kDefaultSetting, false, 2);
+    const Row r = ImageRow(s, "ours EXACT", DefaultSetting(), false, 2);
     if (OutOfTime(opt, r))
     {
       return;
     }
     const Image ref = Reference(s, s.EW, s.EH);
-    OursImage(opt, s, ref, "ours EXACT", kDefaultSetting, CasterSettings(), 2);
+    OursImage(opt, s, ref, "ours EXACT", DefaultSetting(), CasterSettings(), 2);
   }
 }
 
@@ -1431,7 +1489,7 @@ std::vector<Fit> Fits()
       const bool scene = std::any_of(prefixes.begin(), prefixes.end(),
         [&](const std::string& p) { return r.Scene.compare(0, p.size(), p) == 0; });
       if (scene && r.Method == method && r.Threads == 2 && r.Kind == "image" &&
-        !std::isnan(r.Median) && (method != "ours EXACT" || r.Setting == kDefaultSetting))
+        !std::isnan(r.Median) && (method != "ours EXACT" || r.Setting == DefaultSetting()))
       {
         x.push_back(byPixels ? double(r.W) * r.H : double(r.Elements));
         y.push_back(r.Median);
@@ -1496,9 +1554,14 @@ std::string Machine(const std::string& loadStart)
   return os.str();
 }
 
-void WriteCsv(const std::string& path)
+bool WriteCsv(const std::string& path)
 {
   std::ofstream f(path);
+  if (!f)
+  {
+    std::fprintf(stderr, "cqbench: cannot write %s\n", path.c_str());
+    return false;
+  }
   f << "scene,kind,method,peer,setting,threads,width,height,elements,first_s,median_s,runs,"
        "peak_mb,accel_bytes_per_element,rays_per_s,samples_per_s,err_max,err_rms,mask_errors,"
        "error_measured_on,status,note\n";
@@ -1516,6 +1579,7 @@ void WriteCsv(const std::string& path)
                         : "ok")
       << ",\"" << r.Note << "\"\n";
   }
+  return static_cast<bool>(f);
 }
 
 const Row* Find(const std::string& scene, const std::string& method, int threads = 2)
@@ -1523,7 +1587,7 @@ const Row* Find(const std::string& scene, const std::string& method, int threads
   for (const Row& r : Rows)
   {
     if (r.Scene == scene && r.Method == method && r.Threads == threads &&
-      (r.Kind != "image" || method != "ours EXACT" || r.Setting == kDefaultSetting) && !r.Skipped)
+      (r.Kind != "image" || method != "ours EXACT" || r.Setting == DefaultSetting()) && !r.Skipped)
     {
       return &r;
     }
@@ -1897,6 +1961,18 @@ int main(int argc, char** argv)
       return Usage(("unknown argument '" + a + "'").c_str());
     }
   }
+  if (!opt.Out.empty())
+  {
+    // Before the run, not after it: a missing directory lost a whole run's CSV.
+    std::error_code ec;
+    std::filesystem::create_directories(opt.Out, ec);
+    if (ec)
+    {
+      std::fprintf(stderr, "cqbench: cannot create the --out directory '%s': %s\n", opt.Out.c_str(),
+        ec.message().c_str());
+      return 1;
+    }
+  }
   if (!opt.Replot.empty())
   {
     if (opt.Out.empty() || !ReadCsv(opt.Replot))
@@ -2020,11 +2096,13 @@ int main(int argc, char** argv)
   }
   if (!opt.Out.empty())
   {
-    WriteCsv(opt.Out + "/results.csv");
+    const bool csv = WriteCsv(opt.Out + "/results.csv");
     const std::vector<std::string> plots = DrawPlots(opt.Out);
     WriteMarkdown(opt.Report.empty() ? opt.Out + "/BENCHMARKS.md" : opt.Report, Machine(loadStart),
       plots, opt.Out);
-    std::printf("wrote %s/results.csv, %zu plots and the report\n", opt.Out.c_str(), plots.size());
+    std::printf("wrote %s, %zu plots and the report\n",
+      csv ? (opt.Out + "/results.csv").c_str() : "no CSV (see above)", plots.size());
+    ok = ok && csv;
   }
   return ok ? 0 : 1;
 }
