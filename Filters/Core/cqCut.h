@@ -76,6 +76,7 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
   size_t warmSegment = static_cast<size_t>(-1);
   size_t curveSegment = static_cast<size_t>(-1);
   BezierTet tet;
+  LocalTet local; // tet relative to its P0, for InvertNear
   Vec3 ctl; // middle control point of the segment's parameter curve
   for (int i = 0; i < n; ++i)
   {
@@ -120,6 +121,7 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
       if (!m.IsLinearEdge(e))
       {
         ParameterCurve(tet, ray.Direction, seg.Uvw0, seg.Uvw1, ctl);
+        local = MakeLocalTet(tet);
       }
       curveSegment = k;
     }
@@ -138,8 +140,8 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
       {
         uvw = guess;
       }
-      else if (!InvertNear(tet, x,
-                 warmSegment != k ? guess : (haveWarm2 ? 2.0 * warm - warm2 : warm), uvw))
+      else if (!InvertNear(
+                 local, x, warmSegment != k ? guess : (haveWarm2 ? 2.0 * warm - warm2 : warm), uvw))
       {
         // The quick Newton did not settle: the robust one (never seen to fail
         // inside a valid element; then the curve's guess is the best we have).

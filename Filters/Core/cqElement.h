@@ -1167,6 +1167,26 @@ inline InverseResult InvertAffine(const BezierTet& b, const Vec3& x, const Inver
   return res;
 }
 
+/// An element relative to its control point 0 (D[i] = P[i] - P[0]), the form
+/// InvertNear works in: made once when many points of one element are
+/// inverted (a segment's field samples), not once per point.
+struct LocalTet
+{
+  Vec3 P0;
+  Vec3 D[10];
+};
+
+inline LocalTet MakeLocalTet(const BezierTet& b)
+{
+  LocalTet t;
+  t.P0 = b.P[0];
+  for (int i = 1; i < 10; ++i)
+  {
+    t.D[i] = b.P[i] - b.P[0];
+  }
+  return t;
+}
+
 /// Fast inversion from a close guess, for points known to lie in the element
 /// (samples between two face hits of a ray): plain Newton steps without line
 /// search, at most kNearIterations; converged when the step is below 1e-13 in
@@ -1178,19 +1198,16 @@ inline InverseResult InvertAffine(const BezierTet& b, const Vec3& x, const Inver
 /// r = s2 / s1, next step r s2 > K s2^2), the error left is
 /// sqrt(1e-16 s2) <= 3.2e-12, still far below the field fit's 1e-7 of the
 /// range and the cutter's 1e-10. Returns false if not converged: callers then
-/// use Invert.
+/// use Invert. The BezierTet overload makes the LocalTet first.
 /// Evaluation uses the homogeneous form: with G_k = dX/dl_k, the Jacobian
 /// columns are G_k - G_0 and X = P0 + (1/2) sum_k l_k G_k (Euler, degree 2),
 /// all relative to P0 so far-off meshes keep their precision.
 constexpr int kNearIterations = 8;
-inline bool InvertNear(const BezierTet& b, const Vec3& x, const Vec3& guess, Vec3& uvw)
+
+inline bool InvertNear(const LocalTet& t, const Vec3& x, const Vec3& guess, Vec3& uvw)
 {
-  Vec3 d[10];
-  for (int i = 1; i < 10; ++i)
-  {
-    d[i] = b.P[i] - b.P[0];
-  }
-  const Vec3 xl = x - b.P[0];
+  const Vec3* d = t.D;
+  const Vec3 xl = x - t.P0;
   uvw = guess;
   double prev = 0; // the previous step's size
   for (int it = 0; it < kNearIterations; ++it)
@@ -1232,6 +1249,11 @@ inline bool InvertNear(const BezierTet& b, const Vec3& x, const Vec3& guess, Vec
     prev = sn;
   }
   return false;
+}
+
+inline bool InvertNear(const BezierTet& b, const Vec3& x, const Vec3& guess, Vec3& uvw)
+{
+  return InvertNear(MakeLocalTet(b), x, guess, uvw);
 }
 
 /// Newton inversion of T(uvw) = x.

@@ -773,6 +773,7 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
     stats.FieldEvaluations += 3;
     return FieldFit::Fitted;
   }
+  const LocalTet local = MakeLocalTet(tet);
   const Vec3 x0 = ray.Origin + seg.S0 * ray.Direction;
   const Vec3 dx = (seg.S1 - seg.S0) * ray.Direction;
   InverseOptions io;
@@ -803,7 +804,7 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
     ++stats.FieldEvaluations;
     Vec3 uvw;
     double v;
-    if (InvertNear(tet, x, guess, uvw))
+    if (InvertNear(local, x, guess, uvw))
     {
       v = EvalScalar(c, uvw);
     }
