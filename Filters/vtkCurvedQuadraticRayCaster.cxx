@@ -227,7 +227,7 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   {
     // Per element: field bounds and bounds on its first and second
     // derivatives (the scene is rebuilt empty when the mesh changes, hence the
-    // size check). Twisted elements take up to 7 us each: threaded.
+    // size check). Curved elements take up to ~1.5 us each: threaded.
     cq::ElementFieldBounds(field, in.FieldBounds);
     in.Scene.ElementDerivatives.resize(static_cast<size_t>(mesh.NumElements()));
     vtkSMPTools::For(0, mesh.NumElements(), 4096,

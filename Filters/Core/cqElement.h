@@ -1444,11 +1444,12 @@ struct DerivativeData
   double XNorm;
 };
 
-/// Refinement depth of ElementDerivativeBounds: at most 1 + 8 + 64 simplices
-/// (~7 us), only where the Jacobian varies by more than an eighth of its
-/// smallest singular value. Depth 3 tightens Figure 8's curvature bounds by
-/// another 2x but costs ~60 us per twisted element.
-constexpr int kDerivativeBoundDepth = 2;
+/// Refinement depth of ElementDerivativeBounds: at most 1 + 8 simplices
+/// (~1.5 us an element), only where the Jacobian varies by more than an eighth
+/// of its smallest singular value. Depth 2 (73 simplices) saves another 2 % of
+/// Figure 8's instructions but costs 15-20 us per curved element: 20 s of
+/// set-up for a million of them.
+constexpr int kDerivativeBoundDepth = 1;
 
 /// ElementDerivativeBounds over the sub-simplex with corner weights Q (rows),
 /// raising slope and curvature to its bounds. Weyl: over the simplex
@@ -1557,9 +1558,9 @@ inline void BoundSubTet(
 /// dx/dl_j = 2 P_ij (no basis is evaluated).
 /// Where J varies by more than an eighth of its smallest singular value
 /// (twisted elements: over the whole element the Weyl bound is then near 0
-/// or none) the bounds are taken over 8 or 64 sub-simplices
-/// (SplitParamTet). Rounding: every computed quantity is relative-accurate to
-/// a few ulp; the 1e-12 to 1e-14 terms make the bounds hold over them.
+/// or none) the bounds are taken over its 8 sub-simplices (SplitParamTet). Rounding: every computed
+/// quantity is relative-accurate to a few ulp; the 1e-12 to 1e-14 terms make the bounds hold over
+/// them.
 inline FieldDerivativeBounds ElementDerivativeBounds(const BezierTet& b, const double c[10])
 {
   elementdetail::DerivativeData dd;

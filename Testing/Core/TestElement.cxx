@@ -1593,7 +1593,8 @@ TEST(Invert, AffineElements)
 // skip relies on both). Pinned on the unit tetrahedron, where both are exact:
 // f = x gives |grad f| = 1, f = x^2 (Bezier coefficients x_i x_j: the
 // blossom) gives f'' = 2 d_x^2 <= 2. Seeded: random strongly curved valid
-// elements at scales 1e-3 .. 1e3 with random fields, against |grad_x f| and a
+// elements (edge nodes moved by up to 0, 5, 10, 15 % of the edge; all those
+// up to 5 % must get bounds) at scales 1e-3 .. 1e3 with random fields, against |grad_x f| and a
 // central second difference of f along random unit lines through interior
 // points (step 1e-3 of the element: truncation ~1e-6 relative, round-off
 // ~1e-10; checked with 1e-5 relative slack).
@@ -1631,6 +1632,7 @@ TEST(Derivatives, FieldDerivativeBoundsHold)
     if (!std::isfinite(fb.Curvature))
     {
       EXPECT_FALSE(std::isfinite(fb.Slope)); // both or neither
+      EXPECT_GT(trial % 4, 1) << "edge nodes moved by <= 5 % of the edge: bounded";
       continue;
     }
     ++bounded;
@@ -1658,7 +1660,7 @@ TEST(Derivatives, FieldDerivativeBoundsHold)
   std::printf("[ derivative bounds ] %d of 200 elements bounded, %d lines, largest |grad f| / "
               "Slope %.3f, |f''| / Curvature %.3f\n",
     bounded, points, tightSlope, tightCurv);
-  EXPECT_GT(bounded, 150) << "the bounds should exist for moderately curved elements";
+  EXPECT_GT(bounded, 120) << "the bounds should exist for moderately curved elements";
   EXPECT_GT(points, 4000);
   EXPECT_GT(tightSlope, 0.3) << "a bound this loose would skip nothing";
   EXPECT_GT(tightCurv, 0.1) << "a bound this loose would skip nothing";
