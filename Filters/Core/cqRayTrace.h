@@ -731,8 +731,8 @@ enum class FieldFit
 /// one inversion at t = 1/2 and the end slopes give a quartic and an error
 /// estimate (how far the ends' cubic Hermite misses the sample); when the
 /// quartic, widened by twice that estimate, stays where the opacity is 0, the
-/// segment is skipped without further work (Figure 8: 38 % of the segments
-/// that get here; TraceRay's derivative bounds skip 56 % of all before).
+/// segment is skipped without further work (Figure 8: half of the segments
+/// that get here; TraceRay's derivative bounds skip 45 % of all before).
 inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ray& ray,
   const RaySegment& seg, TraceMethod method, double absTol, const TransferFunction* tf,
   BernsteinPoly& poly, TraceStats& stats)
