@@ -284,3 +284,71 @@ TEST(RayTrace, FarFromTheOriginAndTiny)
   }
 }
 } // namespace
+
+// The derivative-bound skip (TraceScene::ElementDerivatives): on two curved
+// tetrahedra (edge nodes moved by up to 4 % of the mesh) with a smooth field
+// and a narrow opacity peak, seeded rays give the same RGBA with and without
+// the bounds (to 1e-9: a skipped segment's fit could at most put round-off
+// into the peak), and the bounds do skip segments the one-inversion pre-check
+// would otherwise see (FieldEvaluations drop).
+TEST(RayTrace, DerivativeBoundSkipChangesNothing)
+{
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> uni(-1, 1);
+  const cqtest::TwoTetArrays arrays = cqtest::MakeTwoTets(
+    [](const Vec3& p) { return p; }, [&] { return 0.04 * Vec3(uni(rng), uni(rng), uni(rng)); });
+  Mesh mesh;
+  ASSERT_TRUE(BuildMesh(arrays.Input(), MeshOptions(), mesh).Ok);
+  std::vector<double> values;
+  for (const Vec3& p : arrays.Nodes)
+  {
+    values.push_back(0.75 * Dot(p, p) + 0.1 * p.z); // smooth, quadratic in x
+  }
+  std::vector<double> coeffs, bounds;
+  std::string why;
+  ASSERT_TRUE(BuildBezierField(mesh, values.data(), false, coeffs, why)) << why;
+  ElementFieldBounds(coeffs, bounds);
+  TraceScene plain, skipping;
+  BuildTraceScene(mesh, plain);
+  BuildTraceScene(mesh, skipping);
+  UpdateFieldDerivatives(skipping, coeffs);
+  for (const FieldDerivativeBounds& b : skipping.ElementDerivatives)
+  {
+    ASSERT_TRUE(std::isfinite(b.Curvature)); // mildly curved: bounded
+  }
+  TransferFunction tf;
+  tf.OpacityX = { -1.0, 0.39, 0.40, 0.41, 2.0 };
+  tf.Opacity = { 0.0, 0.0, 0.9, 0.0, 0.0 };
+  tf.ColorX = { 0.0, 1.0 };
+  tf.R = { 1.0, 0.0 };
+  tf.G = { 0.5, 0.5 };
+  tf.B = { 0.0, 1.0 };
+  tf.UnitDistance = 0.05;
+  ASSERT_TRUE(tf.Finalize());
+  const TraceOptions opt;
+  TraceScratch scratch;
+  TraceStats plainStats, skipStats;
+  int lit = 0;
+  for (int k = 0; k < 400; ++k)
+  {
+    Ray ray;
+    const Vec3 target = 0.5 * Vec3(uni(rng) + 1, uni(rng) + 1, uni(rng) + 1) - mesh.Origin;
+    ray.Origin = target + 3.0 * Normalized(Vec3(uni(rng), uni(rng), uni(rng)));
+    ray.Direction = target - ray.Origin;
+    double a[4], b[4];
+    TraceRay(
+      plain, coeffs.data(), bounds.data(), 1.0, tf, ray, opt, scratch, a, nullptr, plainStats);
+    TraceRay(
+      skipping, coeffs.data(), bounds.data(), 1.0, tf, ray, opt, scratch, b, nullptr, skipStats);
+    for (int c = 0; c < 4; ++c)
+    {
+      ASSERT_NEAR(a[c], b[c], 1e-9) << "ray " << k << " channel " << c;
+    }
+    lit += a[3] > 1e-3 ? 1 : 0;
+  }
+  std::printf("[ derivative skip ] %d of 400 rays lit; field evaluations %lld -> %lld\n", lit,
+    static_cast<long long>(plainStats.FieldEvaluations),
+    static_cast<long long>(skipStats.FieldEvaluations));
+  EXPECT_GT(lit, 40) << "the peak should be seen";
+  EXPECT_LT(skipStats.FieldEvaluations, plainStats.FieldEvaluations) << "nothing was skipped";
+}
