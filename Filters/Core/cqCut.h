@@ -145,7 +145,7 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
       {
         // The quick Newton did not settle: the robust one (never seen to fail
         // inside a valid element; then the curve's guess is the best we have).
-        const InverseResult r = Invert(tet, x, &guess);
+        const InverseResult r = LocateInElement(tet, x, &guess);
         uvw = r.Status == InverseStatus::Failed ? guess : r.Uvw;
       }
     }

@@ -1398,6 +1398,109 @@ inline InverseResult Invert(const BezierTet& b, const Vec3& x, const Vec3* initi
   return res;
 }
 
+/// LocateInElement's restarts: Newton again from the centroid, then from the
+/// kLocateRestarts points of the degree-kLocateLatticeDegree parameter lattice
+/// (35 points, pulled 15 % towards the centroid) whose images lie closest to x.
+/// Measured (TestElement Invert.LocateInElementRestarts, valid elements with
+/// edge nodes moved up to 40 % of the edge): from the affine guess alone Newton
+/// ends outside for 0.8 % of inside points; with these restarts for none of
+/// 800 000 (one start fewer left 1).
+constexpr int kLocateLatticeDegree = 4;
+constexpr int kLocateRestarts = 3;
+
+/// Point location in one element: is x inside, and where? Invert from guess (or
+/// the affine guess); where that ends Outside or Failed on a point inside the
+/// control points' box, Invert again from the restarts above. Why: on a valid
+/// element the map is one-to-one inside, so there is one inside preimage, but
+/// a curved element's map folds outside the element, and from a poor start
+/// Newton can settle on a spurious preimage there (weights -0.3 and less for a
+/// point well inside). The first Inside result is returned, else the first
+/// run's. A point outside the box costs one run, one inside the box but
+/// outside the element up to five (and 35 position evaluations).
+inline InverseResult LocateInElement(
+  const BezierTet& b, const Vec3& x, const Vec3* guess = nullptr, const InverseOptions& opt = {})
+{
+  const InverseResult first = Invert(b, x, guess, opt);
+  if (first.Status == InverseStatus::Inside)
+  {
+    return first;
+  }
+  // The element lies in its control points' convex hull, so in their box; the
+  // pad covers the Inside tolerance (1e-12 parameter units) many times over.
+  Box3 box;
+  for (const Vec3& p : b.P)
+  {
+    box.Add(p);
+  }
+  const double pad = 1e-9 * ElementSize(b);
+  for (int a = 0; a < 3; ++a)
+  {
+    if (!(x[a] >= box.Min[a] - pad && x[a] <= box.Max[a] + pad))
+    {
+      return first;
+    }
+  }
+  const Vec3 centroid(0.25, 0.25, 0.25);
+  if (guess)
+  {
+    const InverseResult r = Invert(b, x, nullptr, opt);
+    if (r.Status == InverseStatus::Inside)
+    {
+      return r;
+    }
+  }
+  {
+    const InverseResult r = Invert(b, x, &centroid, opt);
+    if (r.Status == InverseStatus::Inside)
+    {
+      return r;
+    }
+  }
+  // The kLocateRestarts lattice points nearest to x in space, by insertion.
+  constexpr int n = kLocateLatticeDegree;
+  Vec3 best[kLocateRestarts];
+  double bestDist[kLocateRestarts];
+  int nBest = 0;
+  for (int i = 0; i <= n; ++i)
+  {
+    for (int j = 0; i + j <= n; ++j)
+    {
+      for (int k = 0; i + j + k <= n; ++k)
+      {
+        const Vec3 uvw = 0.85 *
+            Vec3(
+              static_cast<double>(i) / n, static_cast<double>(j) / n, static_cast<double>(k) / n) +
+          0.15 * centroid;
+        const Vec3 dx = EvalPosition(b, uvw) - x;
+        const double dist = Dot(dx, dx);
+        int at = nBest < kLocateRestarts ? nBest++ : kLocateRestarts;
+        for (; at > 0 && bestDist[at - 1] > dist; --at)
+        {
+          if (at < kLocateRestarts)
+          {
+            best[at] = best[at - 1];
+            bestDist[at] = bestDist[at - 1];
+          }
+        }
+        if (at < kLocateRestarts)
+        {
+          best[at] = uvw;
+          bestDist[at] = dist;
+        }
+      }
+    }
+  }
+  for (int q = 0; q < nBest; ++q)
+  {
+    const InverseResult r = Invert(b, x, &best[q], opt);
+    if (r.Status == InverseStatus::Inside)
+    {
+      return r;
+    }
+  }
+  return first;
+}
+
 /// Bounds on a field's derivatives along straight lines through an element,
 /// per unit length: Slope >= |grad_x f| and Curvature >= |f''| (the second
 /// derivative along a unit-speed line), everywhere in the element. +inf where

@@ -266,14 +266,13 @@ inline void CollectHits(
 
 namespace detail_trace
 {
-/// Is x inside element e (exact inversion)? Returns the parameters too.
-/// guess (optional): a start for Newton near the wanted preimage; without it
-/// Newton starts from the corners' affine inverse, from which a strongly
-/// curved element's map can lead to another preimage outside it.
+/// Is x inside element e (exact inversion, LocateInElement's restarts on
+/// curved elements)? Returns the parameters too. guess (optional): Newton's
+/// first start, near the wanted preimage.
 inline bool Locate(const Mesh& m, int32_t e, const Vec3& x, Vec3& uvw, const Vec3* guess = nullptr)
 {
   const BezierTet tet = m.Element(e);
-  const InverseResult r = m.IsLinearEdge(e) ? InvertAffine(tet, x) : Invert(tet, x, guess);
+  const InverseResult r = m.IsLinearEdge(e) ? InvertAffine(tet, x) : LocateInElement(tet, x, guess);
   uvw = r.Uvw;
   return r.Status == InverseStatus::Inside;
 }
@@ -609,14 +608,13 @@ inline void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHi
         const Vec3 u1 = sg.Uvw1;
         sg.S1 = sEnd;
         Vec3& p = sg.Uvw1;
-        // Newton from between the segment's end parameters: the point is on the
-        // segment, and from the affine guess a strongly curved element's map
-        // can lead to a preimage outside it (regress-exact-clip-not-in-element:
-        // weight -0.49 for a point whose true weights are all >= 0.027).
+        // Newton first from between the segment's end parameters: the point is
+        // on the segment (from the affine guess alone, regress-exact-clip-not-in-
+        // element found a spurious preimage, weight -0.49, for a point whose true
+        // weights are all >= 0.027).
         const Vec3 guess = sg.Uvw0 + a * (u1 - sg.Uvw0);
         const Vec3 x = ray.Origin + sEnd * ray.Direction;
-        if (!detail_trace::Locate(m, sg.Element, x, p, &guess) && MinWeight(p) < -1e-9 &&
-          !detail_trace::Locate(m, sg.Element, x, p) && MinWeight(p) < -1e-9)
+        if (!detail_trace::Locate(m, sg.Element, x, p, &guess) && MinWeight(p) < -1e-9)
         {
           // Far from the true element (tessellated faces, the paper's method):
           // between the segment's end parameters, so inside, by convexity.
@@ -812,7 +810,7 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
     {
       // Inside the element by construction; a Failed inversion (never seen
       // on valid elements) falls back to the predictor rather than to garbage.
-      const InverseResult r = Invert(tet, x, &guess, io);
+      const InverseResult r = LocateInElement(tet, x, &guess, io);
       v = EvalScalar(c, r.Status == InverseStatus::Failed ? guess : r.Uvw);
     }
     if (t == 0.5)
@@ -989,7 +987,7 @@ inline void TraceRay(const TraceScene& scene, const double* fieldCoeffs, const d
         Vec3 ctl;
         ParameterCurve(tet, ray.Direction, p.Seg.Uvw0, p.Seg.Uvw1, ctl);
         const Vec3 guess = QuadraticCurve(p.Seg.Uvw0, ctl, p.Seg.Uvw1, 0.5);
-        const InverseResult r = Invert(tet, ray.Origin + sm * ray.Direction, &guess);
+        const InverseResult r = LocateInElement(tet, ray.Origin + sm * ray.Direction, &guess);
         const Vec3 um = r.Status == InverseStatus::Failed ? guess : r.Uvw;
         a.S1 = sm;
         a.Uvw1 = um;

@@ -49,7 +49,7 @@ struct PointLocator
     q.Add(x);
     this->Elements.QueryBox(q, [&](uint32_t e) {
       const BezierTet tet = this->M->Element(e);
-      const InverseResult r = Invert(tet, x);
+      const InverseResult r = LocateInElement(tet, x);
       if (r.Status != InverseStatus::Inside)
       {
         return;

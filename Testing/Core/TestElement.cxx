@@ -1539,6 +1539,90 @@ TEST(Invert, NeverInsideUnlessConverged)
   EXPECT_EQ(Invert(b, Vec3(std::nan(""), 0, 0)).Status, InverseStatus::Failed);
 }
 
+// LocateInElement: a valid but strongly curved element whose map folds outside
+// it. The point x = T(0.2696, 0.6285, 0.0251), all weights >= 0.025, has a second
+// preimage at w = -0.267 (pinned below: T maps it onto x), on which Newton from
+// the affine guess settles; the restarts find the inside one.
+TEST(Invert, LocateInElementPinnedFold)
+{
+  BezierTet b;
+  const Vec3 control[10] = { Vec3(0.3695, 0.3172, 0.3483), Vec3(-0.3936, 0.3734, -0.3425),
+    Vec3(0.3470, -0.3410, -0.3637), Vec3(-0.3784, -0.3294, 0.3376), Vec3(0.1256, 0.0757, 0.2590),
+    Vec3(0.1077, -0.0776, -0.6448), Vec3(0.0657, -0.1597, -0.1061), Vec3(0.3352, 0.0367, 0.4921),
+    Vec3(-0.2149, 0.3071, 0.1590), Vec3(0.0154, -0.1439, -0.1592) };
+  std::copy(control, control + 10, b.P);
+  ASSERT_TRUE(CheckValidity(b).Valid);
+  const Vec3 inside(0.2696, 0.6285, 0.0251);
+  const Vec3 x = EvalPosition(b, inside);
+  const Vec3 spurious(0.33321075222650182, 0.56736081193908661, -0.26719659976511906);
+  EXPECT_LE(Norm(EvalPosition(b, spurious) - x), 1e-12);
+  EXPECT_LT(MinWeight(spurious), -0.25);
+  const InverseResult affine = Invert(b, x);
+  std::printf("[ info ] Newton from the affine guess: status %d, min weight %.3g\n",
+    static_cast<int>(affine.Status), MinWeight(affine.Uvw));
+  const InverseResult r = LocateInElement(b, x);
+  EXPECT_EQ(r.Status, InverseStatus::Inside);
+  EXPECT_LE(MaxDiff(r.Uvw, inside), 1e-12);
+  // The guess, when given, is the first start; a poor one is recovered the same way.
+  const InverseResult g = LocateInElement(b, x, &spurious);
+  EXPECT_EQ(g.Status, InverseStatus::Inside);
+  EXPECT_LE(MaxDiff(g.Uvw, inside), 1e-12);
+}
+
+// Seeded: valid elements with edge nodes moved up to 40 % of the edge. Newton
+// from the affine guess alone ends outside for some inside points (asserted, so
+// the restarts are exercised); LocateInElement finds every one. Points outside
+// stay outside: beyond a face by 1e-6 (moderate curvature, where the map is
+// one-to-one near the element) and outside the control points' box.
+TEST(Invert, LocateInElementRestarts)
+{
+  Rng rng(2121);
+  int total = 0, affineMisses = 0, misses = 0;
+  double maxErr = 0;
+  for (int n = 0; n < 600; ++n)
+  {
+    const BezierTet b = RandomValidCurvedTet(rng, 0.4);
+    for (int k = 0; k < 100; ++k)
+    {
+      const Vec3 uvw = RandomUvwInside(rng, 1e-9);
+      const Vec3 x = EvalPosition(b, uvw);
+      ++total;
+      affineMisses += Invert(b, x).Status == InverseStatus::Inside ? 0 : 1;
+      const InverseResult r = LocateInElement(b, x);
+      if (r.Status != InverseStatus::Inside)
+      {
+        ++misses;
+        continue;
+      }
+      maxErr = std::max(maxErr, MaxDiff(r.Uvw, uvw));
+    }
+  }
+  EXPECT_GT(affineMisses, 0);
+  EXPECT_EQ(misses, 0);
+  EXPECT_LE(maxErr, 1e-10);
+  std::printf("[ info ] %d inside points: %d missed from the affine guess alone, %d by "
+              "LocateInElement, max parameter error %.3g\n",
+    total, affineMisses, misses, maxErr);
+
+  for (int n = 0; n < 100; ++n)
+  {
+    const BezierTet b = RandomValidCurvedTet(rng, 0.1);
+    double l[4];
+    const int f = static_cast<int>(rng() % 4);
+    const double s = Uniform(rng, 0.05, 0.9), t = Uniform(rng, 0.05, 0.95 - s);
+    l[kTetFace[f][0]] = (1 - s - t) * (1 + 1e-6);
+    l[kTetFace[f][1]] = s * (1 + 1e-6);
+    l[kTetFace[f][2]] = t * (1 + 1e-6);
+    l[6 - kTetFace[f][0] - kTetFace[f][1] - kTetFace[f][2]] = -1e-6;
+    EXPECT_EQ(LocateInElement(b, EvalPosition(b, UvwFromBary(l))).Status, InverseStatus::Outside);
+    // Outside the box: the first run's result, as Invert's.
+    const Vec3 farX = RandomInBall(rng, 50.0) + Vec3(10, 0, 0);
+    const InverseResult far = LocateInElement(b, farX);
+    EXPECT_EQ(far.Status, InverseStatus::Outside);
+    EXPECT_EQ(far.Iterations, Invert(b, farX).Iterations);
+  }
+}
+
 TEST(Invert, AffineElements)
 {
   Rng rng(1919);
