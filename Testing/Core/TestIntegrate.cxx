@@ -5,6 +5,7 @@
 // Simpson in long double).
 #include "cqIntegrate.h"
 #include "cqPolynomial.h"
+#include "cqTestTransferFunction.h"
 
 #include <gtest/gtest.h>
 
@@ -121,21 +122,7 @@ TransferFunction RandomTF(std::mt19937_64& rng, double maxOpacity = 0.9)
   return tf;
 }
 
-TransferFunction SimpleTF(std::vector<double> ox, std::vector<double> oa, double unit = 1.0,
-  std::vector<double> cx = { 0.5 }, std::vector<double> r = { 0.2 },
-  std::vector<double> g = { 0.4 }, std::vector<double> b = { 0.6 })
-{
-  TransferFunction tf;
-  tf.OpacityX = ox;
-  tf.Opacity = oa;
-  tf.ColorX = cx;
-  tf.R = r;
-  tf.G = g;
-  tf.B = b;
-  tf.UnitDistance = unit;
-  EXPECT_TRUE(tf.Finalize());
-  return tf;
-}
+using cqtest::SimpleTF;
 
 // The paper's figure-7/8 style transfer function: three narrow peaks near
 // {0.2, 0.575, 0.725} and the red-orange-yellow-green-blue colour map.

@@ -7,6 +7,7 @@
 // fuzzer (Testing/Fuzz), with literal coordinates.
 #include "cqMesh.h"
 #include "cqRayTrace.h"
+#include "cqTestTransferFunction.h"
 #include "cqTwoTets.h"
 #include "cqTypes.h"
 
@@ -316,15 +317,9 @@ TEST(RayTrace, DerivativeBoundSkipChangesNothing)
   {
     ASSERT_TRUE(std::isfinite(b.Curvature)); // mildly curved: bounded
   }
-  TransferFunction tf;
-  tf.OpacityX = { -1.0, 0.39, 0.40, 0.41, 2.0 };
-  tf.Opacity = { 0.0, 0.0, 0.9, 0.0, 0.0 };
-  tf.ColorX = { 0.0, 1.0 };
-  tf.R = { 1.0, 0.0 };
-  tf.G = { 0.5, 0.5 };
-  tf.B = { 0.0, 1.0 };
-  tf.UnitDistance = 0.05;
-  ASSERT_TRUE(tf.Finalize());
+  const TransferFunction tf = cqtest::SimpleTF({ -1.0, 0.39, 0.40, 0.41, 2.0 },
+    { 0.0, 0.0, 0.9, 0.0, 0.0 }, 0.05, { 0.0, 1.0 }, { 1.0, 0.0 }, { 0.5, 0.5 }, { 0.0, 1.0 });
+  ASSERT_TRUE(tf.IsFinalized());
   const TraceOptions opt;
   TraceScratch scratch;
   TraceStats plainStats, skipStats;
