@@ -12,6 +12,7 @@
 #include "vtkImageData.h"
 #include "vtkInformation.h"
 #include "vtkInformationVector.h"
+#include "vtkMath.h"
 #include "vtkMatrix3x3.h"
 #include "vtkNew.h"
 #include "vtkObjectFactory.h"
@@ -96,17 +97,24 @@ void vtkCurvedQuadraticCutter::SetPoint2(double x, double y, double z)
 
 void vtkCurvedQuadraticCutter::SetPlane(vtkPlane* plane)
 {
-  if (!plane)
-  {
-    this->RectangleMode = DEFAULT_RECTANGLE;
-  }
-  else
-  {
-    this->RectangleMode = PLANE_RECTANGLE;
-    plane->GetOrigin(this->PlaneOrigin);
-    plane->GetNormal(this->PlaneNormal);
-  }
+  this->Plane = plane;
+  this->RectangleMode = plane ? PLANE_RECTANGLE : DEFAULT_RECTANGLE;
   this->Modified();
+}
+
+vtkPlane* vtkCurvedQuadraticCutter::GetPlane() const
+{
+  return this->RectangleMode == PLANE_RECTANGLE ? this->Plane.Get() : nullptr;
+}
+
+vtkMTimeType vtkCurvedQuadraticCutter::GetMTime()
+{
+  vtkMTimeType t = this->Superclass::GetMTime();
+  if (this->RectangleMode == PLANE_RECTANGLE && this->Plane)
+  {
+    t = std::max(t, this->Plane->GetMTime());
+  }
+  return t;
 }
 
 void vtkCurvedQuadraticCutter::AddArrayName(const char* name)
@@ -184,8 +192,11 @@ bool vtkCurvedQuadraticCutter::ComputeRectangle(
   }
   // From a plane: axes u, v orthonormal in the plane; the rectangle covers the
   // projections of the 8 corners of the bounds.
-  cq::Vec3 n(this->PlaneNormal[0], this->PlaneNormal[1], this->PlaneNormal[2]);
-  if (!(cq::Norm(n) > 0))
+  double planeOrigin[3], planeNormal[3];
+  this->Plane->GetOrigin(planeOrigin);
+  this->Plane->GetNormal(planeNormal);
+  cq::Vec3 n(planeNormal[0], planeNormal[1], planeNormal[2]);
+  if (!(cq::Norm(n) > 0) || !std::isfinite(cq::Norm(n)))
   {
     return false;
   }
@@ -202,7 +213,7 @@ bool vtkCurvedQuadraticCutter::ComputeRectangle(
   axis[least] = 1;
   const cq::Vec3 u = cq::Normalized(cq::Cross(axis, n));
   const cq::Vec3 v = cq::Cross(n, u);
-  const cq::Vec3 po(this->PlaneOrigin[0], this->PlaneOrigin[1], this->PlaneOrigin[2]);
+  const cq::Vec3 po(planeOrigin[0], planeOrigin[1], planeOrigin[2]);
   double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
   for (int c = 0; c < 8; ++c)
   {
@@ -242,9 +253,11 @@ int vtkCurvedQuadraticCutter::RequestInformation(
   const int ny = std::max(this->Resolution[1], 1);
   const int extent[6] = { 0, nx - 1, 0, ny - 1, 0, 0 };
   outInfo->Set(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent, 6);
+  // The geometry only where it does not depend on the input's bounds: here the
+  // input has not executed yet (empty on the first update, stale after a change).
   double o[3], p1[3], p2[3];
-  vtkDataObject* input = vtkDataObject::GetData(inputVector[0], 0);
-  if (this->ComputeRectangle(input, o, p1, p2))
+  if (this->RectangleMode == EXPLICIT_RECTANGLE &&
+    this->ComputeRectangle(vtkDataObject::GetData(inputVector[0], 0), o, p1, p2))
   {
     const double spacing[3] = { std::sqrt(vtkMath::Distance2BetweenPoints(o, p1)) /
         std::max(nx - 1, 1),
@@ -295,8 +308,9 @@ int vtkCurvedQuadraticCutter::RequestData(
   double o[3], p1[3], p2[3];
   if (!this->ComputeRectangle(input, o, p1, p2))
   {
-    vtkErrorMacro("The plane's normal (" << this->PlaneNormal[0] << ", " << this->PlaneNormal[1]
-                                         << ", " << this->PlaneNormal[2] << ") is zero");
+    const double* n = this->Plane->GetNormal();
+    vtkErrorMacro(
+      "The plane's normal (" << n[0] << ", " << n[1] << ", " << n[2] << ") is zero or not finite");
     return 0;
   }
   cq::Vec3 O(o[0], o[1], o[2]), U(p1[0] - o[0], p1[1] - o[1], p1[2] - o[2]),
@@ -426,6 +440,7 @@ int vtkCurvedQuadraticCutter::RequestData(
       s.Out->SetName(arr->GetName());
       s.Out->SetNumberOfComponents(nc);
       s.Out->SetNumberOfTuples(nsamples);
+      s.Out->Fill(0.0); // rows an abort leaves undone read as outside
       sources.push_back(std::move(s));
     }
   }
@@ -443,6 +458,7 @@ int vtkCurvedQuadraticCutter::RequestData(
   vtkNew<vtkCharArray> mask;
   mask->SetName("vtkValidPointMask");
   mask->SetNumberOfTuples(nsamples);
+  mask->FillValue(0);
 
   // One in-plane ray per row, rows in parallel.
   const cq::Vec3 local0 = O - mesh.Origin;
@@ -548,10 +564,14 @@ void vtkCurvedQuadraticCutter::PrintSelf(ostream& os, vtkIndent indent)
      << this->Point1[2] << "\n";
   os << indent << "Point2: " << this->Point2[0] << ", " << this->Point2[1] << ", "
      << this->Point2[2] << "\n";
-  os << indent << "PlaneOrigin: " << this->PlaneOrigin[0] << ", " << this->PlaneOrigin[1] << ", "
-     << this->PlaneOrigin[2] << "\n";
-  os << indent << "PlaneNormal: " << this->PlaneNormal[0] << ", " << this->PlaneNormal[1] << ", "
-     << this->PlaneNormal[2] << "\n";
+  os << indent << "Plane: " << this->Plane.Get() << "\n";
+  if (this->Plane)
+  {
+    const double* po = this->Plane->GetOrigin();
+    const double* pn = this->Plane->GetNormal();
+    os << indent << "  Origin: " << po[0] << ", " << po[1] << ", " << po[2] << "\n";
+    os << indent << "  Normal: " << pn[0] << ", " << pn[1] << ", " << pn[2] << "\n";
+  }
   os << indent << "Resolution: " << this->Resolution[0] << " x " << this->Resolution[1] << "\n";
   os << indent << "MaximumNumberOfSamples: " << this->MaximumNumberOfSamples << "\n";
   os << indent << "Method: " << (this->Method == EXACT ? "EXACT" : "PAPER") << "\n";

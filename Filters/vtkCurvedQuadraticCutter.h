@@ -24,6 +24,9 @@
  * SetPlane() takes a vtkPlane instead: the rectangle is then the smallest one
  * in that plane covering the projection of the input's bounds (axes from the
  * normal and the coordinate axis least parallel to it), computed per update.
+ * Only an explicit rectangle is published in RequestInformation (ORIGIN,
+ * SPACING, DIRECTION); the other two depend on the input's bounds, which are
+ * known only once the input has executed, and are set on the output data.
  *
  * Method: one ray per row of samples along the first axis; each row's
  * segments through the elements come from the ray caster's intersection code
@@ -43,6 +46,7 @@
 
 #include "CurvedQuadraticFiltersModule.h" // for export macro
 #include "vtkImageAlgorithm.h"
+#include "vtkSmartPointer.h" // for vtkSmartPointer
 
 #include <memory> // for std::unique_ptr
 #include <string> // for std::string
@@ -78,8 +82,14 @@ public:
   ///@}
 
   /// The cutting plane from a vtkPlane (origin, normal), covering the bounds.
-  /// Null returns to the default rectangle.
+  /// The filter keeps a reference and reads the plane at each update; its
+  /// changes re-execute the filter (GetMTime). Null returns to the default
+  /// rectangle; setting a corner replaces the plane.
   void SetPlane(vtkPlane* plane);
+  vtkPlane* GetPlane() const;
+
+  /// Also the plane's MTime when one is set.
+  vtkMTimeType GetMTime() override;
 
   ///@{
   /// Samples along the first and second axis (each >= 2; default 256 x 256).
@@ -149,8 +159,7 @@ protected:
   double Origin[3] = { 0, 0, 0 };
   double Point1[3] = { 1, 0, 0 };
   double Point2[3] = { 0, 1, 0 };
-  double PlaneOrigin[3] = { 0, 0, 0 };
-  double PlaneNormal[3] = { 0, 0, 1 };
+  vtkSmartPointer<vtkPlane> Plane; // PLANE_RECTANGLE
   int Resolution[2] = { 256, 256 };
   vtkIdType MaximumNumberOfSamples = vtkIdType(1) << 26;
   int Method = EXACT;

@@ -36,7 +36,10 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid,
     return false;
   }
   const vtkMTimeType meshTime = grid->GetMeshMTime();
+  vtkDataArray* weightsArray = grid->GetPointData()->GetRationalWeights();
+  const vtkMTimeType weightsTime = weightsArray ? weightsArray->GetMTime() : 0;
   if (this->HaveMesh && grid == this->Grid && meshTime == this->MeshTime &&
+    weightsArray == this->WeightsArray && weightsTime == this->WeightsTime &&
     options.SkipInvalidCells == this->Options.SkipInvalidCells &&
     options.SkipUnsupportedCells == this->Options.SkipUnsupportedCells &&
     options.LinearTolerance == this->Options.LinearTolerance)
@@ -51,6 +54,8 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid,
   this->Reset();
   this->Grid = grid;
   this->MeshTime = meshTime;
+  this->WeightsArray = weightsArray;
+  this->WeightsTime = weightsTime;
   this->Options = options;
   this->HaveMesh = true;
   if (rebuilt)
@@ -104,7 +109,7 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid,
     }
   }
   std::vector<double> weights;
-  if (vtkDataArray* w = grid->GetPointData()->GetRationalWeights())
+  if (vtkDataArray* w = weightsArray)
   {
     weights.resize(static_cast<size_t>(numPoints), 1.0);
     for (vtkIdType i = 0; i < numPoints && i < w->GetNumberOfTuples(); ++i)

@@ -6,8 +6,9 @@
  *
  * The table (cq::Mesh: Bezier control points in a local frame, shape flags,
  * face adjacency) is rebuilt only when the grid's geometry or topology
- * (vtkUnstructuredGrid::GetMeshMTime) or the intake options change, not when a
- * field, a camera or a transfer function does. Field coefficients are cached
+ * (vtkUnstructuredGrid::GetMeshMTime), its rational weights (the point data's
+ * RationalWeights array: identity and MTime) or the intake options change, not
+ * when a field, a camera or a transfer function does. Field coefficients are cached
  * separately per array and MTime.
  *
  * Not a vtkObject: the owning filter reports errors with its own vtkErrorMacro,
@@ -69,6 +70,10 @@ private:
   cq::MeshReport Report;
   vtkUnstructuredGrid* Grid = nullptr; // identity only, never dereferenced when stale
   vtkMTimeType MeshTime = 0;
+  // Rational weights decide which Bezier cells are accepted; GetMeshMTime does
+  // not cover point data, so the array's identity and MTime are part of the key.
+  vtkDataArray* WeightsArray = nullptr; // identity only
+  vtkMTimeType WeightsTime = 0;
   cq::MeshOptions Options;
   bool HaveMesh = false;
 

@@ -29,6 +29,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <vector>
 
@@ -180,7 +181,7 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   {
     vtkErrorMacro("ImageSize " << W << " x " << H << " exceeds MaximumNumberOfPixels ("
                                << this->MaximumNumberOfPixels << ", "
-                               << (this->MaximumNumberOfPixels * 16 >> 20)
+                               << static_cast<double>(this->MaximumNumberOfPixels) * 16 / (1 << 20)
                                << " MiB of RGBA floats)");
     return 0;
   }
@@ -194,13 +195,20 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     vtkErrorMacro("SampleDistance " << this->SampleDistance << " is negative");
     return 0;
   }
-  if (!(this->FieldTolerance > 0) || !(this->IntegrationTolerance > 0) ||
-    !(this->TerminationTransmittance >= 0 && this->TerminationTransmittance < 1))
+  if (!(this->FieldTolerance > 0))
   {
-    vtkErrorMacro("FieldTolerance (" << this->FieldTolerance << ") and IntegrationTolerance ("
-                                     << this->IntegrationTolerance
-                                     << ") must be > 0 and TerminationTransmittance ("
-                                     << this->TerminationTransmittance << ") in [0, 1)");
+    vtkErrorMacro("FieldTolerance " << this->FieldTolerance << " must be > 0");
+    return 0;
+  }
+  if (!(this->IntegrationTolerance > 0))
+  {
+    vtkErrorMacro("IntegrationTolerance " << this->IntegrationTolerance << " must be > 0");
+    return 0;
+  }
+  if (!(this->TerminationTransmittance >= 0 && this->TerminationTransmittance < 1))
+  {
+    vtkErrorMacro(
+      "TerminationTransmittance " << this->TerminationTransmittance << " must be in [0, 1)");
     return 0;
   }
 
@@ -280,7 +288,28 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   {
     cq::UpdateCulling(in.Scene, in.FieldBounds.data(), tf);
   }
-  const bool useLengths = in.RayLengthSize[0] == W && in.RayLengthSize[1] == H;
+  const bool useLengths = !in.RayLengths.empty();
+  if (useLengths)
+  {
+    if (in.RayLengthSize[0] != W || in.RayLengthSize[1] != H)
+    {
+      vtkErrorMacro("RayLengths were set for "
+        << in.RayLengthSize[0] << " x " << in.RayLengthSize[1] << " rays, but ImageSize is " << W
+        << " x " << H
+        << ": set them again, or clear them with "
+           "SetRayLengths(nullptr, 0, 0)");
+      return 0;
+    }
+    for (size_t p = 0; p < in.RayLengths.size(); ++p)
+    {
+      if (!(in.RayLengths[p] >= 0)) // negative or NaN; +inf is "no limit"
+      {
+        vtkErrorMacro("RayLengths: the length of ray ("
+          << p % W << ", " << p / W << ") is " << in.RayLengths[p] << ", not a distance >= 0");
+        return 0;
+      }
+    }
+  }
 
   // Output arrays.
   const vtkIdType npix = static_cast<vtkIdType>(W) * H;

@@ -196,6 +196,8 @@ public:
   /// Per-ray depth limit in world units along each ray (default: none). Used by
   /// the volume mapper to stop rays at opaque geometry: when set, a W x H
   /// buffer of distances (row-major, j = 0 the bottom row) is read each render.
+  /// Lengths must be >= 0 (+inf: no limit), and w x h must equal ImageSize;
+  /// otherwise the render is an error. A null buffer (or w, h <= 0) clears them.
   void SetRayLengths(const float* lengths, int w, int h);
   ///@}
 

@@ -358,12 +358,22 @@ TEST(Intake, BadInputIsNamed)
     l = Load(intake, bad);
     EXPECT_FALSE(l.Ok);
     EXPECT_TRUE(Contains(l.Error, "rational weight")) << l.Error;
-    // All weights 1 is an ordinary polynomial Bezier mesh.
+    // All weights 1 is an ordinary polynomial Bezier mesh. The same intake sees
+    // the edit (GetMeshMTime does not cover point data: the weights array's
+    // MTime is part of the cache key), and a weight put back to 2 again.
     w->SetValue(5, 1.0);
     w->Modified();
-    bad->Modified();
-    vtkCurvedQuadraticIntake ok;
-    EXPECT_TRUE(Load(ok, bad).Ok);
+    l = Load(intake, bad);
+    EXPECT_TRUE(l.Ok) << l.Error;
+    w->SetValue(7, 2.0);
+    w->Modified();
+    EXPECT_FALSE(Load(intake, bad).Ok);
+    vtkNew<vtkDoubleArray> ones; // a new array replacing the old one
+    ones->SetName("RationalWeights");
+    ones->SetNumberOfTuples(bad->GetNumberOfPoints());
+    ones->Fill(1.0);
+    bad->GetPointData()->SetRationalWeights(ones);
+    EXPECT_TRUE(Load(intake, bad).Ok);
   }
   // A hexahedron among the tetrahedra: refused with type and count.
   {

@@ -400,6 +400,8 @@ TEST(BadInput, RayCasterSettings)
   badUnit->DeepCopy(fx.Property);
   badUnit->SetScalarOpacityUnitDistance(0.0);
 
+  const std::vector<float> lengths(24 * 20, 10.0f);
+
   const Setting settings[] = {
     { "camera position at the focal point", [&] { rc->SetCamera(atFocal); }, { "focal point" } },
     { "view-up parallel to the view direction", [&] { rc->SetCamera(upAlongView); },
@@ -435,7 +437,29 @@ TEST(BadInput, RayCasterSettings)
         rc->SetSampleDistance(-1);
       },
       { "SampleDistance -1" } },
-    { "a zero field tolerance", [&] { rc->SetFieldTolerance(0); }, { "FieldTolerance" } },
+    { "a zero field tolerance", [&] { rc->SetFieldTolerance(0); }, { "FieldTolerance 0" } },
+    { "a negative integration tolerance", [&] { rc->SetIntegrationTolerance(-1e-4); },
+      { "IntegrationTolerance -0.0001" } },
+    { "a termination transmittance of 1", [&] { rc->SetTerminationTransmittance(1); },
+      { "TerminationTransmittance 1" } },
+    { "ray lengths for another image size", [&] { rc->SetRayLengths(lengths.data(), 12, 20); },
+      { "RayLengths", "12 x 20", "ImageSize is 24 x 20" } },
+    { "a negative ray length",
+      [&]
+      {
+        std::vector<float> bad(lengths.begin(), lengths.end());
+        bad[5 * 24 + 3] = -1;
+        rc->SetRayLengths(bad.data(), 24, 20);
+      },
+      { "RayLengths", "ray (3, 5)", "-1" } },
+    { "a NaN ray length",
+      [&]
+      {
+        std::vector<float> bad(lengths.begin(), lengths.end());
+        bad[0] = std::nanf("");
+        rc->SetRayLengths(bad.data(), 24, 20);
+      },
+      { "RayLengths", "ray (0, 0)", "nan" } },
   };
   for (const Setting& s : settings)
   {
@@ -449,6 +473,9 @@ TEST(BadInput, RayCasterSettings)
         rc->SetTessellationLevel(20);
         rc->SetSampleDistance(0);
         rc->SetFieldTolerance(1e-7);
+        rc->SetIntegrationTolerance(1e-4);
+        rc->SetTerminationTransmittance(1e-6);
+        rc->SetRayLengths(nullptr, 0, 0);
       },
       [&] { fx.CheckGood(); });
   }
