@@ -11,7 +11,6 @@
 
 #include <algorithm>
 #include <cfloat>
-#include <chrono>
 #include <cmath>
 #include <iostream>
 #include <random>
@@ -1200,10 +1199,13 @@ TEST(Integrate, ManyBreakpointsFallback)
   EXPECT_LE(MaxDiff(IntegrateSegmentExact(f, 1.0, raw, 1e-10), ex), 1e-15);
 }
 
-TEST(Integrate, Timing)
+// The cost quoted in IntegrateSegmentExact's documentation (three narrow
+// peaks, quadratic f: ~40 evaluations at tol 1e-6, ~70 at 1e-10), on 4000
+// seeded fields; counts, not times (timings belong in the benchmark). The
+// pieces come from the transfer function's crossings alone, so they do not
+// depend on tol; and each tolerance's results agree with 1e-10's within it.
+TEST(Integrate, EvaluationCountsMatchTheDocumentedCost)
 {
-  // Information only: cost per call for quadratic fields through the paper's
-  // three-peak transfer function.
   const TransferFunction tf = ThreePeakTF(0.05);
   std::mt19937_64 rng(10);
   std::vector<BernsteinPoly> fields;
@@ -1211,38 +1213,46 @@ TEST(Integrate, Timing)
   {
     fields.push_back(RandomPoly(rng, 2, 0.0, 0.8));
   }
-  double sink = 0;
-  for (double tol : { 1e-4, 1e-6, 1e-10 })
+  const double tols[3] = { 1e-4, 1e-6, 1e-10 };
+  double meanEvals[3], meanPieces[3];
+  std::vector<SegmentResult> results[3];
+  for (int k = 0; k < 3; ++k)
   {
     long evals = 0, pieces = 0;
-    const auto t0 = std::chrono::steady_clock::now();
-    for (int rep = 0; rep < 3; ++rep)
+    for (const BernsteinPoly& f : fields)
     {
-      for (const BernsteinPoly& f : fields)
+      results[k].push_back(IntegrateSegmentExact(f, 0.3, tf, tols[k]));
+      evals += results[k].back().Evaluations;
+      pieces += results[k].back().Pieces;
+    }
+    meanEvals[k] = static_cast<double>(evals) / fields.size();
+    meanPieces[k] = static_cast<double>(pieces) / fields.size();
+    std::printf("[ info ] tol %g: %.1f evaluations, %.2f pieces per segment\n", tols[k],
+      meanEvals[k], meanPieces[k]);
+  }
+  EXPECT_GE(meanEvals[1], 35.0);
+  EXPECT_LE(meanEvals[1], 50.0);
+  EXPECT_GE(meanEvals[2], 60.0);
+  EXPECT_LE(meanEvals[2], 80.0);
+  EXPECT_LE(meanEvals[0], meanEvals[1]);
+  EXPECT_EQ(meanPieces[0], meanPieces[2]);
+  EXPECT_EQ(meanPieces[1], meanPieces[2]);
+  for (int k = 0; k < 2; ++k)
+  {
+    double worst = 0;
+    for (size_t i = 0; i < fields.size(); ++i)
+    {
+      const SegmentResult& a = results[k][i];
+      const SegmentResult& r = results[2][i];
+      worst = std::max(worst, std::fabs(a.Transmittance - r.Transmittance));
+      for (int c = 0; c < 3; ++c)
       {
-        const SegmentResult r = IntegrateSegmentExact(f, 0.3, tf, tol);
-        sink += r.RGB[0] + r.Transmittance;
-        evals += r.Evaluations;
-        pieces += r.Pieces;
+        worst = std::max(worst, std::fabs(a.RGB[c] - r.RGB[c]));
       }
     }
-    const double ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
-      (3.0 * fields.size());
-    std::cout << "[ info ] IntegrateSegmentExact tol " << tol << ": " << ns << " ns/call, "
-              << static_cast<double>(evals) / (3.0 * fields.size()) << " evals, "
-              << static_cast<double>(pieces) / (3.0 * fields.size()) << " pieces per call\n";
-    EXPECT_GT(ns, 0);
+    EXPECT_LE(worst, tols[k]) << "tol " << tols[k];
+    std::printf("[ info ] tol %g: largest difference to tol 1e-10 %.3g\n", tols[k], worst);
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  for (const BernsteinPoly& f : fields)
-  {
-    sink += IntegrateSegmentSampled(f, 0.3, tf, 0.3 / 100).RGB[0];
-  }
-  const double ns =
-    std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() /
-    fields.size();
-  std::cout << "[ info ] IntegrateSegmentSampled 100 steps: " << ns << " ns/call\n";
-  EXPECT_TRUE(std::isfinite(sink));
 }
 
 } // namespace

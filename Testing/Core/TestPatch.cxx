@@ -610,10 +610,8 @@ TEST(ExactPatch, GrazingParabola)
     GraphPatch(-0.5, -0.5, 0.5, -0.5, 0, 0.5, [](double x, double) { return x * x; });
   PatchHit h[kMaxPatchHits];
   PatchQueryStats st;
-  const auto t0 = std::chrono::steady_clock::now();
   int n = IntersectPatch(b, Ray{ { -2, 0, 0 }, { 1, 0, 0 } }, 0, kInf, h, &st);
-  const double ms =
-    std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  // A touch, not a crossing: reported as one Tangent hit or not at all.
   EXPECT_LE(n, 1);
   if (n == 1)
   {
@@ -622,9 +620,8 @@ TEST(ExactPatch, GrazingParabola)
     EXPECT_NEAR(std::fabs(h[0].DDotN), 0, 1e-6);
   }
   EXPECT_FALSE(st.BudgetExceeded);
-  EXPECT_LT(ms, 50.0 * CQ_TIME_GUARD_SCALE); // bounded work, not a speed target
-  std::cout << "[ info ] tangent ray: " << n << " hit(s), " << st.SubTris << " sub-triangles, "
-            << ms << " ms\n";
+  EXPECT_LE(st.SubTris, kPatchMaxSubTris + 1); // bounded work
+  std::cout << "[ info ] tangent ray: " << n << " hit(s), " << st.SubTris << " sub-triangles\n";
 
   // Slightly into the convex side: two hits at x = -+1e-3.
   n = IntersectPatch(b, Ray{ { -2, 0, 1e-6 }, { 1, 0, 0 } }, 0, kInf, h, &st);
@@ -646,16 +643,16 @@ TEST(ExactPatch, GrazingParabola)
   }
   n = IntersectPatch(b, Ray{ { -2, 0, -1e-11 }, { 1, 0, 0 } }, 0, kInf, h, &st);
   EXPECT_EQ(n, 0);
-  // The ray lying in the surface along the line x = 0 (a ruled direction): no hits reported,
-  // bounded work.
-  const auto t1 = std::chrono::steady_clock::now();
+  // The ray lying in the surface along the line x = 0 (a ruled direction): it never
+  // crosses, so no crossing is reported (a Tangent contact at most), bounded work.
   n = IntersectPatch(b, Ray{ { 0, -2, 0 }, { 0, 1, 0 } }, 0, kInf, h, &st);
-  const double ms1 =
-    std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+  for (int k = 0; k < n; ++k)
+  {
+    EXPECT_TRUE(h[k].Tangent) << "hit " << k << " at s = " << h[k].S;
+  }
   EXPECT_LE(st.SubTris, kPatchMaxSubTris + 1);
-  EXPECT_LT(ms1, 50.0 * CQ_TIME_GUARD_SCALE);
   std::cout << "[ info ] ray inside the surface: " << n << " hit(s), " << st.SubTris
-            << " sub-triangles, " << ms1 << " ms\n";
+            << " sub-triangles\n";
 }
 
 TEST(ExactPatch, GrazingRandomParaboloids)
@@ -1074,6 +1071,12 @@ TEST(ExactPatch, FastPathAndTiming)
               << 100.0 * fast / sets[c].size() << " %, mean sub-triangles "
               << double(subTris) / sets[c].size() << "\n";
     EXPECT_GT(subTris, 0);
+    // Work per call, pinned loosely (here: 0.80, 2.14 and 0.005 sub-triangles;
+    // fast path 98.9, 76 and 99.99 %).
+    const double meanSub = double(subTris) / sets[c].size();
+    const double fastShare = double(fast) / sets[c].size();
+    EXPECT_LE(meanSub, c == 0 ? 1.2 : (c == 1 ? 3.5 : 0.05)) << names[c];
+    EXPECT_GE(fastShare, c == 0 ? 0.95 : (c == 1 ? 0.6 : 0.99)) << names[c];
   }
   // Nearly flat patch, transversal ray through it: certified on the whole triangle.
   {

@@ -43,6 +43,7 @@
 #include "vtkExecutive.h"
 #include "vtkFloatArray.h"
 #include "vtkImageData.h"
+#include "vtkInformation.h"
 #include "vtkMath.h"
 #include "vtkMatrix3x3.h"
 #include "vtkPlane.h"
@@ -890,13 +891,9 @@ TEST(Cutter, SamplesExactlyOnTheOuterBoundaryCountAsInside)
               << " inside samples dropped, first " << ck.FirstDisagreement;
     }
   }
-  if (total > 0)
-  {
-    GTEST_SKIP() << "blocked by: cq::SampleRow (Filters/Core/cqCut.h) drops samples lying "
-                    "exactly on the mesh's outer boundary (no tolerance at the first entry / "
-                    "last exit, zero-length touching contacts discarded); "
-                 << total << " samples:" << summary.str();
-  }
+  // The contract: a sample on the outer boundary counts as inside (BuildSegments
+  // keeps touching contacts as zero-length segments), so no tie may be dropped.
+  EXPECT_EQ(total, 0) << "samples on the mesh's outer boundary dropped:" << summary.str();
 }
 
 TEST(Cutter, PlaneMissingTheMeshIsAllOutside)
@@ -1100,6 +1097,7 @@ TEST(Cutter, OutputGeometryArraysAndMask)
   cutter->AddArrayName("no_such_array");
   cutter->Update();
   EXPECT_GE(obs->Errors, 1);
+  EXPECT_TRUE(Contains(executive->LastError, "returned failure")) << executive->LastError;
   EXPECT_TRUE(Contains(obs->LastError, "no_such_array")) << obs->LastError;
   EXPECT_EQ(cutter->GetOutput()->GetNumberOfPoints(), 0);
 }
@@ -1214,6 +1212,117 @@ TEST(Cutter, SetPlaneCoversTheProjectionOfTheBounds)
   EXPECT_NEAR(p[0], b[0], 1e-14);
 }
 
+// The pipeline's side of the plane and of the rectangle: the filter follows
+// later edits of the vtkPlane it was given (GetMTime), and the geometry it
+// publishes in RequestInformation is never a guess from an input that has not
+// executed yet (behind a source, the input is empty on the first update: the
+// old code published the default box [0, 1]^3's rectangle there).
+TEST(Cutter, FollowsItsPlaneAndPublishesOnlyKnownGeometry)
+{
+  vtkNew<Source> source;
+  source->SetScene(Source::TWISTED_CUBES);
+  vtkNew<Cutter> cutter;
+  vtkNew<cqtest::MessageObserver> obs;
+  obs->Watch(cutter);
+  cutter->SetInputConnection(source->GetOutputPort());
+  cutter->SetResolution(24, 20);
+  cutter->Update();
+  ASSERT_EQ(obs->Errors, 0) << obs->LastError;
+  vtkInformation* info = cutter->GetOutputInformation(0);
+  double origin[3];
+  cutter->GetOutput()->GetOrigin(origin);
+  double b[6];
+  source->GetOutput()->GetBounds(b);
+  EXPECT_EQ(origin[0], b[0]); // the default rectangle: mid-z across the x-y bounds
+  EXPECT_EQ(origin[1], b[2]);
+  EXPECT_EQ(origin[2], 0.5 * (b[4] + b[5]));
+  if (info->Has(vtkDataObject::ORIGIN()))
+  {
+    const double* published = info->Get(vtkDataObject::ORIGIN());
+    for (int k = 0; k < 3; ++k)
+    {
+      EXPECT_EQ(published[k], origin[k]) << "published origin, component " << k;
+    }
+  }
+  // An explicit rectangle is known before any data: published, and equal.
+  cutter->SetOrigin(-0.4, -0.3, 0.1);
+  cutter->SetPoint1(0.4, -0.3, 0.1);
+  cutter->SetPoint2(-0.4, 0.3, 0.1);
+  cutter->UpdateInformation();
+  ASSERT_TRUE(info->Has(vtkDataObject::ORIGIN()));
+  EXPECT_EQ(info->Get(vtkDataObject::ORIGIN())[1], -0.3);
+  EXPECT_NEAR(info->Get(vtkDataObject::SPACING())[0], 0.8 / 23, 1e-15);
+
+  // A plane edited after SetPlane: the next update cuts the new plane.
+  vtkNew<vtkPlane> plane;
+  plane->SetOrigin(0, 0, 0.1);
+  plane->SetNormal(0, 0, 1);
+  cutter->SetPlane(plane);
+  EXPECT_EQ(cutter->GetPlane(), plane.Get());
+  cutter->Update();
+  double p[3];
+  cutter->GetOutput()->TransformIndexToPhysicalPoint(0, 0, 0, p);
+  EXPECT_NEAR(p[2], 0.1, 1e-15);
+  plane->SetOrigin(0, 0, -0.2);
+  cutter->Update();
+  cutter->GetOutput()->TransformIndexToPhysicalPoint(5, 7, 0, p);
+  EXPECT_NEAR(p[2], -0.2, 1e-15) << "the cutter did not follow the plane";
+  plane->SetNormal(1, 0, 0);
+  cutter->Update();
+  cutter->GetOutput()->TransformIndexToPhysicalPoint(5, 7, 0, p);
+  EXPECT_NEAR(p[0], 0.0, 1e-15) << "the cutter did not follow the plane's normal";
+  EXPECT_EQ(obs->Errors, 0) << obs->LastError;
+  // A corner replaces the plane: its edits no longer matter.
+  cutter->SetOrigin(-0.4, -0.3, 0.1);
+  EXPECT_EQ(cutter->GetPlane(), nullptr);
+  cutter->Update();
+  const vtkMTimeType t = cutter->GetMTime();
+  plane->SetOrigin(0, 0, 0.3);
+  EXPECT_EQ(cutter->GetMTime(), t);
+}
+
+namespace
+{
+/// Requests an abort at the first progress event.
+class AbortAtOnce : public vtkCommand
+{
+public:
+  static AbortAtOnce* New() { return new AbortAtOnce; }
+  void Execute(vtkObject* caller, unsigned long, void*) override
+  {
+    static_cast<vtkAlgorithm*>(caller)->SetAbortExecute(1);
+  }
+};
+} // namespace
+
+// An abort leaves the rows not cut at zero, marked outside: never memory that
+// was not written.
+TEST(Cutter, AbortLeavesZerosNotGarbage)
+{
+  vtkNew<Cutter> cutter;
+  cutter->SetInputData(Twisted());
+  cutter->SetResolution(300, 300);
+  vtkNew<AbortAtOnce> abort;
+  cutter->AddObserver(vtkCommand::ProgressEvent, abort);
+  cutter->Update();
+  vtkImageData* img = cutter->GetOutput();
+  ASSERT_EQ(img->GetNumberOfPoints(), 300 * 300);
+  vtkCharArray* mask = MaskOf(img);
+  ASSERT_NE(mask, nullptr);
+  vtkDataArray* f = img->GetPointData()->GetArray("f");
+  ASSERT_NE(f, nullptr);
+  vtkIdType inside = 0, nonzero = 0;
+  for (vtkIdType i = 0; i < mask->GetNumberOfTuples(); ++i)
+  {
+    inside += mask->GetValue(i) != 0;
+    nonzero += mask->GetValue(i) == 0 && f->GetComponent(i, 0) != 0;
+  }
+  std::printf("[ abort ] %lld of %d samples cut before the abort\n", static_cast<long long>(inside),
+    300 * 300);
+  EXPECT_LT(inside, 300 * 300 / 2) << "the abort was not honoured";
+  EXPECT_EQ(nonzero, 0);
+}
+
 //==============================================================================
 // 4. A real file: ball.2.vtu (CalculiX), U, S and ERROR.
 //==============================================================================
@@ -1305,6 +1414,7 @@ TEST(Cutter, BadSettingsAreClearErrorsThenRecover)
   for (const Bad& t : bad)
   {
     obs->Clear();
+    executive->Clear();
     cutter->SetOrigin(t.O.x, t.O.y, t.O.z);
     cutter->SetPoint1(t.P1.x, t.P1.y, t.P1.z);
     cutter->SetPoint2(t.P2.x, t.P2.y, t.P2.z);
@@ -1312,6 +1422,7 @@ TEST(Cutter, BadSettingsAreClearErrorsThenRecover)
     cutter->SetMaximumNumberOfSamples(t.Max > 0 ? t.Max : vtkIdType(1) << 26);
     cutter->Update();
     EXPECT_GE(obs->Errors, 1) << t.What;
+    EXPECT_TRUE(Contains(executive->LastError, "returned failure")) << t.What;
     for (const std::string& w : t.Words)
     {
       EXPECT_TRUE(Contains(obs->LastError, w)) << t.What << ": " << obs->LastError;
@@ -1353,6 +1464,7 @@ TEST(Cutter, UnsupportedCellIsAnErrorUnlessSkipped)
   SetRect(cutter, r);
   cutter->Update();
   EXPECT_GE(obs->Errors, 1);
+  EXPECT_TRUE(Contains(executive->LastError, "returned failure")) << executive->LastError;
   EXPECT_TRUE(Contains(obs->LastError, "VTK_HEXAHEDRON")) << obs->LastError;
   EXPECT_TRUE(Contains(obs->LastError, "SkipUnsupportedCells")) << obs->LastError;
   EXPECT_EQ(cutter->GetOutput()->GetNumberOfPoints(), 0);
@@ -1666,6 +1778,10 @@ TEST(Cutter, PaperMethodErrorIsReportedAndExactIsFarBetter)
 
 TEST(Cutter, SameBitsWithOneAndTwoThreads)
 {
+  if (std::string(vtkSMPTools::GetBackend()) == "Sequential")
+  {
+    GTEST_SKIP() << "vtkSMPTools' Sequential backend runs one thread: nothing to compare";
+  }
   // Rows run in parallel; each sample is computed by one thread from the same
   // inputs, so every array (values and mask) must be bit-identical. Both methods,
   // an oblique plane so rows cross many elements.

@@ -99,6 +99,7 @@ TEST(KernelVsVTK, InversionIsExactWhereVTKIsNot)
 {
   std::mt19937_64 rng(13);
   double oursWorst = 0, vtkWorst = 0;
+  int vtkInside = 0;
   vtkNew<vtkQuadraticTetra> cell;
   for (int trial = 0; trial < 300; ++trial)
   {
@@ -120,8 +121,14 @@ TEST(KernelVsVTK, InversionIsExactWhereVTKIsNot)
     if (cell->EvaluatePosition(xp, closest, subId, pc, dist2, w) == 1)
     {
       vtkWorst = std::max(vtkWorst, cq::Norm(cq::Vec3(pc[0], pc[1], pc[2]) - p));
+      ++vtkInside;
     }
   }
-  std::cout << "parameter error: ours " << oursWorst << ", vtkQuadraticTetra " << vtkWorst << "\n";
+  std::cout << "parameter error: ours " << oursWorst << ", vtkQuadraticTetra " << vtkWorst
+            << " (inside for " << vtkInside << " of 300 inside points)\n";
   EXPECT_LT(oursWorst, 1e-12);
+  // VTK 9.1's Newton stops at a 1e-6-scale tolerance (1.5e-5 here): the
+  // comparison the test's name states, and a check that VTK was exercised.
+  EXPECT_GT(vtkInside, 250);
+  EXPECT_GT(vtkWorst, 1e3 * std::max(oursWorst, 1e-16));
 }

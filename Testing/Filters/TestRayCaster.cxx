@@ -378,8 +378,7 @@ namespace
 struct DensityResult
 {
   double MaxAlphaErr = 0, MaxColorErr = 0, MaxVertexErr = 0;
-  int InsidePixels = 0, BoundaryRays = 0, BoundaryInside = 0, VertexRays = 0, VertexFailures = 0;
-  std::string FirstVertexFailure;
+  int InsidePixels = 0, BoundaryRays = 0, BoundaryInside = 0, VertexRays = 0;
 };
 
 constexpr uint64_t kDisplacementSeed = 20240611u;
@@ -392,11 +391,10 @@ vtkSmartPointer<vtkCamera> LatticeCamera()
     { 1.0 / 32, 1.0 / 32, 3 }, { 1.0 / 32, 1.0 / 32, 0 }, { 0, 1, 0 }, 30, true, 1.0);
 }
 
-/// Renders the constant-density cube and checks every pixel; rays along
-/// lattice vertex lines (x and y both multiples of 1/4) are checked only when
-/// `assertVertexRays`, else their failures are counted.
-DensityResult CheckConstantDensity(
-  double amplitude, vtkCamera* cam, int W, int H, const char* name, bool assertVertexRays)
+/// Renders the constant-density cube and checks every pixel, the rays along
+/// lattice vertex lines (x and y both multiples of 1/4) included; those are
+/// counted (VertexRays) and their largest error reported separately.
+DensityResult CheckConstantDensity(double amplitude, vtkCamera* cam, int W, int H, const char* name)
 {
   const double a = 0.3, colour[3] = { 0.2, 0.6, 0.9 };
   const TFSpec spec = ConstantTF(a, colour);
@@ -452,14 +450,7 @@ DensityResult CheckConstantDensity(
       {
         ++res.VertexRays;
         res.MaxVertexErr = std::max(res.MaxVertexErr, err);
-        if (assertVertexRays)
-        {
-          EXPECT_LE(err, 1e-6) << what.str();
-        }
-        else if (err > 1e-6 && res.VertexFailures++ == 0)
-        {
-          res.FirstVertexFailure = what.str();
-        }
+        EXPECT_LE(err, 1e-6) << what.str();
       }
       else
       {
@@ -488,19 +479,19 @@ DensityResult CheckConstantDensity(
 
 TEST(RayCaster, ConstantDensityStraightCubeOblique)
 {
-  CheckConstantDensity(0.0, ObliqueCamera(), 40, 36, "oblique perspective", true);
+  CheckConstantDensity(0.0, ObliqueCamera(), 40, 36, "oblique perspective");
 }
 
 TEST(RayCaster, ConstantDensityStraightCubeAlongFacesAndEdges)
 {
-  const DensityResult r = CheckConstantDensity(
-    0.0, LatticeCamera(), 32, 32, "axis-aligned parallel on lattice lines", true);
+  const DensityResult r =
+    CheckConstantDensity(0.0, LatticeCamera(), 32, 32, "axis-aligned parallel on lattice lines");
   EXPECT_EQ(r.VertexRays, 25);
 }
 
 TEST(RayCaster, ConstantDensityCurvedInteriorOblique)
 {
-  CheckConstantDensity(0.03, ObliqueCamera(), 40, 36, "oblique perspective", true);
+  CheckConstantDensity(0.03, ObliqueCamera(), 40, 36, "oblique perspective");
 }
 
 TEST(RayCaster, ConstantDensityCurvedInteriorAlongLatticeLines)
@@ -509,10 +500,9 @@ TEST(RayCaster, ConstantDensityCurvedInteriorAlongLatticeLines)
   // (x, y multiples of 1/4), which cross shared vertices of curved faces
   // (regression: an entry group at such a vertex once produced a segment from
   // the ray origin to the entry point).
-  const DensityResult r = CheckConstantDensity(
-    0.03, LatticeCamera(), 32, 32, "axis-aligned parallel on lattice lines", true);
+  const DensityResult r =
+    CheckConstantDensity(0.03, LatticeCamera(), 32, 32, "axis-aligned parallel on lattice lines");
   EXPECT_EQ(r.VertexRays, 25);
-  EXPECT_EQ(r.VertexFailures, 0);
 }
 
 //==============================================================================
@@ -874,6 +864,10 @@ TEST(RayCaster, MTimeFollowsCameraPropertyAndMesh)
 
 TEST(RayCaster, SameBitsWithOneAndTwoThreads)
 {
+  if (std::string(vtkSMPTools::GetBackend()) == "Sequential")
+  {
+    GTEST_SKIP() << "vtkSMPTools' Sequential backend runs one thread: nothing to compare";
+  }
   auto g = Cubes(4, M_PI / 2);
   auto prop = TwistedProperty();
   auto cam = TwistedCamera();
@@ -944,7 +938,12 @@ TEST(RayCaster, AbortExecuteStopsSoon)
   auto t0 = Clock::now();
   small->Update();
   const double perPixel = Seconds(t0) / (24 * 24);
-  const int W = 1024, H = 960;
+  // Rows enough for a full render of >= ~20 s on this machine, whatever its
+  // speed (1024 x 960, ~90 s, on the project's 2-core machine); the cap
+  // (16 M pixels, 256 MiB of RGBA) would take a machine ~100x faster.
+  const int W = 1024;
+  const int H =
+    static_cast<int>(std::min(16384.0, std::max(960.0, std::ceil(20.0 / (perPixel * W)))));
   const double estimate = perPixel * W * H;
 
   auto rc = MakeCaster(g, cam, prop, W, H);
@@ -1112,10 +1111,14 @@ TEST(RayCaster, BadInputIsReportedAndRecovered)
   auto expectError = [&](const std::string& what, const std::vector<std::string>& words)
   {
     msg->Clear();
+    execMsg->Clear();
     const auto t0 = Clock::now();
     rc->Update();
     EXPECT_LT(Seconds(t0), 5.0 * CQ_TIME_GUARD_SCALE) << what;
     EXPECT_GE(msg->Errors, 1) << what << ": no error reported";
+    // RequestData returned 0 (VTK's convention for a failed request).
+    EXPECT_TRUE(Contains(execMsg->LastError, "returned failure"))
+      << what << ": " << execMsg->LastError;
     for (const std::string& w : words)
     {
       EXPECT_TRUE(Contains(msg->LastError, w))

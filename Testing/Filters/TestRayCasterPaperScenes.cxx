@@ -218,16 +218,19 @@ void AccuracyStudy(int id, int W, int H)
   run("FieldTolerance 1e-9, IntegrationTolerance 1e-9", tight, 1e-5);
 
   // The paper's method (400 triangles per curved face, quadratic fit, uniform
-  // samples) and VTK-style sampling: errors printed, only sanity asserted.
+  // samples) and VTK-style sampling: approximations, so their errors are
+  // bounded at ~3x what they measure (benchmark, 2026-12-17: PAPER RMS 0.024 on
+  // Figure 7, 0.0024 on Figure 8; SAMPLED at diag / 500 7.3e-4 and 1.7e-3):
+  // a regression guard for the reproduction, not an accuracy claim.
   auto paper = MakeCaster(s, W, H);
   paper->SetMethodToPaper();
   paper->SetTessellationLevel(20);
   const ErrorStats ep = run("PAPER, TessellationLevel 20", paper, 0);
-  EXPECT_LT(ep.Rms, 0.1) << s.Name << ": the paper method is far off";
+  EXPECT_LT(ep.Rms, 0.07) << s.Name << ": the paper method is far off";
   auto sampled = MakeCaster(s, W, H);
   sampled->SetMethodToSampled();
   const ErrorStats es = run("SAMPLED, default step", sampled, 0);
-  EXPECT_LT(es.Rms, 0.1) << s.Name << ": sampling is far off";
+  EXPECT_LT(es.Rms, 5e-3) << s.Name << ": sampling is far off";
 
   // The reference against the marcher, on pixels whose rays enter and leave
   // the mesh where the opacity is 0 (so the marcher has no first-order

@@ -317,7 +317,10 @@ TEST(StabilityGeometry, GrazingRaysWhereTwoRootsMerge)
         }
         if (side < 0 && e > 0)
         {
-          EXPECT_GE(n, ambiguous ? 0 : 1) << "the short chord is found, e = " << e;
+          if (!ambiguous) // within 1e-12 of tangency either answer is right
+          {
+            EXPECT_GE(n, 1) << "the short chord is found, e = " << e;
+          }
           EXPECT_LE(n, 2);
         }
       }
