@@ -345,11 +345,15 @@ int vtkCurvedQuadraticCutter::RequestData(
     return 0;
   }
 
+  const vtkIdType buildsBefore = in.MeshBuilds;
   if (!vtkCurvedQuadraticPipelineUtil::UpdateScene(this, in.Intake, input,
         this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid, in.MeshBuilds))
   {
-    return 0;
+    return this->GetAbortExecute() ? 1 : 0; // aborted: empty output, no error
   }
+  // Progress after a build continues from its share.
+  const double progress0 =
+    in.MeshBuilds != buildsBefore ? vtkCurvedQuadraticPipelineUtil::kBuildProgressShare : 0.0;
   const cq::Mesh& mesh = in.Intake.GetMesh();
 
   const bool paper = this->Method == PAPER;
@@ -519,11 +523,12 @@ int vtkCurvedQuadraticCutter::RequestData(
   // Rows in chunks so progress is reported and an abort is honoured quickly;
   // inside a chunk the rows run in parallel.
   const vtkIdType chunk = std::max<vtkIdType>(1, (vtkIdType(1) << 16) / nx);
-  this->UpdateProgress(0.0);
+  this->UpdateProgress(progress0);
   for (vtkIdType j = 0; j < ny && !this->GetAbortExecute(); j += chunk)
   {
     vtkSMPTools::For(j, std::min<vtkIdType>(ny, j + chunk), 1, cutRows);
-    this->UpdateProgress(static_cast<double>(std::min<vtkIdType>(ny, j + chunk)) / ny);
+    this->UpdateProgress(
+      progress0 + (1 - progress0) * static_cast<double>(std::min<vtkIdType>(ny, j + chunk)) / ny);
   }
   in.ElementsTouched = std::count(touched.begin(), touched.end(), 1);
 

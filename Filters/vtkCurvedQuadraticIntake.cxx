@@ -9,6 +9,8 @@
 #include "vtkNew.h"
 #include "vtkPointData.h"
 #include "vtkPoints.h"
+#include "vtkTypeInt32Array.h"
+#include "vtkTypeInt64Array.h"
 #include "vtkUnsignedCharArray.h"
 #include "vtkUnstructuredGrid.h"
 
@@ -22,9 +24,8 @@ void vtkCurvedQuadraticIntake::Reset()
   this->FieldStamp = stamp;
 }
 
-bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid,
-  const cq::MeshOptions& options, std::string& error, std::vector<std::string>& warnings,
-  bool* rebuilt)
+bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::MeshOptions& options,
+  std::string& error, std::vector<std::string>& warnings, bool* rebuilt, cq::BuildContext* ctx)
 {
   if (rebuilt)
   {
@@ -78,20 +79,45 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid,
   std::vector<int64_t> conn;
   if (numCells > 0)
   {
+    // VTK 9's cell array is already offsets + connectivity, stored as 32- or
+    // 64-bit ids: copied as they are (ExportLegacyFormat took 0.5 s for 1.3 M
+    // cells, a stretch with no chance to abort).
     vtkCellArray* cells = grid->GetCells();
-    vtkNew<vtkIdTypeArray> con;
-    cells->ExportLegacyFormat(con); // ids in (n, id...) form, portable across storage widths
-    // Convert the legacy form to offsets + connectivity.
-    conn.reserve(static_cast<size_t>(con->GetNumberOfValues()));
-    vtkIdType pos = 0;
-    for (vtkIdType c = 0; c < numCells; ++c)
+    auto copyIds = [](vtkDataArray* a, std::vector<int64_t>& out)
     {
-      const vtkIdType n = con->GetValue(pos++);
-      for (vtkIdType k = 0; k < n; ++k)
+      const vtkIdType n = a ? a->GetNumberOfValues() : 0;
+      out.resize(static_cast<size_t>(n));
+      if (auto* a64 = vtkTypeInt64Array::SafeDownCast(a))
       {
-        conn.push_back(con->GetValue(pos++));
+        std::copy(a64->GetPointer(0), a64->GetPointer(0) + n, out.begin());
       }
-      offsets[c + 1] = static_cast<int64_t>(conn.size());
+      else if (auto* a32 = vtkTypeInt32Array::SafeDownCast(a))
+      {
+        std::copy(a32->GetPointer(0), a32->GetPointer(0) + n, out.begin());
+      }
+      else if (n > 0)
+      {
+        const auto range = vtk::DataArrayValueRange<1>(a);
+        std::copy(range.begin(), range.end(), out.begin());
+      }
+    };
+    copyIds(cells->GetOffsetsArray(), offsets);
+    copyIds(cells->GetConnectivityArray(), conn);
+    if (offsets.size() != static_cast<size_t>(numCells + 1) || offsets.front() != 0 ||
+      offsets.back() != static_cast<int64_t>(conn.size()))
+    {
+      error = "the grid's cell array is inconsistent (" + std::to_string(offsets.size()) +
+        " offsets for " + std::to_string(numCells) + " cells, " + std::to_string(conn.size()) +
+        " point ids)";
+      this->Report = cq::MeshReport();
+      this->Report.Error = error;
+      return false;
+    }
+    if (ctx && !ctx->Check(0.0))
+    {
+      this->Reset();
+      error = "cancelled";
+      return false;
     }
     int dimOf[256];
     std::fill(dimOf, dimOf + 256, -1);
@@ -127,7 +153,13 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid,
   in.Offsets = offsets.data();
   in.Connectivity = conn.data();
   in.RationalWeights = weights.empty() ? nullptr : weights.data();
-  this->Report = cq::BuildMesh(in, options, this->Mesh);
+  this->Report = cq::BuildMesh(in, options, this->Mesh, ctx);
+  if (this->Report.Cancelled)
+  {
+    this->Reset(); // nothing cached: the next update builds again
+    error = "cancelled";
+    return false;
+  }
   warnings = this->Report.Warnings;
   if (!this->Report.Ok)
   {

@@ -41,10 +41,12 @@ public:
   /**
    * Brings the element table up to date with `grid`. Returns false with
    * `error` set when the mesh cannot be used; `warnings` gets what was left out.
-   * `rebuilt` says whether the table was (re)built by this call.
+   * `rebuilt` says whether the table was (re)built by this call. `ctx`
+   * (optional): threads, progress and cancellation of the build (cq::BuildMesh);
+   * a cancelled build returns false with error "cancelled" and caches nothing.
    */
   bool UpdateMesh(vtkUnstructuredGrid* grid, const cq::MeshOptions& options, std::string& error,
-    std::vector<std::string>& warnings, bool* rebuilt = nullptr);
+    std::vector<std::string>& warnings, bool* rebuilt = nullptr, cq::BuildContext* ctx = nullptr);
 
   /**
    * Bezier coefficients (10 per element) of a scalar derived from `array`

@@ -15,13 +15,42 @@
 #include "vtkMath.h"
 #include "vtkPiecewiseFunction.h"
 #include "vtkPointData.h"
+#include "vtkSMPTools.h"
 #include "vtkUnstructuredGrid.h"
 #include "vtkVolumeProperty.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace vtkCurvedQuadraticPipelineUtil
 {
+cq::BuildContext MakeBuildContext(vtkAlgorithm* alg, double lo, double hi)
+{
+  cq::BuildContext ctx;
+  ctx.Report = [alg, lo, hi](double done)
+  {
+    alg->UpdateProgress(lo + (hi - lo) * done);
+    return !alg->GetAbortExecute();
+  };
+  ctx.For = [alg, lo, hi](int64_t n, const cq::BuildContext::Body& body, double a, double b)
+  {
+    // 16384 elements: ~25 ms of validity proofs on two threads, the longest an
+    // abort waits here.
+    constexpr int64_t kChunk = 16384;
+    for (int64_t j = 0; j < n; j += kChunk)
+    {
+      if (alg->GetAbortExecute())
+      {
+        return false;
+      }
+      const int64_t e = std::min(n, j + kChunk);
+      vtkSMPTools::For(j, e, 256, [&](vtkIdType b0, vtkIdType b1) { body(b0, b1); });
+      alg->UpdateProgress(lo + (hi - lo) * (a + (b - a) * static_cast<double>(e) / n));
+    }
+    return !alg->GetAbortExecute();
+  };
+  return ctx;
+}
 
 bool UpdateScene(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkUnstructuredGrid* input,
   bool skipUnsupported, bool skipInvalid, cq::TraceScene& scene, bool& sceneValid,
@@ -39,7 +68,14 @@ bool UpdateScene(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkUnstruc
   std::string error;
   std::vector<std::string> warnings;
   bool rebuilt = false;
-  const bool ok = intake.UpdateMesh(input, opt, error, warnings, &rebuilt);
+  // Mesh tables, then the BVH: about half of a build each (1.31 M twisted tets).
+  cq::BuildContext meshCtx = MakeBuildContext(alg, 0.0, 0.5 * kBuildProgressShare);
+  const bool ok = intake.UpdateMesh(input, opt, error, warnings, &rebuilt, &meshCtx);
+  if (meshCtx.Cancelled)
+  {
+    sceneValid = false;
+    return false;
+  }
   if (rebuilt)
   {
     sceneValid = false;
@@ -56,7 +92,12 @@ bool UpdateScene(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkUnstruc
   }
   if (!sceneValid)
   {
-    cq::BuildTraceScene(intake.GetMesh(), scene);
+    cq::BuildContext sceneCtx =
+      MakeBuildContext(alg, 0.5 * kBuildProgressShare, kBuildProgressShare);
+    if (!cq::BuildTraceScene(intake.GetMesh(), scene, &sceneCtx))
+    {
+      return false; // aborted; sceneValid stays false
+    }
     sceneValid = true;
     ++builds;
   }

@@ -27,12 +27,26 @@ class vtkCurvedQuadraticIntake;
 
 namespace vtkCurvedQuadraticPipelineUtil
 {
+/// A cq::BuildContext for `alg`'s kernel loops: per-element loops in chunks of
+/// 16384 through vtkSMPTools, `alg`'s progress between chunks (the loop's
+/// fractions mapped to [lo, hi]) and its AbortExecute flag checked there.
+CURVEDQUADRATICFILTERS_EXPORT cq::BuildContext MakeBuildContext(
+  vtkAlgorithm* alg, double lo, double hi);
+
+/// Share of a filter's progress that a mesh and BVH build reports, when one
+/// happens in the update ([0, kBuildProgressShare]); the work after it then
+/// reports in [kBuildProgressShare, 1] (BuildProgressOffset).
+constexpr double kBuildProgressShare = 0.25;
+
 /**
  * Brings the mesh tables (`intake`) and the face BVH (`scene`) up to date with
  * `input`, reporting errors with vtkErrorMacro and the intake's warnings (once
  * per rebuild) with vtkWarningMacro on `alg`. The BVH is rebuilt only when the
- * mesh changed; `builds` counts the rebuilds. Returns false (scene invalid)
- * when the mesh cannot be used.
+ * mesh changed; `builds` counts the rebuilds. A build runs its per-element
+ * loops through vtkSMPTools, reports progress on `alg` and stops within a
+ * chunk (~25 ms) or a BVH node once `alg`'s AbortExecute is set. Returns false
+ * (scene invalid) when the mesh cannot be used, or when the build was aborted
+ * (then without an error message: the caller returns 1 with an empty output).
  */
 CURVEDQUADRATICFILTERS_EXPORT bool UpdateScene(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake,
   vtkUnstructuredGrid* input, bool skipUnsupported, bool skipInvalid, cq::TraceScene& scene,

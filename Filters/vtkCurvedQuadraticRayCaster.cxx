@@ -213,12 +213,16 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   }
 
   // Mesh tables and acceleration structure (cached until the mesh changes).
+  const vtkIdType buildsBefore = in.MeshBuilds;
   if (!vtkCurvedQuadraticPipelineUtil::UpdateScene(this, in.Intake, input,
         this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid,
         in.MeshBuilds))
   {
-    return 0;
+    return this->GetAbortExecute() ? 1 : 0; // aborted: empty output, no error
   }
+  // Progress after a build continues from its share.
+  const double progress0 =
+    in.MeshBuilds != buildsBefore ? vtkCurvedQuadraticPipelineUtil::kBuildProgressShare : 0.0;
   const cq::Mesh& mesh = in.Intake.GetMesh();
 
   // The scalar field.
@@ -238,9 +242,17 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     // size check). Curved elements take up to ~1.5 us each: threaded.
     cq::ElementFieldBounds(field, in.FieldBounds);
     in.Scene.ElementDerivatives.resize(static_cast<size_t>(mesh.NumElements()));
-    vtkSMPTools::For(0, mesh.NumElements(), 4096,
-      [&](vtkIdType begin, vtkIdType end)
-      { cq::ComputeFieldDerivatives(in.Scene, field, begin, end); });
+    cq::BuildContext ctx =
+      vtkCurvedQuadraticPipelineUtil::MakeBuildContext(this, progress0, progress0);
+    if (!ctx.Run(
+          mesh.NumElements(),
+          [&](int64_t begin, int64_t end)
+          { cq::ComputeFieldDerivatives(in.Scene, field, begin, end); },
+          0.0, 1.0))
+    {
+      in.Scene.ElementDerivatives.clear(); // incomplete: computed again next time
+      return 1;                            // aborted
+    }
     in.FieldTime = in.Intake.GetFieldTime();
   }
   const double* range = in.Intake.GetFieldRange();
@@ -416,7 +428,7 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   const vtkIdType minChunk = 4 * kGrain * std::max(1, vtkSMPTools::GetEstimatedNumberOfThreads());
   vtkIdType next = 0;
   vtkIdType chunk = std::max<vtkIdType>(minChunk, 4096);
-  this->UpdateProgress(0.0);
+  this->UpdateProgress(progress0);
   while (next < nq)
   {
     if (this->GetAbortExecute())
@@ -429,7 +441,7 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     const double dt =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     next = end;
-    this->UpdateProgress(static_cast<double>(next) / nq);
+    this->UpdateProgress(progress0 + (1 - progress0) * static_cast<double>(next) / nq);
     const double scale = dt > 1e-4 ? 0.025 / dt : 4.0;
     chunk =
       std::max(minChunk, static_cast<vtkIdType>(chunk * std::min(4.0, std::max(0.25, scale))));

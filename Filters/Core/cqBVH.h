@@ -236,7 +236,11 @@ public:
   /// Builds over primBoxes (primitive i has box primBoxes[i]). maxLeafSize is
   /// clamped to [1, 255]; a leaf holds at most maxLeafSize primitives and, if
   /// maxLeafSize >= 3, at least 2 (unless there is a single primitive).
-  void Build(const std::vector<Box3>& primBoxes, int maxLeafSize = 4)
+  /// ctx (optional): checked (Check, fractions lo..hi of its build) before
+  /// each node of >= kCheckPrimitives primitives; cancelled: the tree is left
+  /// empty. The tree does not depend on ctx.
+  void Build(const std::vector<Box3>& primBoxes, int maxLeafSize = 4, BuildContext* ctx = nullptr,
+    double lo = 0, double hi = 1)
   {
     this->Clear();
     if (primBoxes.size() >= 0xFFFFFFFFu)
@@ -271,7 +275,14 @@ public:
     const size_t maxLeaves = std::max<size_t>(1, n / this->MinLeaf);
     this->Nodes.reserve(2 * maxLeaves - 1);
     this->Nodes.push_back(BVHNode{});
+    this->Monitor = { ctx, lo, hi, 0, n32 };
     this->BuildNode(refs, 0, 0, n32, 0, ComputeBounds(refs, 0, n32));
+    this->Monitor = BuildMonitor();
+    if (ctx && ctx->Cancelled)
+    {
+      this->Clear();
+      return;
+    }
     this->Nodes.shrink_to_fit();
 
     this->Boxes.resize(n);
@@ -623,6 +634,14 @@ private:
     this->Nodes[nodeIdx].Box = bd.Box;
     this->Depth = std::max(this->Depth, depth);
     const uint32_t count = end - begin;
+    BuildMonitor& mon = this->Monitor;
+    if (mon.Ctx &&
+      (mon.Ctx->Cancelled ||
+        (count >= kCheckPrimitives &&
+          !mon.Ctx->Check(mon.Lo + (mon.Hi - mon.Lo) * mon.Placed / mon.Total))))
+    {
+      return; // cancelled: Build clears the tree
+    }
 
     uint32_t mid = 0;
     Bounds left, right;
@@ -660,6 +679,7 @@ private:
     {
       this->Nodes[nodeIdx].Index = begin;
       this->Nodes[nodeIdx].Count = count;
+      mon.Placed += count;
       return;
     }
     const uint32_t child = static_cast<uint32_t>(this->Nodes.size());
@@ -820,6 +840,18 @@ private:
   uint32_t MaxLeaf = 4;
   uint32_t MinLeaf = 2;
   int Depth = 0;
+  /// Build's progress and cancellation (only during Build).
+  struct BuildMonitor
+  {
+    BuildContext* Ctx = nullptr;
+    double Lo = 0, Hi = 1;
+    uint32_t Placed = 0; ///< primitives in finished leaves
+    uint32_t Total = 1;
+  };
+  BuildMonitor Monitor;
+  /// Nodes at least this large check the BuildContext: a subtree below it
+  /// builds in a few ms.
+  static constexpr uint32_t kCheckPrimitives = 16384;
 };
 
 } // namespace cq

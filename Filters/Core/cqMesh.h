@@ -130,6 +130,7 @@ struct MeshReport
   int64_t NumFaces = 0;
   int64_t NumBoundaryFaces = 0;
   int64_t NumNonConformingFaces = 0;
+  bool Cancelled = false; ///< stopped by its BuildContext (Ok false, mesh empty)
 };
 
 /// Element shape flags, packed in Mesh::Flags.
@@ -223,6 +224,26 @@ inline std::string IdList(const std::vector<int64_t>& ids, int64_t count)
 }
 
 /// Open-addressing hash of sorted corner triples -> first face reference.
+/// v.resize(n) in steps of ~16 MB with run.Check (fractions lo..hi) between
+/// them: zero-filling and first touching the build's ~0.6 GB of tables takes
+/// ~1 s on the project's VM (page faults), too long to leave an abort waiting.
+/// False when cancelled.
+template <class T>
+bool GrowInSteps(std::vector<T>& v, size_t n, BuildContext& run, double lo, double hi)
+{
+  const size_t step = std::max<size_t>(1, (size_t(16) << 20) / sizeof(T));
+  v.reserve(n);
+  while (v.size() < n)
+  {
+    v.resize(std::min(n, v.size() + step));
+    if (!run.Check(lo + (hi - lo) * static_cast<double>(v.size()) / n))
+    {
+      return false;
+    }
+  }
+  return true;
+}
+
 struct FaceHash
 {
   struct Slot
@@ -232,15 +253,17 @@ struct FaceHash
   };
   std::vector<Slot> Slots;
   size_t Mask = 0;
-  explicit FaceHash(size_t expected)
+  /// Room for `expected` faces at load <= 1/2 (GrowInSteps: 270 MB for 1.31 M
+  /// elements). False when cancelled.
+  bool Init(size_t expected, BuildContext& run, double lo, double hi)
   {
     size_t n = 16;
     while (n < 2 * expected)
     {
       n <<= 1;
     }
-    Slots.resize(n);
     Mask = n - 1;
+    return GrowInSteps(Slots, n, run, lo, hi);
   }
   static uint64_t Mix(uint64_t h)
   {
@@ -269,9 +292,18 @@ struct FaceHash
 } // namespace detail
 
 /// Builds the element table and face adjacency. Returns the report; on failure
-/// `mesh` is left empty.
-inline MeshReport BuildMesh(const MeshInput& in, const MeshOptions& opt, Mesh& mesh)
+/// `mesh` is left empty. ctx (optional): checked after the cell and point
+/// passes; the per-element conversion and validity proof run through
+/// ctx->Run; the tables grow in steps (GrowInSteps) and the face pass checks
+/// ctx every 65536 elements (fractions by wall time for 1.31 M twisted tets,
+/// where allocating and first touching the ~0.6 GB of tables weighs as much
+/// as the arithmetic). Cancelled:
+/// report.Cancelled. The result does not depend on ctx.
+inline MeshReport BuildMesh(
+  const MeshInput& in, const MeshOptions& opt, Mesh& mesh, BuildContext* ctx = nullptr)
 {
+  BuildContext serial;
+  BuildContext& run = ctx ? *ctx : serial;
   MeshReport rep;
   mesh = Mesh();
   constexpr size_t kListed = 10; // ids named in a message before "..."
@@ -396,6 +428,12 @@ inline MeshReport BuildMesh(const MeshInput& in, const MeshOptions& opt, Mesh& m
     return rep;
   }
 
+  if (!run.Check(0.05))
+  {
+    rep.Cancelled = true;
+    rep.Error = "cancelled";
+    return rep;
+  }
   // Pass 2: point ids in range and finite coordinates; local frame origin.
   Box3 box;
   for (int64_t c : accepted)
@@ -424,93 +462,137 @@ inline MeshReport BuildMesh(const MeshInput& in, const MeshOptions& opt, Mesh& m
   mesh.Origin = 0.5 * (box.Min + box.Max);
   mesh.NumInputPoints = in.NumPoints;
 
-  // Pass 3: elements in Bezier form, validity and shape.
+  if (!run.Check(0.1))
+  {
+    rep.Cancelled = true;
+    rep.Error = "cancelled";
+    return rep;
+  }
+  // Pass 3: elements in Bezier form, validity and shape (~0.4 us per element of
+  // arithmetic: run through ctx, possibly in parallel). Every
+  // accepted cell fills its own slot; the invalid ones are squeezed out after,
+  // so the result does not depend on how the loop was split.
   const size_t n = accepted.size();
-  mesh.CellIds.reserve(n);
-  mesh.Control.reserve(10 * n);
-  mesh.NodeIds.reserve(10 * n);
-  mesh.Flags.reserve(n);
-  std::vector<int64_t> invalidIds;
+  mesh.CellIds.resize(n);
+  mesh.Flags.resize(n);
+  std::vector<uint8_t> status(n); // 0 invalid, 1 linear-edge, 2 curved
+  if (!detail::GrowInSteps(mesh.Control, 10 * n, run, 0.1, 0.15) ||
+    !detail::GrowInSteps(mesh.NodeIds, 10 * n, run, 0.15, 0.2))
+  {
+    mesh = Mesh();
+    rep.Cancelled = true;
+    rep.Error = "cancelled";
+    return rep;
+  }
   auto local = [&](int64_t id) {
     const double* p = in.Points + 3 * id;
     return Vec3(p[0] - mesh.Origin.x, p[1] - mesh.Origin.y, p[2] - mesh.Origin.z);
   };
-  for (int64_t c : accepted)
+  auto convert = [&](int64_t begin, int64_t end)
   {
-    const int type = in.CellTypes[c];
-    const int64_t* ids = in.Connectivity + in.Offsets[c];
-    BezierTet tet;
-    int64_t nodes[10];
-    uint16_t flags = 0;
-    if (type == kCellTetra)
+    for (int64_t i = begin; i < end; ++i)
     {
-      Vec3 corners[4];
-      for (int k = 0; k < 4; ++k)
+      const int64_t c = accepted[static_cast<size_t>(i)];
+      const int type = in.CellTypes[c];
+      const int64_t* ids = in.Connectivity + in.Offsets[c];
+      BezierTet tet;
+      int64_t* nodes = mesh.NodeIds.data() + 10 * i;
+      uint16_t flags = 0;
+      if (type == kCellTetra)
       {
-        corners[k] = local(ids[k]);
-        nodes[k] = ids[k];
-      }
-      for (int k = 4; k < 10; ++k)
-      {
-        nodes[k] = -1;
-      }
-      tet = LinearTetToBezier(corners);
-      flags |= kFlagLinearCell;
-    }
-    else
-    {
-      Vec3 pts[10];
-      for (int k = 0; k < 10; ++k)
-      {
-        pts[k] = local(ids[k]);
-        nodes[k] = ids[k];
-      }
-      if (type == kCellBezierTetra)
-      {
-        std::copy(pts, pts + 10, tet.P);
-        flags |= kFlagBezierCell;
+        Vec3 corners[4];
+        for (int k = 0; k < 4; ++k)
+        {
+          corners[k] = local(ids[k]);
+          nodes[k] = ids[k];
+        }
+        for (int k = 4; k < 10; ++k)
+        {
+          nodes[k] = -1;
+        }
+        tet = LinearTetToBezier(corners);
+        flags |= kFlagLinearCell;
       }
       else
       {
-        tet = LagrangeToBezier(pts);
+        Vec3 pts[10];
+        for (int k = 0; k < 10; ++k)
+        {
+          pts[k] = local(ids[k]);
+          nodes[k] = ids[k];
+        }
+        if (type == kCellBezierTetra)
+        {
+          std::copy(pts, pts + 10, tet.P);
+          flags |= kFlagBezierCell;
+        }
+        else
+        {
+          tet = LagrangeToBezier(pts);
+        }
       }
+      mesh.CellIds[static_cast<size_t>(i)] = c;
+      std::copy(tet.P, tet.P + 10, mesh.Control.data() + 10 * i);
+      if (!CheckValidity(tet).Valid)
+      {
+        status[static_cast<size_t>(i)] = 0;
+        mesh.Flags[static_cast<size_t>(i)] = flags;
+        continue;
+      }
+      const ElementShape shape = Classify(tet, opt.LinearTolerance);
+      if (shape.LinearEdge)
+      {
+        flags |= kFlagLinearEdge;
+      }
+      for (int f = 0; f < 4; ++f)
+      {
+        if (shape.LinearEdge || shape.FaceAffine[f])
+        {
+          flags |= static_cast<uint16_t>(kFlagFaceAffine0 << f);
+        }
+        if (shape.LinearEdge || shape.FacePlanar[f])
+        {
+          flags |= static_cast<uint16_t>(kFlagFacePlanar0 << f);
+        }
+      }
+      mesh.Flags[static_cast<size_t>(i)] = flags;
+      status[static_cast<size_t>(i)] = shape.LinearEdge ? 1 : 2;
     }
-    const ValidityResult valid = CheckValidity(tet);
-    if (!valid.Valid)
+  };
+  if (!run.Run(static_cast<int64_t>(n), convert, 0.2, 0.4))
+  {
+    mesh = Mesh();
+    rep.Cancelled = true;
+    rep.Error = "cancelled";
+    return rep;
+  }
+  std::vector<int64_t> invalidIds;
+  size_t kept = 0;
+  for (size_t i = 0; i < n; ++i)
+  {
+    if (status[i] == 0)
     {
       ++rep.NumInvalid;
       if (invalidIds.size() < kListed)
       {
-        invalidIds.push_back(c);
+        invalidIds.push_back(mesh.CellIds[i]);
       }
       continue;
     }
-    const ElementShape shape = Classify(tet, opt.LinearTolerance);
-    if (shape.LinearEdge)
+    ++(status[i] == 1 ? rep.NumLinearEdge : rep.NumCurved);
+    if (kept != i)
     {
-      flags |= kFlagLinearEdge;
-      ++rep.NumLinearEdge;
+      mesh.CellIds[kept] = mesh.CellIds[i];
+      mesh.Flags[kept] = mesh.Flags[i];
+      std::copy_n(mesh.Control.begin() + 10 * i, 10, mesh.Control.begin() + 10 * kept);
+      std::copy_n(mesh.NodeIds.begin() + 10 * i, 10, mesh.NodeIds.begin() + 10 * kept);
     }
-    else
-    {
-      ++rep.NumCurved;
-    }
-    for (int f = 0; f < 4; ++f)
-    {
-      if (shape.LinearEdge || shape.FaceAffine[f])
-      {
-        flags |= static_cast<uint16_t>(kFlagFaceAffine0 << f);
-      }
-      if (shape.LinearEdge || shape.FacePlanar[f])
-      {
-        flags |= static_cast<uint16_t>(kFlagFacePlanar0 << f);
-      }
-    }
-    mesh.CellIds.push_back(c);
-    mesh.Control.insert(mesh.Control.end(), tet.P, tet.P + 10);
-    mesh.NodeIds.insert(mesh.NodeIds.end(), nodes, nodes + 10);
-    mesh.Flags.push_back(flags);
+    ++kept;
   }
+  mesh.CellIds.resize(kept);
+  mesh.Flags.resize(kept);
+  mesh.Control.resize(10 * kept);
+  mesh.NodeIds.resize(10 * kept);
   if (rep.NumInvalid > 0)
   {
     const std::string what = std::to_string(rep.NumInvalid) +
@@ -544,11 +626,25 @@ inline MeshReport BuildMesh(const MeshInput& in, const MeshOptions& opt, Mesh& m
   // Sized for the usual ~2 distinct faces per element (load <= 1/2). The table
   // has >= 4 ne + 16 slots, so even 4 distinct faces per element (disconnected
   // tetrahedra) leave empty slots and every probe ends.
-  detail::FaceHash hash(static_cast<size_t>(2 * ne + 8));
+  detail::FaceHash hash;
+  if (!hash.Init(static_cast<size_t>(2 * ne + 8), run, 0.4, 0.5))
+  {
+    mesh = Mesh();
+    rep.Cancelled = true;
+    rep.Error = "cancelled";
+    return rep;
+  }
   std::vector<int64_t> overShared;
   int64_t numOverShared = 0;
   for (int64_t e = 0; e < ne; ++e)
   {
+    if ((e & 0xFFFF) == 0 && !run.Check(0.5 + 0.5 * static_cast<double>(e) / ne))
+    {
+      mesh = Mesh();
+      rep.Cancelled = true;
+      rep.Error = "cancelled";
+      return rep;
+    }
     const int64_t* nodes = mesh.NodeIds.data() + 10 * e;
     for (int f = 0; f < 4; ++f)
     {

@@ -123,23 +123,46 @@ struct TraceScene
 };
 
 /// Builds the face BVH. O(n log n); the mesh must outlive the scene.
-inline void BuildTraceScene(const Mesh& m, TraceScene& scene)
+/// ctx (optional): the face boxes run through ctx->Run (fractions 0..0.1),
+/// the BVH checks it (0.1..1). Returns false when cancelled (the scene is then
+/// empty and unusable). The scene does not depend on ctx.
+inline bool BuildTraceScene(const Mesh& m, TraceScene& scene, BuildContext* ctx = nullptr)
 {
+  BuildContext serial;
+  BuildContext& run = ctx ? *ctx : serial;
   scene = TraceScene();
   scene.M = &m;
   const int64_t nf = m.NumFaces();
   std::vector<Box3> boxes(static_cast<size_t>(nf));
   scene.FaceAffine.resize(static_cast<size_t>(nf));
-  Box3 all;
-  for (int64_t f = 0; f < nf; ++f)
+  const bool done = run.Run(
+    nf,
+    [&](int64_t begin, int64_t end)
+    {
+      for (int64_t f = begin; f < end; ++f)
+      {
+        const FaceSide o = m.FaceOwner[f];
+        scene.FaceAffine[f] = m.IsFaceAffine(o.Element, o.LocalFace) ? 1 : 0;
+        boxes[f] = PatchBounds(m.FacePatch(f));
+      }
+    },
+    0.0, 0.1);
+  if (done)
   {
-    const FaceSide o = m.FaceOwner[f];
-    scene.FaceAffine[f] = m.IsFaceAffine(o.Element, o.LocalFace) ? 1 : 0;
-    boxes[f] = PatchBounds(m.FacePatch(f));
-    all.Add(boxes[f]);
+    Box3 all;
+    for (const Box3& b : boxes)
+    {
+      all.Add(b);
+    }
+    scene.Size = all.Empty() ? 1.0 : std::max(Norm(all.Max - all.Min), 1e-300);
+    scene.Faces.Build(boxes, 4, &run, 0.1, 1.0);
   }
-  scene.Size = all.Empty() ? 1.0 : std::max(Norm(all.Max - all.Min), 1e-300);
-  scene.Faces.Build(boxes, 4);
+  if (run.Cancelled)
+  {
+    scene = TraceScene();
+    return false;
+  }
+  return true;
 }
 
 /// Culls the elements whose field bounds (ElementFieldBounds) map to zero

@@ -17,6 +17,8 @@
 #define cqTypes_h
 
 #include <cmath>
+#include <cstdint>
+#include <functional>
 
 /// For the few tiny functions of the innermost loops: GCC's inlining choice
 /// for them flips with unrelated growth of the caller (BVHRay::Hit out of
@@ -140,6 +142,49 @@ constexpr int TetNode(int i, int j)
   }
   return -1;
 }
+
+/// How a long build runs (BuildMesh, BuildTraceScene, BVH::Build): the kernel
+/// has no threads and no notion of a user, so the caller may supply both.
+/// For(n, body, lo, hi) runs body(begin, end) over all of [0, n), in chunks,
+/// possibly in parallel (each index once; body must not depend on the order),
+/// and returns false when the user cancelled before every chunk ran; lo and hi
+/// are the fractions of the whole build where this loop starts and ends, for
+/// progress. Report(done) is called at serial points with the fraction done
+/// and returns false to cancel. Both empty (the default): serial, never
+/// cancelled. Once cancelled, the build stops at its next check and its result
+/// is unusable (BuildMesh's report says so; a BVH is left empty).
+struct BuildContext
+{
+  using Body = std::function<void(int64_t, int64_t)>;
+  std::function<bool(int64_t, const Body&, double, double)> For;
+  std::function<bool(double)> Report;
+  bool Cancelled = false;
+
+  /// For, or body(0, n) when none is set; false once cancelled.
+  bool Run(int64_t n, const Body& body, double lo, double hi)
+  {
+    if (this->Cancelled)
+    {
+      return false;
+    }
+    if (!this->For)
+    {
+      body(0, n);
+      return this->Check(hi);
+    }
+    this->Cancelled = !this->For(n, body, lo, hi);
+    return !this->Cancelled;
+  }
+  /// Report(done); false once cancelled.
+  bool Check(double done)
+  {
+    if (!this->Cancelled && this->Report && !this->Report(done))
+    {
+      this->Cancelled = true;
+    }
+    return !this->Cancelled;
+  }
+};
 
 /// Boundary faces, as corner triples ordered so that the right-hand normal
 /// points outward for a positively oriented tetrahedron (det J > 0); VTK's

@@ -986,6 +986,54 @@ TEST(BVH, Determinism)
     std::memcmp(a.NodeArray().data(), b.NodeArray().data(), a.NumNodes() * sizeof(cq::BVHNode)), 0);
 }
 
+// Build with a BuildContext: the same tree as without one; progress reported
+// in [lo, hi], non-decreasing; cancelled at the k-th check: an empty tree.
+TEST(BVH, BuildContextProgressAndCancel)
+{
+  Rng rng(15);
+  const std::vector<Box3> boxes = RandomBoxes(rng, Kind::Mixed, 200000);
+  BVH plain, watched;
+  plain.Build(boxes);
+  std::vector<double> reports;
+  cq::BuildContext ctx;
+  ctx.Report = [&](double done)
+  {
+    reports.push_back(done);
+    return true;
+  };
+  watched.Build(boxes, 4, &ctx, 0.25, 0.75);
+  ASSERT_EQ(plain.NumNodes(), watched.NumNodes());
+  EXPECT_EQ(std::memcmp(plain.NodeArray().data(), watched.NodeArray().data(),
+              plain.NumNodes() * sizeof(cq::BVHNode)),
+    0);
+  EXPECT_EQ(plain.PrimitiveOrder(), watched.PrimitiveOrder());
+  // Nodes of >= 16384 primitives check: at least the root and its children.
+  ASSERT_GE(reports.size(), 3u);
+  EXPECT_TRUE(std::is_sorted(reports.begin(), reports.end()));
+  EXPECT_EQ(reports.front(), 0.25);
+  EXPECT_LE(reports.back(), 0.75);
+  std::printf(
+    "[ info ] 200000 boxes: %zu progress checks, last at %.3f\n", reports.size(), reports.back());
+
+  for (size_t k : { size_t(1), size_t(3), reports.size() })
+  {
+    size_t calls = 0;
+    cq::BuildContext stop;
+    stop.Report = [&](double) { return ++calls < k; };
+    BVH cancelled;
+    cancelled.Build(boxes, 4, &stop);
+    EXPECT_TRUE(stop.Cancelled) << k;
+    EXPECT_EQ(calls, k);
+    EXPECT_EQ(cancelled.NumNodes(), 0u) << k;
+    EXPECT_EQ(cancelled.NumPrimitives(), 0u) << k;
+    // A cancelled tree is empty, not broken: traversal finds nothing.
+    size_t visits = 0;
+    cancelled.Traverse(Ray{ Vec3(0.5, 0.5, -1), Vec3(0, 0, 1) }, 0, kInf,
+      [&visits](uint32_t, double, double) { ++visits; });
+    EXPECT_EQ(visits, 0u);
+  }
+}
+
 // Pinned tree for six literal boxes on a line (change detector for the build).
 TEST(BVH, PinnedSmallTree)
 {

@@ -1301,6 +1301,8 @@ TEST(Cutter, AbortLeavesZerosNotGarbage)
 {
   vtkNew<Cutter> cutter;
   cutter->SetInputData(Twisted());
+  cutter->SetResolution(8, 8);
+  cutter->Update(); // the mesh and BVH, so the abort lands in the row loop
   cutter->SetResolution(300, 300);
   vtkNew<AbortAtOnce> abort;
   cutter->AddObserver(vtkCommand::ProgressEvent, abort);

@@ -15,7 +15,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace
@@ -202,6 +204,74 @@ TEST(Intake, CachesUntilTheMeshChanges)
   opt.SkipInvalidCells = true;
   ASSERT_TRUE(intake.UpdateMesh(g, opt, err, warn, &rebuilt));
   EXPECT_TRUE(rebuilt);
+}
+
+// A BuildContext runs the per-element pass in chunks out of order (as threads
+// would): the same tables as the serial build. Cancelled: false, "cancelled",
+// nothing cached (the next call builds), no tables left.
+TEST(Intake, BuildContextChunksAndCancel)
+{
+  auto g = PaperMesh(vtkCurvedQuadraticPaperSource::TWISTED_CUBES);
+  cq::MeshOptions opt;
+  std::string err;
+  std::vector<std::string> warn;
+  vtkCurvedQuadraticIntake serial, chunked;
+  ASSERT_TRUE(serial.UpdateMesh(g, opt, err, warn)) << err;
+  cq::BuildContext ctx;
+  int loops = 0, reports = 0;
+  ctx.For = [&](int64_t n, const cq::BuildContext::Body& body, double lo, double hi)
+  {
+    ++loops;
+    EXPECT_LE(lo, hi);
+    for (int64_t b = ((n - 1) / 7) * 7; b >= 0; b -= 7) // backwards, 7 at a time
+    {
+      body(b, std::min<int64_t>(n, b + 7));
+    }
+    return true;
+  };
+  ctx.Report = [&](double) { return ++reports > 0; };
+  bool rebuilt = false;
+  ASSERT_TRUE(chunked.UpdateMesh(g, opt, err, warn, &rebuilt, &ctx)) << err;
+  EXPECT_TRUE(rebuilt);
+  EXPECT_EQ(loops, 1);
+  EXPECT_GE(reports, 3);
+  const cq::Mesh& a = serial.GetMesh();
+  const cq::Mesh& b = chunked.GetMesh();
+  ASSERT_EQ(a.NumElements(), b.NumElements());
+  EXPECT_EQ(a.CellIds, b.CellIds);
+  EXPECT_EQ(a.Flags, b.Flags);
+  EXPECT_EQ(a.NodeIds, b.NodeIds);
+  EXPECT_EQ(a.ElementFaces, b.ElementFaces);
+  ASSERT_EQ(a.Control.size(), b.Control.size());
+  EXPECT_EQ(
+    std::memcmp(a.Control.data(), b.Control.data(), a.Control.size() * sizeof(cq::Vec3)), 0);
+
+  for (int at : { 1, 4, 1000 })
+  {
+    vtkCurvedQuadraticIntake cancelled;
+    int calls = 0;
+    cq::BuildContext stop;
+    stop.Report = [&](double) { return ++calls < at; };
+    stop.For = [&](int64_t n, const cq::BuildContext::Body& body, double, double)
+    {
+      body(0, n);
+      return ++calls < at;
+    };
+    const bool ok = cancelled.UpdateMesh(g, opt, err, warn, &rebuilt, &stop);
+    if (calls >= at)
+    {
+      EXPECT_FALSE(ok) << at;
+      EXPECT_EQ(err, "cancelled") << at;
+      EXPECT_EQ(cancelled.GetMesh().NumElements(), 0) << at;
+    }
+    else
+    {
+      EXPECT_TRUE(ok) << at; // finished before the at-th check
+    }
+    ASSERT_TRUE(cancelled.UpdateMesh(g, opt, err, warn, &rebuilt)) << err;
+    EXPECT_EQ(rebuilt, calls >= at) << at;
+    EXPECT_EQ(cancelled.GetMesh().NumElements(), 320);
+  }
 }
 
 TEST(Intake, FarFromTheOriginKeepsLocalPrecision)

@@ -925,6 +925,17 @@ public:
   double Progress = 0;
   Clock::time_point At;
 };
+
+class ProgressLog : public vtkCommand
+{
+public:
+  static ProgressLog* New() { return new ProgressLog; }
+  void Execute(vtkObject*, unsigned long, void* data) override
+  {
+    this->Values.push_back(data ? *static_cast<double*>(data) : -1.0);
+  }
+  std::vector<double> Values;
+};
 } // namespace
 
 TEST(RayCaster, AbortExecuteStopsSoon)
@@ -946,8 +957,10 @@ TEST(RayCaster, AbortExecuteStopsSoon)
     static_cast<int>(std::min(16384.0, std::max(960.0, std::ceil(20.0 / (perPixel * W)))));
   const double estimate = perPixel * W * H;
 
-  auto rc = MakeCaster(g, cam, prop, W, H);
+  auto rc = MakeCaster(g, cam, prop, 8, 8);
   SetReferenceAccuracy(rc, 1e-11);
+  rc->Update(); // the mesh and BVH, so the abort below lands in the render loop
+  rc->SetImageSize(W, H);
   vtkNew<AbortOnProgress> obs;
   rc->AddObserver(vtkCommand::ProgressEvent, obs);
   t0 = Clock::now();
@@ -971,6 +984,48 @@ TEST(RayCaster, AbortExecuteStopsSoon)
   const Image img = Grab(rc);
   EXPECT_EQ(img.W, 16);
   EXPECT_GT(MaxAlpha(img), 0.1);
+}
+
+// An abort during the mesh and BVH build (the first update of a large mesh:
+// 69 120 curved elements here, 1.31 M take ~7 s): Update returns within a
+// chunk of elements, with an empty output and no error; nothing half-built is
+// kept, so the next update builds and renders normally. Progress is monotone
+// across the build and the render.
+TEST(RayCaster, AbortDuringTheMeshBuildStopsSoon)
+{
+  auto g = Cubes(24, M_PI / 2);
+  auto rc = MakeCaster(g, TwistedCamera(), TwistedProperty(), 16, 16);
+  vtkNew<cqtest::MessageObserver> msg;
+  msg->Watch(rc);
+  vtkNew<AbortOnProgress> obs;
+  rc->AddObserver(vtkCommand::ProgressEvent, obs);
+  const auto t0 = Clock::now();
+  rc->Update();
+  const double total = Seconds(t0);
+  ASSERT_TRUE(obs->Requested);
+  const double latency = std::chrono::duration<double>(Clock::now() - obs->At).count();
+  std::printf("[ abort in build ] requested at progress %.4f, Update returned %.3f s later "
+              "(%.3f s in all)\n",
+    obs->Progress, latency, total);
+  EXPECT_LT(obs->Progress, vtkCurvedQuadraticPipelineUtil::kBuildProgressShare);
+  EXPECT_EQ(msg->Errors, 0) << msg->LastError;
+  EXPECT_EQ(rc->GetOutput()->GetNumberOfPoints(), 0);
+  EXPECT_EQ(rc->GetNumberOfMeshBuilds(), 0);
+  EXPECT_LT(latency, 1.0 * CQ_TIME_GUARD_SCALE); // hang guard; ~0.02 s here
+
+  // Again without the abort: a full build, progress monotone up to 1.
+  rc->RemoveAllObservers();
+  vtkNew<ProgressLog> log;
+  rc->AddObserver(vtkCommand::ProgressEvent, log);
+  rc->Modified();
+  rc->Update();
+  EXPECT_EQ(rc->GetNumberOfMeshBuilds(), 1);
+  EXPECT_EQ(rc->GetOutput()->GetNumberOfPoints(), 256);
+  EXPECT_GT(MaxAlpha(Grab(rc)), 0.1);
+  ASSERT_GE(log->Values.size(), 3u);
+  EXPECT_TRUE(std::is_sorted(log->Values.begin(), log->Values.end()));
+  EXPECT_EQ(log->Values.back(), 1.0);
+  EXPECT_LT(log->Values.front(), vtkCurvedQuadraticPipelineUtil::kBuildProgressShare);
 }
 
 TEST(RayCaster, ZeroOpacitySegmentsAreSkipped)
