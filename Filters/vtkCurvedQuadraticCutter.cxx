@@ -159,16 +159,8 @@ int vtkCurvedQuadraticCutter::FillInputPortInformation(int, vtkInformation* info
 
 //------------------------------------------------------------------------------
 bool vtkCurvedQuadraticCutter::ComputeRectangle(
-  vtkDataObject* input, double o[3], double p1[3], double p2[3])
+  const double b[6], double o[3], double p1[3], double p2[3])
 {
-  double b[6] = { 0, 1, 0, 1, 0, 1 };
-  if (auto* ds = vtkDataSet::SafeDownCast(input))
-  {
-    if (ds->GetNumberOfPoints() > 0)
-    {
-      ds->GetBounds(b);
-    }
-  }
   if (this->RectangleMode == EXPLICIT_RECTANGLE)
   {
     std::copy(this->Origin, this->Origin + 3, o);
@@ -256,8 +248,8 @@ int vtkCurvedQuadraticCutter::RequestInformation(
   // The geometry only where it does not depend on the input's bounds: here the
   // input has not executed yet (empty on the first update, stale after a change).
   double o[3], p1[3], p2[3];
-  if (this->RectangleMode == EXPLICIT_RECTANGLE &&
-    this->ComputeRectangle(vtkDataObject::GetData(inputVector[0], 0), o, p1, p2))
+  const double unused[6] = { 0, 1, 0, 1, 0, 1 };
+  if (this->RectangleMode == EXPLICIT_RECTANGLE && this->ComputeRectangle(unused, o, p1, p2))
   {
     const double spacing[3] = { std::sqrt(vtkMath::Distance2BetweenPoints(o, p1)) /
         std::max(nx - 1, 1),
@@ -305,8 +297,20 @@ int vtkCurvedQuadraticCutter::RequestData(
     vtkErrorMacro("TessellationLevel " << this->TessellationLevel << " is outside [1, 1000]");
     return 0;
   }
-  double o[3], p1[3], p2[3];
-  if (!this->ComputeRectangle(input, o, p1, p2))
+  const vtkIdType buildsBefore = in.MeshBuilds;
+  if (!vtkCurvedQuadraticPipelineUtil::UpdateScene(this, in.Intake, input,
+        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid, in.MeshBuilds))
+  {
+    return this->GetAbortExecute() ? 1 : 0; // aborted: empty output, no error
+  }
+  // Progress after a build continues from its share.
+  const double progress0 =
+    in.MeshBuilds != buildsBefore ? vtkCurvedQuadraticPipelineUtil::kBuildProgressShare : 0.0;
+  const cq::Mesh& mesh = in.Intake.GetMesh();
+
+  double o[3], p1[3], p2[3], bounds[6];
+  vtkCurvedQuadraticPipelineUtil::MeshBounds(mesh, bounds);
+  if (!this->ComputeRectangle(bounds, o, p1, p2))
   {
     const double* n = this->Plane->GetNormal();
     vtkErrorMacro(
@@ -344,17 +348,6 @@ int vtkCurvedQuadraticCutter::RequestData(
         (lu * lv) << "): vtkImageData needs orthogonal axes");
     return 0;
   }
-
-  const vtkIdType buildsBefore = in.MeshBuilds;
-  if (!vtkCurvedQuadraticPipelineUtil::UpdateScene(this, in.Intake, input,
-        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid, in.MeshBuilds))
-  {
-    return this->GetAbortExecute() ? 1 : 0; // aborted: empty output, no error
-  }
-  // Progress after a build continues from its share.
-  const double progress0 =
-    in.MeshBuilds != buildsBefore ? vtkCurvedQuadraticPipelineUtil::kBuildProgressShare : 0.0;
-  const cq::Mesh& mesh = in.Intake.GetMesh();
 
   const bool paper = this->Method == PAPER;
   if (paper)

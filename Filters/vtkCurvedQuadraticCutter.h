@@ -19,10 +19,11 @@
  * inside the mesh, 0 outside where all values are 0), as vtkProbeFilter
  * does. AddArrayName() restricts the arrays.
  *
- * Default rectangle (when none was set): the plane z = centre of the input's
- * bounds, covering the bounds' x-y extent; default resolution 256 x 256.
+ * Default rectangle (when none was set): the plane z = centre of the mesh's
+ * bounds (those of the points its tetrahedra use), covering the bounds' x-y
+ * extent; default resolution 256 x 256.
  * SetPlane() takes a vtkPlane instead: the rectangle is then the smallest one
- * in that plane covering the projection of the input's bounds (axes from the
+ * in that plane covering the projection of those bounds (axes from the
  * normal and the coordinate axis least parallel to it), computed per update.
  * Only an explicit rectangle is published in RequestInformation (ORIGIN,
  * SPACING, DIRECTION); the other two depend on the input's bounds, which are
@@ -172,7 +173,9 @@ private:
   vtkCurvedQuadraticCutter(const vtkCurvedQuadraticCutter&) = delete;
   void operator=(const vtkCurvedQuadraticCutter&) = delete;
 
-  bool ComputeRectangle(vtkDataObject* input, double o[3], double p1[3], double p2[3]);
+  /// The rectangle of the current mode; `bounds`: the mesh's (default and
+  /// plane modes). False for a zero or non-finite plane normal.
+  bool ComputeRectangle(const double bounds[6], double o[3], double p1[3], double p2[3]);
 
   struct vtkInternals;
   std::unique_ptr<vtkInternals> Internals;

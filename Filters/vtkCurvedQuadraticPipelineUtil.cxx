@@ -13,6 +13,7 @@
 #include "vtkInformation.h"
 #include "vtkInformationVector.h"
 #include "vtkMath.h"
+#include "vtkMatrix4x4.h"
 #include "vtkPiecewiseFunction.h"
 #include "vtkPointData.h"
 #include "vtkSMPTools.h"
@@ -285,6 +286,58 @@ bool ConvertTransferFunction(vtkVolumeProperty* property, const double range[2],
   }
   tf.Finalize();
   return true;
+}
+
+std::string IgnoredCameraSettings(vtkCamera* camera)
+{
+  if (!camera)
+  {
+    return std::string();
+  }
+  std::string names;
+  auto add = [&names](const char* name)
+  { names += (names.empty() ? "" : ", ") + std::string(name); };
+  const double* wc = camera->GetWindowCenter();
+  const double* shear = camera->GetViewShear();
+  if (camera->GetUseHorizontalViewAngle())
+  {
+    add("UseHorizontalViewAngle");
+  }
+  if (wc[0] != 0 || wc[1] != 0)
+  {
+    add("WindowCenter");
+  }
+  if (shear[0] != 0 || shear[1] != 0)
+  {
+    add("ViewShear");
+  }
+  if (camera->GetUseOffAxisProjection())
+  {
+    add("UseOffAxisProjection");
+  }
+  if (camera->GetUseExplicitProjectionTransformMatrix())
+  {
+    add("UseExplicitProjectionTransformMatrix");
+  }
+  if (camera->GetUserTransform() || camera->GetUserViewTransform())
+  {
+    add("UserTransform / UserViewTransform");
+  }
+  if (camera->GetModelTransformMatrix() && !camera->GetModelTransformMatrix()->IsIdentity())
+  {
+    add("ModelTransformMatrix");
+  }
+  return names;
+}
+
+void MeshBounds(const cq::Mesh& mesh, double bounds[6])
+{
+  const cq::Box3& b = mesh.NodeBounds;
+  for (int a = 0; a < 3; ++a)
+  {
+    bounds[2 * a] = b.Empty() ? 0.0 : b.Min[a];
+    bounds[2 * a + 1] = b.Empty() ? 1.0 : b.Max[a];
+  }
 }
 
 bool SetupCamera(vtkCamera* camera, const double bounds[6], int w, int h, const cq::Vec3& origin,

@@ -101,6 +101,12 @@ struct CameraRays
  * Camera frame for a W x H image. Without a camera: the bounds seen whole
  * from +z with a 30 degree view angle. Errors for a degenerate camera.
  */
+/// The camera settings SetupCamera does not apply (the rays are always those
+/// of a centred, square-pixel frustum): their names, comma-separated, or "".
+CURVEDQUADRATICFILTERS_EXPORT std::string IgnoredCameraSettings(vtkCamera* camera);
+/// mesh.NodeBounds as VTK bounds (xmin, xmax, ymin, ymax, zmin, zmax).
+CURVEDQUADRATICFILTERS_EXPORT void MeshBounds(const cq::Mesh& mesh, double bounds[6]);
+
 CURVEDQUADRATICFILTERS_EXPORT bool SetupCamera(vtkCamera* camera, const double bounds[6], int w,
   int h, const cq::Vec3& origin, CameraRays& rays, std::string& error);
 }

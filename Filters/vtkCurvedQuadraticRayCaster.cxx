@@ -269,8 +269,17 @@ int vtkCurvedQuadraticRayCaster::RequestData(
 
   // The camera, in the mesh-local frame.
   vtkCurvedQuadraticPipelineUtil::CameraRays cam;
+  const std::string ignored = vtkCurvedQuadraticPipelineUtil::IgnoredCameraSettings(this->Camera);
+  if (!ignored.empty())
+  {
+    vtkWarningMacro("Camera: " << ignored
+                               << " not applied: the rays are those of the centred frustum of "
+                                  "the same position, focal point, view-up and view angle");
+  }
+  double bounds[6];
+  vtkCurvedQuadraticPipelineUtil::MeshBounds(mesh, bounds);
   if (!vtkCurvedQuadraticPipelineUtil::SetupCamera(
-        this->Camera, input->GetBounds(), W, H, mesh.Origin, cam, why))
+        this->Camera, bounds, W, H, mesh.Origin, cam, why))
   {
     vtkErrorMacro("Camera: " << why);
     return 0;

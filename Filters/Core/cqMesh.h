@@ -157,6 +157,9 @@ struct FaceSide
 struct Mesh
 {
   Vec3 Origin;
+  /// Box of the points the supported cells use (world coordinates; unused
+  /// points and lower-dimensional cells left out): what a default view frames.
+  Box3 NodeBounds;
   int64_t NumInputPoints = 0;
   std::vector<int64_t> CellIds;  ///< element -> input cell id
   std::vector<Vec3> Control;     ///< 10 Bezier control points per element
@@ -460,6 +463,7 @@ inline MeshReport BuildMesh(
   // Centre of the bounds: subtracting it keeps relative precision for meshes far
   // from the origin (1e6 and beyond); the kernel's tolerances are relative to size.
   mesh.Origin = 0.5 * (box.Min + box.Max);
+  mesh.NodeBounds = box;
   mesh.NumInputPoints = in.NumPoints;
 
   if (!run.Check(0.1))

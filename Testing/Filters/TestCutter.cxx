@@ -1281,6 +1281,37 @@ TEST(Cutter, FollowsItsPlaneAndPublishesOnlyKnownGeometry)
   EXPECT_EQ(cutter->GetMTime(), t);
 }
 
+// The default rectangle covers the points the tetrahedra use: an unused point
+// far away changes nothing.
+TEST(Cutter, DefaultRectangleIgnoresUnusedPoints)
+{
+  auto g = Twisted();
+  vtkNew<vtkUnstructuredGrid> extra;
+  extra->DeepCopy(g);
+  extra->GetPoints()->InsertNextPoint(50, -20, 7);
+  extra->GetPointData()->GetArray("f")->InsertNextTuple1(0.0);
+  double o[2][3];
+  vtkImageData* img[2];
+  vtkNew<Cutter> a, b;
+  a->SetInputData(g);
+  b->SetInputData(extra);
+  a->SetResolution(16, 16);
+  b->SetResolution(16, 16);
+  a->Update();
+  b->Update();
+  img[0] = a->GetOutput();
+  img[1] = b->GetOutput();
+  for (int k = 0; k < 2; ++k)
+  {
+    img[k]->GetOrigin(o[k]);
+  }
+  for (int c = 0; c < 3; ++c)
+  {
+    EXPECT_EQ(o[0][c], o[1][c]) << c;
+    EXPECT_EQ(img[0]->GetSpacing()[c], img[1]->GetSpacing()[c]) << c;
+  }
+}
+
 namespace
 {
 /// Requests an abort at the first progress event.

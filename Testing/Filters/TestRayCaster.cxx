@@ -1028,6 +1028,48 @@ TEST(RayCaster, AbortDuringTheMeshBuildStopsSoon)
   EXPECT_LT(log->Values.front(), vtkCurvedQuadraticPipelineUtil::kBuildProgressShare);
 }
 
+// The default view frames the points the tetrahedra use: an unused point far
+// away, or holding NaN (as FE files with dropped elements can carry), changes
+// nothing. Camera settings the rays do not follow are named in a warning.
+TEST(RayCaster, DefaultViewFramesTheElementsAndNamesIgnoredCameraSettings)
+{
+  auto g = Cubes(4, M_PI / 2);
+  auto prop = TwistedProperty();
+  auto plain = MakeCaster(g, nullptr, prop, 24, 20);
+  const Image ref = Render(plain);
+  ASSERT_GT(MaxAlpha(ref), 0.1);
+  for (double far : { 1e3, std::nan("") })
+  {
+    vtkNew<vtkUnstructuredGrid> extra;
+    extra->DeepCopy(g);
+    extra->GetPoints()->InsertNextPoint(far, 0, 0);
+    vtkDataArray* f = extra->GetPointData()->GetScalars();
+    f->InsertNextTuple1(0.0);
+    auto rc = MakeCaster(extra, nullptr, prop, 24, 20);
+    vtkNew<cqtest::MessageObserver> msg;
+    msg->Watch(rc);
+    const Image img = Render(rc);
+    EXPECT_EQ(msg->Errors, 0) << far << ": " << msg->LastError;
+    EXPECT_EQ(img.RGBA, ref.RGBA) << "an unused point at x = " << far << " moved the view";
+  }
+  vtkNew<vtkCamera> cam;
+  cam->DeepCopy(TwistedCamera());
+  cam->SetWindowCenter(0.1, 0);
+  cam->UseHorizontalViewAngleOn();
+  auto rc = MakeCaster(g, cam, prop, 24, 20);
+  vtkNew<cqtest::MessageObserver> msg;
+  msg->Watch(rc);
+  rc->Update();
+  EXPECT_EQ(msg->Errors, 0) << msg->LastError;
+  EXPECT_EQ(msg->Warnings, 1);
+  EXPECT_TRUE(Contains(msg->LastWarning, "WindowCenter")) << msg->LastWarning;
+  EXPECT_TRUE(Contains(msg->LastWarning, "UseHorizontalViewAngle")) << msg->LastWarning;
+  msg->Clear();
+  rc->SetCamera(TwistedCamera());
+  rc->Update();
+  EXPECT_EQ(msg->Warnings, 0) << msg->LastWarning;
+}
+
 TEST(RayCaster, ZeroOpacitySegmentsAreSkipped)
 {
   auto g = Cubes(4, M_PI / 2);
