@@ -1672,7 +1672,7 @@ inline FieldDerivativeBounds ElementDerivativeBounds(const BezierTet& b, const d
     for (int a = 0; a < 3; ++a)
     {
       // d/du_a = d/dl_{a+1} - d/dl_0 at corner i.
-      const int ia = TetNode(i, a + 1), i0 = TetNode(i, 0);
+      const int ia = kTetNode[i][a + 1], i0 = kTetNode[i][0];
       dd.J[i][a] = 2.0 * (b.P[ia] - b.P[i0]);
       dd.G[i][a] = 2.0 * (c[ia] - c[i0]);
     }
@@ -1681,9 +1681,9 @@ inline FieldDerivativeBounds ElementDerivativeBounds(const BezierTet& b, const d
   {
     for (int k = 1; k <= 3; ++k)
     {
-      dd.H[a - 1][k - 1] = 2.0 * (c[TetNode(a, k)] - c[TetNode(a, 0)] - c[TetNode(0, k)] + c[0]);
-      dd.X[a - 1][k - 1] =
-        2.0 * (b.P[TetNode(a, k)] - b.P[TetNode(a, 0)] - b.P[TetNode(0, k)] + b.P[0]);
+      const int ak = kTetNode[a][k], a0 = kTetNode[a][0], k0 = kTetNode[0][k];
+      dd.H[a - 1][k - 1] = 2.0 * (c[ak] - c[a0] - c[k0] + c[0]);
+      dd.X[a - 1][k - 1] = 2.0 * (b.P[ak] - b.P[a0] - b.P[k0] + b.P[0]);
     }
   }
   // |X(v, w)|^2 = sum_m (v^T X_m w)^2 <= sum_m |X_m|_2^2 |v|^2 |w|^2.

@@ -143,6 +143,15 @@ constexpr int TetNode(int i, int j)
   return -1;
 }
 
+/// TetNode(i, j) for corners i, j in 0..3, as a table of constants (so a
+/// compiler sees every entry is a valid node index, >= 0).
+inline constexpr int kTetNode[4][4] = {
+  { TetNode(0, 0), TetNode(0, 1), TetNode(0, 2), TetNode(0, 3) },
+  { TetNode(1, 0), TetNode(1, 1), TetNode(1, 2), TetNode(1, 3) },
+  { TetNode(2, 0), TetNode(2, 1), TetNode(2, 2), TetNode(2, 3) },
+  { TetNode(3, 0), TetNode(3, 1), TetNode(3, 2), TetNode(3, 3) },
+};
+
 /// How a long build runs (BuildMesh, BuildTraceScene, BVH::Build): the kernel
 /// has no threads and no notion of a user, so the caller may supply both.
 /// For(n, body, lo, hi) runs body(begin, end) over all of [0, n), in chunks,
