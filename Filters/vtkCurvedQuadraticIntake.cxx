@@ -199,7 +199,7 @@ bool vtkCurvedQuadraticIntake::UpdateField(
   }
   if (vectorMode == COMPONENT && (component < 0 || component >= nc))
   {
-    error = "array '" + name + "' has " + std::to_string(nc) + " components; component " +
+    error = "array '" + name + "' has " + std::to_string(nc) + " components; VectorComponent " +
       std::to_string(component) + " does not exist";
     return false;
   }

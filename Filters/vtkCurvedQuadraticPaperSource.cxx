@@ -120,6 +120,12 @@ int vtkCurvedQuadraticPaperSource::RequestData(
                                        "(VTK_LAGRANGE_TETRAHEDRON) or 78 (VTK_BEZIER_TETRAHEDRON)");
     return 0;
   }
+  if (!std::isfinite(this->TwistAngle) || !std::isfinite(this->Curvature))
+  {
+    vtkErrorMacro("TwistAngle (" << this->TwistAngle << ") and Curvature (" << this->Curvature
+                                 << ") must be finite");
+    return 0;
+  }
   vtkNew<vtkPoints> points;
   points->SetDataTypeToDouble();
   vtkNew<vtkDoubleArray> values;

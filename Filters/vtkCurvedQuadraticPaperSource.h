@@ -55,19 +55,22 @@ public:
   ///@}
 
   ///@{
-  /// Cubes per side of TWISTED_CUBES (default 4: the paper's 320 tetrahedra).
-  vtkSetClampMacro(Resolution, int, 1, 256);
+  /// Cubes per side of TWISTED_CUBES (default 4: the paper's 320 tetrahedra),
+  /// clamped to [1, 128] (128: 10.5 M tetrahedra, ~6 GB of tables downstream).
+  vtkSetClampMacro(Resolution, int, 1, 128);
   vtkGetMacro(Resolution, int);
   ///@}
 
   ///@{
-  /// Total twist of TWISTED_CUBES from z = -1/2 to z = 1/2, radians (default pi/2).
+  /// Total twist of TWISTED_CUBES from z = -1/2 to z = 1/2, radians (default
+  /// pi/2); a non-finite value is an error.
   vtkSetMacro(TwistAngle, double);
   vtkGetMacro(TwistAngle, double);
   ///@}
 
   ///@{
-  /// Edge-node offset of FIGURE7_TETRAHEDRON relative to the edge length (default 0.12).
+  /// Edge-node offset of FIGURE7_TETRAHEDRON relative to the edge length
+  /// (default 0.12); a non-finite value is an error.
   vtkSetMacro(Curvature, double);
   vtkGetMacro(Curvature, double);
   ///@}

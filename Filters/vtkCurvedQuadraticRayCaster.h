@@ -119,7 +119,8 @@ public:
   ///@}
 
   ///@{
-  /// Background under "Colors" (default black).
+  /// Background under "Colors", RGB in [0, 1] (default black; values outside
+  /// are clamped when the bytes are written).
   vtkSetVector3Macro(Background, double);
   vtkGetVector3Macro(Background, double);
   ///@}
@@ -134,7 +135,8 @@ public:
   ///@}
 
   ///@{
-  /// PAPER: sub-triangles per face edge (default 20, the paper's 400 per face).
+  /// PAPER: sub-triangles per face edge (default 20, the paper's 400 per face);
+  /// outside [1, 1000] the render is an error.
   vtkSetMacro(TessellationLevel, int);
   vtkGetMacro(TessellationLevel, int);
   ///@}
@@ -150,7 +152,8 @@ public:
   /// EXACT: accuracy of the field along a segment, relative to the field's
   /// range (default 1e-7), and absolute tolerance of each ray's RGBA integral
   /// (default 1e-4; the delivered error is 20-40x smaller), shared out among
-  /// the ray's segments by length.
+  /// the ray's segments by length. Both must be > 0 (else the render is an
+  /// error).
   vtkSetMacro(FieldTolerance, double);
   vtkGetMacro(FieldTolerance, double);
   vtkSetMacro(IntegrationTolerance, double);
@@ -158,13 +161,15 @@ public:
   ///@}
 
   ///@{
-  /// Rays stop once their transmittance is below this (default 1e-6; 0 never).
+  /// Rays stop once their transmittance is below this (default 1e-6; 0 never);
+  /// outside [0, 1) the render is an error.
   vtkSetMacro(TerminationTransmittance, double);
   vtkGetMacro(TerminationTransmittance, double);
   ///@}
 
   ///@{
-  /// Vector arrays: MAGNITUDE (default) or COMPONENT VectorComponent.
+  /// Vector arrays: MAGNITUDE (default) or COMPONENT VectorComponent (default
+  /// 0; a component the array does not have is an error).
   vtkSetClampMacro(VectorMode, int, MAGNITUDE, COMPONENT);
   vtkGetMacro(VectorMode, int);
   vtkSetMacro(VectorComponent, int);

@@ -359,7 +359,7 @@ TEST(BadInput, RayCasterArrays)
   fx.Caster->SetVectorMode(vtkCurvedQuadraticRayCaster::COMPONENT);
   fx.Caster->SetVectorComponent(3);
   ExpectBadThenGood<vtkCurvedQuadraticRayCaster>(
-    fx.Caster, fx.Good, "component 3 of a 1-component array", { "'f'", "component 3" },
+    fx.Caster, fx.Good, "component 3 of a 1-component array", { "'f'", "VectorComponent 3" },
     [&]
     {
       fx.Restore();
@@ -603,3 +603,42 @@ TEST(BadInput, CutterArraysAndRectangle)
   }
 }
 } // namespace
+
+//------------------------------------------------------------------------------
+// vtkCurvedQuadraticPaperSource: a non-finite twist or curvature is an error
+// naming it (not NaN points for the filters downstream to find); the source
+// works again with a finite value.
+//------------------------------------------------------------------------------
+TEST(BadInput, PaperSourceSettings)
+{
+  vtkNew<vtkCurvedQuadraticPaperSource> src;
+  vtkNew<cqtest::MessageObserver> msg;
+  msg->Watch(src);
+  vtkNew<cqtest::MessageObserver> executive;
+  executive->Watch(src->GetExecutive());
+  for (int scene : { vtkCurvedQuadraticPaperSource::TWISTED_CUBES,
+         vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON })
+  {
+    src->SetScene(scene);
+    for (int which = 0; which < 2; ++which)
+    {
+      msg->Clear();
+      (which == 0 ? src->SetTwistAngle(kNaN) : src->SetCurvature(HUGE_VAL));
+      src->Update();
+      EXPECT_GE(msg->Errors, 1) << scene << " " << which;
+      EXPECT_TRUE(
+        cqtest::Contains(msg->LastError, which == 0 ? "TwistAngle (nan)" : "Curvature (inf)"))
+        << msg->LastError;
+      EXPECT_EQ(src->GetOutput()->GetNumberOfCells(), 0);
+      msg->Clear();
+      src->SetTwistAngle(M_PI / 2);
+      src->SetCurvature(0.12);
+      src->Update();
+      EXPECT_EQ(msg->Errors, 0) << msg->LastError;
+      EXPECT_GT(src->GetOutput()->GetNumberOfCells(), 0);
+    }
+  }
+  // The resolution is clamped to 128 (10.5 M tetrahedra), as documented.
+  src->SetResolution(100000);
+  EXPECT_EQ(src->GetResolution(), 128);
+}
