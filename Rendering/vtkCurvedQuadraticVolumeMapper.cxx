@@ -99,12 +99,15 @@ vtkCurvedQuadraticRayCaster* vtkCurvedQuadraticVolumeMapper::GetRayCaster()
 
 //------------------------------------------------------------------------------
 // Accuracy settings live in the ray caster; the mapper's MTime follows them.
+// Modified only when the caster's value changed (a clamped value may equal
+// the old one although `value` does not).
 #define vtkCQForwardMacro(name, type)                                                              \
   void vtkCurvedQuadraticVolumeMapper::Set##name(type value)                                       \
   {                                                                                                \
-    if (this->RayCaster->Get##name() != value)                                                     \
+    const type before = this->RayCaster->Get##name();                                              \
+    this->RayCaster->Set##name(value);                                                             \
+    if (this->RayCaster->Get##name() != before)                                                    \
     {                                                                                              \
-      this->RayCaster->Set##name(value);                                                           \
       this->Modified();                                                                            \
     }                                                                                              \
   }                                                                                                \

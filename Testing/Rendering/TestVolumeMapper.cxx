@@ -802,3 +802,22 @@ TEST(VolumeMapper, ErrorsWithoutCrashing)
   EXPECT_NE(printed.str().find("IntermixIntersectingGeometry"), std::string::npos);
   EXPECT_NE(printed.str().find("RayCaster"), std::string::npos);
 }
+
+// The accuracy settings forward to the mapper's ray caster, and the mapper's
+// MTime moves only when the caster's value changes: a value the caster clamps
+// to the one it already has (Method 7 -> SAMPLED twice) is no change.
+TEST(VolumeMapper, ForwardedSettingsModifyOnlyOnChange)
+{
+  vtkNew<vtkCurvedQuadraticVolumeMapper> mapper;
+  mapper->SetFieldTolerance(1e-6);
+  EXPECT_EQ(mapper->GetRayCaster()->GetFieldTolerance(), 1e-6);
+  vtkMTimeType t = mapper->GetMTime();
+  mapper->SetFieldTolerance(1e-6);
+  EXPECT_EQ(mapper->GetMTime(), t);
+  mapper->SetMethod(7);
+  EXPECT_EQ(mapper->GetMethod(), vtkCurvedQuadraticRayCaster::SAMPLED);
+  EXPECT_GT(mapper->GetMTime(), t);
+  t = mapper->GetMTime();
+  mapper->SetMethod(7);
+  EXPECT_EQ(mapper->GetMTime(), t) << "a clamped, unchanged value modified the mapper";
+}
