@@ -238,7 +238,7 @@ bool vtkCurvedQuadraticCutter::ComputeRectangle(
 
 //------------------------------------------------------------------------------
 int vtkCurvedQuadraticCutter::RequestInformation(
-  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+  vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
   vtkInformation* outInfo = outputVector->GetInformationObject(0);
   const int nx = std::max(this->Resolution[0], 1);
