@@ -33,12 +33,16 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <functional>
 #include <limits>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <fcntl.h> // open; the CSV is appended by parallel test processes
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace cqstab
 {
@@ -57,16 +61,26 @@ inline void Record(const std::string& suite, const std::string& name, double err
   double seconds, double limit)
 {
   const std::string path = std::string(CQ_TEST_OUTPUT_DIR) + "/stability.csv";
-  const bool fresh = !cqtest::HaveFile(path);
-  std::ofstream csv(path, std::ios::app);
-  if (fresh)
-  {
-    csv << "suite,case,error,tolerance,seconds\n";
-  }
   char line[512];
   std::snprintf(
-    line, sizeof(line), "%s,%s,%.3e,%.1e,%.4f", suite.c_str(), name.c_str(), error, tol, seconds);
-  csv << line << "\n";
+    line, sizeof(line), "%s,%s,%.3e,%.1e,%.4f\n", suite.c_str(), name.c_str(), error, tol, seconds);
+  // ctest -j runs the cases as parallel processes: the header goes in under an
+  // exclusive lock when the file is empty, and each line is one append.
+  const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT, 0644);
+  if (fd >= 0)
+  {
+    ::flock(fd, LOCK_EX);
+    struct stat st;
+    std::string text = line;
+    if (::fstat(fd, &st) == 0 && st.st_size == 0)
+    {
+      text = "suite,case,error,tolerance,seconds\n" + text;
+    }
+    const ssize_t written = ::write(fd, text.data(), text.size());
+    EXPECT_EQ(written, static_cast<ssize_t>(text.size())) << path;
+    ::flock(fd, LOCK_UN);
+    ::close(fd);
+  }
   std::printf("[ stability ] %s/%s: error %.3e (tol %.1e) in %.4f s\n", suite.c_str(), name.c_str(),
     error, tol, seconds);
   std::fflush(stdout);
