@@ -297,15 +297,13 @@ int vtkCurvedQuadraticCutter::RequestData(
     vtkErrorMacro("TessellationLevel " << this->TessellationLevel << " is outside [1, 1000]");
     return 0;
   }
-  const vtkIdType buildsBefore = in.MeshBuilds;
+  double progress0 = 0; // where the progress goes on after a build
   if (!vtkCurvedQuadraticPipelineUtil::UpdateScene(this, in.Intake, input,
-        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid, in.MeshBuilds))
+        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid, in.MeshBuilds,
+        progress0))
   {
     return this->GetAbortExecute() ? 1 : 0; // aborted: empty output, no error
   }
-  // Progress after a build continues from its share.
-  const double progress0 =
-    in.MeshBuilds != buildsBefore ? vtkCurvedQuadraticPipelineUtil::kBuildProgressShare : 0.0;
   const cq::Mesh& mesh = in.Intake.GetMesh();
 
   double o[3], p1[3], p2[3], bounds[6];

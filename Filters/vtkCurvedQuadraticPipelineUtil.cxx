@@ -55,8 +55,9 @@ cq::BuildContext MakeBuildContext(vtkAlgorithm* alg, double lo, double hi)
 
 bool UpdateScene(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkUnstructuredGrid* input,
   bool skipUnsupported, bool skipInvalid, cq::TraceScene& scene, bool& sceneValid,
-  vtkIdType& builds)
+  vtkIdType& builds, double& progress0)
 {
+  progress0 = 0.0;
   if (!input)
   {
     vtkErrorWithObjectMacro(alg, "No input: connect a vtkUnstructuredGrid to port 0");
@@ -101,6 +102,7 @@ bool UpdateScene(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake, vtkUnstruc
     }
     sceneValid = true;
     ++builds;
+    progress0 = kBuildProgressShare;
   }
   return true;
 }

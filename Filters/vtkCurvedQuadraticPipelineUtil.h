@@ -47,10 +47,12 @@ constexpr double kBuildProgressShare = 0.25;
  * chunk (~25 ms) or a BVH node once `alg`'s AbortExecute is set. Returns false
  * (scene invalid) when the mesh cannot be used, or when the build was aborted
  * (then without an error message: the caller returns 1 with an empty output).
+ * `progress0`: where the filter's progress goes on from, kBuildProgressShare
+ * after a build, else 0.
  */
 CURVEDQUADRATICFILTERS_EXPORT bool UpdateScene(vtkAlgorithm* alg, vtkCurvedQuadraticIntake& intake,
   vtkUnstructuredGrid* input, bool skipUnsupported, bool skipInvalid, cq::TraceScene& scene,
-  bool& sceneValid, vtkIdType& builds);
+  bool& sceneValid, vtkIdType& builds, double& progress0);
 
 /**
  * The scalar chosen as input array 0 of `alg` (`array`, found with

@@ -213,16 +213,13 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   }
 
   // Mesh tables and acceleration structure (cached until the mesh changes).
-  const vtkIdType buildsBefore = in.MeshBuilds;
+  double progress0 = 0; // where the progress goes on after a build
   if (!vtkCurvedQuadraticPipelineUtil::UpdateScene(this, in.Intake, input,
-        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid,
-        in.MeshBuilds))
+        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid, in.MeshBuilds,
+        progress0))
   {
     return this->GetAbortExecute() ? 1 : 0; // aborted: empty output, no error
   }
-  // Progress after a build continues from its share.
-  const double progress0 =
-    in.MeshBuilds != buildsBefore ? vtkCurvedQuadraticPipelineUtil::kBuildProgressShare : 0.0;
   const cq::Mesh& mesh = in.Intake.GetMesh();
 
   // The scalar field.
@@ -241,17 +238,11 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     // derivatives (the scene is rebuilt empty when the mesh changes, hence the
     // size check). Curved elements take up to ~1.5 us each: threaded.
     cq::ElementFieldBounds(field, in.FieldBounds);
-    in.Scene.ElementDerivatives.resize(static_cast<size_t>(mesh.NumElements()));
     cq::BuildContext ctx =
       vtkCurvedQuadraticPipelineUtil::MakeBuildContext(this, progress0, progress0);
-    if (!ctx.Run(
-          mesh.NumElements(),
-          [&](int64_t begin, int64_t end)
-          { cq::ComputeFieldDerivatives(in.Scene, field, begin, end); },
-          0.0, 1.0))
+    if (!cq::UpdateFieldDerivatives(in.Scene, field, &ctx))
     {
-      in.Scene.ElementDerivatives.clear(); // incomplete: computed again next time
-      return 1;                            // aborted
+      return 1; // aborted: empty output; the bounds are computed again next time
     }
     in.FieldTime = in.Intake.GetFieldTime();
   }

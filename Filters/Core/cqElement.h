@@ -1398,6 +1398,18 @@ inline InverseResult Invert(const BezierTet& b, const Vec3& x, const Vec3* initi
   return res;
 }
 
+/// Bounds of the control points (contain the element by the convex hull
+/// property; PatchBounds' twin).
+inline Box3 ElementBounds(const BezierTet& b)
+{
+  Box3 box;
+  for (const Vec3& p : b.P)
+  {
+    box.Add(p);
+  }
+  return box;
+}
+
 /// LocateInElement's restarts: Newton again from the centroid, then from the
 /// kLocateRestarts points of the degree-kLocateLatticeDegree parameter lattice
 /// (35 points, pulled 15 % towards the centroid) whose images lie closest to x.
@@ -1425,13 +1437,8 @@ inline InverseResult LocateInElement(
   {
     return first;
   }
-  // The element lies in its control points' convex hull, so in their box; the
-  // pad covers the Inside tolerance (1e-12 parameter units) many times over.
-  Box3 box;
-  for (const Vec3& p : b.P)
-  {
-    box.Add(p);
-  }
+  // The pad covers the Inside tolerance (1e-12 parameter units) many times over.
+  const Box3 box = ElementBounds(b);
   const double pad = 1e-9 * ElementSize(b);
   for (int a = 0; a < 3; ++a)
   {

@@ -309,6 +309,13 @@ inline MeshReport BuildMesh(
   BuildContext& run = ctx ? *ctx : serial;
   MeshReport rep;
   mesh = Mesh();
+  auto cancelled = [&]()
+  {
+    mesh = Mesh();
+    rep.Cancelled = true;
+    rep.Error = "cancelled";
+    return rep;
+  };
   constexpr size_t kListed = 10; // ids named in a message before "..."
 
   if (in.NumCells <= 0)
@@ -433,9 +440,7 @@ inline MeshReport BuildMesh(
 
   if (!run.Check(0.05))
   {
-    rep.Cancelled = true;
-    rep.Error = "cancelled";
-    return rep;
+    return cancelled();
   }
   // Pass 2: point ids in range and finite coordinates; local frame origin.
   Box3 box;
@@ -468,9 +473,7 @@ inline MeshReport BuildMesh(
 
   if (!run.Check(0.1))
   {
-    rep.Cancelled = true;
-    rep.Error = "cancelled";
-    return rep;
+    return cancelled();
   }
   // Pass 3: elements in Bezier form, validity and shape (~0.4 us per element of
   // arithmetic: run through ctx, possibly in parallel). Every
@@ -483,10 +486,7 @@ inline MeshReport BuildMesh(
   if (!detail::GrowInSteps(mesh.Control, 10 * n, run, 0.1, 0.15) ||
     !detail::GrowInSteps(mesh.NodeIds, 10 * n, run, 0.15, 0.2))
   {
-    mesh = Mesh();
-    rep.Cancelled = true;
-    rep.Error = "cancelled";
-    return rep;
+    return cancelled();
   }
   auto local = [&](int64_t id) {
     const double* p = in.Points + 3 * id;
@@ -565,10 +565,7 @@ inline MeshReport BuildMesh(
   };
   if (!run.Run(static_cast<int64_t>(n), convert, 0.2, 0.4))
   {
-    mesh = Mesh();
-    rep.Cancelled = true;
-    rep.Error = "cancelled";
-    return rep;
+    return cancelled();
   }
   std::vector<int64_t> invalidIds;
   size_t kept = 0;
@@ -633,10 +630,7 @@ inline MeshReport BuildMesh(
   detail::FaceHash hash;
   if (!hash.Init(static_cast<size_t>(2 * ne + 8), run, 0.4, 0.5))
   {
-    mesh = Mesh();
-    rep.Cancelled = true;
-    rep.Error = "cancelled";
-    return rep;
+    return cancelled();
   }
   std::vector<int64_t> overShared;
   int64_t numOverShared = 0;
@@ -644,10 +638,7 @@ inline MeshReport BuildMesh(
   {
     if ((e & 0xFFFF) == 0 && !run.Check(0.5 + 0.5 * static_cast<double>(e) / ne))
     {
-      mesh = Mesh();
-      rep.Cancelled = true;
-      rep.Error = "cancelled";
-      return rep;
+      return cancelled();
     }
     const int64_t* nodes = mesh.NodeIds.data() + 10 * e;
     for (int f = 0; f < 4; ++f)

@@ -887,24 +887,32 @@ inline void ElementFieldBounds(const std::vector<double>& coeffs, std::vector<do
   }
 }
 
-/// ElementDerivativeBounds of the field for elements [begin, end) into
-/// TraceScene::ElementDerivatives, which must hold one entry per element
-/// (ranges are independent: callers may fill them in parallel).
-inline void ComputeFieldDerivatives(
-  TraceScene& scene, const std::vector<double>& coeffs, int64_t begin, int64_t end)
+/// TraceScene::ElementDerivatives: ElementDerivativeBounds of the field for
+/// every element (~1.5 us for a curved one). ctx (optional) runs the loop,
+/// possibly in parallel (elements are independent); cancelled: the bounds are
+/// left empty (none) and false is returned.
+inline bool UpdateFieldDerivatives(
+  TraceScene& scene, const std::vector<double>& coeffs, BuildContext* ctx = nullptr)
 {
+  BuildContext serial;
+  BuildContext& run = ctx ? *ctx : serial;
   const Mesh& m = *scene.M;
-  for (int64_t e = begin; e < end; ++e)
+  scene.ElementDerivatives.resize(static_cast<size_t>(m.NumElements()));
+  const bool done = run.Run(
+    m.NumElements(),
+    [&](int64_t begin, int64_t end)
+    {
+      for (int64_t e = begin; e < end; ++e)
+      {
+        scene.ElementDerivatives[e] = ElementDerivativeBounds(m.Element(e), coeffs.data() + 10 * e);
+      }
+    },
+    0.0, 1.0);
+  if (!done)
   {
-    scene.ElementDerivatives[e] = ElementDerivativeBounds(m.Element(e), coeffs.data() + 10 * e);
+    scene.ElementDerivatives.clear();
   }
-}
-
-/// TraceScene::ElementDerivatives for every element, serially.
-inline void UpdateFieldDerivatives(TraceScene& scene, const std::vector<double>& coeffs)
-{
-  scene.ElementDerivatives.resize(static_cast<size_t>(scene.M->NumElements()));
-  ComputeFieldDerivatives(scene, coeffs, 0, scene.M->NumElements());
+  return done;
 }
 
 /// Integrates one ray front to back into premultiplied rgba (rgba[3] = 1 - T).

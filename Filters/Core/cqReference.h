@@ -30,10 +30,7 @@ struct PointLocator
     std::vector<Box3> boxes(static_cast<size_t>(m.NumElements()));
     for (int64_t e = 0; e < m.NumElements(); ++e)
     {
-      for (int k = 0; k < 10; ++k)
-      {
-        boxes[e].Add(m.Control[10 * e + k]);
-      }
+      boxes[e] = ElementBounds(m.Element(e));
     }
     this->Elements.Build(boxes, 4);
   }
