@@ -61,9 +61,13 @@ add_test(NAME DownstreamFindPackage
     -P "${CMAKE_CURRENT_SOURCE_DIR}/Downstream/RunDownstream.cmake")
 set_tests_properties(DownstreamFindPackage PROPERTIES LABELS install TIMEOUT 600)
 
-# The stability suite (label stability) and the benchmark (built, smoke-tested).
+# The stability suite (label stability), the benchmark's independent image
+# reference (label benchmark) and the benchmark (built, smoke-tested).
 if (EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/Stability/CMakeLists.txt")
   add_subdirectory(Stability)
+endif ()
+if (EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/Reference/CMakeLists.txt")
+  add_subdirectory(Reference)
 endif ()
 if (EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/Benchmark/CMakeLists.txt")
   add_subdirectory(Benchmark)

@@ -1,7 +1,8 @@
-# The benchmark of issue 5: our filters against the VTK filters and mappers a
-# user would use instead, on the same scenes in one run. Built only with the
-# rendering module (the mapper peers and the plot need OpenGL); not run by
-# ctest except its smoke mode.
+# The benchmark: our filters against the VTK filters and mappers a user would
+# use instead, on the same scenes in one run, scored against the independent
+# reference of Testing/Reference. Built only with the rendering module (the
+# mapper peers and the plots need OpenGL); ctest runs its smoke mode only (the
+# full run is scripts/benchmark.sh).
 if (NOT CQ_BUILD_RENDERING)
   return ()
 endif ()
@@ -10,10 +11,11 @@ add_executable(cqbench cqbench.cxx)
 target_compile_options(cqbench PRIVATE ${CQ_WARNING_FLAGS})
 target_include_directories(cqbench PRIVATE
   "${CurvedQuadratic_SOURCE_DIR}/Filters" "${CurvedQuadratic_SOURCE_DIR}/Filters/Core")
-target_compile_definitions(cqbench PRIVATE "CQ_DATA_DIR=\"${CQ_DATA_DIR}\"")
+target_compile_definitions(cqbench PRIVATE "CQ_DATA_DIR=\"${CQ_DATA_DIR}\""
+  "CQ_SOURCE_DIR=\"${CurvedQuadratic_SOURCE_DIR}\"")
 target_link_libraries(cqbench PRIVATE
-  CurvedQuadratic::Filters VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel
-  VTK::CommonMisc VTK::CommonSystem VTK::FiltersCore VTK::FiltersGeneral VTK::IOXML VTK::IOImage
+  CurvedQuadratic::Filters cqMarchReference VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel
+  VTK::CommonMisc VTK::CommonSystem VTK::FiltersCore VTK::FiltersGeneral VTK::IOXML VTK::IOLegacy VTK::IOImage
   VTK::ImagingCore VTK::RenderingCore VTK::RenderingOpenGL2 VTK::RenderingVolume
   VTK::RenderingVolumeOpenGL2 VTK::RenderingFreeType VTK::ChartsCore VTK::RenderingContext2D
   VTK::RenderingContextOpenGL2 VTK::ViewsContext2D VTK::InteractionStyle)
@@ -29,4 +31,21 @@ if (XVFB_RUN)
       --out "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
   set_tests_properties(BenchmarkSmoke PROPERTIES LABELS "benchmark;rendering" RESOURCE_LOCK xvfb TIMEOUT 300)
   file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
+
+  # The real-geometry scenes: cad.geo meshed by gmsh at its coarsest size.
+  find_program(GMSH gmsh)
+  if (GMSH)
+    set(cad_dir "${CMAKE_CURRENT_BINARY_DIR}/Temporary/cad")
+    add_test(NAME BenchmarkCadMesh
+      COMMAND "${CMAKE_COMMAND}" -E env OMP_NUM_THREADS=1 "${GMSH}"
+        "${CMAKE_CURRENT_SOURCE_DIR}/cad.geo" -3 -order 2 -optimize_ho -bin -format vtk
+        -setnumber h 2.5 -o "${cad_dir}/cad-2k.vtk")
+    set_tests_properties(BenchmarkCadMesh PROPERTIES LABELS benchmark FIXTURES_SETUP cad_mesh TIMEOUT 120)
+    add_test(NAME BenchmarkSmokeCad
+      COMMAND "${XVFB_RUN}" -a -s "-noreset -screen 0 640x480x24" $<TARGET_FILE:cqbench> --smoke
+        --only cad-scale --meshes "${cad_dir}" --out "${CMAKE_CURRENT_BINARY_DIR}/Temporary/smoke-cad")
+    set_tests_properties(BenchmarkSmokeCad PROPERTIES LABELS "benchmark;rendering"
+      FIXTURES_REQUIRED cad_mesh RESOURCE_LOCK xvfb TIMEOUT 300)
+    file(MAKE_DIRECTORY "${cad_dir}")
+  endif ()
 endif ()

@@ -1,35 +1,39 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // cqbench: error against run time for vtkCurvedQuadraticRayCaster and
 // vtkCurvedQuadraticCutter, and for what a VTK user would use instead, on the
-// same scenes in the same run (issue 5).
+// same scenes in the same run, every image scored against an independent
+// reference (Testing/Reference/cqMarchReference.h) that shares no code with
+// the filters.
 //
-//   cqbench [--smoke | --full] [--out DIR] [--report FILE] [--only NAME[,NAME]]
-//           [--peer-budget SECONDS] [--time-budget MINUTES] [--images DIR]
-//   cqbench --replot DIR/results.csv --out DIR   (the plots again, from a run's CSV)
+//   cqbench --full  [--out DIR] [--meshes DIR] [--only NAME[,NAME]] [--peer-budget S]
+//                   [--time-budget MIN] [--images DIR]
+//   cqbench --smoke --out DIR [--meshes DIR] [--only ...]
+//   cqbench --replot DIR/results.csv --out DIR   (the plots and results.md again)
 //
-// Every row is printed as it finishes; --out writes DIR/results.csv, the
-// plots DIR/error-vs-time*.png and the Markdown report (DIR/BENCHMARKS.md or
-// --report FILE). Groups for --only: figure7, figure8, figure12, twisted-cut,
-// scale, pixels, kiefer, ball. The plots and the mapper peers need an X
-// display: run under xvfb-run. --smoke (tiny sizes, one run per row, every
-// code path) exits 1 when an error figure is NaN or a peer fails.
+// --full writes DIR/results.csv, DIR/results.md and the plots DIR/*.png (DIR
+// defaults to docs/benchmark); it never writes anywhere else. --meshes names
+// the folder holding the gmsh meshes cad-*.vtk that scripts/benchmark.sh
+// makes from Testing/Benchmark/cad.geo (without it those scenes are left
+// out, and the report says so). Groups for --only: twisted-cut, figure12,
+// figure7, figure8, twisted-ramp, cad, scale, cad-scale, pixels, ball, kiefer.
+// The mapper peers and the plots need an X display: run under xvfb-run.
+// --smoke (tiny sizes, one timed run per row, every code path) exits 1 when
+// an error figure is NaN or one of our rows fails.
 //
-// Budgets: a row whose cold run took over 2 s is the median of 3 timed runs
-// instead of 5; in the scale series a peer whose time, extrapolated linearly
-// in elements from the previous mesh, exceeds --peer-budget (default 90 s) is
-// a "skipped" row; after --time-budget every further row is a "skipped" row.
-// --images DIR writes every compared image as PNG (over black).
+// Budgets: a row's timed runs are 5 after the cold run, 3 when the cold run
+// took over 2 s, 1 over 20 s. A peer whose time, predicted from its previous
+// setting or the previous mesh of a series, exceeds --peer-budget (seconds,
+// default 90) is a "skipped" row; after --time-budget every further row is.
 #include "vtkCurvedQuadraticCutter.h"
-#include "vtkCurvedQuadraticIntake.h"
 #include "vtkCurvedQuadraticPaperSource.h"
-#include "vtkCurvedQuadraticPipelineUtil.h"
 #include "vtkCurvedQuadraticRayCaster.h"
 
-#include "cqReference.h"
+#include "cqMarchReference.h"
 
 #include "vtkAxis.h"
 #include "vtkCamera.h"
 #include "vtkCellData.h"
+#include "vtkCellLocatorStrategy.h"
 #include "vtkChartLegend.h"
 #include "vtkChartXY.h"
 #include "vtkColorTransferFunction.h"
@@ -56,12 +60,14 @@
 #include "vtkRenderer.h"
 #include "vtkResampleToImage.h"
 #include "vtkSMPTools.h"
+#include "vtkSmartVolumeMapper.h"
 #include "vtkStaticCellLocator.h"
 #include "vtkTable.h"
 #include "vtkTessellatorFilter.h"
 #include "vtkTextProperty.h"
 #include "vtkUnsignedCharArray.h"
 #include "vtkUnstructuredGrid.h"
+#include "vtkUnstructuredGridReader.h"
 #include "vtkUnstructuredGridVolumeRayCastMapper.h"
 #include "vtkVersion.h"
 #include "vtkVolume.h"
@@ -73,6 +79,7 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -81,6 +88,9 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
+#include <random>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -102,13 +112,13 @@ struct Options
 {
   bool Smoke = false;
   std::string Out;
-  std::string Report;
+  std::string Meshes; // folder of the gmsh meshes cad-*.vtk
   std::string Images; // when set, every row's image is written there as PNG
   std::string Replot; // a results.csv to draw the plots from, without running
   std::vector<std::string> Only;
   double PeerBudget = 90; // seconds per peer row (all its runs)
   double TimeBudget = 0;  // seconds for the whole run; rows after it are skipped (0: none)
-  int Runs = 5;           // timed runs after one warm-up
+  int Runs = 5;           // timed runs after the cold one
   bool Want(const std::string& group) const
   {
     return this->Only.empty() ||
@@ -127,15 +137,28 @@ struct Row
   int Runs = 0;
   double PeakMB = NaN; // peak resident memory during the row above the memory before it
   double AccelBytesPerElement = NaN;
-  double RaysPerSecond = NaN, SamplesPerSecond = NaN;
-  double ErrMax = NaN, ErrRms = NaN;
+  double RaysPerSecondPerCore = NaN, SamplesPerSecondPerCore = NaN;
+  double ErrMax = NaN, ErrRms = NaN;     // against the independent reference
+  double TightMax = NaN, TightRms = NaN; // against our EXACT at 1e-11 (images only)
   long long MaskErrors = -1;
   std::string ErrorSize;
   bool Skipped = false, Failed = false;
+  bool Empty = false; // renders nothing: its error is the image's own
 };
 std::vector<Row> Rows;
 const Clock::time_point Start = Clock::now();
 std::string CommandLine;
+
+/// Per scene: what the reference cost and how well it converged.
+struct RefReport
+{
+  std::string Scene, Kind;
+  int W = 0, H = 0;
+  long long Pixels = 0, Uniform = 0, Samples = 0, NotConverged = 0;
+  double Seconds = NaN, SelfMax = NaN, SelfRms = NaN;
+  double TightMax = NaN; // our EXACT at 1e-11 against it, on the same pixels
+};
+std::vector<RefReport> RefReports;
 
 std::string Fmt(double v, const char* f = "%.3g")
 {
@@ -148,17 +171,22 @@ std::string Fmt(double v, const char* f = "%.3g")
   return b;
 }
 
+std::string Size(int w, int h)
+{
+  return std::to_string(w) + "x" + std::to_string(h);
+}
+
 void PrintRow(const Row& r)
 {
-  std::printf("%-13s %-6s %-22s %-26s thr %d %5dx%-5d el %8lld | first %8s s  median %9s s (%d) "
-              "| peak %7s MB accel %6s B/el | rays/s %8s samples/s %8s | err max %8s rms %8s "
-              "mask %3s [%s] %s\n",
+  std::printf("%-13s %-5s %-28s %-30s thr %d %5dx%-5d el %8lld | first %8s s  median %9s s (%d) "
+              "| peak %7s MB accel %6s B/el | rays/s/core %8s samples/s/core %8s | err max %8s "
+              "rms %8s | tight %8s | mask %3s [%s] %s%s\n",
     r.Scene.c_str(), r.Kind.c_str(), r.Method.c_str(), r.Setting.c_str(), r.Threads, r.W, r.H,
     r.Elements, Fmt(r.First).c_str(), Fmt(r.Median, "%.4g").c_str(), r.Runs, Fmt(r.PeakMB).c_str(),
-    Fmt(r.AccelBytesPerElement, "%.0f").c_str(), Fmt(r.RaysPerSecond).c_str(),
-    Fmt(r.SamplesPerSecond).c_str(), Fmt(r.ErrMax).c_str(), Fmt(r.ErrRms).c_str(),
-    r.MaskErrors < 0 ? "-" : std::to_string(r.MaskErrors).c_str(), r.ErrorSize.c_str(),
-    r.Note.c_str());
+    Fmt(r.AccelBytesPerElement, "%.0f").c_str(), Fmt(r.RaysPerSecondPerCore).c_str(),
+    Fmt(r.SamplesPerSecondPerCore).c_str(), Fmt(r.ErrMax).c_str(), Fmt(r.ErrRms).c_str(),
+    Fmt(r.TightMax).c_str(), r.MaskErrors < 0 ? "-" : std::to_string(r.MaskErrors).c_str(),
+    r.ErrorSize.c_str(), r.Empty ? "RENDERS NOTHING; " : "", r.Note.c_str());
   std::fflush(stdout);
 }
 
@@ -210,9 +238,9 @@ struct Timing
   int Runs = 0;
 };
 
-/// Runs `f` once cold, then `runs` more times (3 when the cold run took more
-/// than 2 s, to keep the whole benchmark within its budget); `f` returns false
-/// on failure.
+/// Runs `f` once cold, then `runs` more times (3 when the cold run took over
+/// 2 s, 1 over 20 s, to keep the whole benchmark within its budget); `f`
+/// returns false on failure.
 Timing TimeIt(const std::function<bool()>& f, int runs)
 {
   Timing t;
@@ -224,9 +252,13 @@ Timing TimeIt(const std::function<bool()>& f, int runs)
     return t;
   }
   t.First = Seconds(t0);
-  if (t.First > 2 && runs > 3)
+  if (t.First > 20)
   {
-    runs = 3;
+    runs = std::min(runs, 1);
+  }
+  else if (t.First > 2)
+  {
+    runs = std::min(runs, 3);
   }
   std::vector<double> times;
   for (int k = 0; k < runs; ++k)
@@ -280,7 +312,7 @@ Timing TimeUpdates(vtkAlgorithm* a, int runs)
 //------------------------------------------------------------------------------
 struct Scene
 {
-  std::string Name, Group;
+  std::string Name;
   vtkSmartPointer<vtkUnstructuredGrid> Grid;
   std::string Array;
   bool CellData = false;
@@ -334,24 +366,105 @@ Scene PaperScene(const std::string& name, int scene, int resolution, int w, int 
   return s;
 }
 
-/// A real file: the paper's colour map and an opacity ramp to 0.5 over the
-/// range (cqrender's default for files), seen from an oblique 30 degree camera
-/// that frames the bounds. A vector array becomes its magnitude, stored as a
-/// scalar array so every peer reads the same field.
-bool FileScene(const std::string& name, const std::string& file, const std::string& array,
+/// cqrender's default transfer function for a file: the paper's colour map and
+/// an opacity ramp from 0 to 0.5 over the range, unit distance diagonal / 20.
+/// Nothing is transparent, so nothing can be culled.
+void RampProperty(Scene& s)
+{
+  double range[2];
+  s.Scalars()->GetRange(range);
+  vtkNew<vtkColorTransferFunction> ctf;
+  vtkCurvedQuadraticPaperSource::ConfigurePaperColorMap(ctf, range[0], range[1]);
+  vtkNew<vtkPiecewiseFunction> pwf;
+  pwf->AddPoint(range[0], 0.0);
+  pwf->AddPoint(range[1], 0.5);
+  s.Property = vtkSmartPointer<vtkVolumeProperty>::New();
+  s.Property->SetColor(ctf);
+  s.Property->SetScalarOpacity(pwf);
+  s.Property->SetScalarOpacityUnitDistance(s.Diagonal() / 20);
+}
+
+/// An oblique 30 degree camera that frames the bounds.
+void ObliqueCamera(Scene& s)
+{
+  double b[6];
+  s.Grid->GetBounds(b);
+  const double c[3] = { 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3]), 0.5 * (b[4] + b[5]) };
+  const double dist = 0.5 * s.Diagonal() / std::sin(15 * M_PI / 180);
+  const double dir[3] = { 0.5, -0.75, 0.433 }; // unit: 60 degrees from the view-up axis z
+  s.Camera = vtkSmartPointer<vtkCamera>::New();
+  s.Camera->SetFocalPoint(c);
+  s.Camera->SetPosition(c[0] + dist * dir[0], c[1] + dist * dir[1], c[2] + dist * dir[2]);
+  s.Camera->SetViewUp(0, 0, 1);
+  s.Camera->SetViewAngle(30);
+}
+
+/// A .vtu or legacy .vtk file, or nullptr (with a message).
+vtkSmartPointer<vtkUnstructuredGrid> ReadGrid(const std::string& file)
+{
+  if (!std::filesystem::exists(file))
+  {
+    std::fprintf(stderr, "cqbench: %s does not exist\n", file.c_str());
+    return nullptr;
+  }
+  vtkSmartPointer<vtkUnstructuredGrid> g;
+  if (file.size() > 4 && file.substr(file.size() - 4) == ".vtk")
+  {
+    vtkNew<vtkUnstructuredGridReader> reader;
+    reader->SetFileName(file.c_str());
+    reader->Update();
+    g = reader->GetOutput();
+  }
+  else
+  {
+    vtkNew<vtkXMLUnstructuredGridReader> reader;
+    reader->SetFileName(file.c_str());
+    reader->Update();
+    g = reader->GetOutput();
+  }
+  if (!g || g->GetNumberOfCells() == 0)
+  {
+    std::fprintf(stderr, "cqbench: %s holds no cells\n", file.c_str());
+    return nullptr;
+  }
+  return g;
+}
+
+/// The harmonic function exp(k x') cos(k y') (x', y' from the bounds' low
+/// corner, k = pi / the largest extent) as the point array "harmonic": smooth,
+/// not a polynomial, so no quadratic element holds it exactly.
+void AddHarmonicField(vtkUnstructuredGrid* g)
+{
+  double b[6];
+  g->GetBounds(b);
+  const double k = M_PI / std::max({ b[1] - b[0], b[3] - b[2], b[5] - b[4] });
+  vtkNew<vtkDoubleArray> f;
+  f->SetName("harmonic");
+  f->SetNumberOfTuples(g->GetNumberOfPoints());
+  for (vtkIdType p = 0; p < g->GetNumberOfPoints(); ++p)
+  {
+    double x[3];
+    g->GetPoint(p, x);
+    f->SetValue(p, std::exp(k * (x[0] - b[0])) * std::cos(k * (x[1] - b[2])));
+  }
+  g->GetPointData()->AddArray(f);
+  g->GetPointData()->SetActiveScalars("harmonic");
+}
+
+/// A real file with cqrender's default look (RampProperty, ObliqueCamera). A
+/// vector array becomes its magnitude, stored as a scalar array so every peer
+/// reads the same field.
+bool FileScene(const std::string& name, vtkUnstructuredGrid* grid, const std::string& array,
   bool cellData, int w, int h, int ew, int eh, Scene& s)
 {
-  vtkNew<vtkXMLUnstructuredGridReader> reader;
-  reader->SetFileName(file.c_str());
-  reader->Update();
-  s.Grid = reader->GetOutput();
+  s.Grid = grid;
   vtkDataSetAttributes* attrs = cellData
     ? static_cast<vtkDataSetAttributes*>(s.Grid->GetCellData())
     : static_cast<vtkDataSetAttributes*>(s.Grid->GetPointData());
   vtkDataArray* a = attrs ? attrs->GetArray(array.c_str()) : nullptr;
   if (!a)
   {
-    std::fprintf(stderr, "cqbench: %s: no array '%s'\n", file.c_str(), array.c_str());
+    std::fprintf(stderr, "cqbench: %s: no array '%s'\n", name.c_str(), array.c_str());
     return false;
   }
   s.Name = name;
@@ -375,32 +488,34 @@ bool FileScene(const std::string& name, const std::string& file, const std::stri
     attrs->AddArray(mag);
   }
   attrs->SetActiveScalars(s.Array.c_str());
-  double range[2];
-  s.Scalars()->GetRange(range);
-  vtkNew<vtkColorTransferFunction> ctf;
-  vtkCurvedQuadraticPaperSource::ConfigurePaperColorMap(ctf, range[0], range[1]);
-  vtkNew<vtkPiecewiseFunction> pwf;
-  pwf->AddPoint(range[0], 0.0);
-  pwf->AddPoint(range[1], 0.5);
-  s.Property = vtkSmartPointer<vtkVolumeProperty>::New();
-  s.Property->SetColor(ctf);
-  s.Property->SetScalarOpacity(pwf);
-  s.Property->SetScalarOpacityUnitDistance(s.Diagonal() / 20);
-  double b[6];
-  s.Grid->GetBounds(b);
-  const double c[3] = { 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3]), 0.5 * (b[4] + b[5]) };
-  const double dist = 0.5 * s.Diagonal() / std::sin(15 * M_PI / 180);
-  const double dir[3] = { 0.5, -0.75, 0.433 }; // unit: 60 degrees from the view-up axis z
-  s.Camera = vtkSmartPointer<vtkCamera>::New();
-  s.Camera->SetFocalPoint(c);
-  s.Camera->SetPosition(c[0] + dist * dir[0], c[1] + dist * dir[1], c[2] + dist * dir[2]);
-  s.Camera->SetViewUp(0, 0, 1);
-  s.Camera->SetViewAngle(30);
+  RampProperty(s);
+  ObliqueCamera(s);
   s.W = w;
   s.H = h;
   s.EW = ew;
   s.EH = eh;
   return true;
+}
+
+/// Set when an input the run was given cannot be read: the run then fails.
+bool MissingInput = false;
+
+/// The gmsh mesh `cad-<size>.vtk` of --meshes with the harmonic field, or
+/// false (without --meshes, quietly: those scenes are left out).
+bool CadScene(const Options& opt, const std::string& size, int w, int h, int ew, int eh, Scene& s)
+{
+  if (opt.Meshes.empty())
+  {
+    return false;
+  }
+  vtkSmartPointer<vtkUnstructuredGrid> g = ReadGrid(opt.Meshes + "/cad-" + size + ".vtk");
+  if (!g)
+  {
+    MissingInput = true;
+    return false;
+  }
+  AddHarmonicField(g);
+  return FileScene("cad-" + size, g, "harmonic", false, w, h, ew, eh, s);
 }
 
 //------------------------------------------------------------------------------
@@ -410,6 +525,7 @@ struct Image
 {
   int W = 0, H = 0;
   std::vector<double> RGBA;
+  bool SubsetOnly = false; // only the reference's pixels were computed
 };
 
 bool Grab(vtkImageData* out, const char* name, double scale, Image& img)
@@ -432,47 +548,6 @@ bool Grab(vtkImageData* out, const char* name, double scale, Image& img)
     }
   }
   return true;
-}
-
-/// Max and RMS of |a - b| over the pixels listed (all when empty) and RGBA;
-/// a NaN makes both NaN.
-void Compare(
-  const Image& a, const Image& ref, const std::vector<int>& pixels, double& mx, double& rms)
-{
-  mx = NaN;
-  rms = NaN;
-  if (a.RGBA.empty() || a.W != ref.W || a.H != ref.H)
-  {
-    return;
-  }
-  double m = 0, s = 0;
-  size_t n = 0;
-  auto add = [&](size_t p)
-  {
-    for (int c = 0; c < 4; ++c)
-    {
-      const double d = std::fabs(a.RGBA[4 * p + c] - ref.RGBA[4 * p + c]);
-      m = d > m || std::isnan(d) ? d : m;
-      s += d * d;
-      ++n;
-    }
-  };
-  if (pixels.empty())
-  {
-    for (size_t p = 0; p < a.RGBA.size() / 4; ++p)
-    {
-      add(p);
-    }
-  }
-  else
-  {
-    for (int p : pixels)
-    {
-      add(static_cast<size_t>(p));
-    }
-  }
-  mx = m;
-  rms = std::sqrt(s / n);
 }
 
 /// The image over black as an 8-bit PNG, for looking at what was compared.
@@ -503,6 +578,153 @@ void SaveImage(const Options& opt, const Image& img, const std::string& name)
   png->SetFileName((opt.Images + "/" + file + ".png").c_str());
   png->SetInputData(out);
   png->Write();
+}
+
+//------------------------------------------------------------------------------
+// The reference: the independent marcher on a seeded subset of the pixels
+//------------------------------------------------------------------------------
+struct Reference
+{
+  int W = 0, H = 0;
+  std::vector<int> Pixels; // the first Uniform drawn uniformly, then our worst
+  size_t Uniform = 0;
+  std::vector<double> RGBA; // 4 per entry of Pixels
+  Image Tight;              // our EXACT at 1e-11 without early termination, every pixel
+  double MaxValue = 0;      // the largest RGBA component of the reference
+  bool Ok = false;
+};
+
+/// A stable seed from a scene's name (FNV-1a), so every run draws the same pixels.
+uint64_t SeedOf(const std::string& name)
+{
+  uint64_t h = 1469598103934665603ull;
+  for (unsigned char ch : name)
+  {
+    h = (h ^ ch) * 1099511628211ull;
+  }
+  return h;
+}
+
+/// `uniform` distinct pixels drawn with std::mt19937_64 (its sequence is fixed
+/// by the standard; the modulo's bias is below 1e-12), then the `worst` pixels
+/// where our default image differs most from our tight one (the best estimate
+/// of our worst pixels before the reference exists). All pixels when the image
+/// has no more than that.
+std::vector<int> ChoosePixels(const std::string& scene, int w, int h, int uniform, int worst,
+  const Image& ours, const Image& tight, size_t& nUniform)
+{
+  const int n = w * h;
+  std::vector<int> pixels;
+  if (n <= uniform + worst)
+  {
+    for (int p = 0; p < n; ++p)
+    {
+      pixels.push_back(p);
+    }
+    nUniform = pixels.size();
+    return pixels;
+  }
+  std::mt19937_64 rng(SeedOf(scene));
+  std::set<int> chosen;
+  while (static_cast<int>(chosen.size()) < uniform)
+  {
+    const int p = static_cast<int>(rng() % static_cast<uint64_t>(n));
+    if (chosen.insert(p).second)
+    {
+      pixels.push_back(p);
+    }
+  }
+  nUniform = pixels.size();
+  if (ours.RGBA.size() == tight.RGBA.size() && !ours.RGBA.empty())
+  {
+    std::vector<std::pair<double, int>> diff;
+    for (int p = 0; p < n; ++p)
+    {
+      double d = 0;
+      for (int c = 0; c < 4; ++c)
+      {
+        d = std::max(d, std::fabs(ours.RGBA[4 * p + c] - tight.RGBA[4 * p + c]));
+      }
+      if (d > 0 && !chosen.count(p))
+      {
+        diff.emplace_back(d, p);
+      }
+    }
+    const size_t k = std::min(diff.size(), static_cast<size_t>(worst));
+    std::partial_sort(diff.begin(), diff.begin() + k, diff.end(),
+      [](const std::pair<double, int>& a, const std::pair<double, int>& b)
+      { return a.first > b.first; });
+    for (size_t q = 0; q < k; ++q)
+    {
+      pixels.push_back(diff[q].second);
+    }
+  }
+  return pixels;
+}
+
+/// Scores an image against the reference: max over every reference pixel,
+/// RMS over the uniformly drawn ones (an unbiased estimate of the image's), and
+/// the same against our tight image (every pixel, or the subset for a subset
+/// image). A row whose pixels are all below 1/255 where the reference is not
+/// renders nothing.
+void Score(const Image& img, const Reference& ref, Row& r)
+{
+  r.ErrMax = r.ErrRms = r.TightMax = r.TightRms = NaN;
+  if (img.RGBA.empty() || img.W != ref.W || img.H != ref.H || !ref.Ok)
+  {
+    return;
+  }
+  double m = 0, s = 0, top = 0;
+  for (size_t k = 0; k < ref.Pixels.size(); ++k)
+  {
+    for (int c = 0; c < 4; ++c)
+    {
+      const double v = img.RGBA[4 * static_cast<size_t>(ref.Pixels[k]) + c];
+      const double d = std::fabs(v - ref.RGBA[4 * k + c]);
+      m = d > m || std::isnan(d) ? d : m;
+      top = std::max(top, std::fabs(v));
+      if (k < ref.Uniform)
+      {
+        s += d * d;
+      }
+    }
+  }
+  r.ErrMax = m;
+  r.ErrRms = std::sqrt(s / (4.0 * ref.Uniform));
+  r.Empty = top < 1.0 / 255 && ref.MaxValue > 0.05;
+  r.ErrorSize = std::to_string(ref.Pixels.size()) + " px of " + Size(ref.W, ref.H);
+  if (ref.Tight.RGBA.size() != img.RGBA.size())
+  {
+    return;
+  }
+  m = s = 0;
+  size_t n = 0;
+  auto add = [&](size_t p)
+  {
+    for (int c = 0; c < 4; ++c)
+    {
+      const double d = std::fabs(img.RGBA[4 * p + c] - ref.Tight.RGBA[4 * p + c]);
+      m = d > m || std::isnan(d) ? d : m;
+      s += d * d;
+      ++n;
+    }
+  };
+  if (img.SubsetOnly)
+  {
+    for (int p : ref.Pixels)
+    {
+      add(static_cast<size_t>(p));
+    }
+  }
+  else
+  {
+    for (size_t p = 0; p < img.RGBA.size() / 4; ++p)
+    {
+      add(p);
+    }
+  }
+  r.TightMax = m;
+  r.TightRms = std::sqrt(s / n);
 }
 
 //------------------------------------------------------------------------------
@@ -599,28 +821,86 @@ bool RenderOnce(const Scene& s, const CasterSettings& cs, int w, int h, Image& i
   return Grab(rc->GetOutput(), "RGBA", 1, img);
 }
 
-/// The converged reference of the tests: EXACT at 1e-11, no early termination.
-Image Reference(const Scene& s, int w, int h)
+/// Samples per ray of the marcher: enough to see every element of the mesh
+/// (16 per element size along the mesh's diagonal), at least 256.
+int MarchSamples(const Scene& s)
 {
-  CasterSettings cs;
-  cs.FieldTol = cs.IntTol = 1e-11;
-  cs.Termination = 0;
-  vtkSMPTools::Initialize(2);
-  Image img;
-  const auto t0 = Clock::now();
-  if (!RenderOnce(s, cs, w, h, img))
-  {
-    std::fprintf(stderr, "cqbench: %s: the reference failed\n", s.Name.c_str());
-  }
-  std::printf("%-13s reference %dx%d (EXACT 1e-11, no termination): %.2f s\n", s.Name.c_str(), w, h,
-    Seconds(t0));
-  std::fflush(stdout);
-  return img;
+  return std::max(256, static_cast<int>(16 * std::cbrt(double(s.Grid->GetNumberOfCells()))));
 }
 
-std::string Size(int w, int h)
+/// Our tight image, the pixel subset and the independent reference on it.
+Reference MakeReference(const Options& opt, const Scene& s)
 {
-  return std::to_string(w) + "x" + std::to_string(h);
+  Reference ref;
+  ref.W = s.EW;
+  ref.H = s.EH;
+  vtkSMPTools::Initialize(2);
+  CasterSettings tight;
+  tight.FieldTol = tight.IntTol = 1e-11;
+  tight.Termination = 0;
+  auto t0 = Clock::now();
+  Image ours;
+  if (!RenderOnce(s, tight, s.EW, s.EH, ref.Tight) ||
+    !RenderOnce(s, CasterSettings(), s.EW, s.EH, ours))
+  {
+    std::fprintf(stderr, "cqbench: %s: our tight image failed\n", s.Name.c_str());
+  }
+  const double tightSeconds = Seconds(t0);
+  const int uniform = opt.Smoke ? 256 : 4096, worst = opt.Smoke ? 16 : 64;
+  ref.Pixels = ChoosePixels(s.Name, s.EW, s.EH, uniform, worst, ours, ref.Tight, ref.Uniform);
+
+  RefReport rep;
+  rep.Scene = s.Name;
+  rep.Kind = "image";
+  rep.W = s.EW;
+  rep.H = s.EH;
+  rep.Pixels = static_cast<long long>(ref.Pixels.size());
+  rep.Uniform = static_cast<long long>(ref.Uniform);
+  cqref::Options o;
+  o.Samples = MarchSamples(s);
+  rep.Samples = o.Samples;
+  cqref::MarchReference march;
+  std::string err;
+  t0 = Clock::now();
+  if (!march.Build(s.Grid, s.Scalars(), s.CellData, s.Property, o, err))
+  {
+    std::fprintf(
+      stderr, "cqbench: %s: the reference refused the scene: %s\n", s.Name.c_str(), err.c_str());
+    RefReports.push_back(rep);
+    return ref;
+  }
+  const std::vector<cqref::PixelResult> px = march.Pixels(s.Camera, s.EW, s.EH, ref.Pixels);
+  rep.Seconds = Seconds(t0);
+  ref.RGBA.resize(4 * px.size());
+  double selfMax = 0, selfSq = 0, tightMax = 0;
+  for (size_t k = 0; k < px.size(); ++k)
+  {
+    for (int c = 0; c < 4; ++c)
+    {
+      ref.RGBA[4 * k + c] = px[k].RGBA[c];
+      ref.MaxValue = std::max(ref.MaxValue, std::fabs(px[k].RGBA[c]));
+      if (!ref.Tight.RGBA.empty())
+      {
+        tightMax = std::max(tightMax,
+          std::fabs(ref.Tight.RGBA[4 * static_cast<size_t>(ref.Pixels[k]) + c] - px[k].RGBA[c]));
+      }
+    }
+    selfMax = std::max(selfMax, px[k].SelfDifference);
+    selfSq += px[k].SelfDifference * px[k].SelfDifference;
+    rep.NotConverged += px[k].Converged ? 0 : 1;
+  }
+  rep.SelfMax = selfMax;
+  rep.SelfRms = px.empty() ? NaN : std::sqrt(selfSq / px.size());
+  rep.TightMax = ref.Tight.RGBA.empty() ? NaN : tightMax;
+  ref.Ok = !px.empty();
+  RefReports.push_back(rep);
+  std::printf("%-13s reference: %zu of %dx%d pixels (%zu seeded, %zu our worst), %d samples per "
+              "ray: %.2f s; self-convergence (N vs 2N) max %.3g rms %.3g, %lld not converged; "
+              "our EXACT 1e-11 (%.2f s) differs by at most %.3g\n",
+    s.Name.c_str(), ref.Pixels.size(), s.EW, s.EH, ref.Uniform, ref.Pixels.size() - ref.Uniform,
+    o.Samples, rep.Seconds, rep.SelfMax, rep.SelfRms, rep.NotConverged, tightSeconds, rep.TightMax);
+  std::fflush(stdout);
+  return ref;
 }
 
 /// An image row of the scene, at its size (ours or a peer's).
@@ -640,8 +920,8 @@ Row ImageRow(
   return r;
 }
 
-/// One row of our ray caster: timed at the scene's size, error at its error size.
-void OursImage(const Options& opt, const Scene& s, const Image& ref, const std::string& method,
+/// One row of our ray caster: timed at the scene's size, scored at its error size.
+void OursImage(const Options& opt, const Scene& s, const Reference& ref, const std::string& method,
   const std::string& setting, const CasterSettings& cs, int threads)
 {
   Row r = ImageRow(s, method, setting, false, threads);
@@ -655,8 +935,8 @@ void OursImage(const Options& opt, const Scene& s, const Image& ref, const std::
   vtkSMPTools::Initialize(2);
   StoreTiming(t, r);
   r.AccelBytesPerElement = static_cast<double>(rc->GetAccelerationMemory()) / r.Elements;
-  r.RaysPerSecond = double(s.W) * s.H / t.Median;
-  r.SamplesPerSecond = rc->GetLastNumberOfFieldEvaluations() / t.Median;
+  r.RaysPerSecondPerCore = double(s.W) * s.H / t.Median / threads;
+  r.SamplesPerSecondPerCore = rc->GetLastNumberOfFieldEvaluations() / t.Median / threads;
   Image img;
   if (s.EW == s.W && s.EH == s.H)
   {
@@ -666,87 +946,67 @@ void OursImage(const Options& opt, const Scene& s, const Image& ref, const std::
   {
     RenderOnce(s, cs, s.EW, s.EH, img);
   }
-  Compare(img, ref, {}, r.ErrMax, r.ErrRms);
+  Score(img, ref, r);
   SaveImage(opt, img, r.Scene + "-" + r.Method + "-" + r.Setting + "-" + std::to_string(threads));
-  r.ErrorSize = Size(s.EW, s.EH);
+  r.Note = "samples/s = field evaluations";
   AddRow(r);
 }
 
 //------------------------------------------------------------------------------
-// Peer (a): probe-based ray marching. vtkProbeFilter (vtkStaticCellLocator)
-// at midpoint samples every `step` along our rays (DESIGN.md's camera model,
-// clipped to the mesh's bounding box), composited front to back with VTK's
-// opacity correction 1 - (1 - a)^(step / u), on a regular subset of the
-// pixels; the time is extrapolated to the whole image.
+// Peer: ray marching with vtkProbeFilter. The reference's pixels are marched
+// at midpoint samples every `step` along the rays of the ray contract
+// (clipped to the mesh's bounding box), probed by one vtkProbeFilter whose
+// vtkStaticCellLocator is built once before the timed runs, and composited
+// front to back with VTK's transfer functions and opacity correction
+// 1 - (1 - a)^(step / u). vtkProbeFilter on an unstructured source is serial
+// in VTK 9.1: one thread. The time is extrapolated to the whole image.
 //------------------------------------------------------------------------------
 struct ProbeMarch
 {
   const Scene* S = nullptr;
-  int W = 0, H = 0;
+  const Reference* Ref = nullptr;
   double Step = 0;
-  std::vector<int> Pixels;
-  cq::TransferFunction TF;
   long long NumSamples = 0;
+  vtkNew<vtkStaticCellLocator> Locator;
+  vtkNew<vtkCellLocatorStrategy> Strategy;
 
-  bool Setup(const Scene& s, int w, int h, double step, int maxPixels)
+  void Setup(const Scene& s, const Reference& ref)
   {
     this->S = &s;
-    this->W = w;
-    this->H = h;
-    this->Step = step;
-    double range[2];
-    s.Scalars()->GetRange(range);
-    std::string err;
-    if (!vtkCurvedQuadraticPipelineUtil::ConvertTransferFunction(
-          s.Property, range, s.Diagonal(), this->TF, err))
-    {
-      std::fprintf(stderr, "cqbench: transfer function: %s\n", err.c_str());
-      return false;
-    }
-    const int stride =
-      std::max(1, static_cast<int>(std::ceil(std::sqrt(double(w) * h / maxPixels))));
-    for (int j = stride / 2; j < h; j += stride)
-    {
-      for (int i = stride / 2; i < w; i += stride)
-      {
-        this->Pixels.push_back(j * w + i);
-      }
-    }
-    return true;
+    this->Ref = &ref;
+    this->Locator->SetDataSet(s.Grid);
+    this->Locator->BuildLocator();
+    this->Strategy->SetCellLocator(this->Locator);
   }
 
-  /// Marches the subset; `img` (W x H) gets the subset's pixels.
-  bool Run(Image& img)
+  /// Marches the reference's pixels; `img` gets them (SubsetOnly).
+  bool Run(double step, Image& img)
   {
+    this->Step = step;
     double b[6];
     this->S->Grid->GetBounds(b);
-    vtkCurvedQuadraticPipelineUtil::CameraRays rays;
-    std::string err;
-    if (!vtkCurvedQuadraticPipelineUtil::SetupCamera(
-          this->S->Camera, b, this->W, this->H, cq::Vec3(0, 0, 0), rays, err))
-    {
-      return false;
-    }
     vtkNew<vtkPoints> pts;
     pts->SetDataTypeToDouble();
-    std::vector<vtkIdType> first(this->Pixels.size() + 1, 0);
-    for (size_t k = 0; k < this->Pixels.size(); ++k)
+    const std::vector<int>& pixels = this->Ref->Pixels;
+    std::vector<vtkIdType> first(pixels.size() + 1, 0);
+    for (size_t k = 0; k < pixels.size(); ++k)
     {
-      const cq::Ray r = rays.PixelRay(this->Pixels[k] % this->W, this->Pixels[k] / this->W);
+      double o[3], d[3];
+      cqref::MarchReference::PixelRay(this->S->Camera, this->Ref->W, this->Ref->H,
+        pixels[k] % this->Ref->W, pixels[k] / this->Ref->W, o, d);
       // Slab test against the bounding box (unit direction: s in world units).
       double s0 = 0, s1 = HUGE_VAL;
       for (int a = 0; a < 3; ++a)
       {
-        const double o = r.Origin[a], d = r.Direction[a];
-        if (std::fabs(d) < 1e-300)
+        if (std::fabs(d[a]) < 1e-300)
         {
-          if (o < b[2 * a] || o > b[2 * a + 1])
+          if (o[a] < b[2 * a] || o[a] > b[2 * a + 1])
           {
             s1 = -1;
           }
           continue;
         }
-        double ta = (b[2 * a] - o) / d, tb = (b[2 * a + 1] - o) / d;
+        double ta = (b[2 * a] - o[a]) / d[a], tb = (b[2 * a + 1] - o[a]) / d[a];
         if (ta > tb)
         {
           std::swap(ta, tb);
@@ -754,21 +1014,20 @@ struct ProbeMarch
         s0 = std::max(s0, ta);
         s1 = std::min(s1, tb);
       }
-      for (double s = s0 + 0.5 * this->Step; s < s1; s += this->Step)
+      for (double s = s0 + 0.5 * step; s < s1; s += step)
       {
-        const cq::Vec3 x = r.Origin + s * r.Direction;
-        pts->InsertNextPoint(x[0], x[1], x[2]);
+        pts->InsertNextPoint(o[0] + s * d[0], o[1] + s * d[1], o[2] + s * d[2]);
       }
       first[k + 1] = pts->GetNumberOfPoints();
     }
     vtkNew<vtkPolyData> samples;
     samples->SetPoints(pts);
-    vtkNew<vtkStaticCellLocator> locator;
     vtkNew<vtkProbeFilter> probe;
     probe->SetInputData(samples);
     probe->SetSourceData(this->S->Grid);
-    probe->SetCellLocatorPrototype(locator);
+    probe->SetFindCellStrategy(this->Strategy);
     probe->Update();
+    // A cell array of the source comes out as a point array of the samples.
     vtkDataArray* f = probe->GetOutput()->GetPointData()->GetArray(this->S->Array.c_str());
     vtkDataArray* mask = probe->GetOutput()->GetPointData()->GetArray("vtkValidPointMask");
     if (!f || !mask)
@@ -776,11 +1035,14 @@ struct ProbeMarch
       return false;
     }
     this->NumSamples = pts->GetNumberOfPoints();
-    img.W = this->W;
-    img.H = this->H;
-    img.RGBA.assign(static_cast<size_t>(4) * this->W * this->H, 0.0);
-    const double expo = this->Step / this->TF.UnitDistance;
-    for (size_t k = 0; k < this->Pixels.size(); ++k)
+    img.W = this->Ref->W;
+    img.H = this->Ref->H;
+    img.SubsetOnly = true;
+    img.RGBA.assign(static_cast<size_t>(4) * img.W * img.H, 0.0);
+    vtkColorTransferFunction* ctf = this->S->Property->GetRGBTransferFunction(0);
+    vtkPiecewiseFunction* pwf = this->S->Property->GetScalarOpacity(0);
+    const double expo = step / this->S->Property->GetScalarOpacityUnitDistance(0);
+    for (size_t k = 0; k < pixels.size(); ++k)
     {
       double rgba[4] = { 0, 0, 0, 0 }, T = 1;
       for (vtkIdType p = first[k]; p < first[k + 1]; ++p)
@@ -790,9 +1052,9 @@ struct ProbeMarch
           continue;
         }
         const double v = f->GetComponent(p, 0);
-        const double a = std::min(1.0, std::max(0.0, this->TF.OpacityAt(v)));
+        const double a = std::min(1.0, std::max(0.0, pwf->GetValue(v)));
         double c[3];
-        this->TF.ColorAt(v, c);
+        ctf->GetColor(v, c);
         const double alpha = a >= 1 ? 1.0 : 1.0 - std::pow(1.0 - a, expo);
         for (int q = 0; q < 3; ++q)
         {
@@ -803,55 +1065,100 @@ struct ProbeMarch
       rgba[3] = 1 - T;
       for (int q = 0; q < 4; ++q)
       {
-        img.RGBA[4 * static_cast<size_t>(this->Pixels[k]) + q] = rgba[q];
+        img.RGBA[4 * static_cast<size_t>(pixels[k]) + q] = rgba[q];
       }
     }
     return true;
   }
 };
 
-Row PeerRow(const Scene& s, const std::string& method, const std::string& setting)
+Row PeerRow(const Scene& s, const std::string& method, const std::string& setting, int threads)
 {
-  return ImageRow(s, method, setting, true, 2);
+  return ImageRow(s, method, setting, true, threads);
 }
 
-void PeerProbeMarch(const Options& opt, const Scene& s, const Image& ref, double step)
+/// Predicted seconds of a peer row from the same peer and setting on the
+/// previous mesh of a series (linear in elements).
+std::map<std::string, std::pair<double, double>> PeerCost; // key -> (seconds, elements)
+
+bool OverBudget(const Options& opt, Row& r, double predicted, const std::string& why)
 {
-  Row r = PeerRow(s, "vtkProbeFilter march", "step " + Fmt(step));
-  if (OutOfTime(opt, r))
+  if (predicted <= opt.PeerBudget)
   {
-    return;
+    return false;
   }
-  ProbeMarch pm;
-  if (!pm.Setup(s, s.EW, s.EH, step, opt.Smoke ? 1 << 30 : 1024))
-  {
-    r.Failed = true;
-    AddRow(r);
-    return;
-  }
-  Image img;
-  const Timing t = TimeIt([&] { return pm.Run(img); }, opt.Runs);
-  const double scale = double(s.W) * s.H / pm.Pixels.size();
-  r.First = t.First * scale;
-  r.Median = t.Median * scale;
-  r.Runs = t.Runs;
-  r.PeakMB = t.PeakMB;
-  r.Failed = std::isnan(t.Median);
-  r.RaysPerSecond = pm.Pixels.size() / t.Median;
-  r.SamplesPerSecond = pm.NumSamples / t.Median;
-  Compare(img, ref, pm.Pixels, r.ErrMax, r.ErrRms);
-  SaveImage(opt, img, r.Scene + "-probe-march");
-  r.ErrorSize = std::to_string(pm.Pixels.size()) + " px of " + Size(s.EW, s.EH);
-  if (scale != 1)
-  {
-    r.Note = "time extrapolated from " + std::to_string(pm.Pixels.size()) + " rays";
-  }
+  r.Skipped = true;
+  r.Note = "skipped: predicted " + Fmt(predicted, "%.0f") + " s (" + why + ") > budget " +
+    Fmt(opt.PeerBudget, "%.0f") + " s";
   AddRow(r);
+  return true;
+}
+
+/// True (and a skipped row) when a series predicts the row over budget.
+bool SeriesOverBudget(const Options& opt, Row& r, const std::string& key)
+{
+  auto it = PeerCost.find(key);
+  if (it == PeerCost.end())
+  {
+    return false;
+  }
+  return OverBudget(opt, r, it->second.first * r.Elements / it->second.second,
+    "linear in elements from the last mesh");
+}
+
+/// The probe march at each step (coarse to fine); returns false once over budget.
+void PeerProbeMarch(const Options& opt, const Scene& s, const Reference& ref,
+  const std::vector<double>& steps, const std::string& seriesKey)
+{
+  ProbeMarch pm;
+  bool built = false;
+  double buildSeconds = 0;
+  double previous = 0, previousStep = 0;
+  for (double step : steps)
+  {
+    Row r = PeerRow(s, "vtkProbeFilter march", "step diag/" + Fmt(s.Diagonal() / step, "%.0f"), 1);
+    const std::string key = seriesKey + r.Method + r.Setting;
+    if (OutOfTime(opt, r) || (!seriesKey.empty() && SeriesOverBudget(opt, r, key)) ||
+      (previous > 0 && OverBudget(opt, r, previous * previousStep / step, "from the coarser step")))
+    {
+      return;
+    }
+    if (!built)
+    {
+      const auto tb = Clock::now();
+      pm.Setup(s, ref);
+      buildSeconds = Seconds(tb);
+      built = true;
+    }
+    Image img;
+    const auto t0 = Clock::now();
+    const Timing t = TimeIt([&] { return pm.Run(step, img); }, opt.Runs);
+    previous = Seconds(t0);
+    previousStep = step;
+    const double scale = double(s.W) * s.H / ref.Pixels.size();
+    r.First = t.First * scale + buildSeconds;
+    r.Median = t.Median * scale;
+    r.Runs = t.Runs;
+    r.PeakMB = t.PeakMB;
+    r.Failed = std::isnan(t.Median);
+    r.RaysPerSecondPerCore = ref.Pixels.size() / t.Median;
+    r.SamplesPerSecondPerCore = pm.NumSamples / t.Median;
+    Score(img, ref, r);
+    SaveImage(opt, img, r.Scene + "-probe-" + r.Setting);
+    r.Note = "time extrapolated from the " + std::to_string(ref.Pixels.size()) +
+      " reference rays; the locator (" + Fmt(buildSeconds) +
+      " s) is built once, outside the timed runs (in first); samples/s = probed points";
+    if (!seriesKey.empty())
+    {
+      PeerCost[key] = { previous + buildSeconds, double(s.Grid->GetNumberOfCells()) };
+    }
+    AddRow(r);
+  }
 }
 
 //------------------------------------------------------------------------------
-// Peers (b) and (c): VTK's CPU volume mappers in an offscreen window, the
-// framebuffer read back as RGBA over black (8 bits, so 1/510 is their floor).
+// Peers: VTK's volume mappers in an offscreen window, the framebuffer read
+// back as RGBA over black (8 bits, so 1/510 is their floor).
 //------------------------------------------------------------------------------
 struct MapperRender
 {
@@ -896,26 +1203,90 @@ struct MapperRender
 
 enum class MapperPeer
 {
-  Tessellator, // vtkTessellatorFilter + vtkUnstructuredGridVolumeRayCastMapper
-  Triangle,    // vtkDataSetTriangleFilter + the same mapper
-  Projected,   // vtkTessellatorFilter + vtkProjectedTetrahedraMapper (OpenGL)
-  Resample     // vtkResampleToImage + vtkFixedPointVolumeRayCastMapper
+  TessellatorUG, // vtkTessellatorFilter + vtkUnstructuredGridVolumeRayCastMapper
+  TriangleUG,    // vtkDataSetTriangleFilter + the same mapper
+  TessellatorPT, // vtkTessellatorFilter + vtkProjectedTetrahedraMapper (OpenGL)
+  ResampleFP,    // vtkResampleToImage + vtkFixedPointVolumeRayCastMapper
+  ResampleSmart  // vtkResampleToImage + vtkSmartVolumeMapper (OpenGL ray casting)
 };
 
-/// The mapper's input, prepared once per row (counted in First, not Median).
-vtkSmartPointer<vtkDataSet> PeerInput(const Scene& s, MapperPeer kind, int resample)
+/// One setting of a peer: the tessellator's subdivisions and chord error
+/// (relative to the diagonal), or the resampling grid.
+struct PeerSetting
 {
-  if (kind == MapperPeer::Tessellator || kind == MapperPeer::Projected)
+  int Subdivisions = 3;
+  double Chord = 1e-3;
+  int Resample = 128;
+};
+
+std::string PeerName(MapperPeer kind)
+{
+  switch (kind)
+  {
+    case MapperPeer::TessellatorUG:
+      return "Tessellator+UGVolumeRayCast";
+    case MapperPeer::TriangleUG:
+      return "TriangleFilter+UGVolumeRayCast";
+    case MapperPeer::TessellatorPT:
+      return "Tessellator+ProjectedTetra";
+    case MapperPeer::ResampleFP:
+      return "ResampleToImage+FixedPoint";
+    default:
+      return "ResampleToImage+SmartVolume";
+  }
+}
+
+std::string PeerSettingLabel(MapperPeer kind, const PeerSetting& ps)
+{
+  if (kind == MapperPeer::ResampleFP || kind == MapperPeer::ResampleSmart)
+  {
+    return std::to_string(ps.Resample) + "^3";
+  }
+  if (kind == MapperPeer::TriangleUG)
+  {
+    return "corners only";
+  }
+  return "subdivisions " + std::to_string(ps.Subdivisions) + ", chord " + ShortSci(ps.Chord) +
+    " diag";
+}
+
+/// vtkTessellatorFilter as a careful user sets it: at most `Subdivisions`
+/// levels, an edge split while its midpoint is farther than Chord x the
+/// diagonal from the chord or the field there differs from the linear
+/// interpolant by more than Chord x the field's range.
+void ConfigureTessellator(vtkTessellatorFilter* tess, vtkUnstructuredGrid* grid,
+  const std::string& array, const PeerSetting& ps)
+{
+  double b[6];
+  grid->GetBounds(b);
+  const double diag = std::sqrt(
+    (b[1] - b[0]) * (b[1] - b[0]) + (b[3] - b[2]) * (b[3] - b[2]) + (b[5] - b[4]) * (b[5] - b[4]));
+  tess->SetInputData(grid);
+  tess->SetOutputDimension(3);
+  tess->SetMaximumNumberOfSubdivisions(ps.Subdivisions);
+  tess->SetChordError(ps.Chord * diag);
+  int index = -1;
+  if (vtkDataArray* a = grid->GetPointData()->GetArray(array.c_str(), index))
+  {
+    double r[2];
+    a->GetRange(r);
+    tess->SetFieldCriterion(index, ps.Chord * std::max(r[1] - r[0], 1e-300));
+  }
+}
+
+/// The mapper's input, prepared once per row (counted in First, not Median).
+vtkSmartPointer<vtkDataSet> PeerInput(const Scene& s, MapperPeer kind, const PeerSetting& ps)
+{
+  if (kind == MapperPeer::TessellatorUG || kind == MapperPeer::TessellatorPT)
   {
     vtkNew<vtkTessellatorFilter> tess;
-    tess->SetInputData(s.Grid);
-    tess->SetOutputDimension(3);
+    ConfigureTessellator(tess, s.Grid, s.Array, ps);
     vtkNew<vtkDataSetTriangleFilter> tri;
     tri->SetInputConnection(tess->GetOutputPort());
     tri->Update();
     return tri->GetOutput();
   }
-  if (kind == MapperPeer::Triangle)
+  if (kind == MapperPeer::TriangleUG)
   {
     vtkNew<vtkDataSetTriangleFilter> tri;
     tri->SetInputData(s.Grid);
@@ -924,7 +1295,7 @@ vtkSmartPointer<vtkDataSet> PeerInput(const Scene& s, MapperPeer kind, int resam
   }
   vtkNew<vtkResampleToImage> rs;
   rs->SetInputDataObject(s.Grid);
-  rs->SetSamplingDimensions(resample, resample, resample);
+  rs->SetSamplingDimensions(ps.Resample, ps.Resample, ps.Resample);
   rs->UseInputBoundsOn();
   rs->Update();
   vtkSmartPointer<vtkDataSet> out = vtkDataSet::SafeDownCast(rs->GetOutputDataObject(0));
@@ -934,7 +1305,7 @@ vtkSmartPointer<vtkDataSet> PeerInput(const Scene& s, MapperPeer kind, int resam
 vtkSmartPointer<vtkAbstractVolumeMapper> PeerMapper(
   const Scene& s, MapperPeer kind, vtkDataSet* input)
 {
-  if (kind == MapperPeer::Resample)
+  if (kind == MapperPeer::ResampleFP)
   {
     auto m = vtkSmartPointer<vtkFixedPointVolumeRayCastMapper>::New();
     m->SetInputData(input);
@@ -946,7 +1317,18 @@ vtkSmartPointer<vtkAbstractVolumeMapper> PeerMapper(
     m->SetNumberOfThreads(2);
     return m;
   }
-  if (kind == MapperPeer::Projected)
+  if (kind == MapperPeer::ResampleSmart)
+  {
+    auto m = vtkSmartPointer<vtkSmartVolumeMapper>::New();
+    m->SetInputData(input);
+    m->SetScalarModeToUsePointFieldData();
+    m->SelectScalarArray(s.Array.c_str());
+    m->AutoAdjustSampleDistancesOff();
+    m->SetSampleDistance(s.Diagonal() / 500);
+    m->SetRequestedRenderModeToGPU();
+    return m;
+  }
+  if (kind == MapperPeer::TessellatorPT)
   {
     auto m = vtkSmartPointer<vtkProjectedTetrahedraMapper>::New();
     m->SetInputData(input);
@@ -966,103 +1348,85 @@ vtkSmartPointer<vtkAbstractVolumeMapper> PeerMapper(
   return m;
 }
 
-/// Predicted seconds of a peer row from the same peer on a smaller mesh of
-/// the same series (linear in elements, times the runs), or 0 if unknown.
-std::map<std::string, std::pair<double, double>> PeerCost; // name -> (seconds, elements)
-
-bool OverBudget(const Options& opt, Row& r, const std::string& key)
+/// The peer at each setting (coarse to fine); the next setting is skipped
+/// when the last one's time times `growth` exceeds the peer budget.
+void PeerMapperCurve(const Options& opt, const Scene& s, const Reference& ref, MapperPeer kind,
+  const std::vector<PeerSetting>& settings, double growth, const std::string& seriesKey)
 {
-  auto it = PeerCost.find(key);
-  if (it == PeerCost.end())
+  const std::string name = PeerName(kind);
+  // OpenGL peers run in Mesa's llvmpipe, which uses every core of the machine.
+  const int threads = (kind == MapperPeer::TessellatorPT || kind == MapperPeer::ResampleSmart)
+    ? static_cast<int>(std::thread::hardware_concurrency())
+    : 2;
+  double previous = 0;
+  for (const PeerSetting& ps : settings)
   {
-    return false;
-  }
-  const double predicted = it->second.first * r.Elements / it->second.second;
-  if (predicted <= opt.PeerBudget)
-  {
-    return false;
-  }
-  r.Skipped = true;
-  r.Note = "skipped: predicted " + Fmt(predicted, "%.0f") + " s > budget " +
-    Fmt(opt.PeerBudget, "%.0f") + " s";
-  AddRow(r);
-  return true;
-}
-
-void PeerMapperRow(const Options& opt, const Scene& s, const Image& ref, MapperPeer kind,
-  const std::string& seriesKey)
-{
-  const int resample = opt.Smoke ? 16 : 128;
-  const std::string name = kind == MapperPeer::Tessellator ? "Tessellator+UGVolumeRayCast"
-    : kind == MapperPeer::Triangle                         ? "TriangleFilter+UGVolumeRayCast"
-    : kind == MapperPeer::Projected                        ? "Tessellator+ProjectedTetra"
-                                                           : "ResampleToImage+FixedPoint";
-  const std::string setting = kind == MapperPeer::Resample
-    ? std::to_string(resample) + "^3, step diag/500"
-    : (kind == MapperPeer::Triangle ? "8 linear tets/cell" : "default subdivision");
-  Row r = PeerRow(s, name, setting);
-  const std::string key = seriesKey + name;
-  if (OutOfTime(opt, r) || (!seriesKey.empty() && OverBudget(opt, r, key)))
-  {
-    return;
-  }
-  vtkSmartPointer<vtkDataSet> input;
-  vtkSmartPointer<vtkAbstractVolumeMapper> mapper;
-  std::unique_ptr<MapperRender> mr;
-  bool ok = true;
-  long long linearCells = 0;
-  const auto t0 = Clock::now();
-  const Timing t = TimeIt(
-    [&]
+    Row r = PeerRow(s, name, PeerSettingLabel(kind, ps), threads);
+    const std::string key = seriesKey + name + r.Setting;
+    if (OutOfTime(opt, r) || (!seriesKey.empty() && SeriesOverBudget(opt, r, key)) ||
+      (previous > 0 && OverBudget(opt, r, previous * growth, "from the previous setting")))
     {
-      if (!mr)
+      return;
+    }
+    vtkSmartPointer<vtkDataSet> input;
+    vtkSmartPointer<vtkAbstractVolumeMapper> mapper;
+    std::unique_ptr<MapperRender> mr;
+    bool ok = true;
+    long long linearCells = 0;
+    const auto t0 = Clock::now();
+    const Timing t = TimeIt(
+      [&]
       {
-        input = PeerInput(s, kind, resample);
-        if (!input || input->GetNumberOfPoints() == 0)
+        if (!mr)
         {
-          ok = false;
-          return false;
+          input = PeerInput(s, kind, ps);
+          if (!input || input->GetNumberOfPoints() == 0)
+          {
+            ok = false;
+            return false;
+          }
+          linearCells = input->GetNumberOfCells();
+          mapper = PeerMapper(s, kind, input);
+          mr.reset(new MapperRender(s, mapper, s.W, s.H));
         }
-        linearCells = input->GetNumberOfCells();
-        mapper = PeerMapper(s, kind, input);
-        mr.reset(new MapperRender(s, mapper, s.W, s.H));
+        mr->Camera->Modified();
+        mr->Volume->Modified();
+        return mr->Render();
+      },
+      opt.Runs);
+    previous = Seconds(t0);
+    r.First = t.First;
+    r.Median = t.Median;
+    r.Runs = t.Runs;
+    r.PeakMB = t.PeakMB;
+    r.RaysPerSecondPerCore = double(s.W) * s.H / t.Median / threads;
+    r.Failed = !ok || std::isnan(t.Median);
+    Image img;
+    if (!r.Failed)
+    {
+      if (s.EW != s.W || s.EH != s.H)
+      {
+        mr->Window->SetSize(s.EW, s.EH);
+        mr->Render();
       }
-      mr->Camera->Modified();
-      mr->Volume->Modified();
-      return mr->Render();
-    },
-    opt.Runs);
-  const double total = Seconds(t0);
-  r.First = t.First;
-  r.Median = t.Median;
-  r.Runs = t.Runs;
-  r.PeakMB = t.PeakMB;
-  r.RaysPerSecond = double(s.W) * s.H / t.Median;
-  r.Failed = !ok || std::isnan(t.Median);
-  Image img;
-  if (!r.Failed)
-  {
-    if (s.EW != s.W || s.EH != s.H)
-    {
-      mr->Window->SetSize(s.EW, s.EH);
-      mr->Render();
+      if (!mr->Read(img))
+      {
+        r.Failed = true;
+      }
     }
-    if (!mr->Read(img))
+    Score(img, ref, r);
+    SaveImage(opt, img, r.Scene + "-" + name + "-" + r.Setting);
+    const bool voxels = kind == MapperPeer::ResampleFP || kind == MapperPeer::ResampleSmart;
+    r.Note = std::to_string(linearCells) + (voxels ? " voxels" : " linear tets") +
+      "; first includes the conversion" +
+      (kind == MapperPeer::ResampleFP ? "; sample distance diag/500" : "") +
+      (threads != 2 ? "; OpenGL in Mesa llvmpipe (all cores)" : "");
+    if (!seriesKey.empty())
     {
-      r.Failed = true;
+      PeerCost[key] = { previous, double(r.Elements) };
     }
+    AddRow(r);
   }
-  Compare(img, ref, {}, r.ErrMax, r.ErrRms);
-  SaveImage(opt, img, r.Scene + "-" + name);
-  r.ErrorSize = Size(s.EW, s.EH);
-  r.Note = (kind == MapperPeer::Resample ? std::to_string(linearCells) + " voxels"
-                                         : std::to_string(linearCells) + " linear tets") +
-    "; first includes the conversion";
-  if (!seriesKey.empty())
-  {
-    PeerCost[key] = { total, double(r.Elements) };
-  }
-  AddRow(r);
 }
 
 //------------------------------------------------------------------------------
@@ -1077,26 +1441,23 @@ struct CutScene
   int NX = 652, NY = 621;
 };
 
-/// The exact field at the cut's samples: point location and Newton inversion
-/// (cqReference.h), independent of the cutter's in-plane rays.
+/// The exact field at a point: the independent marcher's point location and
+/// inversion (no code shared with the cutter's in-plane rays).
 struct CutReference
 {
-  vtkCurvedQuadraticIntake Intake;
-  cq::PointLocator Locator;
+  cqref::MarchReference March;
+  vtkNew<vtkVolumeProperty> Property; // unused by location; Build wants one
   double Range = 1;
   bool Build(const CutScene& c)
   {
-    cq::MeshOptions mo;
-    std::string err;
-    std::vector<std::string> warn;
     vtkDataArray* a = c.Grid->GetPointData()->GetArray(c.Array.c_str());
-    if (!this->Intake.UpdateMesh(c.Grid, mo, err, warn) ||
-      !this->Intake.UpdateField(a, false, 0, 0, err))
+    std::string err;
+    if (!a || !this->March.Build(c.Grid, a, false, this->Property, cqref::Options(), err))
     {
-      std::fprintf(stderr, "cqbench: intake: %s\n", err.c_str());
+      std::fprintf(stderr, "cqbench: %s: the reference refused the cut: %s\n", c.Name.c_str(),
+        a ? err.c_str() : "no such array");
       return false;
     }
-    this->Locator.Build(this->Intake.GetMesh());
     double r[2];
     a->GetRange(r);
     this->Range = r[1] - r[0];
@@ -1105,14 +1466,13 @@ struct CutReference
   /// The exact value at world point x; false outside the mesh.
   bool At(const double x[3], double& v) const
   {
-    const cq::Vec3 local = cq::Vec3(x[0], x[1], x[2]) - this->Intake.GetMesh().Origin;
-    cq::Vec3 uvw;
-    const int32_t e = this->Locator.Locate(local, uvw);
-    if (e < 0)
+    long long cell = -1;
+    double xi[3];
+    if (!this->March.Locate(x, cell, xi))
     {
       return false;
     }
-    v = cq::EvalScalar(this->Intake.GetField().data() + 10 * static_cast<int64_t>(e), uvw);
+    v = this->March.Field(cell, xi);
     return true;
   }
 };
@@ -1165,6 +1525,34 @@ void CompareCut(
   r.MaskErrors = bad;
 }
 
+/// The error of a linearised cut at its own output vertices; a vertex outside
+/// the true curved mesh counts as a mask disagreement.
+void CompareCutVertices(vtkPolyData* out, const std::string& array, const CutReference& ref, Row& r)
+{
+  vtkDataArray* v = out->GetPointData()->GetArray(array.c_str());
+  double m = 0, s = 0;
+  long long cnt = 0, outside = 0;
+  for (vtkIdType p = 0; v && p < out->GetNumberOfPoints(); ++p)
+  {
+    double x[3], exact = 0;
+    out->GetPoint(p, x);
+    if (!ref.At(x, exact))
+    {
+      ++outside;
+      continue;
+    }
+    const double d = std::fabs(v->GetComponent(p, 0) - exact) / ref.Range;
+    m = std::max(m, d);
+    s += d * d;
+    ++cnt;
+  }
+  r.Failed = r.Failed || !v;
+  r.ErrMax = v ? m : NaN;
+  r.ErrRms = cnt ? std::sqrt(s / cnt) : NaN;
+  r.MaskErrors = outside;
+  r.ErrorSize = std::to_string(out->GetNumberOfPoints()) + " vertices";
+}
+
 Row CutRow(const CutScene& c, const std::string& method, const std::string& setting, bool peer)
 {
   Row r;
@@ -1210,8 +1598,16 @@ void RunCut(const Options& opt, const CutScene& c)
         }
       }
     });
-  std::printf("%-13s reference %dx%d (point location + Newton inversion): %.2f s\n", c.Name.c_str(),
-    c.NX, c.NY, Seconds(t0));
+  RefReport rep;
+  rep.Scene = c.Name;
+  rep.Kind = "cut";
+  rep.W = c.NX;
+  rep.H = c.NY;
+  rep.Pixels = rep.Uniform = static_cast<long long>(c.NX) * c.NY;
+  rep.Seconds = Seconds(t0);
+  RefReports.push_back(rep);
+  std::printf("%-13s reference %dx%d (the marcher's point location and inversion): %.2f s\n",
+    c.Name.c_str(), c.NX, c.NY, rep.Seconds);
   std::fflush(stdout);
 
   // Ours: EXACT (1 and 2 threads) and PAPER at several tessellations.
@@ -1247,17 +1643,18 @@ void RunCut(const Options& opt, const CutScene& c)
     const Timing t = TimeUpdates(cutter, opt.Runs);
     vtkSMPTools::Initialize(2);
     StoreTiming(t, r);
-    r.SamplesPerSecond = double(c.NX) * c.NY / t.Median;
-    r.RaysPerSecond = c.NY / t.Median;
+    r.SamplesPerSecondPerCore = double(c.NX) * c.NY / t.Median / st.Threads;
+    r.RaysPerSecondPerCore = c.NY / t.Median / st.Threads;
     vtkPointData* pd = cutter->GetOutput()->GetPointData();
     CompareCut(truth, ref, pd->GetArray(c.Array.c_str()), pd->GetArray("vtkValidPointMask"), r);
+    r.Note = "rays = in-plane rays (one per row)";
     AddRow(r);
   }
 
-  // vtkProbeFilter with vtkStaticCellLocator on the same points.
+  // vtkProbeFilter on the same points, its locator built once outside the timed runs.
   {
     Row r = CutRow(c, "vtkProbeFilter", "vtkStaticCellLocator", true);
-    vtkNew<vtkImageData> grid;
+    r.Threads = 1;
     vtkNew<vtkPoints> pts;
     pts->SetDataTypeToDouble();
     for (int j = 0; j < c.NY; ++j)
@@ -1271,67 +1668,82 @@ void RunCut(const Options& opt, const CutScene& c)
     }
     vtkNew<vtkPolyData> samples;
     samples->SetPoints(pts);
+    const auto tb = Clock::now();
     vtkNew<vtkStaticCellLocator> locator;
+    locator->SetDataSet(c.Grid);
+    locator->BuildLocator();
+    vtkNew<vtkCellLocatorStrategy> strategy;
+    strategy->SetCellLocator(locator);
+    const double build = Seconds(tb);
     vtkNew<vtkProbeFilter> probe;
     probe->SetInputData(samples);
     probe->SetSourceData(c.Grid);
-    probe->SetCellLocatorPrototype(locator);
+    probe->SetFindCellStrategy(strategy);
     const Timing t = TimeUpdates(probe, opt.Runs);
     StoreTiming(t, r);
-    r.SamplesPerSecond = double(c.NX) * c.NY / t.Median;
+    r.First += build;
+    r.SamplesPerSecondPerCore = double(c.NX) * c.NY / t.Median;
     vtkPointData* pd = probe->GetOutput()->GetPointData();
     CompareCut(truth, ref, pd->GetArray(c.Array.c_str()), pd->GetArray("vtkValidPointMask"), r);
+    r.Note = "serial in VTK 9.1; the locator (" + Fmt(build) +
+      " s) is built once, outside the timed runs (in first)";
     AddRow(r);
   }
 
-  // vtkCutter (linearised cells): error at its own output vertices; a vertex
-  // outside the true curved mesh counts as a mask disagreement.
+  // vtkCutter: on the quadratic cells (VTK linearises them), and on
+  // vtkTessellatorFilter's output at growing subdivision.
+  vtkNew<vtkPlane> plane;
+  plane->SetOrigin(c.O);
+  double u[3], w[3], n[3];
+  for (int a = 0; a < 3; ++a)
   {
-    Row r = CutRow(c, "vtkCutter", "linearised", true);
-    vtkNew<vtkPlane> plane;
-    plane->SetOrigin(c.O);
-    double u[3], w[3], n[3];
-    for (int a = 0; a < 3; ++a)
+    u[a] = c.P1[a] - c.O[a];
+    w[a] = c.P2[a] - c.O[a];
+  }
+  n[0] = u[1] * w[2] - u[2] * w[1];
+  n[1] = u[2] * w[0] - u[0] * w[2];
+  n[2] = u[0] * w[1] - u[1] * w[0];
+  plane->SetNormal(n);
+  for (int level : opt.Smoke ? std::vector<int>{ 0, 1 } : std::vector<int>{ 0, 1, 2, 3 })
+  {
+    Row r = CutRow(c, "vtkCutter",
+      level == 0 ? "quadratic cells"
+                 : "tessellated, subdivisions " + std::to_string(level) + ", chord and field " +
+          ShortSci(std::pow(10.0, -2 - level)),
+      true);
+    r.Threads = 1;
+    if (OutOfTime(opt, r))
     {
-      u[a] = c.P1[a] - c.O[a];
-      w[a] = c.P2[a] - c.O[a];
+      continue;
     }
-    n[0] = u[1] * w[2] - u[2] * w[1];
-    n[1] = u[2] * w[0] - u[0] * w[2];
-    n[2] = u[0] * w[1] - u[1] * w[0];
-    plane->SetNormal(n);
+    vtkSmartPointer<vtkUnstructuredGrid> input = c.Grid;
+    long long linear = 0;
+    double prep = 0;
+    if (level > 0)
+    {
+      const auto tp = Clock::now();
+      vtkNew<vtkTessellatorFilter> tess;
+      ConfigureTessellator(tess, c.Grid, c.Array, { level, std::pow(10.0, -2 - level), 0 });
+      tess->Update();
+      input = tess->GetOutput();
+      linear = input->GetNumberOfCells();
+      prep = Seconds(tp);
+    }
     vtkNew<vtkCutter> cutter;
-    cutter->SetInputData(c.Grid);
+    cutter->SetInputData(input);
     cutter->SetCutFunction(plane);
     const Timing t = TimeUpdates(cutter, opt.Runs);
     StoreTiming(t, r);
+    r.First += prep;
     vtkPolyData* out = cutter->GetOutput();
-    vtkDataArray* v = out->GetPointData()->GetArray(c.Array.c_str());
-    r.SamplesPerSecond = out->GetNumberOfPoints() / t.Median;
+    r.SamplesPerSecondPerCore = out->GetNumberOfPoints() / t.Median;
     r.W = static_cast<int>(out->GetNumberOfPoints());
     r.H = 1;
-    double m = 0, s = 0;
-    long long cnt = 0, outside = 0;
-    for (vtkIdType p = 0; v && p < out->GetNumberOfPoints(); ++p)
-    {
-      double x[3], exact = 0;
-      out->GetPoint(p, x);
-      if (!ref.At(x, exact))
-      {
-        ++outside;
-        continue;
-      }
-      const double d = std::fabs(v->GetComponent(p, 0) - exact) / ref.Range;
-      m = std::max(m, d);
-      s += d * d;
-      ++cnt;
-    }
-    r.Failed = r.Failed || !v;
-    r.ErrMax = v ? m : NaN;
-    r.ErrRms = cnt ? std::sqrt(s / cnt) : NaN;
-    r.MaskErrors = outside;
-    r.ErrorSize = std::to_string(out->GetNumberOfPoints()) + " vertices";
-    r.Note = "W = output vertices; mask = vertices outside the curved mesh";
+    CompareCutVertices(out, c.Array, ref, r);
+    r.Note = "W = output vertices; mask = vertices outside the curved mesh" +
+      (level > 0 ? "; " + std::to_string(linear) + " linear tets, tessellation (" + Fmt(prep) +
+            " s) in first only"
+                 : std::string());
     AddRow(r);
   }
 }
@@ -1339,15 +1751,20 @@ void RunCut(const Options& opt, const CutScene& c)
 //------------------------------------------------------------------------------
 // Image scenes: our settings and the peers
 //------------------------------------------------------------------------------
-/// Our settings swept on a scene (multipliers of the default step diagonal / 500).
+/// What runs on a scene. Ours: the default, then each sweep (a curve each);
+/// the peers: each at its settings, coarse to fine (a curve each).
 struct Sweep
 {
   bool OneThread = false;
-  std::vector<double> Tolerances; // FieldTolerance = IntegrationTolerance
-  std::vector<int> Tessellations; // PAPER at the default step
-  std::vector<double> PaperSteps; // PAPER N=20
-  std::vector<double> SampledSteps;
+  std::vector<double> Tolerances;    // FieldTolerance = IntegrationTolerance
   std::vector<double> IntTolerances; // IntegrationTolerance alone, the default FieldTolerance
+  std::vector<int> Tessellations;    // PAPER at the default step
+  std::vector<double> PaperSteps;    // PAPER N=20, multipliers of diagonal / 500
+  std::vector<double> SampledSteps;  // SAMPLED, multipliers of diagonal / 500
+  std::vector<double> ProbeSteps;    // the probe march, multipliers of diagonal / 500
+  std::vector<PeerSetting> Tessellator;
+  bool Triangle = true;
+  std::vector<int> Resample; // FixedPoint and SmartVolume
 };
 
 void RunImageScene(
@@ -1358,32 +1775,39 @@ void RunImageScene(
   {
     return;
   }
-  const Image ref = Reference(s, s.EW, s.EH);
-  SaveImage(opt, ref, s.Name + "-reference");
-  if (ref.RGBA.empty())
+  const Reference ref = MakeReference(opt, s);
+  if (!ref.Ok)
   {
     all.Failed = true;
-    Rows.push_back(all);
+    all.Note = "the reference failed";
+    AddRow(all);
     return;
   }
   const double d = s.Diagonal() / 500; // the filters' default step
   OursImage(opt, s, ref, "ours EXACT", DefaultSetting(), CasterSettings(), 2);
 
   // The peers before our sweep, so a spent time budget cuts our sweep first.
-  Row probeRow = PeerRow(s, "vtkProbeFilter march", "step " + Fmt(d));
-  if (seriesKey.empty() || !OverBudget(opt, probeRow, seriesKey + "probe"))
+  std::vector<double> steps;
+  for (double k : sweep.ProbeSteps)
   {
-    const auto t0 = Clock::now();
-    PeerProbeMarch(opt, s, ref, d);
-    if (!seriesKey.empty())
-    {
-      PeerCost[seriesKey + "probe"] = { Seconds(t0), double(s.Grid->GetNumberOfCells()) };
-    }
+    steps.push_back(k * d);
   }
-  PeerMapperRow(opt, s, ref, MapperPeer::Tessellator, seriesKey);
-  PeerMapperRow(opt, s, ref, MapperPeer::Triangle, seriesKey);
-  PeerMapperRow(opt, s, ref, MapperPeer::Projected, seriesKey);
-  PeerMapperRow(opt, s, ref, MapperPeer::Resample, seriesKey);
+  PeerProbeMarch(opt, s, ref, steps, seriesKey);
+  PeerMapperCurve(opt, s, ref, MapperPeer::TessellatorUG, sweep.Tessellator, 8, seriesKey);
+  PeerMapperCurve(opt, s, ref, MapperPeer::TessellatorPT, sweep.Tessellator, 8, seriesKey);
+  if (sweep.Triangle)
+  {
+    PeerMapperCurve(opt, s, ref, MapperPeer::TriangleUG, { PeerSetting() }, 1, seriesKey);
+  }
+  std::vector<PeerSetting> grids;
+  for (int n : sweep.Resample)
+  {
+    PeerSetting ps;
+    ps.Resample = n;
+    grids.push_back(ps);
+  }
+  PeerMapperCurve(opt, s, ref, MapperPeer::ResampleFP, grids, 8, seriesKey);
+  PeerMapperCurve(opt, s, ref, MapperPeer::ResampleSmart, grids, 8, seriesKey);
 
   if (sweep.OneThread)
   {
@@ -1393,28 +1817,28 @@ void RunImageScene(
   {
     CasterSettings cs;
     cs.FieldTol = cs.IntTol = tol;
-    OursImage(opt, s, ref, "ours EXACT", "tolerance " + Fmt(tol), cs, 2);
+    OursImage(opt, s, ref, "ours EXACT", "tolerance " + ShortSci(tol), cs, 2);
   }
   for (double tol : sweep.IntTolerances)
   {
     CasterSettings cs;
     cs.IntTol = tol;
-    OursImage(opt, s, ref, "ours EXACT",
-      "integration " + Fmt(tol) + ", field " + ShortSci(cs.FieldTol), cs, 2);
+    OursImage(opt, s, ref, "ours EXACT, IntegrationTolerance",
+      "integration " + ShortSci(tol) + ", field " + ShortSci(cs.FieldTol), cs, 2);
   }
   for (int n : sweep.Tessellations)
   {
     CasterSettings cs;
     cs.Method = vtkCurvedQuadraticRayCaster::PAPER;
     cs.N = n;
-    OursImage(opt, s, ref, "ours PAPER", "N=" + std::to_string(n) + " step diag/500", cs, 2);
+    OursImage(opt, s, ref, "ours PAPER, N", "N=" + std::to_string(n) + " step diag/500", cs, 2);
   }
   for (double k : sweep.PaperSteps)
   {
     CasterSettings cs;
     cs.Method = vtkCurvedQuadraticRayCaster::PAPER;
     cs.Step = k * d;
-    OursImage(opt, s, ref, "ours PAPER", "N=20 step diag/" + Fmt(500 / k), cs, 2);
+    OursImage(opt, s, ref, "ours PAPER, step", "N=20 step diag/" + Fmt(500 / k), cs, 2);
   }
   for (double k : sweep.SampledSteps)
   {
@@ -1426,21 +1850,21 @@ void RunImageScene(
 }
 
 /// Time against pixels: the Figure 8 mesh at growing square sizes (EXACT, 2
-/// threads); its 1024 x 1024 point is the scale series' first row.
+/// threads, ours only).
 void RunPixelSeries(const Options& opt)
 {
   const std::vector<int> sizes =
-    opt.Smoke ? std::vector<int>{ 16, 32 } : std::vector<int>{ 128, 256, 512 };
+    opt.Smoke ? std::vector<int>{ 16, 32 } : std::vector<int>{ 128, 256, 512, 1024 };
   for (int n : sizes)
   {
-    Scene s = PaperScene("pixels", vtkCurvedQuadraticPaperSource::TWISTED_CUBES, 4, n, n,
-      std::min(n, 256), std::min(n, 256));
+    Scene s = PaperScene("pixels-" + std::to_string(n),
+      vtkCurvedQuadraticPaperSource::TWISTED_CUBES, 4, n, n, std::min(n, 256), std::min(n, 256));
     const Row r = ImageRow(s, "ours EXACT", DefaultSetting(), false, 2);
     if (OutOfTime(opt, r))
     {
       return;
     }
-    const Image ref = Reference(s, s.EW, s.EH);
+    const Reference ref = MakeReference(opt, s);
     OursImage(opt, s, ref, "ours EXACT", DefaultSetting(), CasterSettings(), 2);
   }
 }
@@ -1468,6 +1892,40 @@ double Slope(const std::vector<double>& x, const std::vector<double>& y)
   return (n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
 
+bool IsDefault(const Row& r)
+{
+  return r.Method == "ours EXACT" && r.Setting == DefaultSetting() && r.Threads == 2;
+}
+
+bool Usable(const Row& r)
+{
+  return !r.Skipped && !r.Failed && !std::isnan(r.Median);
+}
+
+bool StartsWith(const std::string& s, const std::string& prefix)
+{
+  return s.compare(0, prefix.size(), prefix) == 0;
+}
+
+/// The rows of one curve of a series: (x, seconds) for the scenes starting with
+/// `prefix`, x the elements or the pixels.
+std::vector<std::pair<double, double>> SeriesPoints(
+  const std::string& prefix, const std::string& method, const std::string& setting, bool byPixels)
+{
+  std::vector<std::pair<double, double>> pts;
+  for (const Row& r : Rows)
+  {
+    if (StartsWith(r.Scene, prefix) && r.Kind == "image" && r.Method == method &&
+      (setting.empty() || r.Setting == setting) && r.Threads == (r.Peer ? r.Threads : 2) &&
+      Usable(r))
+    {
+      pts.emplace_back(byPixels ? double(r.W) * r.H : double(r.Elements), r.Median);
+    }
+  }
+  std::sort(pts.begin(), pts.end());
+  return pts;
+}
+
 struct Fit
 {
   std::string What;
@@ -1475,43 +1933,58 @@ struct Fit
   std::string Points;
 };
 
+/// Every curve of the series whose scenes start with `prefix`.
+std::vector<std::pair<std::string, std::string>> SeriesCurves(const std::string& prefix)
+{
+  std::vector<std::pair<std::string, std::string>> curves;
+  for (const Row& r : Rows)
+  {
+    if (StartsWith(r.Scene, prefix) && r.Kind == "image" && Usable(r) && (r.Peer || IsDefault(r)))
+    {
+      const std::pair<std::string, std::string> c(r.Method, r.Setting);
+      if (std::find(curves.begin(), curves.end(), c) == curves.end())
+      {
+        curves.push_back(c);
+      }
+    }
+  }
+  return curves;
+}
+
 std::vector<Fit> Fits()
 {
   std::vector<Fit> fits;
-  auto series = [&](const std::vector<std::string>& prefixes, const std::string& method,
-                  bool byPixels, const std::string& what)
+  auto add = [&](const std::string& prefix, const std::string& method, const std::string& setting,
+               bool byPixels, const std::string& what)
   {
-    std::vector<double> x, y;
+    const auto pts = SeriesPoints(prefix, method, setting, byPixels);
+    if (pts.size() < 2)
+    {
+      return;
+    }
     Fit f;
     f.What = what;
-    for (const Row& r : Rows)
+    std::vector<double> x, y;
+    for (const auto& p : pts)
     {
-      const bool scene = std::any_of(prefixes.begin(), prefixes.end(),
-        [&](const std::string& p) { return r.Scene.compare(0, p.size(), p) == 0; });
-      if (scene && r.Method == method && r.Threads == 2 && r.Kind == "image" &&
-        !std::isnan(r.Median) && (method != "ours EXACT" || r.Setting == DefaultSetting()))
-      {
-        x.push_back(byPixels ? double(r.W) * r.H : double(r.Elements));
-        y.push_back(r.Median);
-        f.Points += (f.Points.empty() ? "" : ", ") +
-          (byPixels ? Size(r.W, r.H) : std::to_string(r.Elements)) + ": " + Fmt(r.Median) + " s";
-      }
+      x.push_back(p.first);
+      y.push_back(p.second);
+      f.Points +=
+        (f.Points.empty() ? "" : ", ") + Fmt(p.first, "%.0f") + ": " + Fmt(p.second) + " s";
     }
     f.Exponent = Slope(x, y);
-    if (x.size() >= 2)
-    {
-      fits.push_back(f);
-    }
+    fits.push_back(f);
   };
-  series({ "scale" }, "ours EXACT", false, "ours EXACT, time vs elements (fixed image size)");
-  for (const char* peer :
-    { "vtkProbeFilter march", "Tessellator+UGVolumeRayCast", "TriangleFilter+UGVolumeRayCast",
-      "Tessellator+ProjectedTetra", "ResampleToImage+FixedPoint" })
+  for (const char* prefix : { "scale-", "cad-scale-" })
   {
-    series({ "scale" }, peer, false, std::string(peer) + ", time vs elements (fixed image size)");
+    for (const auto& c : SeriesCurves(prefix))
+    {
+      add(prefix, c.first, c.second, false,
+        std::string(prefix) + " series: " + c.first + " " + c.second + ", time vs elements");
+    }
   }
-  series(
-    { "pixels", "scale-320" }, "ours EXACT", true, "ours EXACT, time vs pixels (320 elements)");
+  add("pixels-", "ours EXACT", DefaultSetting(), true,
+    "ours EXACT default, time vs pixels (320 elements)");
   return fits;
 }
 
@@ -1522,8 +1995,50 @@ std::string Trim(const std::string& s)
   return a == std::string::npos ? "" : s.substr(a, b - a + 1);
 }
 
-std::string Machine(const std::string& loadStart)
+std::string LoadAverage()
 {
+  std::ifstream la("/proc/loadavg");
+  std::string l;
+  std::getline(la, l);
+  // The 1, 5 and 15 minute averages.
+  return l.substr(0, l.find(' ', l.find(' ', l.find(' ') + 1) + 1));
+}
+
+/// The output of a shell command's first line, or "".
+std::string Command(const std::string& cmd)
+{
+  std::string out;
+  if (FILE* p = popen(cmd.c_str(), "r"))
+  {
+    char b[256];
+    if (std::fgets(b, sizeof b, p))
+    {
+      out = Trim(b);
+    }
+    pclose(p);
+  }
+  return out;
+}
+
+struct RunInfo
+{
+  std::string Commit, Machine, Date, LoadStart, LoadEnd;
+};
+
+RunInfo Describe(const std::string& loadStart)
+{
+  RunInfo info;
+  const std::string src = CQ_SOURCE_DIR;
+  info.Commit = Command("git -C '" + src + "' rev-parse --short=12 HEAD 2>/dev/null");
+  if (info.Commit.empty())
+  {
+    info.Commit = "unknown";
+  }
+  else if (!Command("git -C '" + src + "' status --porcelain --untracked-files=no 2>/dev/null")
+              .empty())
+  {
+    info.Commit += " with uncommitted changes";
+  }
   std::ifstream cpu("/proc/cpuinfo");
   std::string line, model = "unknown CPU";
   while (std::getline(cpu, line))
@@ -1534,27 +2049,31 @@ std::string Machine(const std::string& loadStart)
     }
     else if (line.compare(0, 7, "cpu MHz") == 0)
     {
-      model += " at " + Trim(line.substr(line.find(':') + 1)) + " MHz";
+      model += " at " + Fmt(std::atof(line.c_str() + line.find(':') + 1), "%.0f") + " MHz";
       break;
     }
   }
-  std::ifstream la("/proc/loadavg");
-  std::string loadEnd;
-  std::getline(la, loadEnd);
-  loadEnd = loadEnd.substr(0, loadEnd.find(' ', loadEnd.find(' ', loadEnd.find(' ') + 1) + 1));
+  std::ifstream mem("/proc/meminfo");
+  std::getline(mem, line);
+  const double gib = std::atof(line.c_str() + line.find_first_of("0123456789")) / 1048576.0;
+  info.Machine = model + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores, " +
+    Fmt(gib, "%.0f") + " GiB, VTK " + vtkVersion::GetVTKVersion() + ", vtkSMPTools " +
+    vtkSMPTools::GetBackend();
   char date[64];
   const std::time_t now = std::time(nullptr);
   std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
-  std::ostringstream os;
-  os << "Machine: " << model << ", " << std::thread::hardware_concurrency()
-     << " logical cores; VTK " << vtkVersion::GetVTKVersion() << ", vtkSMPTools backend "
-     << vtkSMPTools::GetBackend() << ". Finished " << date << ". Load average (1, 5, 15 min) at "
-     << "the start: " << loadStart << "; at the end: " << Trim(loadEnd)
-     << " (the machine was shared).";
-  return os.str();
+  info.Date = date;
+  info.LoadStart = loadStart;
+  info.LoadEnd = LoadAverage();
+  return info;
 }
 
-bool WriteCsv(const std::string& path)
+const char* kCsvHeader =
+  "scene,kind,method,peer,setting,threads,width,height,elements,first_s,median_s,runs,peak_mb,"
+  "accel_bytes_per_element,rays_per_s_per_core,samples_per_s_per_core,err_max,err_rms,tight_max,"
+  "tight_rms,mask_errors,error_measured_on,status,note";
+
+bool WriteCsv(const std::string& path, const RunInfo& info)
 {
   std::ofstream f(path);
   if (!f)
@@ -1562,32 +2081,34 @@ bool WriteCsv(const std::string& path)
     std::fprintf(stderr, "cqbench: cannot write %s\n", path.c_str());
     return false;
   }
-  f << "scene,kind,method,peer,setting,threads,width,height,elements,first_s,median_s,runs,"
-       "peak_mb,accel_bytes_per_element,rays_per_s,samples_per_s,err_max,err_rms,mask_errors,"
-       "error_measured_on,status,note\n";
+  f << "# " << CommandLine << "; commit " << info.Commit << "; " << info.Machine << "; "
+    << info.Date << "; load " << info.LoadStart << " -> " << info.LoadEnd << "\n";
+  f << kCsvHeader << "\n";
   for (const Row& r : Rows)
   {
     auto num = [](double v) { return std::isnan(v) ? std::string() : Fmt(v, "%.6g"); };
     f << r.Scene << ',' << r.Kind << ',' << r.Method << ',' << (r.Peer ? 1 : 0) << ",\""
       << r.Setting << "\"," << r.Threads << ',' << r.W << ',' << r.H << ',' << r.Elements << ','
       << num(r.First) << ',' << num(r.Median) << ',' << r.Runs << ',' << num(r.PeakMB) << ','
-      << num(r.AccelBytesPerElement) << ',' << num(r.RaysPerSecond) << ','
-      << num(r.SamplesPerSecond) << ',' << num(r.ErrMax) << ',' << num(r.ErrRms) << ','
+      << num(r.AccelBytesPerElement) << ',' << num(r.RaysPerSecondPerCore) << ','
+      << num(r.SamplesPerSecondPerCore) << ',' << num(r.ErrMax) << ',' << num(r.ErrRms) << ','
+      << num(r.TightMax) << ',' << num(r.TightRms) << ','
       << (r.MaskErrors < 0 ? "" : std::to_string(r.MaskErrors)) << ",\"" << r.ErrorSize << "\","
       << (r.Skipped     ? "skipped"
              : r.Failed ? "failed"
+             : r.Empty  ? "empty"
                         : "ok")
       << ",\"" << r.Note << "\"\n";
   }
   return static_cast<bool>(f);
 }
 
-const Row* Find(const std::string& scene, const std::string& method, int threads = 2)
+const Row* FindDefault(const std::string& scene)
 {
   for (const Row& r : Rows)
   {
-    if (r.Scene == scene && r.Method == method && r.Threads == threads &&
-      (r.Kind != "image" || method != "ours EXACT" || r.Setting == DefaultSetting()) && !r.Skipped)
+    if (r.Scene == scene && Usable(r) &&
+      (r.Kind == "cut" ? r.Method == "ours EXACT" && r.Threads == 2 : IsDefault(r)))
     {
       return &r;
     }
@@ -1601,194 +2122,309 @@ std::string Verdict(double value, double target)
   {
     return "not measured";
   }
-  return value <= target ? "met" : "NOT met, " + Fmt(value / target, "%.3g") + "x the target";
+  return value <= target ? "met" : "NOT met (" + Fmt(value / target, "%.3g") + "x)";
 }
 
-void WriteMarkdown(const std::string& path, const std::string& machine,
-  const std::vector<std::string>& plots, const std::string& plotDir)
+/// The peers of a scene that render something: the most accurate one and the
+/// fastest one.
+void BestPeers(const std::string& scene, const Row*& accurate, const Row*& fastest)
 {
-  std::ofstream f(path);
-  f << "# Benchmark: error against run time\n\n"
-    << "Written by `" << CommandLine
-    << "` (Testing/Benchmark/cqbench.cxx), all rows from one run of one executable.\n\n"
-    << machine << "\n\n";
-  for (const std::string& p : plots)
+  accurate = fastest = nullptr;
+  for (const Row& r : Rows)
   {
-    f << "![" << p << "](" << plotDir << "/" << p << ")\n\n";
+    if (r.Scene != scene || !r.Peer || !Usable(r) || r.Empty || std::isnan(r.ErrMax))
+    {
+      continue;
+    }
+    if (!accurate || r.ErrMax < accurate->ErrMax)
+    {
+      accurate = &r;
+    }
+    if (!fastest || r.Median < fastest->Median)
+    {
+      fastest = &r;
+    }
   }
-  f << "## Targets of ../shared/DESIGN.md\n\n| target | measured | verdict |\n|---|---|---|\n";
-  auto target = [&](const std::string& what, const Row* r, double tTarget, double eTarget)
+}
+
+std::string PeerCell(const Row* r)
+{
+  if (!r)
   {
-    if (!r)
-    {
-      f << "| " << what << " | not run | - |\n";
-      return;
-    }
-    f << "| " << what << ", " << Size(r->W, r->H) << ": time <= " << Fmt(tTarget) << " s | "
-      << Fmt(r->Median, "%.4g") << " s | " << Verdict(r->Median, tTarget) << " |\n";
-    if (eTarget > 0)
-    {
-      f << "| " << what << ", " << Size(r->W, r->H) << ": "
-        << (r->Kind == "cut" ? "max relative error" : "RGBA max error") << " <= " << Fmt(eTarget)
-        << " | " << Fmt(r->ErrMax) << " | " << Verdict(r->ErrMax, eTarget) << " |\n";
-    }
-  };
-  target("Figure 7", Find("figure7", "ours EXACT"), 0.05, 1e-3);
-  target("Figure 8", Find("figure8", "ours EXACT"), 0.5, 1e-3);
-  target("twisted-mesh cut", Find("twisted-cut", "ours EXACT"), 0.02, 1e-10);
+    return "-";
+  }
+  return r->Method + " (" + r->Setting + "): " + Fmt(r->Median, "%.3g") + " s, " + Fmt(r->ErrMax);
+}
+
+struct Target
+{
+  std::string What, Scene;
+  double Seconds, Error;
+};
+
+/// The largest scene of a series (by elements) with a default row.
+std::string Largest(const std::string& prefix)
+{
   const Row* big = nullptr;
   for (const Row& r : Rows)
   {
-    if (r.Scene.compare(0, 5, "scale") == 0 && r.Method == "ours EXACT" &&
+    if (StartsWith(r.Scene, prefix) && IsDefault(r) && Usable(r) &&
       (!big || r.Elements > big->Elements))
     {
       big = &r;
     }
   }
-  if (big)
+  return big ? big->Scene : "";
+}
+
+void WriteTargets(std::ostream& f)
+{
+  f << "| target | measured | verdict |\n|---|---|---|\n";
+  auto time = [&](const std::string& what, const std::string& scene, double target, bool first)
   {
-    target("largest twisted mesh (" + std::to_string(big->Elements) + " elements)", big, 10, 0);
-    f << "| acceleration memory <= 600 B/element | " << Fmt(big->AccelBytesPerElement, "%.0f")
-      << " B/element | " << Verdict(big->AccelBytesPerElement, 600) << " |\n";
+    const Row* r = scene.empty() ? nullptr : FindDefault(scene);
+    const double v = r ? (first ? r->First : r->Median) : NaN;
+    f << "| " << what << (r ? " (" + scene + ", " + Size(r->W, r->H) + ")" : "") << ": "
+      << (first ? "first render" : "median") << " <= " << Fmt(target) << " s | "
+      << (r ? Fmt(v, "%.3g") + " s" : "not run") << " | " << Verdict(v, target) << " |\n";
+  };
+  time("Figure 7", "figure7", 0.05, false);
+  time("Figure 8 (the paper's peaks)", "figure8", 0.4, false);
+  time("twisted mesh, ramp", "twisted-ramp", 0.8, false);
+  time("gmsh CAD mesh of about 4 k tetrahedra, ramp", "cad-4k", 0.8, false);
+  const std::string big = Largest("scale-");
+  const Row* b = big.empty() ? nullptr : FindDefault(big);
+  const bool million = b && b->Elements > 1000000;
+  time("1.31 M tetrahedra", million ? big : "", 3, false);
+  time("1.31 M tetrahedra", million ? big : "", 6, true);
+  f << "| 1.31 M tetrahedra: acceleration memory <= 400 B/element | "
+    << (million ? Fmt(b->AccelBytesPerElement, "%.0f") + " B/element" : "not run") << " | "
+    << Verdict(million ? b->AccelBytesPerElement : NaN, 400) << " |\n";
+  if (const Row* c = FindDefault("twisted-cut"))
+  {
+    f << "| twisted-mesh cut, 652x621: median <= 0.02 s | " << Fmt(c->Median, "%.3g") << " s | "
+      << Verdict(c->Median, 0.02) << " |\n"
+      << "| twisted-mesh cut: max relative error <= 1e-10 | " << Fmt(c->ErrMax) << " | "
+      << Verdict(c->ErrMax, 1e-10) << " |\n";
   }
-  f << "\n## Cost growth (least-squares slope of log time)\n\n| series | exponent | points |\n"
+  double worst = NaN;
+  std::string where;
+  for (const Row& r : Rows)
+  {
+    if (r.Kind == "image" && IsDefault(r) && Usable(r) && !std::isnan(r.ErrMax) &&
+      (std::isnan(worst) || r.ErrMax > worst))
+    {
+      worst = r.ErrMax;
+      where = r.Scene;
+    }
+  }
+  f << "| the default's max RGBA error <= 1e-3 on every scene | " << Fmt(worst)
+    << (where.empty() ? "" : " (" + where + ")") << " | " << Verdict(worst, 1e-3) << " |\n"
+    << "| the mapper while interacting >= 10 frames/s | not measured by this benchmark | - |\n";
+}
+
+void WriteSummary(std::ostream& f, const RunInfo& info)
+{
+  f << "<!-- benchmark-summary:begin -->\n"
+    << "From one run of `" << CommandLine << "` on commit " << info.Commit << ", " << info.Date
+    << "; " << info.Machine << "; load average " << info.LoadStart << " before, " << info.LoadEnd
+    << " after. Times are medians of warm runs; errors are max "
+    << "|RGBA| against the independent reference (cuts: max |value - exact| / range); rays/s/core "
+    << "is ours at 2 threads.\n\n"
+    << "| scene | size | elements | ours EXACT default: median s | max error | RMS error | "
+       "rays/s/core "
+       "(cuts: samples) | most accurate peer: median s, max error | fastest peer: median s, max "
+       "error |\n"
+    << "|---|---|---|---|---|---|---|---|---|\n";
+  std::vector<std::string> scenes = { "figure7", "figure8", "twisted-ramp", "cad-4k" };
+  for (const std::string& big : { Largest("scale-"), Largest("cad-scale-") })
+  {
+    if (!big.empty())
+    {
+      scenes.push_back(big);
+    }
+  }
+  for (const char* s : { "ball", "kiefer", "twisted-cut", "figure12a", "figure12b" })
+  {
+    scenes.push_back(s);
+  }
+  for (const std::string& scene : scenes)
+  {
+    const Row* r = FindDefault(scene);
+    if (!r)
+    {
+      continue;
+    }
+    const Row *acc = nullptr, *fast = nullptr;
+    BestPeers(scene, acc, fast);
+    f << "| " << scene << " | " << Size(r->W, r->H) << " | " << r->Elements << " | "
+      << Fmt(r->Median, "%.3g") << " | " << Fmt(r->ErrMax) << " | " << Fmt(r->ErrRms) << " | "
+      << Fmt(r->Kind == "cut" ? r->SamplesPerSecondPerCore : r->RaysPerSecondPerCore, "%.3g")
+      << " | " << PeerCell(acc) << " | " << PeerCell(fast) << " |\n";
+  }
+  f << "\nTargets (ours, EXACT at its defaults, 2 threads):\n\n";
+  WriteTargets(f);
+  f << "<!-- benchmark-summary:end -->\n";
+}
+
+void WriteMarkdown(const std::string& path, const RunInfo& info,
+  const std::vector<std::pair<std::string, std::string>>& plots)
+{
+  std::ofstream f(path);
+  f << "# Benchmark results\n\nGenerated by one run of `" << CommandLine
+    << "` (Testing/Benchmark/cqbench.cxx); every number below comes from that run. How it "
+       "measures is in BENCHMARKS.md.\n\n"
+    << "- Commit: " << info.Commit << "\n- Machine: " << info.Machine
+    << "\n- Finished: " << info.Date << "\n- Load average (1, 5, 15 min): " << info.LoadStart
+    << " at the start, " << info.LoadEnd << " at the end\n\n## Summary\n\n";
+  WriteSummary(f, info);
+  f << "\n## The reference\n\nThe independent marcher (Testing/Reference) on each scene: the "
+       "pixels it computed (seeded uniform ones, then the ones where our default differs most "
+       "from our EXACT at 1e-11), its samples per ray N, its self-convergence (max and RMS "
+       "|RGBA(N) - RGBA(2N)|), pixels whose integration did not converge, and our EXACT at "
+       "1e-11 against it.\n\n| scene | image | pixels (seeded) | N | seconds | self max | self RMS "
+       "| "
+       "not converged | our 1e-11 vs it |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const RefReport& r : RefReports)
+  {
+    f << "| " << r.Scene << " | " << Size(r.W, r.H) << " | " << r.Pixels << " (" << r.Uniform
+      << ") | " << (r.Kind == "cut" ? "-" : std::to_string(r.Samples)) << " | "
+      << Fmt(r.Seconds, "%.3g") << " | " << Fmt(r.SelfMax) << " | " << Fmt(r.SelfRms) << " | "
+      << (r.Kind == "cut" ? "-" : std::to_string(r.NotConverged)) << " | " << Fmt(r.TightMax)
+      << " |\n";
+  }
+  f << "\n## Plots\n\n";
+  for (const auto& p : plots)
+  {
+    f << "![" << p.second << "](" << p.first << ")\n\n";
+  }
+  f << "## Cost growth (least-squares slope of log time)\n\n| series | exponent | points |\n"
        "|---|---|---|\n";
   for (const Fit& fit : Fits())
   {
     f << "| " << fit.What << " | " << Fmt(fit.Exponent, "%.2f") << " | " << fit.Points << " |\n";
   }
-  f << "\n## Every row\n\n"
-    << "Times are medians of the timed runs after one cold run (`first` includes the mesh "
-       "intake and BVH, or the peer's tessellation / resampling / locator build). `peak MB`: "
-       "the peak resident memory during the row (cold run included) above what the process "
-       "held before it. Image error: max and RMS of |RGBA - reference| over pixels and "
-       "channels, premultiplied, against our EXACT path at 1e-11 with no early termination, on "
-       "the size in `error on`. Cut error: max and RMS of |value - exact| / range over samples "
-       "inside both, `mask` = samples whose inside flag disagrees with exact point location.\n\n"
-    << "| scene | method | setting | thr | size | elements | first s | median s | runs | peak "
-       "MB | accel B/el | rays/s | samples/s | err max | err rms | mask | error on | note |\n"
-    << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  f << "\n## Every row\n\n`thr`: threads the row used (OpenGL peers: Mesa's llvmpipe, every "
+       "core). `first`: the cold update (intake and BVH, or the peer's tessellation, resampling "
+       "or locator). `err`: against the independent reference on the pixels in `error on` (max "
+       "over them, RMS over the seeded uniform ones); `tight`: against our EXACT at 1e-11 over "
+       "the whole image. Cuts: |value - exact| / range, `mask` = samples whose inside flag "
+       "disagrees with exact point location. `empty`: renders nothing (every pixel below 1/255 "
+       "where the reference is not); not plotted.\n\n"
+    << "| scene | method | setting | thr | size | elements | first s | median s | runs | peak MB | "
+       "accel B/el | rays/s/core | samples/s/core | err max | err rms | tight max | mask | error "
+       "on | note "
+       "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Row& r : Rows)
   {
     f << "| " << r.Scene << " | " << r.Method << (r.Peer ? " (peer)" : "") << " | " << r.Setting
       << " | " << r.Threads << " | " << Size(r.W, r.H) << " | " << r.Elements << " | "
       << Fmt(r.First) << " | " << Fmt(r.Median, "%.4g") << " | " << r.Runs << " | " << Fmt(r.PeakMB)
-      << " | " << Fmt(r.AccelBytesPerElement, "%.0f") << " | " << Fmt(r.RaysPerSecond) << " | "
-      << Fmt(r.SamplesPerSecond) << " | " << Fmt(r.ErrMax) << " | " << Fmt(r.ErrRms) << " | "
+      << " | " << Fmt(r.AccelBytesPerElement, "%.0f") << " | " << Fmt(r.RaysPerSecondPerCore)
+      << " | " << Fmt(r.SamplesPerSecondPerCore) << " | " << Fmt(r.ErrMax) << " | " << Fmt(r.ErrRms)
+      << " | " << Fmt(r.TightMax) << " | "
       << (r.MaskErrors < 0 ? "-" : std::to_string(r.MaskErrors)) << " | " << r.ErrorSize << " | "
-      << (r.Failed && !r.Skipped ? "FAILED " : "") << r.Note << " |\n";
+      << (r.Skipped     ? ""
+             : r.Failed ? "FAILED "
+             : r.Empty  ? "empty: renders nothing; "
+                        : "")
+      << r.Note << " |\n";
   }
 }
 
-/// Error against time (log-log) for one scene: a point series per method,
-/// and the Pareto front (no other row both faster and more accurate).
-bool Plot(const std::string& scene, const std::string& path, const std::string& title, bool rms)
+struct Curve
 {
-  std::map<std::string, std::vector<const Row*>> byMethod;
-  std::vector<const Row*> all;
-  for (const Row& r : Rows)
-  {
-    if (r.Scene == scene && !std::isnan(r.Median) && !std::isnan(r.ErrMax) && !r.Skipped)
-    {
-      byMethod[r.Method + (r.Threads == 1 ? " (1 thread)" : "")].push_back(&r);
-      all.push_back(&r);
-    }
-  }
-  if (all.empty())
+  std::string Label;
+  std::vector<std::pair<double, double>> Points; // (x, y), drawn in x order
+  bool Ours = false;
+};
+
+/// A log-log chart of curves (lines with markers) into a PNG.
+bool DrawChart(const std::string& path, const std::string& title, const std::string& xTitle,
+  const std::string& yTitle, std::vector<Curve> curves)
+{
+  curves.erase(
+    std::remove_if(curves.begin(), curves.end(), [](const Curve& c) { return c.Points.empty(); }),
+    curves.end());
+  if (curves.empty())
   {
     return false;
   }
   // Errors of 0 (exact to the last bit) sit at the plot's floor.
   const double floor = 1e-17;
-  auto err = [&](const Row* r) { return std::max(rms ? r->ErrRms : r->ErrMax, floor); };
+  double x0 = HUGE_VAL, x1 = 0, y0 = HUGE_VAL, y1 = 0;
+  for (Curve& c : curves)
+  {
+    std::sort(c.Points.begin(), c.Points.end());
+    for (auto& p : c.Points)
+    {
+      p.second = std::max(p.second, floor);
+      x0 = std::min(x0, p.first);
+      x1 = std::max(x1, p.first);
+      y0 = std::min(y0, p.second);
+      y1 = std::max(y1, p.second);
+    }
+  }
   vtkNew<vtkContextView> view;
   view->GetRenderWindow()->SetOffScreenRendering(1);
-  view->GetRenderWindow()->SetSize(1000, 700);
+  view->GetRenderWindow()->SetSize(1100, 760);
   view->GetRenderer()->SetBackground(1, 1, 1);
   vtkNew<vtkChartXY> chart;
   view->GetScene()->AddItem(chart);
   chart->SetTitle(title.c_str());
   chart->GetTitleProperties()->SetFontSize(18);
   chart->SetShowLegend(true);
-  // Bottom left: slow, inaccurate rows (the peers) sit top right.
-  chart->GetLegend()->SetHorizontalAlignment(vtkChartLegend::LEFT);
-  chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::BOTTOM);
-  chart->GetLegend()->GetLabelProperties()->SetFontSize(13);
+  chart->GetLegend()->SetHorizontalAlignment(vtkChartLegend::RIGHT);
+  chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::TOP);
+  chart->GetLegend()->GetLabelProperties()->SetFontSize(12);
   vtkAxis* x = chart->GetAxis(vtkAxis::BOTTOM);
   vtkAxis* y = chart->GetAxis(vtkAxis::LEFT);
-  x->SetTitle(
-    all.front()->Kind == "cut" ? "median wall time per cut (s)" : "median wall time per image (s)");
-  y->SetTitle(rms ? "RMS error against the converged reference"
-                  : "max error against the converged reference");
+  x->SetTitle(xTitle);
+  y->SetTitle(yTitle);
   x->SetLogScale(true);
   y->SetLogScale(true);
-  // Fixed ranges with a margin, so points at the extremes are not clipped.
-  double t0 = HUGE_VAL, t1 = 0, e0 = HUGE_VAL, e1 = 0;
-  for (const Row* r : all)
-  {
-    t0 = std::min(t0, r->Median);
-    t1 = std::max(t1, r->Median);
-    e0 = std::min(e0, err(r));
-    e1 = std::max(e1, err(r));
-  }
   x->SetBehavior(vtkAxis::FIXED);
   y->SetBehavior(vtkAxis::FIXED);
-  x->SetUnscaledRange(t0 / 2, t1 * 2);
-  y->SetUnscaledRange(e0 / 5, e1 * 5);
+  x->SetUnscaledRange(x0 / 2, x1 * 2);
+  y->SetUnscaledRange(y0 / 5, y1 * 20);
   x->GetTitleProperties()->SetFontSize(15);
   y->GetTitleProperties()->SetFontSize(15);
   static const unsigned char colors[][3] = { { 31, 119, 180 }, { 255, 127, 14 }, { 44, 160, 44 },
     { 214, 39, 40 }, { 148, 103, 189 }, { 140, 86, 75 }, { 227, 119, 194 }, { 127, 127, 127 },
     { 188, 189, 34 }, { 23, 190, 207 } };
   std::vector<vtkSmartPointer<vtkTable>> tables;
-  auto table = [&](const std::vector<const Row*>& rows)
+  int k = 0;
+  for (const Curve& c : curves)
   {
     auto t = vtkSmartPointer<vtkTable>::New();
     vtkNew<vtkDoubleArray> tx, ty;
-    tx->SetName("time");
-    ty->SetName("error");
-    for (const Row* r : rows)
+    tx->SetName("x");
+    ty->SetName("y");
+    for (const auto& p : c.Points)
     {
-      tx->InsertNextValue(r->Median);
-      ty->InsertNextValue(err(r));
+      tx->InsertNextValue(p.first);
+      ty->InsertNextValue(p.second);
     }
     t->AddColumn(tx);
     t->AddColumn(ty);
     tables.push_back(t);
-    return t;
-  };
-  int k = 0;
-  for (const auto& m : byMethod)
-  {
-    vtkPlot* p = chart->AddPlot(vtkChart::POINTS);
-    p->SetInputData(table(m.second), 0, 1);
-    const unsigned char* c = colors[k % 10];
-    p->SetColor(c[0], c[1], c[2], 255);
-    p->SetWidth(1);
-    p->SetLabel(m.first.c_str());
-    vtkPlotPoints::SafeDownCast(p)->SetMarkerSize(12);
-    vtkPlotPoints::SafeDownCast(p)->SetMarkerStyle(
-      k < 5 ? vtkPlotPoints::CIRCLE : vtkPlotPoints::DIAMOND);
+    // A curve of one point is a marker (a line needs two).
+    auto* line = vtkPlotPoints::SafeDownCast(
+      chart->AddPlot(c.Points.size() > 1 ? vtkChart::LINE : vtkChart::POINTS));
+    line->SetInputData(t, 0, 1);
+    const unsigned char* col = colors[k % 10];
+    line->SetColor(col[0], col[1], col[2], 255);
+    line->SetWidth(c.Ours ? 2.5f : 1.5f);
+    if (!c.Ours)
+    {
+      line->GetPen()->SetLineType(vtkPen::DASH_LINE);
+    }
+    line->SetMarkerStyle(
+      c.Ours ? vtkPlotPoints::CIRCLE : (k % 2 ? vtkPlotPoints::DIAMOND : vtkPlotPoints::SQUARE));
+    line->SetMarkerSize(9);
+    line->SetLabel(c.Label.c_str());
     ++k;
   }
-  std::sort(
-    all.begin(), all.end(), [](const Row* a, const Row* b) { return a->Median < b->Median; });
-  std::vector<const Row*> front;
-  double best = HUGE_VAL;
-  for (const Row* r : all)
-  {
-    if (err(r) < best)
-    {
-      front.push_back(r);
-      best = err(r);
-    }
-  }
-  vtkPlot* line = chart->AddPlot(vtkChart::LINE);
-  line->SetInputData(table(front), 0, 1);
-  line->SetColor(0, 0, 0, 255);
-  line->SetWidth(1.5);
-  line->GetPen()->SetLineType(vtkPen::DASH_LINE);
-  line->SetLabel("Pareto front");
   view->GetRenderWindow()->Render();
   vtkNew<vtkWindowToImageFilter> w2i;
   w2i->SetInput(view->GetRenderWindow());
@@ -1800,39 +2436,106 @@ bool Plot(const std::string& scene, const std::string& path, const std::string& 
   return png->GetErrorCode() == 0;
 }
 
-/// The plots of the report into `dir`; returns the files written.
-std::vector<std::string> DrawPlots(const std::string& dir)
+/// Error against time for one scene: a curve per method (its settings), rows
+/// that render nothing left out.
+std::vector<Curve> ErrorCurves(const std::string& scene, bool rms)
 {
-  struct Figure
+  std::map<std::string, Curve> byMethod;
+  std::vector<std::string> order;
+  for (const Row& r : Rows)
   {
-    const char* Scene;
-    const char* File;
-    bool Rms;
-  };
-  const Figure figures[] = { { "figure8", "error-vs-time.png", false },
-    { "figure8", "error-vs-time-figure8-rms.png", true },
-    { "figure7", "error-vs-time-figure7.png", false },
-    { "twisted-cut", "error-vs-time-twisted-cut.png", false },
-    { "kiefer", "error-vs-time-kiefer.png", false } };
-  std::vector<std::string> plots;
-  for (const Figure& p : figures)
-  {
-    const std::string title =
-      std::string(p.Scene) + (p.Rms ? ": RMS" : ": max") + " error against time (log-log)";
-    if (Plot(p.Scene, dir + "/" + p.File, title, p.Rms))
+    const double e = rms ? r.ErrRms : r.ErrMax;
+    if (r.Scene != scene || !Usable(r) || r.Empty || std::isnan(e))
     {
-      plots.push_back(p.File);
+      continue;
+    }
+    const std::string label = r.Method + (r.Threads == 1 && !r.Peer ? " (1 thread)" : "");
+    if (!byMethod.count(label))
+    {
+      order.push_back(label);
+      byMethod[label].Label = label;
+      byMethod[label].Ours = !r.Peer;
+    }
+    byMethod[label].Points.emplace_back(r.Median, e);
+  }
+  std::vector<Curve> curves;
+  for (const std::string& l : order)
+  {
+    curves.push_back(byMethod[l]);
+  }
+  return curves;
+}
+
+/// Time against elements or pixels for a series: a curve per (method, setting).
+std::vector<Curve> CostCurves(const std::string& prefix, bool byPixels)
+{
+  std::vector<Curve> curves;
+  for (const auto& c : SeriesCurves(prefix))
+  {
+    Curve curve;
+    curve.Label = c.first + (c.first == "ours EXACT" ? " default" : " (" + c.second + ")");
+    curve.Ours = c.first == "ours EXACT";
+    curve.Points = SeriesPoints(prefix, c.first, c.second, byPixels);
+    curves.push_back(curve);
+  }
+  return curves;
+}
+
+/// The plots of the report into `dir`: (file, caption) of those written.
+std::vector<std::pair<std::string, std::string>> DrawPlots(const std::string& dir)
+{
+  std::vector<std::pair<std::string, std::string>> plots;
+  for (const char* scene : { "figure8", "twisted-ramp", "cad-4k", "figure7", "twisted-cut",
+         "figure12a", "ball", "kiefer" })
+  {
+    for (bool rms : { false, true })
+    {
+      const std::string file =
+        std::string("error-vs-time-") + scene + (rms ? "-rms" : "-max") + ".png";
+      const std::vector<Curve> curves = ErrorCurves(scene, rms);
+      const bool cut = std::any_of(Rows.begin(), Rows.end(),
+        [&](const Row& r) { return r.Scene == scene && r.Kind == "cut"; });
+      const std::string caption =
+        std::string(scene) + ": " + (rms ? "RMS" : "max") + " error against median time (log-log)";
+      if (DrawChart(dir + "/" + file, caption,
+            cut ? "median wall time per cut (s)" : "median wall time per image (s)",
+            std::string(rms ? "RMS" : "max") +
+              (cut ? " |value - exact| / range" : " |RGBA - reference|"),
+            curves))
+      {
+        plots.emplace_back(file, caption);
+      }
+    }
+  }
+  const struct
+  {
+    const char* Prefix;
+    const char* File;
+    const char* Caption;
+    bool ByPixels;
+  } series[] = { { "scale-", "cost-vs-elements-twisted.png",
+                   "time against elements: twisted-cube refinements, 1024x1024", false },
+    { "cad-scale-", "cost-vs-elements-cad.png", "time against elements: gmsh CAD meshes, ramp",
+      false },
+    { "pixels-", "cost-vs-pixels.png", "time against pixels: Figure 8 mesh", true } };
+  for (const auto& s : series)
+  {
+    if (DrawChart(dir + "/" + s.File, s.Caption, s.ByPixels ? "pixels" : "elements",
+          "median wall time (s)", CostCurves(s.Prefix, s.ByPixels)))
+    {
+      plots.emplace_back(s.File, s.Caption);
     }
   }
   return plots;
 }
 
 /// Rows back from a results.csv of WriteCsv (for --replot).
-bool ReadCsv(const std::string& path)
+bool ReadCsv(const std::string& path, RunInfo& info)
 {
   std::ifstream f(path);
-  std::string line;
-  if (!std::getline(f, line))
+  std::string first, line;
+  if (!std::getline(f, first) || first.compare(0, 2, "# ") != 0 || !std::getline(f, line) ||
+    line != kCsvHeader)
   {
     return false;
   }
@@ -1858,7 +2561,7 @@ bool ReadCsv(const std::string& path)
       }
     }
     v.push_back(cur);
-    if (v.size() < 22)
+    if (v.size() < 24)
     {
       return false;
     }
@@ -1878,16 +2581,37 @@ bool ReadCsv(const std::string& path)
     r.Runs = std::atoi(v[11].c_str());
     r.PeakMB = num(v[12]);
     r.AccelBytesPerElement = num(v[13]);
-    r.RaysPerSecond = num(v[14]);
-    r.SamplesPerSecond = num(v[15]);
+    r.RaysPerSecondPerCore = num(v[14]);
+    r.SamplesPerSecondPerCore = num(v[15]);
     r.ErrMax = num(v[16]);
     r.ErrRms = num(v[17]);
-    r.MaskErrors = v[18].empty() ? -1 : std::atoll(v[18].c_str());
-    r.ErrorSize = v[19];
-    r.Skipped = v[20] == "skipped";
-    r.Failed = v[20] == "failed";
-    r.Note = v[21];
+    r.TightMax = num(v[18]);
+    r.TightRms = num(v[19]);
+    r.MaskErrors = v[20].empty() ? -1 : std::atoll(v[20].c_str());
+    r.ErrorSize = v[21];
+    r.Skipped = v[22] == "skipped";
+    r.Failed = v[22] == "failed";
+    r.Empty = v[22] == "empty";
+    r.Note = v[23];
     Rows.push_back(r);
+  }
+  // The first line: "# command; commit C; machine; date; load A -> B".
+  std::vector<std::string> parts;
+  std::string head = first.substr(2);
+  for (size_t p; (p = head.find("; ")) != std::string::npos; head = head.substr(p + 2))
+  {
+    parts.push_back(head.substr(0, p));
+  }
+  parts.push_back(head);
+  if (parts.size() == 5)
+  {
+    CommandLine = parts[0];
+    info.Commit = parts[1].substr(parts[1].find(' ') + 1);
+    info.Machine = parts[2];
+    info.Date = parts[3];
+    const size_t arrow = parts[4].find(" -> ");
+    info.LoadStart = parts[4].substr(5, arrow == std::string::npos ? 0 : arrow - 5);
+    info.LoadEnd = arrow == std::string::npos ? "" : parts[4].substr(arrow + 4);
   }
   return true;
 }
@@ -1895,9 +2619,10 @@ bool ReadCsv(const std::string& path)
 int Usage(const char* msg)
 {
   std::fprintf(stderr,
-    "cqbench: %s\nusage: cqbench [--smoke | --full] [--out DIR] [--report FILE] "
-    "[--only figure7,figure8,figure12,twisted-cut,scale,pixels,kiefer,ball] "
-    "[--peer-budget SECONDS] [--time-budget MINUTES] [--images DIR] [--replot CSV]\n",
+    "cqbench: %s\nusage: cqbench (--full | --smoke) [--out DIR] [--meshes DIR] [--only "
+    "twisted-cut,figure12,figure7,figure8,twisted-ramp,cad,scale,cad-scale,pixels,ball,kiefer] "
+    "[--peer-budget SECONDS] [--time-budget MINUTES] [--images DIR]\n"
+    "       cqbench --replot DIR/results.csv --out DIR\n",
     msg);
   return 2;
 }
@@ -1906,6 +2631,7 @@ int Usage(const char* msg)
 int main(int argc, char** argv)
 {
   Options opt;
+  bool full = false;
   CommandLine = "cqbench";
   for (int i = 1; i < argc; ++i)
   {
@@ -1921,11 +2647,15 @@ int main(int argc, char** argv)
     }
     else if (a == "--full")
     {
-      opt.Smoke = false;
+      full = true;
     }
     else if (a == "--out")
     {
       opt.Out = value();
+    }
+    else if (a == "--meshes")
+    {
+      opt.Meshes = value();
     }
     else if (a == "--replot")
     {
@@ -1934,10 +2664,6 @@ int main(int argc, char** argv)
     else if (a == "--images")
     {
       opt.Images = value();
-    }
-    else if (a == "--report")
-    {
-      opt.Report = value();
     }
     else if (a == "--time-budget")
     {
@@ -1961,89 +2687,96 @@ int main(int argc, char** argv)
       return Usage(("unknown argument '" + a + "'").c_str());
     }
   }
-  if (!opt.Out.empty())
+  if (opt.Replot.empty() && full == opt.Smoke)
   {
-    // Before the run, not after it: a missing directory lost a whole run's CSV.
-    std::error_code ec;
-    std::filesystem::create_directories(opt.Out, ec);
-    if (ec)
-    {
-      std::fprintf(stderr, "cqbench: cannot create the --out directory '%s': %s\n", opt.Out.c_str(),
-        ec.message().c_str());
-      return 1;
-    }
+    return Usage("give exactly one of --full and --smoke");
+  }
+  if (full && opt.Out.empty())
+  {
+    opt.Out = "docs/benchmark";
+  }
+  if (opt.Out.empty())
+  {
+    return Usage("--smoke and --replot need --out DIR");
+  }
+  // Before the run, not after it: a missing directory would lose the run.
+  std::error_code ec;
+  std::filesystem::create_directories(opt.Out, ec);
+  if (ec)
+  {
+    std::fprintf(stderr, "cqbench: cannot create the --out directory '%s': %s\n", opt.Out.c_str(),
+      ec.message().c_str());
+    return 1;
   }
   if (!opt.Replot.empty())
   {
-    if (opt.Out.empty() || !ReadCsv(opt.Replot))
+    RunInfo info;
+    if (!ReadCsv(opt.Replot, info))
     {
-      return Usage("--replot needs a results.csv written by cqbench and --out DIR");
+      return Usage("--replot needs a results.csv written by cqbench");
     }
-    std::printf("wrote %zu plots to %s\n", DrawPlots(opt.Out).size(), opt.Out.c_str());
+    const auto plots = DrawPlots(opt.Out);
+    WriteMarkdown(opt.Out + "/results.md", info, plots);
+    std::printf("wrote %zu plots and %s/results.md\n", plots.size(), opt.Out.c_str());
     return 0;
   }
   if (opt.Smoke)
   {
     opt.Runs = 1;
   }
-  std::string loadStart;
-  {
-    std::ifstream la("/proc/loadavg");
-    std::getline(la, loadStart);
-    // The 1, 5 and 15 minute averages.
-    loadStart =
-      loadStart.substr(0, loadStart.find(' ', loadStart.find(' ', loadStart.find(' ') + 1) + 1));
-  }
+  const std::string loadStart = LoadAverage();
   const bool sm = opt.Smoke;
   using PS = vtkCurvedQuadraticPaperSource;
 
-  // Most important first: a spent time budget (--time-budget) skips the tail.
-  Sweep full, medium, shortSweep, minimal;
-  full.OneThread = medium.OneThread = true;
+  // The sweeps; most important first: a spent --time-budget skips the tail.
+  const std::vector<PeerSetting> tess = { { 1, 1e-2, 0 }, { 2, 1e-3, 0 }, { 3, 1e-4, 0 } };
+  Sweep full7, medium, series, shortSweep;
   if (sm)
   {
-    full = { true, { 1e-3 }, { 2, 20 }, { 2 }, { 1 }, { 1e-3 } };
-    medium = full;
+    full7.OneThread = true;
+    full7.Tolerances = { 1e-3 };
+    full7.IntTolerances = { 1e-3 };
+    full7.Tessellations = { 2, 20 };
+    full7.PaperSteps = { 2 };
+    full7.SampledSteps = { 1 };
+    full7.ProbeSteps = { 4, 2 };
+    full7.Tessellator = { tess[0], tess[1] };
+    full7.Resample = { 16, 32 };
+    medium = series = shortSweep = full7;
   }
   else
   {
-    // IntegrationTolerance alone: 1e-5 was the default until 2026-12-17.
-    full = { true, { 1e-3, 1e-5, 1e-9 }, { 2, 4, 8, 20, 40 }, { 4, 2, 0.5 }, { 4, 2, 1, 0.5 },
-      { 1e-5, 1e-3 } };
-    medium = { true, { 1e-3, 1e-9 }, { 2, 8, 20, 40 }, { 2 }, { 4, 1 }, { 1e-5, 1e-3 } };
+    full7.OneThread = true;
+    full7.Tolerances = { 1e-2, 1e-3, 1e-5, 1e-9 };
+    full7.IntTolerances = { 1e-2, 1e-6 };
+    full7.Tessellations = { 2, 4, 8, 20, 40 };
+    full7.PaperSteps = { 4, 2, 0.5 };
+    full7.SampledSteps = { 4, 2, 1, 0.5 };
+    full7.ProbeSteps = { 4, 2, 1 };
+    full7.Tessellator = tess;
+    full7.Resample = { 64, 128, 256 };
+    medium = full7;
+    medium.Tolerances = { 1e-3, 1e-5, 1e-9 };
+    medium.IntTolerances = { 1e-2 };
+    medium.Tessellations = { 2, 8, 20 };
+    medium.PaperSteps = { 2 };
+    medium.SampledSteps = { 4, 1 };
+    series.ProbeSteps = { 1 };
+    series.Tessellator = { tess[1] };
+    series.Resample = { 128 };
+    shortSweep = series;
+    shortSweep.ProbeSteps = { 2, 1 };
+    shortSweep.Tessellator = tess;
+    shortSweep.Resample = { 64, 128, 256 };
+    shortSweep.SampledSteps = { 1 };
+    shortSweep.Tessellations = { 20 };
   }
-  shortSweep.Tessellations = { 20 };
-  shortSweep.SampledSteps = { 1 };
   const int cx = sm ? 40 : 652, cy = sm ? 38 : 621;
   if (opt.Want("twisted-cut"))
   {
     CutScene c{ "twisted-cut", PaperMesh(PS::TWISTED_CUBES, 4), "f", { -0.75, -0.75, 0.1 },
       { 0.75, -0.75, 0.1 }, { -0.75, 0.75, 0.1 }, cx, cy };
     RunCut(opt, c);
-  }
-  if (opt.Want("figure7"))
-  {
-    const int w = sm ? 40 : 487, h = sm ? 39 : 473;
-    RunImageScene(opt, PaperScene("figure7", PS::FIGURE7_TETRAHEDRON, 1, w, h, w, h), full, "");
-  }
-  if (opt.Want("figure8"))
-  {
-    const int w = sm ? 40 : 766, h = sm ? 37 : 717;
-    RunImageScene(opt, PaperScene("figure8", PS::TWISTED_CUBES, 4, w, h, w, h), medium, "");
-  }
-  if (opt.Want("scale"))
-  {
-    const int n = sm ? 32 : 1024, e = sm ? 32 : 256;
-    for (int res : sm ? std::vector<int>{ 1, 2 } : std::vector<int>{ 4, 8, 16, 32, 64 })
-    {
-      Scene s = PaperScene("scale", PS::TWISTED_CUBES, res, n, n, e, e);
-      s.Name = "scale-" + std::to_string(s.Grid->GetNumberOfCells());
-      RunImageScene(opt, s, minimal, "scale");
-    }
-  }
-  if (opt.Want("pixels"))
-  {
-    RunPixelSeries(opt);
   }
   if (opt.Want("figure12"))
   {
@@ -2055,12 +2788,64 @@ int main(int argc, char** argv)
       { -0.1, 0.2887, 1.0 }, cx, cy };
     RunCut(opt, b);
   }
+  if (opt.Want("figure7"))
+  {
+    const int w = sm ? 40 : 487, h = sm ? 39 : 473;
+    RunImageScene(opt, PaperScene("figure7", PS::FIGURE7_TETRAHEDRON, 1, w, h, w, h), full7, "");
+  }
+  if (opt.Want("figure8"))
+  {
+    const int w = sm ? 40 : 766, h = sm ? 37 : 717;
+    RunImageScene(opt, PaperScene("figure8", PS::TWISTED_CUBES, 4, w, h, w, h), medium, "");
+  }
+  if (opt.Want("twisted-ramp"))
+  {
+    const int w = sm ? 40 : 766, h = sm ? 37 : 717;
+    Scene s = PaperScene("twisted-ramp", PS::TWISTED_CUBES, 4, w, h, w, h);
+    RampProperty(s);
+    RunImageScene(opt, s, medium, "");
+  }
+  Scene cad;
+  const int cw = sm ? 40 : 766, ch = sm ? 37 : 717;
+  if (opt.Want("cad") && CadScene(opt, "4k", cw, ch, cw, ch, cad))
+  {
+    RunImageScene(opt, cad, medium, "");
+  }
+  if (opt.Want("scale"))
+  {
+    const int n = sm ? 32 : 1024, e = sm ? 32 : 256;
+    for (int res : sm ? std::vector<int>{ 1, 2 } : std::vector<int>{ 4, 8, 16, 32, 64 })
+    {
+      Scene s = PaperScene("scale", PS::TWISTED_CUBES, res, n, n, e, e);
+      s.Name = "scale-" + std::to_string(s.Grid->GetNumberOfCells());
+      RunImageScene(opt, s, series, "scale");
+    }
+  }
+  if (opt.Want("cad-scale"))
+  {
+    const int e = sm ? 32 : 256, eh = sm ? 30 : 240;
+    for (const char* size :
+      sm ? std::vector<const char*>{ "2k" } : std::vector<const char*>{ "2k", "4k", "70k", "1m" })
+    {
+      Scene s;
+      if (CadScene(opt, size, cw, ch, e, eh, s))
+      {
+        s.Name = "cad-scale-" + std::to_string(s.Grid->GetNumberOfCells());
+        RunImageScene(opt, s, series, "cad-scale");
+      }
+    }
+  }
+  if (opt.Want("pixels"))
+  {
+    RunPixelSeries(opt);
+  }
   const std::string data = CQ_DATA_DIR;
   if (opt.Want("ball"))
   {
     Scene s;
     const int w = sm ? 40 : 512, e = sm ? 40 : 256;
-    if (FileScene("ball", data + "/ball.2.vtu", "U", false, w, w, e, e, s))
+    vtkSmartPointer<vtkUnstructuredGrid> g = ReadGrid(data + "/ball.2.vtu");
+    if (g && FileScene("ball", g, "U", false, w, w, e, e, s))
     {
       RunImageScene(opt, s, shortSweep, "");
     }
@@ -2068,17 +2853,19 @@ int main(int argc, char** argv)
   if (opt.Want("kiefer") && !sm)
   {
     Scene s;
-    if (FileScene("kiefer", data + "/fea_kiefer_dataset.vtu", "Equivalent (von-Mises) Stress (psi)",
-          true, 512, 512, 256, 256, s))
+    vtkSmartPointer<vtkUnstructuredGrid> g = ReadGrid(data + "/fea_kiefer_dataset.vtu");
+    if (g &&
+      FileScene("kiefer", g, "Equivalent (von-Mises) Stress (psi)", true, 512, 512, 256, 256, s))
     {
       RunImageScene(opt, s, shortSweep, "");
     }
   }
 
+  // Our rows must work; a peer may fail (it is reported, not fatal).
   bool ok = !Rows.empty();
   for (const Row& r : Rows)
   {
-    if (r.Skipped)
+    if (r.Skipped || r.Peer)
     {
       continue;
     }
@@ -2094,15 +2881,16 @@ int main(int argc, char** argv)
     std::printf(
       "fit: %s: exponent %.2f (%s)\n", fit.What.c_str(), fit.Exponent, fit.Points.c_str());
   }
-  if (!opt.Out.empty())
+  if (MissingInput)
   {
-    const bool csv = WriteCsv(opt.Out + "/results.csv");
-    const std::vector<std::string> plots = DrawPlots(opt.Out);
-    WriteMarkdown(opt.Report.empty() ? opt.Out + "/BENCHMARKS.md" : opt.Report, Machine(loadStart),
-      plots, opt.Out);
-    std::printf("wrote %s, %zu plots and the report\n",
-      csv ? (opt.Out + "/results.csv").c_str() : "no CSV (see above)", plots.size());
-    ok = ok && csv;
+    std::fprintf(stderr, "cqbench: FAILED: an input of --meshes could not be read (see above)\n");
+    ok = false;
   }
-  return ok ? 0 : 1;
+  const RunInfo info = Describe(loadStart);
+  const bool csv = WriteCsv(opt.Out + "/results.csv", info);
+  const auto plots = DrawPlots(opt.Out);
+  WriteMarkdown(opt.Out + "/results.md", info, plots);
+  std::printf("wrote %s/results.csv, %s/results.md and %zu plots\n", opt.Out.c_str(),
+    opt.Out.c_str(), plots.size());
+  return ok && csv ? 0 : 1;
 }

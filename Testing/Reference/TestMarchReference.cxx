@@ -1,0 +1,1305 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Tests of the benchmark's independent reference (cqMarchReference) against
+// closed forms: chords through curved faces (exact images of tetrahedra under
+// a volume-preserving quadratic shear, whose faces are quadric graphs), the
+// emission-absorption integral of linear fields in straight elements, opaque
+// regions, stiff extinction, cell data and the camera contract.
+#include "cqMarchReference.h"
+
+#include "vtkCamera.h"
+#include "vtkCellType.h"
+#include "vtkColorTransferFunction.h"
+#include "vtkDoubleArray.h"
+#include "vtkNew.h"
+#include "vtkPiecewiseFunction.h"
+#include "vtkPointData.h"
+#include "vtkPoints.h"
+#include "vtkQuadraticTetra.h"
+#include "vtkSMPTools.h"
+#include "vtkSmartPointer.h"
+#include "vtkUnstructuredGrid.h"
+#include "vtkVolumeProperty.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <vector>
+
+namespace
+{
+
+using LD = long double;
+using Quad = std::array<LD, 3>; // c0 + c1 t + c2 t^2
+
+constexpr int Edges[6][2] = { { 0, 1 }, { 1, 2 }, { 2, 0 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
+
+// ---------------------------------------------------------------- meshes
+
+struct Mesh
+{
+  vtkSmartPointer<vtkUnstructuredGrid> Grid = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  vtkSmartPointer<vtkPoints> Points = vtkSmartPointer<vtkPoints>::New();
+  vtkSmartPointer<vtkDoubleArray> F = vtkSmartPointer<vtkDoubleArray>::New();
+  Mesh()
+  {
+    this->Points->SetDataTypeToDouble(); // float nodes would move the faces by ~1e-8
+    this->Grid->SetPoints(this->Points);
+    this->Grid->Allocate(16);
+    this->F->SetName("f");
+  }
+  vtkIdType Add(const double x[3], double f)
+  {
+    this->F->InsertNextValue(f);
+    return this->Points->InsertNextPoint(x);
+  }
+  void Cell(int type, const std::vector<vtkIdType>& ids)
+  {
+    this->Grid->InsertNextCell(type, static_cast<vtkIdType>(ids.size()), ids.data());
+  }
+};
+
+// x = R (X + (0, 0, k X Y)) + C: a quadratic map of Jacobian 1, so the
+// 10-node element on phi's nodes is exactly phi(straight tetrahedron), with
+// faces Z = 0 -> z = k x y and X + Y + Z = 1 -> a hyperbolic paraboloid.
+struct Shear
+{
+  double K = 0.6;
+  double R[9];
+  double C[3] = { 0.1, -0.2, 0.3 };
+  Shear()
+  {
+    const double a = 0.4, b = -0.7, c = 0.25;
+    const double rz[9] = { std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1 };
+    const double ry[9] = { std::cos(b), 0, std::sin(b), 0, 1, 0, -std::sin(b), 0, std::cos(b) };
+    const double rx[9] = { 1, 0, 0, 0, std::cos(c), -std::sin(c), 0, std::sin(c), std::cos(c) };
+    double t[9];
+    Mul(rz, ry, t);
+    Mul(t, rx, this->R);
+  }
+  static void Mul(const double a[9], const double b[9], double c[9])
+  {
+    for (int i = 0; i < 3; ++i)
+    {
+      for (int j = 0; j < 3; ++j)
+      {
+        c[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
+      }
+    }
+  }
+  void Phi(const double X[3], double x[3]) const
+  {
+    const double y[3] = { X[0], X[1], X[2] + this->K * X[0] * X[1] };
+    for (int i = 0; i < 3; ++i)
+    {
+      x[i] =
+        this->R[3 * i] * y[0] + this->R[3 * i + 1] * y[1] + this->R[3 * i + 2] * y[2] + this->C[i];
+    }
+  }
+  // The ray o + t d in X coordinates, polynomials of degree <= 2 in t.
+  void RayInX(const double o[3], const double d[3], Quad X[3]) const
+  {
+    LD y0[3], y1[3];
+    for (int i = 0; i < 3; ++i)
+    {
+      y0[i] = y1[i] = 0;
+      for (int k = 0; k < 3; ++k)
+      {
+        y0[i] += static_cast<LD>(this->R[3 * k + i]) * (static_cast<LD>(o[k]) - this->C[k]);
+        y1[i] += static_cast<LD>(this->R[3 * k + i]) * d[k];
+      }
+    }
+    X[0] = { y0[0], y1[0], 0 };
+    X[1] = { y0[1], y1[1], 0 };
+    const LD k = this->K;
+    X[2] = { y0[2] - k * y0[0] * y0[1], y1[2] - k * (y0[0] * y1[1] + y1[0] * y0[1]),
+      -k * y1[0] * y1[1] };
+  }
+};
+
+// The two tetrahedra of the curved mesh in X coordinates (sharing a face).
+const double CurvedTets[2][4][3] = { { { 0, 0, 0 }, { 1, 0, 0 }, { 0, 1, 0 }, { 0, 0, 1 } },
+  { { 1, 0, 0 }, { 0, 1, 0 }, { 0, 0, 1 }, { 1, 1, 1 } } };
+
+// A quadratic in X, so every quadratic element reproduces it exactly.
+double CurvedField(const double X[3])
+{
+  return 0.2 + 0.5 * X[0] + 0.3 * X[1] * X[2] + 0.4 * X[2] * X[2] - 0.1 * X[0] * X[1];
+}
+
+// The curved mesh as cells of the given type (24, 71 or 78); Bezier cells get
+// control points and coefficients b = 2 x_ij - (x_i + x_j) / 2.
+Mesh CurvedMesh(const Shear& sh, int type)
+{
+  Mesh m;
+  for (const auto& tet : CurvedTets)
+  {
+    double X[10][3];
+    for (int k = 0; k < 4; ++k)
+    {
+      std::copy(tet[k], tet[k] + 3, X[k]);
+    }
+    for (int k = 0; k < 6; ++k)
+    {
+      for (int c = 0; c < 3; ++c)
+      {
+        X[4 + k][c] = 0.5 * (tet[Edges[k][0]][c] + tet[Edges[k][1]][c]);
+      }
+    }
+    double x[10][3], f[10];
+    for (int k = 0; k < 10; ++k)
+    {
+      sh.Phi(X[k], x[k]);
+      f[k] = CurvedField(X[k]);
+    }
+    if (type == VTK_BEZIER_TETRAHEDRON)
+    {
+      for (int k = 0; k < 6; ++k)
+      {
+        const int a = Edges[k][0], b = Edges[k][1];
+        for (int c = 0; c < 3; ++c)
+        {
+          x[4 + k][c] = 2 * x[4 + k][c] - 0.5 * (x[a][c] + x[b][c]);
+        }
+        f[4 + k] = 2 * f[4 + k] - 0.5 * (f[a] + f[b]);
+      }
+    }
+    std::vector<vtkIdType> ids;
+    for (int k = 0; k < 10; ++k)
+    {
+      ids.push_back(m.Add(x[k], f[k]));
+    }
+    m.Cell(type, ids);
+  }
+  return m;
+}
+
+// Linear field of the straight mesh.
+const double LinG[3] = { 0.3, -0.2, 0.25 };
+const double LinF0 = 0.5;
+double LinearField(const double x[3])
+{
+  return LinF0 + LinG[0] * x[0] + LinG[1] * x[1] + LinG[2] * x[2];
+}
+const double CubeLo[3] = { -0.5, -0.5, -0.5 };
+const double CubeSize = 1.0;
+
+// The cube [-1/2, 1/2]^3 in six tetrahedra around its diagonal (Kuhn),
+// alternately VTK_TETRA and straight VTK_QUADRATIC_TETRA, field LinearField.
+Mesh CubeMesh()
+{
+  Mesh m;
+  vtkIdType corner[2][2][2];
+  for (int i = 0; i < 2; ++i)
+  {
+    for (int j = 0; j < 2; ++j)
+    {
+      for (int k = 0; k < 2; ++k)
+      {
+        const double x[3] = { CubeLo[0] + i * CubeSize, CubeLo[1] + j * CubeSize,
+          CubeLo[2] + k * CubeSize };
+        corner[i][j][k] = m.Add(x, LinearField(x));
+      }
+    }
+  }
+  const int perms[6][3] = { { 0, 1, 2 }, { 0, 2, 1 }, { 1, 0, 2 }, { 1, 2, 0 }, { 2, 0, 1 },
+    { 2, 1, 0 } };
+  for (int p = 0; p < 6; ++p)
+  {
+    int at[3] = { 0, 0, 0 };
+    std::vector<vtkIdType> ids{ corner[0][0][0] };
+    for (int s = 0; s < 3; ++s)
+    {
+      at[perms[p][s]] = 1;
+      ids.push_back(corner[at[0]][at[1]][at[2]]);
+    }
+    if (p % 2 == 1)
+    {
+      for (int k = 0; k < 6; ++k)
+      {
+        double a[3], b[3], x[3];
+        m.Points->GetPoint(ids[Edges[k][0]], a);
+        m.Points->GetPoint(ids[Edges[k][1]], b);
+        for (int c = 0; c < 3; ++c)
+        {
+          x[c] = 0.5 * (a[c] + b[c]);
+        }
+        ids.push_back(m.Add(x, LinearField(x)));
+      }
+      m.Cell(VTK_QUADRATIC_TETRA, ids);
+    }
+    else
+    {
+      m.Cell(VTK_TETRA, ids);
+    }
+  }
+  return m;
+}
+
+// ---------------------------------------------------------------- transfer functions
+
+vtkSmartPointer<vtkVolumeProperty> Property(const std::vector<std::array<double, 2>>& opacity,
+  const std::vector<std::array<double, 4>>& colour, double unit, bool duplicates = false)
+{
+  auto p = vtkSmartPointer<vtkVolumeProperty>::New();
+  vtkNew<vtkPiecewiseFunction> o;
+  o->SetAllowDuplicateScalars(duplicates);
+  for (const auto& n : opacity)
+  {
+    o->AddPoint(n[0], n[1]);
+  }
+  vtkNew<vtkColorTransferFunction> c;
+  for (const auto& n : colour)
+  {
+    c->AddRGBPoint(n[0], n[1], n[2], n[3]);
+  }
+  p->SetScalarOpacity(o);
+  p->SetColor(c);
+  p->SetScalarOpacityUnitDistance(unit);
+  return p;
+}
+
+// ---------------------------------------------------------------- closed forms
+
+LD Eval(const Quad& q, LD t)
+{
+  return q[0] + t * (q[1] + t * q[2]);
+}
+
+// Real roots of q in (lo, hi), polished by Newton in long double.
+void Roots(const Quad& q, LD lo, LD hi, std::vector<LD>& out)
+{
+  std::vector<LD> r;
+  const LD a = q[2], b = q[1], c = q[0];
+  const LD scale = std::fabs(a) + std::fabs(b) + std::fabs(c);
+  if (std::fabs(a) <= 1e-15L * scale)
+  {
+    if (b != 0)
+    {
+      r.push_back(-c / b);
+    }
+  }
+  else
+  {
+    const LD disc = b * b - 4 * a * c;
+    if (disc >= 0)
+    {
+      const LD s = std::sqrt(disc);
+      const LD qq = -0.5L * (b + (b >= 0 ? s : -s));
+      r.push_back(qq / a);
+      if (qq != 0)
+      {
+        r.push_back(c / qq);
+      }
+    }
+  }
+  for (LD t : r)
+  {
+    for (int it = 0; it < 3; ++it)
+    {
+      const LD d = q[1] + 2 * q[2] * t;
+      if (d != 0)
+      {
+        t -= Eval(q, t) / d;
+      }
+    }
+    if (t > lo && t < hi)
+    {
+      out.push_back(t);
+    }
+  }
+}
+
+struct Piece
+{
+  int Cell;
+  LD T0, T1;
+};
+
+// Where all four quadratics are >= 0 on [lo, hi].
+std::vector<Piece> InsideSet(int cell, const Quad lam[4], LD lo, LD hi)
+{
+  std::vector<LD> ts{ lo, hi };
+  for (int k = 0; k < 4; ++k)
+  {
+    Roots(lam[k], lo, hi, ts);
+  }
+  std::sort(ts.begin(), ts.end());
+  std::vector<Piece> out;
+  for (size_t k = 0; k + 1 < ts.size(); ++k)
+  {
+    const LD m = 0.5L * (ts[k] + ts[k + 1]);
+    bool in = ts[k + 1] > ts[k];
+    for (int j = 0; j < 4 && in; ++j)
+    {
+      in = Eval(lam[j], m) >= 0;
+    }
+    if (!in)
+    {
+      continue;
+    }
+    if (!out.empty() && out.back().T1 == ts[k])
+    {
+      out.back().T1 = ts[k + 1];
+    }
+    else
+    {
+      out.push_back({ cell, ts[k], ts[k + 1] });
+    }
+  }
+  return out;
+}
+
+// The exact pieces of the ray (unit d) in the curved mesh, in ray order.
+std::vector<Piece> CurvedPieces(const Shear& sh, const double o[3], const double d[3])
+{
+  Quad X[3];
+  sh.RayInX(o, d, X);
+  std::vector<Piece> all;
+  for (int c = 0; c < 2; ++c)
+  {
+    const auto& q = CurvedTets[c];
+    // Barycentrics of X in the straight tetrahedron q: linear in X.
+    LD m[9];
+    for (int i = 0; i < 3; ++i)
+    {
+      for (int k = 0; k < 3; ++k)
+      {
+        m[3 * i + k] = static_cast<LD>(q[k + 1][i]) - q[0][i];
+      }
+    }
+    const LD det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) +
+      m[2] * (m[3] * m[7] - m[4] * m[6]);
+    LD inv[9] = { (m[4] * m[8] - m[5] * m[7]) / det, (m[2] * m[7] - m[1] * m[8]) / det,
+      (m[1] * m[5] - m[2] * m[4]) / det, (m[5] * m[6] - m[3] * m[8]) / det,
+      (m[0] * m[8] - m[2] * m[6]) / det, (m[2] * m[3] - m[0] * m[5]) / det,
+      (m[3] * m[7] - m[4] * m[6]) / det, (m[1] * m[6] - m[0] * m[7]) / det,
+      (m[0] * m[4] - m[1] * m[3]) / det };
+    Quad lam[4];
+    lam[0] = { 1, 0, 0 };
+    for (int k = 1; k < 4; ++k)
+    {
+      for (int p = 0; p < 3; ++p)
+      {
+        LD v = 0;
+        for (int i = 0; i < 3; ++i)
+        {
+          v += inv[3 * (k - 1) + i] * (X[i][p] - (p == 0 ? static_cast<LD>(q[0][i]) : 0));
+        }
+        lam[k][p] = v;
+        lam[0][p] -= v;
+      }
+    }
+    for (const Piece& pc : InsideSet(c, lam, 0, 100))
+    {
+      all.push_back(pc);
+    }
+  }
+  std::sort(all.begin(), all.end(), [](const Piece& a, const Piece& b) { return a.T0 < b.T0; });
+  return all;
+}
+
+// The reference's intervals with touching pieces of one cell merged.
+std::vector<cqref::Interval> Merged(const std::vector<cqref::Interval>& in)
+{
+  std::vector<cqref::Interval> out;
+  for (const auto& iv : in)
+  {
+    if (!out.empty() && out.back().Cell == iv.Cell && std::fabs(out.back().T1 - iv.T0) < 1e-12)
+    {
+      out.back().T1 = iv.T1;
+    }
+    else
+    {
+      out.push_back(iv);
+    }
+  }
+  return out;
+}
+
+// Chord [s0, s1] (s0 >= 0) of the ray in the cube; false if it misses.
+bool CubeChord(const double o[3], const double d[3], LD& s0, LD& s1)
+{
+  s0 = 0;
+  s1 = 1e30L;
+  for (int c = 0; c < 3; ++c)
+  {
+    const LD lo = CubeLo[c], hi = static_cast<LD>(CubeLo[c]) + CubeSize;
+    if (d[c] == 0)
+    {
+      if (o[c] < lo || o[c] > hi)
+      {
+        return false;
+      }
+      continue;
+    }
+    LD a = (lo - o[c]) / d[c], b = (hi - o[c]) / d[c];
+    if (a > b)
+    {
+      std::swap(a, b);
+    }
+    s0 = std::max(s0, a);
+    s1 = std::min(s1, b);
+  }
+  return s1 > s0;
+}
+
+// f = p + q s along the ray.
+void LinearAlong(const double o[3], const double d[3], LD& p, LD& q)
+{
+  p = LinF0;
+  q = 0;
+  for (int c = 0; c < 3; ++c)
+  {
+    p += static_cast<LD>(LinG[c]) * o[c];
+    q += static_cast<LD>(LinG[c]) * d[c];
+  }
+}
+
+// tau = integral over [s0, s1] of -ln(1 - (A + B s)) / u ds, closed form.
+LD LinearTau(LD A, LD B, LD s0, LD s1, LD u)
+{
+  const LD w0 = 1 - (A + B * s0), w1 = 1 - (A + B * s1);
+  if (std::fabs(B * (s1 - s0)) < 1e-9L)
+  {
+    return -(s1 - s0) * std::log(0.5L * (w0 + w1)) / u;
+  }
+  auto F = [](LD w) { return w > 0 ? w * std::log(w) - w : 0; };
+  return (F(w1) - F(w0)) / (u * B);
+}
+
+// RGB of constant extinction sigma over [0, S] with colour c0 + c1 s.
+LD ConstantSigmaColour(LD sigma, LD S, LD c0, LD c1)
+{
+  const LD A = -std::expm1(-sigma * S);
+  return c0 * A + c1 * (A / sigma - S * std::exp(-sigma * S));
+}
+
+// Tanh-sinh quadrature on [a, b] in long double (endpoint singularities); fn
+// takes the distances from a and to b.
+template <class Fn>
+LD TanhSinh(Fn fn, LD a, LD b)
+{
+  const LD h = 1.0L / 64, pi2 = 1.5707963267948966192313216916397514L;
+  LD sum = 0;
+  for (int k = -6 * 64; k <= 6 * 64; ++k)
+  {
+    const LD t = k * h;
+    const LD u = pi2 * std::sinh(t);
+    const LD w = pi2 * std::cosh(t) / (std::cosh(u) * std::cosh(u));
+    // Distances from a and to b without cancellation: (b - a)(1 +- tanh u) / 2.
+    const LD la = (b - a) / (1 + std::exp(-2 * u)), lb = (b - a) / (1 + std::exp(2 * u));
+    if (la <= 0 || lb <= 0 || w == 0)
+    {
+      continue;
+    }
+    sum += w * fn(la, lb);
+  }
+  return sum * h * (b - a) / 2;
+}
+
+std::mt19937_64& Rng()
+{
+  static std::mt19937_64 g(20261217);
+  return g;
+}
+
+double Uniform(double lo, double hi)
+{
+  return std::uniform_real_distribution<double>(lo, hi)(Rng());
+}
+
+void RandomDirection(double d[3])
+{
+  std::normal_distribution<double> n;
+  double len = 0;
+  do
+  {
+    for (int c = 0; c < 3; ++c)
+    {
+      d[c] = n(Rng());
+    }
+    len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+  } while (len < 1e-3);
+  for (int c = 0; c < 3; ++c)
+  {
+    d[c] /= len;
+  }
+}
+
+// A random point of the curved mesh (world) and its X.
+void RandomCurvedPoint(const Shear& sh, int cell, double x[3], double X[3])
+{
+  double w[4], s = 0;
+  for (double& v : w)
+  {
+    v = -std::log(Uniform(1e-9, 1));
+    s += v;
+  }
+  for (int c = 0; c < 3; ++c)
+  {
+    X[c] = 0;
+    for (int k = 0; k < 4; ++k)
+    {
+      X[c] += w[k] / s * CurvedTets[cell][k][c];
+    }
+  }
+  sh.Phi(X, x);
+}
+
+cqref::MarchReference& BuildOrDie(cqref::MarchReference& ref, vtkUnstructuredGrid* g,
+  vtkDataArray* f, bool cellData, vtkVolumeProperty* p, const cqref::Options& o = {})
+{
+  std::string err;
+  EXPECT_TRUE(ref.Build(g, f, cellData, p, o, err)) << err;
+  return ref;
+}
+
+// ---------------------------------------------------------------- tests
+
+// The reference's map and node order against VTK's own quadratic tetrahedron:
+// Locate inverts vtkQuadraticTetra's interpolation, Field reproduces the
+// quadratic field.
+TEST(MarchReference, LocateInvertsVTKShapeFunctions)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  auto prop = Property({ { 0, 0.5 }, { 1, 0.5 } }, { { 0, 1, 1, 1 } }, 1);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, prop);
+  double maxXi = 0, maxF = 0;
+  for (int n = 0; n < 200; ++n)
+  {
+    const int cell = n % 2;
+    double w[4], s = 0;
+    for (double& v : w)
+    {
+      v = -std::log(Uniform(1e-9, 1)) + 0.05; // away from the shared face
+      s += v;
+    }
+    const double pc[3] = { w[1] / s, w[2] / s, w[3] / s };
+    double N[10], x[3] = { 0, 0, 0 }, f = 0;
+    vtkQuadraticTetra::InterpolationFunctions(pc, N);
+    vtkIdType npts;
+    const vtkIdType* ids;
+    m.Grid->GetCellPoints(cell, npts, ids);
+    for (int k = 0; k < 10; ++k)
+    {
+      double p[3];
+      m.Points->GetPoint(ids[k], p);
+      for (int c = 0; c < 3; ++c)
+      {
+        x[c] += N[k] * p[c];
+      }
+      f += N[k] * m.F->GetValue(ids[k]);
+    }
+    long long found = -1;
+    double xi[3];
+    ASSERT_TRUE(ref.Locate(x, found, xi));
+    ASSERT_EQ(found, cell);
+    for (int c = 0; c < 3; ++c)
+    {
+      maxXi = std::max(maxXi, std::fabs(xi[c] - pc[c]));
+    }
+    maxF = std::max(maxF, std::fabs(ref.Field(found, xi) - f));
+  }
+  std::printf("[measured] Locate: max |xi - pcoords| %.3g, max |field - VTK| %.3g\n", maxXi, maxF);
+  EXPECT_LT(maxXi, 1e-12);
+  EXPECT_LT(maxF, 1e-13);
+  const double away[3] = { 5, 5, 5 };
+  long long c = 0;
+  double xi[3];
+  EXPECT_FALSE(ref.Locate(away, c, xi));
+  EXPECT_EQ(c, -1);
+}
+
+// Chords through curved faces: every piece's ends are roots of quadratics,
+// solved in closed form; and a constant medium over the closed-form chord.
+void CurvedChords(double kappa)
+{
+  Shear sh;
+  sh.K = kappa;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  const double a = 0.3, u = 0.7, col[3] = { 0.2, 0.5, 0.9 };
+  auto prop = Property({ { 0, a }, { 1, a } }, { { 0, col[0], col[1], col[2] } }, u);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, nullptr, false, prop);
+  int used = 0, twoPieceRays = 0, reentries = 0;
+  double maxT = 0, maxL = 0, maxA = 0, maxRGB = 0;
+  for (int n = 0; n < 400 && used < 60; ++n)
+  {
+    double x[3], X[3], d[3];
+    RandomCurvedPoint(sh, n % 2, x, X);
+    RandomDirection(d);
+    const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+    const std::vector<Piece> exact = CurvedPieces(sh, o, d);
+    // Pieces or gaps shorter than a few sample spacings are beyond the method.
+    bool fine = !exact.empty();
+    for (size_t k = 0; k < exact.size() && fine; ++k)
+    {
+      const LD gap = k == 0 ? 1 : exact[k].T0 - exact[k - 1].T1;
+      fine = exact[k].T1 - exact[k].T0 > 0.03L && (std::fabs(gap) < 1e-12L || gap > 0.03L);
+    }
+    if (!fine)
+    {
+      continue;
+    }
+    ++used;
+    twoPieceRays += exact.size() > 1;
+    for (size_t k = 1; k < exact.size(); ++k)
+    {
+      reentries +=
+        exact[k].Cell == exact[k - 1].Cell || (k > 1 && exact[k].Cell == exact[k - 2].Cell);
+    }
+    const std::vector<cqref::Interval> got = Merged(ref.Intervals(o, d, 512));
+    ASSERT_EQ(got.size(), exact.size()) << "ray " << n;
+    LD L = 0, Lgot = 0;
+    for (size_t k = 0; k < exact.size(); ++k)
+    {
+      EXPECT_EQ(got[k].Cell, exact[k].Cell);
+      maxT = std::max(maxT, static_cast<double>(std::fabs(got[k].T0 - exact[k].T0)));
+      maxT = std::max(maxT, static_cast<double>(std::fabs(got[k].T1 - exact[k].T1)));
+      L += exact[k].T1 - exact[k].T0;
+      Lgot += static_cast<LD>(got[k].T1) - got[k].T0;
+    }
+    maxL = std::max(maxL, static_cast<double>(std::fabs(L - Lgot)));
+    const cqref::PixelResult r = ref.Ray(o, d);
+    EXPECT_TRUE(r.Converged);
+    const LD A = -std::expm1(L / u * std::log1p(-static_cast<LD>(a)));
+    maxA = std::max(maxA, static_cast<double>(std::fabs(r.RGBA[3] - A)));
+    for (int c = 0; c < 3; ++c)
+    {
+      maxRGB = std::max(maxRGB, static_cast<double>(std::fabs(r.RGBA[c] - col[c] * A)));
+    }
+  }
+  std::printf("[measured] curved chords, k = %g: %d rays (%d with several pieces, %d "
+              "re-entries), max |t - exact| %.3g, max |L - exact| %.3g, max |A - exact| %.3g, max "
+              "|RGB - exact| %.3g\n",
+    kappa, used, twoPieceRays, reentries, maxT, maxL, maxA, maxRGB);
+  EXPECT_GE(used, 40);
+  EXPECT_GE(twoPieceRays, 10);
+  // Element size ~1.7: 1e-9 relative.
+  EXPECT_LT(maxT, 1e-9);
+  EXPECT_LT(maxL, 1e-9);
+  EXPECT_LT(maxA, 1e-9);
+  EXPECT_LT(maxRGB, 1e-9);
+}
+
+TEST(MarchReference, CurvedChordsClosedForm)
+{
+  CurvedChords(0.6);
+  CurvedChords(1.5); // strongly curved: faces bulge by ~0.4 of the edge
+}
+
+// A linear field in straight elements sharing faces, opacity linear in f,
+// constant colour: tau in closed form.
+TEST(MarchReference, LinearFieldStraightElements)
+{
+  Mesh m = CubeMesh();
+  const double u = 0.5, a0 = 0.05, a1 = 0.85, col[3] = { 0.9, 0.4, 0.1 };
+  auto prop = Property({ { 0, a0 }, { 1, a1 } }, { { 0, col[0], col[1], col[2] } }, u);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, prop);
+  double maxErr = 0;
+  int used = 0;
+  for (int n = 0; n < 60; ++n)
+  {
+    double d[3];
+    RandomDirection(d);
+    const double x[3] = { Uniform(-0.4, 0.4), Uniform(-0.4, 0.4), Uniform(-0.4, 0.4) };
+    const double o[3] = { x[0] - 2 * d[0], x[1] - 2 * d[1], x[2] - 2 * d[2] };
+    LD s0, s1, p, q;
+    ASSERT_TRUE(CubeChord(o, d, s0, s1));
+    LinearAlong(o, d, p, q);
+    const LD tau = LinearTau(a0 + (a1 - a0) * p, (a1 - a0) * q, s0, s1, u);
+    const LD A = -std::expm1(-tau);
+    const cqref::PixelResult r = ref.Ray(o, d);
+    EXPECT_TRUE(r.Converged);
+    maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[3] - A)));
+    for (int c = 0; c < 3; ++c)
+    {
+      maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[c] - col[c] * A)));
+    }
+    ++used;
+  }
+  std::printf(
+    "[measured] linear field, straight elements: %d rays, max |RGBA - exact| %.3g\n", used, maxErr);
+  EXPECT_LT(maxErr, 1e-12);
+}
+
+// 78 (control points) and 71 (nodes) input give the 24 result.
+TEST(MarchReference, BezierAndLagrangeMatchQuadratic)
+{
+  Shear sh;
+  auto prop = Property({ { 0.2, 0.05 }, { 0.6, 0.6 }, { 1.2, 0.2 } },
+    { { 0.2, 1, 0, 0 }, { 0.7, 0, 1, 0 }, { 1.2, 0, 0, 1 } }, 0.3);
+  Mesh m24 = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  Mesh m71 = CurvedMesh(sh, VTK_LAGRANGE_TETRAHEDRON);
+  Mesh m78 = CurvedMesh(sh, VTK_BEZIER_TETRAHEDRON);
+  cqref::MarchReference r24, r71, r78;
+  BuildOrDie(r24, m24.Grid, m24.F, false, prop);
+  BuildOrDie(r71, m71.Grid, m71.F, false, prop);
+  BuildOrDie(r78, m78.Grid, m78.F, false, prop);
+  double max71 = 0, max78 = 0, maxA = 0;
+  for (int n = 0; n < 12; ++n)
+  {
+    double x[3], X[3], d[3];
+    RandomCurvedPoint(sh, n % 2, x, X);
+    RandomDirection(d);
+    const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+    const cqref::PixelResult a = r24.Ray(o, d), b = r71.Ray(o, d), c = r78.Ray(o, d);
+    EXPECT_TRUE(a.Converged && b.Converged && c.Converged);
+    for (int k = 0; k < 4; ++k)
+    {
+      max71 = std::max(max71, std::fabs(a.RGBA[k] - b.RGBA[k]));
+      max78 = std::max(max78, std::fabs(a.RGBA[k] - c.RGBA[k]));
+    }
+    maxA = std::max(maxA, a.RGBA[3]);
+  }
+  std::printf("[measured] 71 vs 24: %.3g, 78 vs 24: %.3g (max alpha %.3f)\n", max71, max78, maxA);
+  EXPECT_GT(maxA, 0.1);
+  EXPECT_EQ(max71, 0.0); // the same nodes
+  EXPECT_LT(max78, 1e-12);
+}
+
+// Cell data: constant per element, composited over the closed-form pieces.
+TEST(MarchReference, CellDataField)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  vtkNew<vtkDoubleArray> cf;
+  cf->InsertNextValue(0.25);
+  cf->InsertNextValue(0.75);
+  const double u = 0.6;
+  auto prop = Property({ { 0, 0 }, { 1, 0.8 } }, { { 0, 1, 0, 0 }, { 1, 0, 0, 1 } }, u);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, cf, true, prop);
+  double maxErr = 0;
+  int used = 0;
+  for (int n = 0; n < 400 && used < 30; ++n)
+  {
+    double x[3], X[3], d[3];
+    RandomCurvedPoint(sh, n % 2, x, X);
+    RandomDirection(d);
+    const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+    const std::vector<Piece> exact = CurvedPieces(sh, o, d);
+    bool fine = !exact.empty();
+    for (const Piece& p : exact)
+    {
+      fine = fine && p.T1 - p.T0 > 0.03L;
+    }
+    if (!fine)
+    {
+      continue;
+    }
+    ++used;
+    LD T = 1, rgb[3] = { 0, 0, 0 };
+    for (const Piece& p : exact)
+    {
+      const LD f = p.Cell == 0 ? 0.25L : 0.75L;
+      const LD a = 0.8L * f;
+      const LD Tp = std::exp((p.T1 - p.T0) / u * std::log1p(-a));
+      const LD c[3] = { 1 - f, 0, f };
+      for (int k = 0; k < 3; ++k)
+      {
+        rgb[k] += T * c[k] * (1 - Tp);
+      }
+      T *= Tp;
+    }
+    const cqref::PixelResult r = ref.Ray(o, d);
+    EXPECT_TRUE(r.Converged);
+    for (int k = 0; k < 3; ++k)
+    {
+      maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[k] - rgb[k])));
+    }
+    maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[3] - (1 - T))));
+  }
+  std::printf("[measured] cell data: %d rays, max |RGBA - exact| %.3g\n", used, maxErr);
+  EXPECT_GE(used, 20);
+  EXPECT_LT(maxErr, 1e-9);
+}
+
+// The camera contract, by hand: 90 degree perspective and a parallel camera.
+TEST(MarchReference, PixelRayContract)
+{
+  vtkNew<vtkCamera> cam;
+  cam->SetPosition(1, 2, 5);
+  cam->SetFocalPoint(1, 2, 0);
+  cam->SetViewUp(0, 1, 0);
+  cam->SetViewAngle(90);
+  double o[3], d[3];
+  // 4 x 2 image, pixel (3, 1): NDC (0.75, 0.5); tan 45 = 1, aspect 2.
+  cqref::MarchReference::PixelRay(cam, 4, 2, 3, 1, o, d);
+  const double e[3] = { 1.5, 0.5, -1 };
+  const double n = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+  for (int c = 0; c < 3; ++c)
+  {
+    EXPECT_NEAR(d[c], e[c] / n, 1e-15);
+  }
+  EXPECT_EQ(o[0], 1);
+  EXPECT_EQ(o[1], 2);
+  EXPECT_EQ(o[2], 5);
+  cam->ParallelProjectionOn();
+  cam->SetParallelScale(3);
+  // Pixel (0, 0): NDC (-0.75, -0.5): origin + x * 3 * 2 * right + y * 3 * up.
+  cqref::MarchReference::PixelRay(cam, 4, 2, 0, 0, o, d);
+  EXPECT_NEAR(o[0], 1 - 0.75 * 6, 1e-14);
+  EXPECT_NEAR(o[1], 2 - 0.5 * 3, 1e-14);
+  EXPECT_NEAR(o[2], 5, 1e-14);
+  EXPECT_NEAR(d[2], -1, 1e-15);
+}
+
+// Rays start at the camera: inside the mesh the chord starts at 0.
+TEST(MarchReference, CameraInsideMesh)
+{
+  Mesh m = CubeMesh();
+  const double u = 0.5, a0 = 0.05, a1 = 0.85;
+  auto prop = Property({ { 0, a0 }, { 1, a1 } }, { { 0, 1, 1, 1 } }, u);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, prop);
+  vtkNew<vtkCamera> cam;
+  cam->SetPosition(0.1, -0.15, 0.2);
+  cam->SetFocalPoint(0.3, 0.4, -1);
+  cam->SetViewUp(0, 0, 1);
+  cam->SetViewAngle(100);
+  std::vector<int> px;
+  const int w = 5, h = 4;
+  for (int k = 0; k < w * h; ++k)
+  {
+    px.push_back(k);
+  }
+  const std::vector<cqref::PixelResult> r = ref.Pixels(cam, w, h, px);
+  double maxErr = 0;
+  for (int k = 0; k < w * h; ++k)
+  {
+    double o[3], d[3];
+    cqref::MarchReference::PixelRay(cam, w, h, k % w, k / w, o, d);
+    LD s0, s1, p, q;
+    ASSERT_TRUE(CubeChord(o, d, s0, s1));
+    ASSERT_EQ(s0, 0);
+    LinearAlong(o, d, p, q);
+    const LD A = -std::expm1(-LinearTau(a0 + (a1 - a0) * p, (a1 - a0) * q, s0, s1, u));
+    maxErr = std::max(maxErr, static_cast<double>(std::fabs(r[k].RGBA[3] - A)));
+    maxErr = std::max(maxErr, static_cast<double>(std::fabs(r[k].RGBA[0] - A)));
+    EXPECT_TRUE(r[k].Converged);
+  }
+  std::printf("[measured] camera inside: max |RGBA - exact| %.3g\n", maxErr);
+  EXPECT_LT(maxErr, 1e-12);
+}
+
+// A parallel camera: every pixel against the closed form (misses give 0).
+TEST(MarchReference, ParallelCamera)
+{
+  Mesh m = CubeMesh();
+  const double u = 0.5, a0 = 0.05, a1 = 0.85;
+  auto prop = Property({ { 0, a0 }, { 1, a1 } }, { { 0, 1, 1, 1 } }, u);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, prop);
+  vtkNew<vtkCamera> cam;
+  cam->SetPosition(2, 1.5, 3);
+  cam->SetFocalPoint(0, 0, 0);
+  cam->SetViewUp(0, 1, 0);
+  cam->ParallelProjectionOn();
+  cam->SetParallelScale(0.9);
+  const int w = 7, h = 5;
+  std::vector<int> px;
+  for (int k = 0; k < w * h; ++k)
+  {
+    px.push_back(k);
+  }
+  const std::vector<cqref::PixelResult> r = ref.Pixels(cam, w, h, px);
+  double maxErr = 0;
+  int hits = 0;
+  for (int k = 0; k < w * h; ++k)
+  {
+    double o[3], d[3];
+    cqref::MarchReference::PixelRay(cam, w, h, k % w, k / w, o, d);
+    LD s0, s1, p, q, A = 0;
+    if (CubeChord(o, d, s0, s1))
+    {
+      ++hits;
+      LinearAlong(o, d, p, q);
+      A = -std::expm1(-LinearTau(a0 + (a1 - a0) * p, (a1 - a0) * q, s0, s1, u));
+    }
+    maxErr = std::max(maxErr, static_cast<double>(std::fabs(r[k].RGBA[3] - A)));
+  }
+  std::printf(
+    "[measured] parallel camera: %d of %d pixels hit, max |A - exact| %.3g\n", hits, w * h, maxErr);
+  EXPECT_GT(hits, 5);
+  EXPECT_LT(hits, w * h);
+  EXPECT_LT(maxErr, 1e-12);
+}
+
+// Cell data with an opaque element: A = 1 exactly and T at its entry (over
+// the curved chord of the first element) times its colour.
+TEST(MarchReference, OpaqueRegionCellData)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  vtkNew<vtkDoubleArray> cf;
+  cf->InsertNextValue(0.25); // opacity 0.4
+  cf->InsertNextValue(0.75); // opaque
+  const double u = 0.6;
+  auto prop = Property(
+    { { 0, 0 }, { 0.25, 0.4 }, { 0.5, 1 }, { 1, 1 } }, { { 0, 1, 0, 0 }, { 1, 0, 0, 1 } }, u);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, cf, true, prop);
+  double maxErr = 0;
+  int used = 0, throughFirst = 0;
+  for (int n = 0; n < 400 && used < 30; ++n)
+  {
+    double x[3], X[3], d[3];
+    RandomCurvedPoint(sh, n % 2, x, X);
+    RandomDirection(d);
+    const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+    const std::vector<Piece> exact = CurvedPieces(sh, o, d);
+    bool fine = !exact.empty();
+    for (const Piece& p : exact)
+    {
+      fine = fine && p.T1 - p.T0 > 0.03L;
+    }
+    if (!fine)
+    {
+      continue;
+    }
+    ++used;
+    LD T = 1, rgb[3] = { 0, 0, 0 };
+    for (const Piece& p : exact)
+    {
+      if (p.Cell == 1)
+      {
+        rgb[0] += T * 0.25L;
+        rgb[2] += T * 0.75L;
+        T = 0;
+        break;
+      }
+      const LD Tp = std::exp((p.T1 - p.T0) / u * std::log1p(-0.4L));
+      rgb[0] += T * 0.75L * (1 - Tp);
+      rgb[2] += T * 0.25L * (1 - Tp);
+      T *= Tp;
+    }
+    throughFirst += exact[0].Cell == 0 && exact.size() > 1;
+    const cqref::PixelResult r = ref.Ray(o, d);
+    if (T == 0)
+    {
+      EXPECT_EQ(r.RGBA[3], 1.0);
+    }
+    for (int k = 0; k < 3; ++k)
+    {
+      maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[k] - rgb[k])));
+    }
+    maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[3] - (1 - T))));
+  }
+  std::printf("[measured] opaque cell: %d rays (%d through the first element), max |RGBA - "
+              "exact| %.3g\n",
+    used, throughFirst, maxErr);
+  EXPECT_GE(throughFirst, 5);
+  EXPECT_LT(maxErr, 1e-9);
+}
+
+// Point data: opacity a0 below v1 and 1 above (a step), colour a ramp: the ray
+// stops where f = v1 and adds T there times c(v1); before, constant sigma and
+// a linear colour integrate in closed form.
+TEST(MarchReference, OpaqueRegionPointData)
+{
+  Mesh m = CubeMesh();
+  const double u = 0.4, a0 = 0.3, v1 = 0.55;
+  auto prop = Property({ { 0, a0 }, { v1, a0 }, { v1, 1 }, { 1, 1 } },
+    { { 0, 0.1, 0.2, 0.9 }, { 1, 0.9, 0.6, 0.1 } }, u, true);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, prop);
+  const LD c0[3] = { 0.1L, 0.2L, 0.9L }, c1[3] = { 0.9L, 0.6L, 0.1L };
+  const LD sigma = -std::log1p(-static_cast<LD>(a0)) / u;
+  double maxErr = 0;
+  int stops = 0, entries = 0, passes = 0;
+  for (int n = 0; n < 60; ++n)
+  {
+    double d[3];
+    RandomDirection(d);
+    const double x[3] = { Uniform(-0.4, 0.4), Uniform(-0.4, 0.4), Uniform(-0.4, 0.4) };
+    const double o[3] = { x[0] - 2 * d[0], x[1] - 2 * d[1], x[2] - 2 * d[2] };
+    LD s0, s1, p, q;
+    ASSERT_TRUE(CubeChord(o, d, s0, s1));
+    LinearAlong(o, d, p, q);
+    const LD fin = p + q * s0;
+    LD rgb[3], A;
+    if (fin > v1)
+    {
+      ++entries;
+      for (int k = 0; k < 3; ++k)
+      {
+        rgb[k] = c0[k] + (c1[k] - c0[k]) * fin;
+      }
+      A = 1;
+    }
+    else
+    {
+      const LD sStop = q > 0 ? (v1 - p) / q : 1e30L;
+      const bool stop = sStop < s1;
+      const LD S = (stop ? sStop : s1) - s0;
+      const LD T = std::exp(-sigma * S);
+      for (int k = 0; k < 3; ++k)
+      {
+        const LD ci = c0[k] + (c1[k] - c0[k]) * fin, dc = (c1[k] - c0[k]) * q;
+        rgb[k] =
+          ConstantSigmaColour(sigma, S, ci, dc) + (stop ? T * (c0[k] + (c1[k] - c0[k]) * v1) : 0);
+      }
+      A = stop ? 1 : 1 - T;
+      stops += stop;
+      passes += !stop;
+    }
+    const cqref::PixelResult r = ref.Ray(o, d);
+    EXPECT_TRUE(r.Converged);
+    if (A == 1)
+    {
+      EXPECT_EQ(r.RGBA[3], 1.0);
+    }
+    for (int k = 0; k < 3; ++k)
+    {
+      maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[k] - rgb[k])));
+    }
+    maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[3] - A)));
+  }
+  std::printf("[measured] opaque step (point data): %d stops inside, %d at entry, %d through, "
+              "max |RGBA - exact| %.3g\n",
+    stops, entries, passes, maxErr);
+  EXPECT_GT(stops, 5);
+  EXPECT_GT(entries, 2);
+  EXPECT_GT(passes, 5);
+  EXPECT_LT(maxErr, 1e-12);
+}
+
+// Opacity rising linearly to 1: sigma is log-singular where the ray stops.
+// By parts, RGB = c(entry) + c' * integral of T ds up to the stop, with T in
+// closed form; A = 1 exactly.
+TEST(MarchReference, OpacityRampToOne)
+{
+  Mesh m = CubeMesh();
+  const double u = 1.0, v1 = 0.6;
+  auto prop = Property({ { 0, 0 }, { v1, 1 } }, { { 0, 0.1, 0.2, 0.9 }, { 1, 0.9, 0.6, 0.1 } }, u);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, prop);
+  const LD c0[3] = { 0.1L, 0.2L, 0.9L }, c1[3] = { 0.9L, 0.6L, 0.1L };
+  double maxErr = 0;
+  int stops = 0;
+  for (int n = 0; n < 200 && stops < 12; ++n)
+  {
+    double d[3];
+    RandomDirection(d);
+    const double x[3] = { Uniform(-0.4, 0.4), Uniform(-0.4, 0.4), Uniform(-0.4, 0.4) };
+    const double o[3] = { x[0] - 2 * d[0], x[1] - 2 * d[1], x[2] - 2 * d[2] };
+    LD s0, s1, p, q;
+    ASSERT_TRUE(CubeChord(o, d, s0, s1));
+    LinearAlong(o, d, p, q);
+    const LD fin = p + q * s0;
+    if (!(fin < v1 - 0.05 && q > 0 && (v1 - p) / q < s1 - 0.05))
+    {
+      continue;
+    }
+    ++stops;
+    // a = f / v1 = A + B s; w = 1 - a; tau(s) = (F(w) - F(w_in)) / (u B).
+    const LD B = q / v1, S = (v1 - p) / q - s0, win = 1 - fin / v1;
+    auto F = [](LD w) { return w > 0 ? w * std::log(w) - w : 0; };
+    // T as a function of the distance r before the stop (w = B r).
+    const LD intT =
+      TanhSinh([&](LD r, LD) { return std::exp(-(F(B * r) - F(win)) / (u * B)); }, 0, S);
+    const cqref::PixelResult r = ref.Ray(o, d);
+    EXPECT_TRUE(r.Converged);
+    EXPECT_EQ(r.RGBA[3], 1.0);
+    for (int k = 0; k < 3; ++k)
+    {
+      const LD dc = (c1[k] - c0[k]) * q;
+      const LD rgb = c0[k] + (c1[k] - c0[k]) * fin + dc * intT;
+      maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[k] - rgb)));
+    }
+  }
+  std::printf("[measured] opacity ramp to 1: %d rays, max |RGB - exact| %.3g\n", stops, maxErr);
+  EXPECT_GE(stops, 8);
+  EXPECT_LT(maxErr, 1e-11);
+}
+
+// A unit distance of 1e-6 (optical depth ~1e5 across the cube) with a colour
+// ramp: RGB = c(entry) + c' / sigma to all digits.
+TEST(MarchReference, StiffExtinction)
+{
+  Mesh m = CubeMesh();
+  const double u = 1e-6, a = 0.5;
+  auto prop = Property({ { 0, a }, { 1, a } }, { { 0, 0.1, 0.2, 0.9 }, { 1, 0.9, 0.6, 0.1 } }, u);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, prop);
+  const LD c0[3] = { 0.1L, 0.2L, 0.9L }, c1[3] = { 0.9L, 0.6L, 0.1L };
+  const LD sigma = -std::log1p(-static_cast<LD>(a)) / u;
+  double maxErr = 0;
+  long long evals = 0;
+  for (int n = 0; n < 10; ++n)
+  {
+    double d[3];
+    RandomDirection(d);
+    const double x[3] = { Uniform(-0.4, 0.4), Uniform(-0.4, 0.4), Uniform(-0.4, 0.4) };
+    const double o[3] = { x[0] - 2 * d[0], x[1] - 2 * d[1], x[2] - 2 * d[2] };
+    LD s0, s1, p, q;
+    ASSERT_TRUE(CubeChord(o, d, s0, s1));
+    LinearAlong(o, d, p, q);
+    const cqref::PixelResult r = ref.Ray(o, d);
+    EXPECT_TRUE(r.Converged);
+    evals += r.Evaluations;
+    for (int k = 0; k < 3; ++k)
+    {
+      const LD ci = c0[k] + (c1[k] - c0[k]) * (p + q * s0), dc = (c1[k] - c0[k]) * q;
+      maxErr = std::max(maxErr,
+        static_cast<double>(std::fabs(r.RGBA[k] - ConstantSigmaColour(sigma, s1 - s0, ci, dc))));
+    }
+    EXPECT_EQ(r.RGBA[3], 1.0);
+  }
+  std::printf("[measured] stiff (u = 1e-6): max |RGB - exact| %.3g, %lld evaluations per ray\n",
+    maxErr, evals / 10);
+  EXPECT_LT(maxErr, 1e-12);
+}
+
+// SelfDifference: small on a smooth scene; large when the coarse run misses
+// the mesh (one location sample per ray).
+TEST(MarchReference, SelfConvergenceReported)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  auto prop = Property({ { 0.2, 0.05 }, { 0.6, 0.6 }, { 1.2, 0.2 } },
+    { { 0.2, 1, 0, 0 }, { 0.7, 0, 1, 0 }, { 1.2, 0, 0, 1 } }, 0.3);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, prop);
+  double maxSelf = 0, maxA = 0;
+  for (int n = 0; n < 10; ++n)
+  {
+    double x[3], X[3], d[3];
+    RandomCurvedPoint(sh, n % 2, x, X);
+    RandomDirection(d);
+    const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+    const cqref::PixelResult r = ref.Ray(o, d);
+    EXPECT_TRUE(r.Converged);
+    maxSelf = std::max(maxSelf, r.SelfDifference);
+    maxA = std::max(maxA, r.RGBA[3]);
+  }
+  std::printf("[measured] smooth scene: max SelfDifference %.3g\n", maxSelf);
+  EXPECT_GT(maxA, 0.1);
+  EXPECT_LT(maxSelf, 1e-10);
+
+  cqref::Options coarse;
+  coarse.Samples = 1;
+  cqref::MarchReference few;
+  BuildOrDie(few, m.Grid, m.F, false, prop, coarse);
+  // Through the middle of the mesh: its box's entry and exit are outside.
+  const double X[3] = { 0.45, 0.45, 0.3 };
+  double x[3];
+  sh.Phi(X, x);
+  const double d[3] = { 0.6, 0.0, 0.8 };
+  const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+  const cqref::PixelResult r = few.Ray(o, d);
+  const cqref::PixelResult good = ref.Ray(o, d);
+  EXPECT_EQ(r.Coarse[3], 0.0);
+  EXPECT_GT(good.RGBA[3], 0.05);
+  EXPECT_NEAR(r.RGBA[3], good.RGBA[3], 1e-10);
+  EXPECT_GT(r.SelfDifference, 0.05);
+}
+
+// Input the reference does not take: named in the message.
+TEST(MarchReference, BuildRefusesOtherCells)
+{
+  auto prop = Property({ { 0, 0.5 }, { 1, 0.5 } }, { { 0, 1, 1, 1 } }, 1);
+  cqref::MarchReference ref;
+  std::string err;
+  {
+    Mesh m = CubeMesh();
+    std::vector<vtkIdType> hex;
+    for (int k = 0; k < 8; ++k)
+    {
+      hex.push_back(k);
+    }
+    m.Cell(VTK_HEXAHEDRON, hex);
+    EXPECT_FALSE(ref.Build(m.Grid, m.F, false, prop, {}, err));
+    EXPECT_NE(err.find("cell 6"), std::string::npos) << err;
+    EXPECT_NE(err.find("VTK_HEXAHEDRON"), std::string::npos) << err;
+  }
+  {
+    // Lower-dimensional cells are left out silently.
+    Mesh m = CubeMesh();
+    m.Cell(VTK_TRIANGLE, { 0, 1, 2 });
+    m.Cell(VTK_LINE, { 0, 1 });
+    m.Cell(VTK_VERTEX, { 3 });
+    err.clear();
+    EXPECT_TRUE(ref.Build(m.Grid, m.F, false, prop, {}, err)) << err;
+    const double o[3] = { 0.1, -0.3, 3 }, d[3] = { 0, 0, -1 };
+    double len = 0;
+    for (const auto& iv : ref.Intervals(o, d, 64))
+    {
+      len += iv.T1 - iv.T0;
+    }
+    EXPECT_NEAR(len, 1.0, 1e-12);
+  }
+  {
+    Shear sh;
+    Mesh m = CurvedMesh(sh, VTK_BEZIER_TETRAHEDRON);
+    vtkNew<vtkDoubleArray> w;
+    w->SetNumberOfValues(m.Points->GetNumberOfPoints());
+    w->Fill(1);
+    w->SetValue(5, 0.9);
+    m.Grid->GetPointData()->SetRationalWeights(w);
+    EXPECT_FALSE(ref.Build(m.Grid, m.F, false, prop, {}, err));
+    EXPECT_NE(err.find("rational"), std::string::npos) << err;
+  }
+  {
+    Mesh m = CubeMesh();
+    vtkNew<vtkDoubleArray> v;
+    v->SetNumberOfComponents(3);
+    v->SetNumberOfTuples(m.Points->GetNumberOfPoints());
+    EXPECT_FALSE(ref.Build(m.Grid, v, false, prop, {}, err));
+    EXPECT_NE(err.find("one component"), std::string::npos) << err;
+    cqref::Options bad;
+    bad.Tolerance = 0;
+    EXPECT_FALSE(ref.Build(m.Grid, m.F, false, prop, bad, err));
+  }
+}
+
+// Pixels gives the same bits with one and two threads.
+TEST(MarchReference, PixelsDeterministicAcrossThreads)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  auto prop = Property({ { 0.2, 0.05 }, { 0.6, 0.6 }, { 1.2, 0.2 } },
+    { { 0.2, 1, 0, 0 }, { 0.7, 0, 1, 0 }, { 1.2, 0, 0, 1 } }, 0.3);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, prop);
+  vtkNew<vtkCamera> cam;
+  double c[3];
+  const double X[3] = { 0.4, 0.4, 0.4 };
+  sh.Phi(X, c);
+  cam->SetFocalPoint(c);
+  cam->SetPosition(c[0] + 2, c[1] + 1.5, c[2] + 3);
+  cam->SetViewUp(0, 0, 1);
+  cam->SetViewAngle(40);
+  const int w = 24, h = 16;
+  std::vector<int> px;
+  for (int k = 0; k < w * h; k += 3)
+  {
+    px.push_back(k);
+  }
+  vtkSMPTools::Initialize(1);
+  const std::vector<cqref::PixelResult> one = ref.Pixels(cam, w, h, px);
+  vtkSMPTools::Initialize(2);
+  const std::vector<cqref::PixelResult> two = ref.Pixels(cam, w, h, px);
+  vtkSMPTools::Initialize(0);
+  ASSERT_EQ(one.size(), two.size());
+  int hits = 0;
+  for (size_t k = 0; k < one.size(); ++k)
+  {
+    EXPECT_EQ(std::memcmp(one[k].RGBA, two[k].RGBA, sizeof one[k].RGBA), 0) << k;
+    EXPECT_EQ(std::memcmp(one[k].Coarse, two[k].Coarse, sizeof one[k].Coarse), 0) << k;
+    EXPECT_EQ(one[k].Evaluations, two[k].Evaluations);
+    hits += one[k].RGBA[3] > 0;
+  }
+  EXPECT_GT(hits, 10);
+}
+
+}
