@@ -139,7 +139,7 @@ struct Row
   double AccelBytesPerElement = NaN;
   double RaysPerSecondPerCore = NaN, SamplesPerSecondPerCore = NaN;
   double ErrMax = NaN, ErrRms = NaN;     // against the independent reference
-  double TightMax = NaN, TightRms = NaN; // against our EXACT at 1e-11 (images only)
+  double TightMax = NaN, TightRms = NaN; // against our EXACT at kTight (images only)
   long long MaskErrors = -1;
   std::string ErrorSize;
   bool Skipped = false, Failed = false;
@@ -156,7 +156,7 @@ struct RefReport
   int W = 0, H = 0;
   long long Pixels = 0, Uniform = 0, Samples = 0, NotConverged = 0;
   double Seconds = NaN, SelfMax = NaN, SelfRms = NaN;
-  double TightMax = NaN; // our EXACT at 1e-11 against it, on the same pixels
+  double TightMax = NaN; // our EXACT at kTight against it, on the same pixels
 };
 std::vector<RefReport> RefReports;
 
@@ -583,13 +583,19 @@ void SaveImage(const Options& opt, const Image& img, const std::string& name)
 //------------------------------------------------------------------------------
 // The reference: the independent marcher on a seeded subset of the pixels
 //------------------------------------------------------------------------------
+/// Our own tight setting (FieldTolerance = IntegrationTolerance), the
+/// second error column: 1e-8, as 1e-11 costs up to 80 times the default on
+/// the ramp scenes (166 s for twisted-ramp) for a column the independent
+/// reference makes secondary.
+constexpr double kTight = 1e-8;
+
 struct Reference
 {
   int W = 0, H = 0;
   std::vector<int> Pixels; // the first Uniform drawn uniformly, then our worst
   size_t Uniform = 0;
   std::vector<double> RGBA; // 4 per entry of Pixels
-  Image Tight;              // our EXACT at 1e-11 without early termination, every pixel
+  Image Tight;              // our EXACT at kTight without early termination, every pixel
   double MaxValue = 0;      // the largest RGBA component of the reference
   bool Ok = false;
 };
@@ -836,7 +842,7 @@ Reference MakeReference(const Options& opt, const Scene& s)
   ref.H = s.EH;
   vtkSMPTools::Initialize(2);
   CasterSettings tight;
-  tight.FieldTol = tight.IntTol = 1e-11;
+  tight.FieldTol = tight.IntTol = kTight;
   tight.Termination = 0;
   auto t0 = Clock::now();
   Image ours;
@@ -896,9 +902,10 @@ Reference MakeReference(const Options& opt, const Scene& s)
   RefReports.push_back(rep);
   std::printf("%-13s reference: %zu of %dx%d pixels (%zu seeded, %zu our worst), %d samples per "
               "ray: %.2f s; self-convergence (N vs 2N) max %.3g rms %.3g, %lld not converged; "
-              "our EXACT 1e-11 (%.2f s) differs by at most %.3g\n",
+              "our EXACT %g (%.2f s) differs by at most %.3g\n",
     s.Name.c_str(), ref.Pixels.size(), s.EW, s.EH, ref.Uniform, ref.Pixels.size() - ref.Uniform,
-    o.Samples, rep.Seconds, rep.SelfMax, rep.SelfRms, rep.NotConverged, tightSeconds, rep.TightMax);
+    o.Samples, rep.Seconds, rep.SelfMax, rep.SelfRms, rep.NotConverged, kTight, tightSeconds,
+    rep.TightMax);
   std::fflush(stdout);
   return ref;
 }
@@ -2280,11 +2287,15 @@ void WriteMarkdown(const std::string& path, const RunInfo& info,
   WriteSummary(f, info);
   f << "\n## The reference\n\nThe independent marcher (Testing/Reference) on each scene: the "
        "pixels it computed (seeded uniform ones, then the ones where our default differs most "
-       "from our EXACT at 1e-11), its samples per ray N, its self-convergence (max and RMS "
+       "from our EXACT at "
+    << ShortSci(kTight)
+    << "), its samples per ray N, its self-convergence (max and RMS "
        "|RGBA(N) - RGBA(2N)|), pixels whose integration did not converge, and our EXACT at "
-       "1e-11 against it.\n\n| scene | image | pixels (seeded) | N | seconds | self max | self RMS "
+    << ShortSci(kTight)
+    << " against it.\n\n| scene | image | pixels (seeded) | N | seconds | self max | self RMS "
        "| "
-       "not converged | our 1e-11 vs it |\n|---|---|---|---|---|---|---|---|---|\n";
+       "not converged | our "
+    << ShortSci(kTight) << " vs it |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const RefReport& r : RefReports)
   {
     f << "| " << r.Scene << " | " << Size(r.W, r.H) << " | " << r.Pixels << " (" << r.Uniform
@@ -2307,7 +2318,9 @@ void WriteMarkdown(const std::string& path, const RunInfo& info,
   f << "\n## Every row\n\n`thr`: threads the row used (OpenGL peers: Mesa's llvmpipe, every "
        "core). `first`: the cold update (intake and BVH, or the peer's tessellation, resampling "
        "or locator). `err`: against the independent reference on the pixels in `error on` (max "
-       "over them, RMS over the seeded uniform ones); `tight`: against our EXACT at 1e-11 over "
+       "over them, RMS over the seeded uniform ones); `tight`: against our EXACT at "
+    << ShortSci(kTight)
+    << " (both tolerances, no early termination) over "
        "the whole image. Cuts: |value - exact| / range, `mask` = samples whose inside flag "
        "disagrees with exact point location. `empty`: renders nothing (every pixel below 1/255 "
        "where the reference is not); not plotted.\n\n"

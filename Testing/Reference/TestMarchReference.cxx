@@ -1186,11 +1186,12 @@ TEST(MarchReference, SelfConvergenceReported)
   EXPECT_GT(maxA, 0.1);
   EXPECT_LT(maxSelf, 1e-10);
 
+  // One sample (both ends of the box, outside): the element search alone
+  // finds the pieces, so both runs agree with the well-sampled one.
   cqref::Options coarse;
   coarse.Samples = 1;
   cqref::MarchReference few;
   BuildOrDie(few, m.Grid, m.F, false, prop, coarse);
-  // Through the middle of the mesh: its box's entry and exit are outside.
   const double X[3] = { 0.45, 0.45, 0.3 };
   double x[3];
   sh.Phi(X, x);
@@ -1198,10 +1199,66 @@ TEST(MarchReference, SelfConvergenceReported)
   const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
   const cqref::PixelResult r = few.Ray(o, d);
   const cqref::PixelResult good = ref.Ray(o, d);
-  EXPECT_EQ(r.Coarse[3], 0.0);
   EXPECT_GT(good.RGBA[3], 0.05);
   EXPECT_NEAR(r.RGBA[3], good.RGBA[3], 1e-10);
-  EXPECT_GT(r.SelfDifference, 0.05);
+  EXPECT_NEAR(r.Coarse[3], good.RGBA[3], 1e-10);
+  EXPECT_LT(r.SelfDifference, 1e-10);
+}
+
+// Rays that cut the curved mesh near a corner or graze it, with pieces of
+// 1e-6 to 1e-2 (the sample spacing is ~0.05): their length against the
+// closed form, to 1e-9.
+TEST(MarchReference, ShortPiecesBetweenSamples)
+{
+  Shear sh;
+  sh.K = 1.5;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  cqref::Options o64;
+  o64.Samples = 64;
+  auto prop = Property({ { 0, 0.3 }, { 1, 0.3 } }, { { 0, 1, 1, 1 } }, 0.7);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, nullptr, false, prop, o64);
+  int used = 0, shortest = 0;
+  double maxL = 0;
+  for (int n = 0; n < 20000 && used < 60; ++n)
+  {
+    // A point just inside a corner of the mesh, a random direction through it.
+    const int corner = n % 4;
+    const double eps = std::pow(10.0, -Uniform(1, 8));
+    double X[3] = { 0, 0, 0 };
+    const double* v = CurvedTets[0][corner];
+    for (int c = 0; c < 3; ++c)
+    {
+      X[c] = v[c] + eps * (0.25 - v[c]);
+    }
+    double x[3], d[3];
+    sh.Phi(X, x);
+    RandomDirection(d);
+    const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+    const std::vector<Piece> exact = CurvedPieces(sh, o, d);
+    LD L = 0;
+    for (const Piece& p : exact)
+    {
+      L += p.T1 - p.T0;
+    }
+    if (exact.empty() || L > 1e-2L)
+    {
+      continue;
+    }
+    ++used;
+    shortest += L < 1e-5L;
+    LD got = 0;
+    for (const cqref::Interval& iv : ref.Intervals(o, d, o64.Samples))
+    {
+      got += static_cast<LD>(iv.T1) - iv.T0;
+    }
+    maxL = std::max(maxL, static_cast<double>(std::fabs(got - L)));
+  }
+  std::printf("[measured] short pieces: %d rays (%d shorter than 1e-5), max |L - exact| %.3g\n",
+    used, shortest, maxL);
+  EXPECT_GE(used, 40);
+  EXPECT_GE(shortest, 3);
+  EXPECT_LT(maxL, 1e-9);
 }
 
 // Input the reference does not take: named in the message.

@@ -735,6 +735,11 @@ struct MarchReference::Impl
   void Bisect(const double o[3], const double d[3], double ta, const Hint& la, double tb,
     const Hint& lb, int depth, std::vector<Transition>& out) const;
   std::vector<Interval> March(const double o[3], const double d[3], int samples, double& len) const;
+  void Candidates(
+    const double o[3], const double d[3], double t0, double t1, std::vector<int32_t>& out) const;
+  double Depth(const Element& e, const double p[3], double xi[3], bool warm) const;
+  void AddMissed(const double o[3], const double d[3], double t0, double t1,
+    std::vector<Interval>& result) const;
   std::vector<Split> Splits(Walker& w, double a0, double a1, int samples, double len) const;
   bool Integrate(Walker& w, Transfer& tf, double a, double b, bool opaqueEnd, long double& T,
     long double rgb[3]) const;
@@ -1046,7 +1051,217 @@ std::vector<Interval> MarchReference::Impl::March(
   {
     result.push_back({ cur, start, ts[n] });
   }
+  this->AddMissed(o, d, t0, t1, result);
   return result;
+}
+
+void MarchReference::Impl::Candidates(
+  const double o[3], const double d[3], double t0, double t1, std::vector<int32_t>& out) const
+{
+  // The grid cells the segment crosses (Amanatides and Woo's walk), their
+  // elements, each once.
+  out.clear();
+  const double tm = t0 + 1e-9 * (t1 - t0);
+  int g[3], step[3];
+  double tMax[3], tDelta[3];
+  for (int c = 0; c < 3; ++c)
+  {
+    const double p = o[c] + tm * d[c];
+    g[c] = static_cast<int>(std::floor((p - this->G0[c]) / this->GD[c]));
+    g[c] = std::max(0, std::min(this->GN[c] - 1, g[c]));
+    if (d[c] > 0)
+    {
+      step[c] = 1;
+      tMax[c] = (this->G0[c] + (g[c] + 1) * this->GD[c] - o[c]) / d[c];
+      tDelta[c] = this->GD[c] / d[c];
+    }
+    else if (d[c] < 0)
+    {
+      step[c] = -1;
+      tMax[c] = (this->G0[c] + g[c] * this->GD[c] - o[c]) / d[c];
+      tDelta[c] = -this->GD[c] / d[c];
+    }
+    else
+    {
+      step[c] = 0;
+      tMax[c] = tDelta[c] = std::numeric_limits<double>::infinity();
+    }
+  }
+  for (;;)
+  {
+    const long long cell = (static_cast<long long>(g[2]) * this->GN[1] + g[1]) * this->GN[0] + g[0];
+    out.insert(out.end(), this->GItems.begin() + this->GStart[cell],
+      this->GItems.begin() + this->GStart[cell + 1]);
+    const int a = tMax[0] < tMax[1] ? (tMax[0] < tMax[2] ? 0 : 2) : (tMax[1] < tMax[2] ? 1 : 2);
+    if (!(tMax[a] <= t1))
+    {
+      break;
+    }
+    g[a] += step[a];
+    if (g[a] < 0 || g[a] >= this->GN[a])
+    {
+      break;
+    }
+    tMax[a] += tDelta[a];
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+}
+
+double MarchReference::Impl::Depth(
+  const Element& e, const double p[3], double xi[3], bool warm) const
+{
+  const double pl[3] = { p[0] - e.O[0], p[1] - e.O[1], p[2] - e.O[2] };
+  double Jinv[9];
+  return Preimage(e, pl, xi, warm, Jinv) == NoPreimage ? -HUGE_VAL : MinBarycentric(xi);
+}
+
+void MarchReference::Impl::AddMissed(
+  const double o[3], const double d[3], double t0, double t1, std::vector<Interval>& result) const
+{
+  // Pieces shorter than the sample spacing (a ray that cuts a corner or grazes
+  // a curved face between two samples outside, or a sliver between two samples
+  // in its neighbours) are found element by element: the largest
+  // min-barycentric of the preimage along the ray inside the element's box,
+  // from 16 samples refined by golden-section search. It is concave for a
+  // straight element and nearly so for a curved one, so its maximum lies in
+  // the bracket of the best sample; a maximum >= -InsideTolerance is a point
+  // of the element, and bisection from it finds the piece's ends.
+  std::vector<int32_t> cand;
+  this->Candidates(o, d, t0, t1, cand);
+  const double eps = TransitionTolerance * this->Diagonal;
+  for (int32_t id : cand)
+  {
+    if (std::any_of(
+          result.begin(), result.end(), [id](const Interval& iv) { return iv.Cell == id; }))
+    {
+      continue;
+    }
+    const Element& e = this->Elements[id];
+    double b0 = t0, b1 = t1;
+    for (int c = 0; c < 3 && b1 > b0; ++c)
+    {
+      if (d[c] == 0)
+      {
+        if (o[c] < e.Box[2 * c] || o[c] > e.Box[2 * c + 1])
+        {
+          b1 = b0 - 1;
+        }
+        continue;
+      }
+      double a = (e.Box[2 * c] - o[c]) / d[c], b = (e.Box[2 * c + 1] - o[c]) / d[c];
+      if (a > b)
+      {
+        std::swap(a, b);
+      }
+      b0 = std::max(b0, a);
+      b1 = std::min(b1, b);
+    }
+    if (!(b1 > b0))
+    {
+      continue;
+    }
+    auto at = [&](double t, double xi[3], bool warm)
+    {
+      const double p[3] = { o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2] };
+      return this->Depth(e, p, xi, warm);
+    };
+    constexpr int M = 16;
+    double ts[M + 1], hs[M + 1], xi[3] = { 0.25, 0.25, 0.25 };
+    int best = 0;
+    for (int k = 0; k <= M; ++k)
+    {
+      ts[k] = k == M ? b1 : b0 + (b1 - b0) * k / M;
+      hs[k] = at(ts[k], xi, k > 0 && hs[k - 1] > -HUGE_VAL);
+      best = hs[k] > hs[best] ? k : best;
+    }
+    if (!(hs[best] > -HUGE_VAL))
+    {
+      continue;
+    }
+    double ta = ts[std::max(0, best - 1)], tb = ts[std::min(M, best + 1)];
+    double tin = ts[best], hin = hs[best];
+    const double phi = 0.5 * (std::sqrt(5.0) - 1);
+    double x1 = tb - phi * (tb - ta), x2 = ta + phi * (tb - ta);
+    double xi1[3], xi2[3];
+    double h1 = at(x1, xi1, false), h2 = at(x2, xi2, false);
+    for (int it = 0; it < 100 && hin < -MarchReference::InsideTolerance && tb - ta > eps; ++it)
+    {
+      if (h1 > h2)
+      {
+        tb = x2;
+        x2 = x1;
+        h2 = h1;
+        x1 = tb - phi * (tb - ta);
+        h1 = at(x1, xi1, false);
+      }
+      else
+      {
+        ta = x1;
+        x1 = x2;
+        h1 = h2;
+        x2 = ta + phi * (tb - ta);
+        h2 = at(x2, xi2, false);
+      }
+      if (std::max(h1, h2) > hin)
+      {
+        hin = std::max(h1, h2);
+        tin = h1 > h2 ? x1 : x2;
+      }
+    }
+    if (hin < -MarchReference::InsideTolerance)
+    {
+      continue;
+    }
+    // The piece around tin: its ends by bisection on "inside e" towards the
+    // box's ends (outside: the box holds the element with a margin).
+    auto inside = [&](double t)
+    {
+      const double p[3] = { o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2] };
+      double x[3];
+      return Inside(e, p, x, false);
+    };
+    auto end = [&](double in, double out)
+    {
+      while (std::fabs(out - in) > eps)
+      {
+        const double m = 0.5 * (in + out);
+        if (m == in || m == out)
+        {
+          break;
+        }
+        (inside(m) ? in : out) = m;
+      }
+      return 0.5 * (in + out);
+    };
+    if (!inside(tin))
+    {
+      continue;
+    }
+    const double c0 = inside(b0) ? b0 : end(tin, b0);
+    const double c1 = inside(b1) ? b1 : end(tin, b1);
+    if (!(c1 - c0 > eps))
+    {
+      continue;
+    }
+    // Elements do not overlap: what the samples gave [c0, c1] to is e's.
+    std::vector<Interval> merged;
+    for (const Interval& iv : result)
+    {
+      if (iv.T0 < c0)
+      {
+        merged.push_back({ iv.Cell, iv.T0, std::min(iv.T1, c0) });
+      }
+      if (iv.T1 > c1)
+      {
+        merged.push_back({ iv.Cell, std::max(iv.T0, c1), iv.T1 });
+      }
+    }
+    merged.push_back({ id, c0, c1 });
+    std::sort(merged.begin(), merged.end(),
+      [](const Interval& a, const Interval& b) { return a.T0 < b.T0; });
+    result.swap(merged);
+  }
 }
 
 std::vector<Split> MarchReference::Impl::Splits(

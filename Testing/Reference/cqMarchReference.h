@@ -23,7 +23,13 @@
  * 2. Element intervals: the ray, clipped to the box of all control points, is
  *    located at Samples + 1 equally spaced points; every change of element in
  *    between is found by bisection on the location to 1e-14 of the mesh
- *    diagonal (recursing where a midpoint is in a third element).
+ *    diagonal (recursing where a midpoint is in a third element). Then every
+ *    element whose box the ray crosses and that the samples did not see is
+ *    searched for a piece between them (a corner cut, a grazed curved face, a
+ *    sliver): the largest min-barycentric of the preimage along the ray in the
+ *    element's box, 16 samples refined by golden-section search (concave for
+ *    a straight element, nearly so for a curved one); where it reaches the
+ *    element, bisection gives the piece's ends.
  * 3. Integration: per interval, the field along the ray by inversion. f' is
  *    scanned for extrema (4 + the interval's share of Samples points), and on
  *    each monotone stretch the crossings of every transfer-function
@@ -50,10 +56,12 @@
  * copies made by Build and per thread (they are not thread-safe); the copies
  * keep AllowDuplicateScalars, which VTK 9.1's DeepCopy drops (merging steps).
  *
- * What it cannot see: an element piece shorter than the sample spacing that
- * lies between two samples located in the same element (or both outside);
- * SelfDifference shows where that matters. Inverted elements are not checked.
- * Cost: about 0.5-1.3 ms per ray (both runs) on the paper's meshes, one core.
+ * What it cannot see: a second piece of an element the samples already saw
+ * (a ray leaving a strongly curved element and coming back) when that piece
+ * lies between two samples, and a piece of an element whose min-barycentric
+ * along the ray has a second, higher maximum away from the best of its 16
+ * samples; SelfDifference shows where sampling still matters. Inverted
+ * elements are not checked.
  */
 #ifndef cqMarchReference_h
 #define cqMarchReference_h
