@@ -58,8 +58,8 @@ struct TraceOptions
   /// Exact: absolute tolerance of a ray's RGB and alpha integral, shared out
   /// among its segments by length (so it bounds the whole ray, however many
   /// elements it crosses). 1e-4: the integrator's error control is
-  /// conservative (measured errors 20-40x below the request, BENCHMARKS.md
-  /// 2026-12-17), so 1e-4 delivers a few 1e-6, below the field fit's share on
+  /// conservative (measured errors 20-40x below the request on the paper's
+  /// scenes), so 1e-4 delivers a few 1e-6, below the field fit's share on
   /// the paper's scenes; 1e-5 cost 7-13 % more time for no measured change.
   double IntegrationTolerance = 1e-4;
   /// A ray stops once its transmittance drops below this (its remaining

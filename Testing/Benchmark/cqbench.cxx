@@ -10,8 +10,9 @@
 //   cqbench --smoke --out DIR [--meshes DIR] [--only ...]
 //   cqbench --replot DIR/results.csv --out DIR   (the plots and results.md again)
 //
-// --full writes DIR/results.csv, DIR/results.md and the plots DIR/*.png (DIR
-// defaults to docs/benchmark); it never writes anywhere else. --meshes names
+// --full writes DIR/results.csv (every row), DIR/reference.csv (the
+// reference's convergence per scene), DIR/results.md and the plots DIR/*.png
+// (DIR defaults to docs/benchmark); it never writes anywhere else. --meshes names
 // the folder holding the gmsh meshes cad-*.vtk that scripts/benchmark.sh
 // makes from Testing/Benchmark/cad.geo (without it those scenes are left
 // out, and the report says so). Groups for --only: twisted-cut, figure12,
@@ -1084,9 +1085,14 @@ Row PeerRow(const Scene& s, const std::string& method, const std::string& settin
   return ImageRow(s, method, setting, true, threads);
 }
 
-/// Predicted seconds of a peer row from the same peer and setting on the
-/// previous mesh of a series (linear in elements).
-std::map<std::string, std::pair<double, double>> PeerCost; // key -> (seconds, elements)
+/// What a peer row cost on the previous mesh of a series: the part that
+/// grows with the mesh (linear in elements), the part that does not (a voxel
+/// peer's renders: its grid is fixed), and the elements.
+struct Cost
+{
+  double Scaled = 0, Fixed = 0, Elements = 1;
+};
+std::map<std::string, Cost> PeerCost;
 
 bool OverBudget(const Options& opt, Row& r, double predicted, const std::string& why)
 {
@@ -1109,8 +1115,10 @@ bool SeriesOverBudget(const Options& opt, Row& r, const std::string& key)
   {
     return false;
   }
-  return OverBudget(opt, r, it->second.first * r.Elements / it->second.second,
-    "linear in elements from the last mesh");
+  const Cost& c = it->second;
+  return OverBudget(opt, r, c.Scaled * r.Elements / c.Elements + c.Fixed,
+    c.Fixed > 0 ? "conversion linear in elements from the last mesh, renders the same"
+                : "linear in elements from the last mesh");
 }
 
 /// The probe march at each step (coarse to fine); returns false once over budget.
@@ -1157,7 +1165,7 @@ void PeerProbeMarch(const Options& opt, const Scene& s, const Reference& ref,
       " s) is built once, outside the timed runs (in first); samples/s = probed points";
     if (!seriesKey.empty())
     {
-      PeerCost[key] = { previous + buildSeconds, double(s.Grid->GetNumberOfCells()) };
+      PeerCost[key] = { previous + buildSeconds, 0, double(s.Grid->GetNumberOfCells()) };
     }
     AddRow(r);
   }
@@ -1430,7 +1438,11 @@ void PeerMapperCurve(const Options& opt, const Scene& s, const Reference& ref, M
       (threads != 2 ? "; OpenGL in Mesa llvmpipe (all cores)" : "");
     if (!seriesKey.empty())
     {
-      PeerCost[key] = { previous, double(r.Elements) };
+      // The cold run's excess over a warm render is the conversion.
+      const double conversion = std::isnan(t.Median) ? previous : std::max(0.0, t.First - t.Median);
+      const double renders = previous - conversion;
+      PeerCost[key] = voxels ? Cost{ conversion, renders, double(r.Elements) }
+                             : Cost{ previous, 0, double(r.Elements) };
     }
     AddRow(r);
   }
@@ -2032,20 +2044,27 @@ struct RunInfo
   std::string Commit, Machine, Date, LoadStart, LoadEnd;
 };
 
-RunInfo Describe(const std::string& loadStart)
+/// The checkout's commit, read when the run starts (edits during a long run
+/// must not relabel it).
+std::string SourceCommit()
+{
+  const std::string src = CQ_SOURCE_DIR;
+  std::string commit = Command("git -C '" + src + "' rev-parse --short=12 HEAD 2>/dev/null");
+  if (commit.empty())
+  {
+    return "unknown";
+  }
+  if (!Command("git -C '" + src + "' status --porcelain --untracked-files=no 2>/dev/null").empty())
+  {
+    commit += " with uncommitted changes";
+  }
+  return commit;
+}
+
+RunInfo Describe(const std::string& loadStart, const std::string& commit)
 {
   RunInfo info;
-  const std::string src = CQ_SOURCE_DIR;
-  info.Commit = Command("git -C '" + src + "' rev-parse --short=12 HEAD 2>/dev/null");
-  if (info.Commit.empty())
-  {
-    info.Commit = "unknown";
-  }
-  else if (!Command("git -C '" + src + "' status --porcelain --untracked-files=no 2>/dev/null")
-              .empty())
-  {
-    info.Commit += " with uncommitted changes";
-  }
+  info.Commit = commit;
   std::ifstream cpu("/proc/cpuinfo");
   std::string line, model = "unknown CPU";
   while (std::getline(cpu, line))
@@ -2094,7 +2113,7 @@ bool WriteCsv(const std::string& path, const RunInfo& info)
   for (const Row& r : Rows)
   {
     auto num = [](double v) { return std::isnan(v) ? std::string() : Fmt(v, "%.6g"); };
-    f << r.Scene << ',' << r.Kind << ',' << r.Method << ',' << (r.Peer ? 1 : 0) << ",\""
+    f << r.Scene << ',' << r.Kind << ",\"" << r.Method << "\"," << (r.Peer ? 1 : 0) << ",\""
       << r.Setting << "\"," << r.Threads << ',' << r.W << ',' << r.H << ',' << r.Elements << ','
       << num(r.First) << ',' << num(r.Median) << ',' << r.Runs << ',' << num(r.PeakMB) << ','
       << num(r.AccelBytesPerElement) << ',' << num(r.RaysPerSecondPerCore) << ','
@@ -2108,6 +2127,61 @@ bool WriteCsv(const std::string& path, const RunInfo& info)
       << ",\"" << r.Note << "\"\n";
   }
   return static_cast<bool>(f);
+}
+
+/// The reference's report per scene, beside results.csv (for --replot).
+bool WriteReferenceCsv(const std::string& path)
+{
+  std::ofstream f(path);
+  f << "scene,kind,width,height,pixels,uniform,samples,not_converged,seconds,self_max,self_rms,"
+       "tight_max\n";
+  for (const RefReport& r : RefReports)
+  {
+    auto num = [](double v) { return std::isnan(v) ? std::string() : Fmt(v, "%.6g"); };
+    f << r.Scene << ',' << r.Kind << ',' << r.W << ',' << r.H << ',' << r.Pixels << ',' << r.Uniform
+      << ',' << r.Samples << ',' << r.NotConverged << ',' << num(r.Seconds) << ',' << num(r.SelfMax)
+      << ',' << num(r.SelfRms) << ',' << num(r.TightMax) << "\n";
+  }
+  return static_cast<bool>(f);
+}
+
+bool ReadReferenceCsv(const std::string& path)
+{
+  std::ifstream f(path);
+  std::string line;
+  if (!std::getline(f, line))
+  {
+    return false;
+  }
+  while (std::getline(f, line))
+  {
+    std::vector<std::string> v;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');)
+    {
+      v.push_back(x);
+    }
+    while (v.size() < 12)
+    {
+      v.emplace_back();
+    }
+    auto num = [](const std::string& x) { return x.empty() ? NaN : std::atof(x.c_str()); };
+    RefReport r;
+    r.Scene = v[0];
+    r.Kind = v[1];
+    r.W = std::atoi(v[2].c_str());
+    r.H = std::atoi(v[3].c_str());
+    r.Pixels = std::atoll(v[4].c_str());
+    r.Uniform = std::atoll(v[5].c_str());
+    r.Samples = std::atoll(v[6].c_str());
+    r.NotConverged = std::atoll(v[7].c_str());
+    r.Seconds = num(v[8]);
+    r.SelfMax = num(v[9]);
+    r.SelfRms = num(v[10]);
+    r.TightMax = num(v[11]);
+    RefReports.push_back(r);
+  }
+  return true;
 }
 
 const Row* FindDefault(const std::string& scene)
@@ -2399,7 +2473,8 @@ bool DrawChart(const std::string& path, const std::string& title, const std::str
   x->SetBehavior(vtkAxis::FIXED);
   y->SetBehavior(vtkAxis::FIXED);
   x->SetUnscaledRange(x0 / 2, x1 * 2);
-  y->SetUnscaledRange(y0 / 5, y1 * 20);
+  // Five decades of headroom: the legend (top right) sits above the data.
+  y->SetUnscaledRange(y0 / 5, y1 * 1e5);
   x->GetTitleProperties()->SetFontSize(15);
   y->GetTitleProperties()->SetFontSize(15);
   static const unsigned char colors[][3] = { { 31, 119, 180 }, { 255, 127, 14 }, { 44, 160, 44 },
@@ -2728,6 +2803,8 @@ int main(int argc, char** argv)
     {
       return Usage("--replot needs a results.csv written by cqbench");
     }
+    const std::string dir = std::filesystem::path(opt.Replot).parent_path().string();
+    ReadReferenceCsv((dir.empty() ? std::string(".") : dir) + "/reference.csv");
     const auto plots = DrawPlots(opt.Out);
     WriteMarkdown(opt.Out + "/results.md", info, plots);
     std::printf("wrote %zu plots and %s/results.md\n", plots.size(), opt.Out.c_str());
@@ -2738,6 +2815,7 @@ int main(int argc, char** argv)
     opt.Runs = 1;
   }
   const std::string loadStart = LoadAverage();
+  const std::string commit = SourceCommit();
   const bool sm = opt.Smoke;
   using PS = vtkCurvedQuadraticPaperSource;
 
@@ -2899,8 +2977,9 @@ int main(int argc, char** argv)
     std::fprintf(stderr, "cqbench: FAILED: an input of --meshes could not be read (see above)\n");
     ok = false;
   }
-  const RunInfo info = Describe(loadStart);
-  const bool csv = WriteCsv(opt.Out + "/results.csv", info);
+  const RunInfo info = Describe(loadStart, commit);
+  const bool csv =
+    WriteCsv(opt.Out + "/results.csv", info) && WriteReferenceCsv(opt.Out + "/reference.csv");
   const auto plots = DrawPlots(opt.Out);
   WriteMarkdown(opt.Out + "/results.md", info, plots);
   std::printf("wrote %s/results.csv, %s/results.md and %zu plots\n", opt.Out.c_str(),

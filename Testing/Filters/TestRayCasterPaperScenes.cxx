@@ -219,7 +219,7 @@ void AccuracyStudy(int id, int W, int H)
 
   // The paper's method (400 triangles per curved face, quadratic fit, uniform
   // samples) and VTK-style sampling: approximations, so their errors are
-  // bounded at ~3x what they measure (benchmark, 2026-12-17: PAPER RMS 0.024 on
+  // bounded at ~3x what they measure (the benchmark's figures: PAPER RMS 0.024 on
   // Figure 7, 0.0024 on Figure 8; SAMPLED at diag / 500 7.3e-4 and 1.7e-3):
   // a regression guard for the reproduction, not an accuracy claim.
   auto paper = MakeCaster(s, W, H);

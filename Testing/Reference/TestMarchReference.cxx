@@ -767,6 +767,34 @@ TEST(MarchReference, BezierAndLagrangeMatchQuadratic)
 }
 
 // Cell data: constant per element, composited over the closed-form pieces.
+// Up to `count` seeded rays through the curved mesh whose exact pieces are all
+// longer than 0.03 (well above the sample spacing): fn(o, d, pieces) for
+// each; returns how many.
+template <typename Fn>
+int ForLongPieceRays(const Shear& sh, int count, Fn fn)
+{
+  int used = 0;
+  for (int n = 0; n < 400 && used < count; ++n)
+  {
+    double x[3], X[3], d[3];
+    RandomCurvedPoint(sh, n % 2, x, X);
+    RandomDirection(d);
+    const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+    const std::vector<Piece> exact = CurvedPieces(sh, o, d);
+    bool fine = !exact.empty();
+    for (const Piece& p : exact)
+    {
+      fine = fine && p.T1 - p.T0 > 0.03L;
+    }
+    if (fine)
+    {
+      ++used;
+      fn(o, d, exact);
+    }
+  }
+  return used;
+}
+
 TEST(MarchReference, CellDataField)
 {
   Shear sh;
@@ -779,45 +807,30 @@ TEST(MarchReference, CellDataField)
   cqref::MarchReference ref;
   BuildOrDie(ref, m.Grid, cf, true, prop);
   double maxErr = 0;
-  int used = 0;
-  for (int n = 0; n < 400 && used < 30; ++n)
-  {
-    double x[3], X[3], d[3];
-    RandomCurvedPoint(sh, n % 2, x, X);
-    RandomDirection(d);
-    const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
-    const std::vector<Piece> exact = CurvedPieces(sh, o, d);
-    bool fine = !exact.empty();
-    for (const Piece& p : exact)
+  const int used = ForLongPieceRays(sh, 30,
+    [&](const double o[3], const double d[3], const std::vector<Piece>& exact)
     {
-      fine = fine && p.T1 - p.T0 > 0.03L;
-    }
-    if (!fine)
-    {
-      continue;
-    }
-    ++used;
-    LD T = 1, rgb[3] = { 0, 0, 0 };
-    for (const Piece& p : exact)
-    {
-      const LD f = p.Cell == 0 ? 0.25L : 0.75L;
-      const LD a = 0.8L * f;
-      const LD Tp = std::exp((p.T1 - p.T0) / u * std::log1p(-a));
-      const LD c[3] = { 1 - f, 0, f };
+      LD T = 1, rgb[3] = { 0, 0, 0 };
+      for (const Piece& p : exact)
+      {
+        const LD f = p.Cell == 0 ? 0.25L : 0.75L;
+        const LD a = 0.8L * f;
+        const LD Tp = std::exp((p.T1 - p.T0) / u * std::log1p(-a));
+        const LD c[3] = { 1 - f, 0, f };
+        for (int k = 0; k < 3; ++k)
+        {
+          rgb[k] += T * c[k] * (1 - Tp);
+        }
+        T *= Tp;
+      }
+      const cqref::PixelResult r = ref.Ray(o, d);
+      EXPECT_TRUE(r.Converged);
       for (int k = 0; k < 3; ++k)
       {
-        rgb[k] += T * c[k] * (1 - Tp);
+        maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[k] - rgb[k])));
       }
-      T *= Tp;
-    }
-    const cqref::PixelResult r = ref.Ray(o, d);
-    EXPECT_TRUE(r.Converged);
-    for (int k = 0; k < 3; ++k)
-    {
-      maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[k] - rgb[k])));
-    }
-    maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[3] - (1 - T))));
-  }
+      maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[3] - (1 - T))));
+    });
   std::printf("[measured] cell data: %d rays, max |RGBA - exact| %.3g\n", used, maxErr);
   EXPECT_GE(used, 20);
   EXPECT_LT(maxErr, 1e-9);
@@ -949,54 +962,40 @@ TEST(MarchReference, OpaqueRegionCellData)
   cqref::MarchReference ref;
   BuildOrDie(ref, m.Grid, cf, true, prop);
   double maxErr = 0;
-  int used = 0, throughFirst = 0;
-  for (int n = 0; n < 400 && used < 30; ++n)
-  {
-    double x[3], X[3], d[3];
-    RandomCurvedPoint(sh, n % 2, x, X);
-    RandomDirection(d);
-    const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
-    const std::vector<Piece> exact = CurvedPieces(sh, o, d);
-    bool fine = !exact.empty();
-    for (const Piece& p : exact)
+  int throughFirst = 0;
+  ForLongPieceRays(sh, 30,
+    [&](const double o[3], const double d[3], const std::vector<Piece>& exact)
     {
-      fine = fine && p.T1 - p.T0 > 0.03L;
-    }
-    if (!fine)
-    {
-      continue;
-    }
-    ++used;
-    LD T = 1, rgb[3] = { 0, 0, 0 };
-    for (const Piece& p : exact)
-    {
-      if (p.Cell == 1)
+      LD T = 1, rgb[3] = { 0, 0, 0 };
+      for (const Piece& p : exact)
       {
-        rgb[0] += T * 0.25L;
-        rgb[2] += T * 0.75L;
-        T = 0;
-        break;
+        if (p.Cell == 1)
+        {
+          rgb[0] += T * 0.25L;
+          rgb[2] += T * 0.75L;
+          T = 0;
+          break;
+        }
+        const LD Tp = std::exp((p.T1 - p.T0) / u * std::log1p(-0.4L));
+        rgb[0] += T * 0.75L * (1 - Tp);
+        rgb[2] += T * 0.25L * (1 - Tp);
+        T *= Tp;
       }
-      const LD Tp = std::exp((p.T1 - p.T0) / u * std::log1p(-0.4L));
-      rgb[0] += T * 0.75L * (1 - Tp);
-      rgb[2] += T * 0.25L * (1 - Tp);
-      T *= Tp;
-    }
-    throughFirst += exact[0].Cell == 0 && exact.size() > 1;
-    const cqref::PixelResult r = ref.Ray(o, d);
-    if (T == 0)
-    {
-      EXPECT_EQ(r.RGBA[3], 1.0);
-    }
-    for (int k = 0; k < 3; ++k)
-    {
-      maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[k] - rgb[k])));
-    }
-    maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[3] - (1 - T))));
-  }
-  std::printf("[measured] opaque cell: %d rays (%d through the first element), max |RGBA - "
-              "exact| %.3g\n",
-    used, throughFirst, maxErr);
+      throughFirst += exact[0].Cell == 0 && exact.size() > 1;
+      const cqref::PixelResult r = ref.Ray(o, d);
+      if (T == 0)
+      {
+        EXPECT_EQ(r.RGBA[3], 1.0);
+      }
+      for (int k = 0; k < 3; ++k)
+      {
+        maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[k] - rgb[k])));
+      }
+      maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[3] - (1 - T))));
+    });
+  std::printf(
+    "[measured] opaque cell: %d rays through the first element, max |RGBA - exact| %.3g\n",
+    throughFirst, maxErr);
   EXPECT_GE(throughFirst, 5);
   EXPECT_LT(maxErr, 1e-9);
 }

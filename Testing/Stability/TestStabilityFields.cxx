@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Stability suite, stiff fields (issue 6): steep layers (a tanh opacity of
+// Stability suite, stiff fields: steep layers (a tanh opacity of
 // width 1e-3 of the field's variation over an element), field ranges of
 // 1e-12 and 1e12, transfer-function peaks 1e-3 of the range wide, opacity
 // near 1 (early termination), exactly 1, and exactly 0. Against the closed

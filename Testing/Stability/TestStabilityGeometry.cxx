@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Stability suite, stiff geometry (issue 6): boundary-layer slivers of aspect
+// Stability suite, stiff geometry: boundary-layer slivers of aspect
 // 1e2..1e4, elements at the edge of validity (min det J -> 0+), rays through
 // vertices and along edges, rays grazing curved faces where two intersection
 // roots merge. Every case against the closed form of cqStabilityUtil.h (the

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Stability suite, extreme placements (issue 6): coordinates offset by 1e6
+// Stability suite, extreme placements: coordinates offset by 1e6
 // and 1e9, meshes scaled to 1e-6 and 1e6 (both filters, against the
 // un-offset / unscaled result), the camera inside the mesh, on a face and at
 // a vertex (against the closed form and the independent marcher), view

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Shared pieces of the stability suite (issue 6): meshes whose geometry and
+// Shared pieces of the stability suite: meshes whose geometry and
 // field are known in closed form, the exact references computed from that
 // closed form alone (never through the filters' ray or segment code), and the
 // record each case leaves (stability.csv in CQ_TEST_OUTPUT_DIR and a
