@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The benchmark's one run: builds (installing what is missing), meshes
+# The benchmark's one full run (about 40 min on 2 cores, plus a few minutes of
+# meshing the first time): builds (installing what is missing), meshes
 # Testing/Benchmark/cad.geo with gmsh at four sizes (kept in build/ for the
 # next run), runs `cqbench --full` under Xvfb into docs/benchmark/, then
 # copies the summary table of docs/benchmark/results.md into README.md and
@@ -18,9 +19,10 @@ geo=Testing/Benchmark/cad.geo
 meshes="build/bench-meshes/$(sha1sum "$geo" | cut -c1-12)"
 mkdir -p "$meshes"
 # name, element size h, options: second order with gmsh's high-order
-# optimisation; the finest size without it (the optimiser needs ~16 GB there,
-# and at that size no element comes out inverted: cqbench's intake checks
-# every element and would refuse an inverted one).
+# optimisation; the finest size without it (the optimiser's memory grows about
+# linearly, 2.8 GB at 179 k elements, ~16 GB at 1 M; at that size no element
+# comes out inverted: cqbench's intake checks every element and would refuse
+# an inverted one).
 while read -r name h opts; do
   if [[ ! -s "$meshes/cad-$name.vtk" ]]; then
     echo "benchmark: meshing cad-$name (h = $h)"
