@@ -25,12 +25,6 @@ set(CQ_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
 
 # Warnings for our code only (VTK's headers come in as system includes).
 set(CQ_WARNING_FLAGS -Wall -Wextra)
-# Functions and loops aligned (GCC, Clang; x86-64): at the default alignment
-# the same instructions ran 12-25 % slower on Figure 8 after unrelated edits
-# moved the hot code (BENCHMARKS.md, "Code placement"). Changes no result.
-if (CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  add_compile_options("$<$<COMPILE_LANGUAGE:CXX>:-falign-functions=64;-falign-loops=32>")
-endif ()
 # Tests guard against hangs with generous wall-time limits (never speed
 # targets: those live in the benchmark); sanitized code runs ~5-20x slower.
 set(cq_time_guard_scale 1)
@@ -55,6 +49,10 @@ find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel CommonMath CommonSystem FiltersCore
   RenderingCore RenderingVolume ${cq_gl_components}
   IOXML IOLegacy IOImage ImagingCore)
+
+# The numeric kernel (VTK-free static library), linked into the filters module.
+set(CQ_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/CurvedQuadratic")
+add_subdirectory(Filters/Core)
 
 # The root vtk.module declares the filters module. vtk_module_build() adds the
 # folder holding each vtk.module as a subdirectory, and the source root is
@@ -90,7 +88,6 @@ vtk_module_build(
 
 # Package configuration for find_package(CurvedQuadratic).
 include(CMakePackageConfigHelpers)
-set(CQ_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/CurvedQuadratic")
 configure_package_config_file(cmake/CurvedQuadraticConfig.cmake.in
   "${CMAKE_CURRENT_BINARY_DIR}/CurvedQuadraticConfig.cmake"
   INSTALL_DESTINATION "${CQ_CMAKE_DIR}")

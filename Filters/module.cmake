@@ -9,10 +9,11 @@ set(_cq_classes
   vtkCurvedQuadraticRayCaster)
 # Glue shared by the filters (not installed).
 set(_cq_private_classes
+  vtkCurvedQuadraticBuildContext
+  vtkCurvedQuadraticCamera
   vtkCurvedQuadraticIntake
-  vtkCurvedQuadraticPipelineUtil)
-# The numeric kernel: headers only, no VTK includes (Filters/Core).
-file(GLOB _cq_kernel_headers CONFIGURE_DEPENDS "${_cq_dir}/Core/cq*.h")
+  vtkCurvedQuadraticSceneCache
+  vtkCurvedQuadraticTransferFunction)
 
 set(_cq_sources)
 set(_cq_headers)
@@ -20,7 +21,7 @@ foreach (_c IN LISTS _cq_classes)
   list(APPEND _cq_sources "${_cq_dir}/${_c}.cxx")
   list(APPEND _cq_headers "${_cq_dir}/${_c}.h")
 endforeach ()
-set(_cq_private_headers ${_cq_kernel_headers})
+set(_cq_private_headers)
 foreach (_c IN LISTS _cq_private_classes)
   list(APPEND _cq_sources "${_cq_dir}/${_c}.cxx")
   list(APPEND _cq_private_headers "${_cq_dir}/${_c}.h")
@@ -31,9 +32,6 @@ vtk_module_add_module(CurvedQuadratic::Filters
   HEADERS         ${_cq_headers}
   PRIVATE_HEADERS ${_cq_private_headers})
 vtk_module_include(CurvedQuadratic::Filters
-  PUBLIC  "$<BUILD_INTERFACE:${_cq_dir}>"
-  PRIVATE "${_cq_dir}/Core")
+  PUBLIC  "$<BUILD_INTERFACE:${_cq_dir}>")
+vtk_module_link(CurvedQuadratic::Filters PRIVATE CurvedQuadratic::Kernel)
 vtk_module_compile_options(CurvedQuadratic::Filters PRIVATE ${CQ_WARNING_FLAGS})
-# The kernel is installed too, for users who want the element mathematics alone.
-install(FILES ${_cq_kernel_headers}
-  DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/CurvedQuadratic/Core" COMPONENT development)

@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "vtkCurvedQuadraticCutter.h"
 
-#include "vtkCurvedQuadraticIntake.h"
-#include "vtkCurvedQuadraticPipelineUtil.h"
+#include "vtkCurvedQuadraticSceneCache.h"
 
 #include "cqCut.h"
+#include "cqTraceOptions.h"
 
 #include "vtkCellData.h"
 #include "vtkCharArray.h"
@@ -34,16 +34,23 @@ vtkStandardNewMacro(vtkCurvedQuadraticCutter);
 
 struct vtkCurvedQuadraticCutter::vtkInternals
 {
-  vtkCurvedQuadraticIntake Intake;
-  cq::TraceScene Scene;
-  bool SceneValid = false;
-  vtkIdType MeshBuilds = 0;
+  vtkCurvedQuadraticSceneCache Cache;
   vtkIdType ElementsTouched = 0;
+};
+
+// An input array to resample, copied to doubles once, and its output.
+struct vtkCurvedQuadraticCutter::vtkSource
+{
+  vtkDataArray* Array;
+  bool Cell;
+  std::vector<double> Values;
+  vtkSmartPointer<vtkDataArray> Out;
 };
 
 //------------------------------------------------------------------------------
 vtkCurvedQuadraticCutter::vtkCurvedQuadraticCutter()
-  : Internals(new vtkInternals)
+  : TessellationLevel(cq::TraceOptions().TessellationLevel)
+  , Internals(new vtkInternals)
 {
   this->SetNumberOfInputPorts(1);
   this->SetNumberOfOutputPorts(1);
@@ -142,7 +149,7 @@ int vtkCurvedQuadraticCutter::GetNumberOfArrayNames() const
 
 vtkIdType vtkCurvedQuadraticCutter::GetNumberOfMeshBuilds() const
 {
-  return this->Internals->MeshBuilds;
+  return this->Internals->Cache.GetNumberOfMeshBuilds();
 }
 
 vtkIdType vtkCurvedQuadraticCutter::GetLastNumberOfElementsTouched() const
@@ -271,65 +278,57 @@ int vtkCurvedQuadraticCutter::RequestInformation(
 }
 
 //------------------------------------------------------------------------------
-int vtkCurvedQuadraticCutter::RequestData(
-  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+bool vtkCurvedQuadraticCutter::CheckSettings()
 {
-  vtkUnstructuredGrid* input = vtkUnstructuredGrid::GetData(inputVector[0], 0);
-  vtkImageData* output = vtkImageData::GetData(outputVector, 0);
-  vtkInternals& in = *this->Internals;
-  output->Initialize();
-  in.ElementsTouched = 0;
-
   const int nx = this->Resolution[0], ny = this->Resolution[1];
   if (nx < 2 || ny < 2)
   {
     vtkErrorMacro("Resolution " << nx << " x " << ny << " is below 2 samples per axis");
-    return 0;
+    return false;
   }
   if (static_cast<double>(nx) * ny > static_cast<double>(this->MaximumNumberOfSamples))
   {
     vtkErrorMacro("Resolution " << nx << " x " << ny << " exceeds MaximumNumberOfSamples ("
                                 << this->MaximumNumberOfSamples << ")");
-    return 0;
+    return false;
   }
-  if (this->Method == PAPER && (this->TessellationLevel < 1 || this->TessellationLevel > 1000))
+  if (this->Method == PAPER &&
+    !vtkCurvedQuadraticSceneCache::CheckTessellationLevel(this, this->TessellationLevel))
   {
-    vtkErrorMacro("TessellationLevel " << this->TessellationLevel << " is outside [1, 1000]");
-    return 0;
+    return false;
   }
-  double progress0 = 0; // where the progress goes on after a build
-  if (!vtkCurvedQuadraticPipelineUtil::UpdateScene(this, in.Intake, input,
-        this->SkipUnsupportedCells, this->SkipInvalidCells, in.Scene, in.SceneValid, in.MeshBuilds,
-        progress0))
-  {
-    return this->GetAbortExecute() ? 1 : 0; // aborted: empty output, no error
-  }
-  const cq::Mesh& mesh = in.Intake.GetMesh();
+  return true;
+}
 
-  double o[3], p1[3], p2[3], bounds[6];
-  vtkCurvedQuadraticPipelineUtil::MeshBounds(mesh, bounds);
+//------------------------------------------------------------------------------
+bool vtkCurvedQuadraticCutter::CheckRectangle(double o[3], cq::Vec3& O, cq::Vec3& U, cq::Vec3& V)
+{
+  double p1[3], p2[3];
+  double bounds[6];
+  this->Internals->Cache.GetBounds(bounds);
   if (!this->ComputeRectangle(bounds, o, p1, p2))
   {
     const double* n = this->Plane->GetNormal();
     vtkErrorMacro(
       "The plane's normal (" << n[0] << ", " << n[1] << ", " << n[2] << ") is zero or not finite");
-    return 0;
+    return false;
   }
-  cq::Vec3 O(o[0], o[1], o[2]), U(p1[0] - o[0], p1[1] - o[1], p1[2] - o[2]),
-    V(p2[0] - o[0], p2[1] - o[1], p2[2] - o[2]);
+  O = cq::Vec3(o[0], o[1], o[2]);
+  U = cq::Vec3(p1[0] - o[0], p1[1] - o[1], p1[2] - o[2]);
+  V = cq::Vec3(p2[0] - o[0], p2[1] - o[1], p2[2] - o[2]);
   const double lu = cq::Norm(U), lv = cq::Norm(V);
   if (!(lu > 0) || !(lv > 0) || !std::isfinite(lu + lv) || !std::isfinite(O.x + O.y + O.z))
   {
     vtkErrorMacro("Degenerate rectangle: Point1 and Point2 must differ from the origin and be "
                   "finite (|Point1 - Origin| = "
       << lu << ", |Point2 - Origin| = " << lv << ")");
-    return 0;
+    return false;
   }
   const double sinAngle = cq::Norm(cq::Cross(U, V)) / (lu * lv);
   if (!(sinAngle > 1e-9))
   {
     vtkErrorMacro("Degenerate rectangle: Origin, Point1 and Point2 are collinear");
-    return 0;
+    return false;
   }
   // Orthogonal to 1e-9, or to the rounding of the input points: far from the
   // origin (1e9) U and V carry an absolute error of ~ulp(max |coordinate|)
@@ -344,24 +343,17 @@ int vtkCurvedQuadraticCutter::RequestData(
   {
     vtkErrorMacro("The rectangle's axes are not orthogonal (cos = " << cq::Dot(U, V) /
         (lu * lv) << "): vtkImageData needs orthogonal axes");
-    return 0;
+    return false;
   }
 
-  const bool paper = this->Method == PAPER;
-  if (paper)
-  {
-    cq::PrepareTessellation(in.Scene, this->TessellationLevel);
-  }
+  return true;
+}
 
-  // Arrays to resample, copied to doubles once.
-  struct Source
-  {
-    vtkDataArray* Array;
-    bool Cell;
-    std::vector<double> Values;
-    vtkSmartPointer<vtkDataArray> Out;
-  };
-  std::vector<Source> sources;
+//------------------------------------------------------------------------------
+bool vtkCurvedQuadraticCutter::CollectArrays(
+  vtkUnstructuredGrid* input, std::vector<vtkSource>& sources)
+{
+  sources.clear();
   auto wanted = [&](const char* name)
   {
     if (this->ArrayNames.empty())
@@ -373,7 +365,7 @@ int vtkCurvedQuadraticCutter::RequestData(
   };
   const vtkIdType npts = input->GetNumberOfPoints();
   const vtkIdType ncells = input->GetNumberOfCells();
-  const vtkIdType nsamples = static_cast<vtkIdType>(nx) * ny;
+  const vtkIdType nsamples = static_cast<vtkIdType>(this->Resolution[0]) * this->Resolution[1];
   for (int pass = 0; pass < 2; ++pass)
   {
     vtkFieldData* fd = pass == 0 ? static_cast<vtkFieldData*>(input->GetPointData())
@@ -389,7 +381,7 @@ int vtkCurvedQuadraticCutter::RequestData(
       }
       if (!arr->GetName() ||
         std::any_of(sources.begin(), sources.end(),
-          [&](const Source& s) { return !std::strcmp(s.Array->GetName(), arr->GetName()); }))
+          [&](const vtkSource& s) { return !std::strcmp(s.Array->GetName(), arr->GetName()); }))
       {
         continue;
       }
@@ -402,14 +394,14 @@ int vtkCurvedQuadraticCutter::RequestData(
           vtkErrorMacro("Requested " << where << " array '" << arr->GetName() << "' has "
                                      << arr->GetNumberOfTuples() << " tuples, the mesh has " << need
                                      << " " << where << "s");
-          return 0;
+          return false;
         }
         vtkWarningMacro("Skipping " << where << " array '" << arr->GetName()
                                     << "': " << arr->GetNumberOfTuples() << " tuples for " << need
                                     << " " << where << "s");
         continue;
       }
-      Source s;
+      vtkSource s;
       s.Array = arr;
       s.Cell = pass == 1;
       const int nc = arr->GetNumberOfComponents();
@@ -426,7 +418,7 @@ int vtkCurvedQuadraticCutter::RequestData(
                                  << "value (" << v << ") at " << where << " " << t
                                  << (nc > 1 ? ", component " + std::to_string(c) : std::string())
                                  << "; leave it out with AddArrayName");
-            return 0;
+            return false;
           }
           s.Values[t * nc + c] = v;
         }
@@ -442,15 +434,26 @@ int vtkCurvedQuadraticCutter::RequestData(
   for (const std::string& name : this->ArrayNames)
   {
     if (std::none_of(sources.begin(), sources.end(),
-          [&](const Source& s) { return name == s.Array->GetName(); }))
+          [&](const vtkSource& s) { return name == s.Array->GetName(); }))
     {
       vtkErrorMacro("Requested array '" << name
                                         << "' is not a numeric point or cell array of "
                                            "the input");
-      return 0;
+      return false;
     }
   }
-  vtkNew<vtkCharArray> mask;
+  return true;
+}
+
+//------------------------------------------------------------------------------
+vtkSmartPointer<vtkCharArray> vtkCurvedQuadraticCutter::CutRows(
+  const cq::Vec3& O, const cq::Vec3& U, const cq::Vec3& V, std::vector<vtkSource>& sources)
+{
+  const cq::Mesh& mesh = this->Internals->Cache.GetMesh();
+  const int nx = this->Resolution[0], ny = this->Resolution[1];
+  const vtkIdType nsamples = static_cast<vtkIdType>(nx) * ny;
+  const bool paper = this->Method == PAPER;
+  auto mask = vtkSmartPointer<vtkCharArray>::New();
   mask->SetName("vtkValidPointMask");
   mask->SetNumberOfTuples(nsamples);
   mask->FillValue(0);
@@ -476,7 +479,7 @@ int vtkCurvedQuadraticCutter::RequestData(
     for (vtkIdType j = j0; j < j1; ++j)
     {
       const cq::Vec3 start = local0 + (static_cast<double>(j) / (ny - 1)) * V;
-      cq::SampleRow(in.Scene, start, U, nx, paper, box, s, row.data());
+      cq::SampleRow(this->Internals->Cache.GetScene(), start, U, nx, paper, box, s, row.data());
       for (int i = 0; i < nx; ++i)
       {
         const vtkIdType id = j * nx + i;
@@ -486,7 +489,7 @@ int vtkCurvedQuadraticCutter::RequestData(
         {
           touched[rs.Element] = 1; // benign race: every writer stores 1
         }
-        for (Source& src : sources)
+        for (vtkSource& src : sources)
         {
           const int nc = src.Out->GetNumberOfComponents();
           val.resize(static_cast<size_t>(nc));
@@ -514,16 +517,26 @@ int vtkCurvedQuadraticCutter::RequestData(
   // Rows in chunks so progress is reported and an abort is honoured quickly;
   // inside a chunk the rows run in parallel.
   const vtkIdType chunk = std::max<vtkIdType>(1, (vtkIdType(1) << 16) / nx);
-  this->UpdateProgress(progress0);
+  this->UpdateProgress(this->Internals->Cache.GetProgressAfterBuild());
   for (vtkIdType j = 0; j < ny && !this->GetAbortExecute(); j += chunk)
   {
     vtkSMPTools::For(j, std::min<vtkIdType>(ny, j + chunk), 1, cutRows);
-    this->UpdateProgress(
-      progress0 + (1 - progress0) * static_cast<double>(std::min<vtkIdType>(ny, j + chunk)) / ny);
+    this->UpdateProgress(this->Internals->Cache.GetProgressAfterBuild() +
+      (1 - this->Internals->Cache.GetProgressAfterBuild()) *
+        static_cast<double>(std::min<vtkIdType>(ny, j + chunk)) / ny);
   }
-  in.ElementsTouched = std::count(touched.begin(), touched.end(), 1);
+  this->Internals->ElementsTouched = std::count(touched.begin(), touched.end(), 1);
 
+  return mask;
+}
+
+//------------------------------------------------------------------------------
+void vtkCurvedQuadraticCutter::SetOutputGeometry(vtkImageData* output, const double o[3],
+  const cq::Vec3& U, const cq::Vec3& V, std::vector<vtkSource>& sources, vtkCharArray* mask)
+{
   // Geometry of the output: origin, spacing and direction matrix.
+  const int nx = this->Resolution[0], ny = this->Resolution[1];
+  const double lu = cq::Norm(U), lv = cq::Norm(V);
   output->SetExtent(0, nx - 1, 0, ny - 1, 0, 0);
   output->SetOrigin(o);
   output->SetSpacing(lu / (nx - 1), lv / (ny - 1), 1.0);
@@ -536,7 +549,7 @@ int vtkCurvedQuadraticCutter::RequestData(
     dir->SetElement(r, 2, ew[r]);
   }
   output->SetDirectionMatrix(dir);
-  for (Source& src : sources)
+  for (vtkSource& src : sources)
   {
     output->GetPointData()->AddArray(src.Out);
   }
@@ -545,6 +558,44 @@ int vtkCurvedQuadraticCutter::RequestData(
   {
     output->GetPointData()->SetActiveScalars(sources.front().Out->GetName());
   }
+}
+
+//------------------------------------------------------------------------------
+int vtkCurvedQuadraticCutter::RequestData(
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  vtkUnstructuredGrid* input = vtkUnstructuredGrid::GetData(inputVector[0], 0);
+  vtkImageData* output = vtkImageData::GetData(outputVector, 0);
+  vtkInternals& in = *this->Internals;
+  output->Initialize();
+  in.ElementsTouched = 0;
+  if (!this->CheckSettings())
+  {
+    return 0;
+  }
+  // Mesh tables and BVH (cached until the mesh changes); an abort returns an
+  // empty output and no error.
+  if (!in.Cache.UpdateMesh(this, input, this->SkipUnsupportedCells, this->SkipInvalidCells))
+  {
+    return this->GetAbortExecute() ? 1 : 0;
+  }
+  double o[3];
+  cq::Vec3 O, U, V;
+  if (!this->CheckRectangle(o, O, U, V))
+  {
+    return 0;
+  }
+  if (this->Method == PAPER)
+  {
+    in.Cache.PrepareTessellation(this->TessellationLevel);
+  }
+  std::vector<vtkSource> sources;
+  if (!this->CollectArrays(input, sources))
+  {
+    return 0;
+  }
+  vtkSmartPointer<vtkCharArray> mask = this->CutRows(O, U, V, sources);
+  this->SetOutputGeometry(output, o, U, V, sources, mask);
   return 1;
 }
 

@@ -53,7 +53,14 @@
 #include <string> // for std::string
 #include <vector> // for std::vector
 
+class vtkCharArray;
+class vtkImageData;
 class vtkPlane;
+class vtkUnstructuredGrid;
+namespace cq
+{
+struct Vec3;
+}
 
 class CURVEDQUADRATICFILTERS_EXPORT vtkCurvedQuadraticCutter : public vtkImageAlgorithm
 {
@@ -164,7 +171,7 @@ protected:
   int Resolution[2] = { 256, 256 };
   vtkIdType MaximumNumberOfSamples = vtkIdType(1) << 26;
   int Method = EXACT;
-  int TessellationLevel = 20;
+  int TessellationLevel; // cq::TraceOptions' default, set by the constructor
   bool SkipUnsupportedCells = false;
   bool SkipInvalidCells = false;
   std::vector<std::string> ArrayNames;
@@ -176,6 +183,18 @@ private:
   /// The rectangle of the current mode; `bounds`: the mesh's (default and
   /// plane modes). False for a zero or non-finite plane normal.
   bool ComputeRectangle(const double bounds[6], double o[3], double p1[3], double p2[3]);
+
+  struct vtkSource;
+  // RequestData's steps: the settings, the rectangle (origin o, axes U and V
+  // in world coordinates, checked), the arrays to resample, the rows, and the
+  // output's geometry and arrays.
+  bool CheckSettings();
+  bool CheckRectangle(double o[3], cq::Vec3& O, cq::Vec3& U, cq::Vec3& V);
+  bool CollectArrays(vtkUnstructuredGrid* input, std::vector<vtkSource>& sources);
+  vtkSmartPointer<vtkCharArray> CutRows(
+    const cq::Vec3& O, const cq::Vec3& U, const cq::Vec3& V, std::vector<vtkSource>& sources);
+  void SetOutputGeometry(vtkImageData* output, const double o[3], const cq::Vec3& U,
+    const cq::Vec3& V, std::vector<vtkSource>& sources, vtkCharArray* mask);
 
   struct vtkInternals;
   std::unique_ptr<vtkInternals> Internals;

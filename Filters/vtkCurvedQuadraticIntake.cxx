@@ -2,6 +2,7 @@
 #include "vtkCurvedQuadraticIntake.h"
 
 #include "vtkCellArray.h"
+#include "vtkCellType.h"
 #include "vtkDataArray.h"
 #include "vtkDataArrayRange.h"
 #include "vtkGenericCell.h"
@@ -15,6 +16,84 @@
 #include "vtkUnstructuredGrid.h"
 
 #include <cmath>
+#include <string>
+#include <utility>
+
+namespace
+{
+/// VTK's name of a cell type, for the kernel's messages.
+std::string CellTypeName(int type)
+{
+  static const std::pair<int, const char*> kNames[] = { { VTK_EMPTY_CELL, "VTK_EMPTY_CELL" },
+    { VTK_VERTEX, "VTK_VERTEX" }, { VTK_POLY_VERTEX, "VTK_POLY_VERTEX" }, { VTK_LINE, "VTK_LINE" },
+    { VTK_POLY_LINE, "VTK_POLY_LINE" }, { VTK_TRIANGLE, "VTK_TRIANGLE" },
+    { VTK_TRIANGLE_STRIP, "VTK_TRIANGLE_STRIP" }, { VTK_POLYGON, "VTK_POLYGON" },
+    { VTK_PIXEL, "VTK_PIXEL" }, { VTK_QUAD, "VTK_QUAD" }, { VTK_TETRA, "VTK_TETRA" },
+    { VTK_VOXEL, "VTK_VOXEL" }, { VTK_HEXAHEDRON, "VTK_HEXAHEDRON" }, { VTK_WEDGE, "VTK_WEDGE" },
+    { VTK_PYRAMID, "VTK_PYRAMID" }, { VTK_PENTAGONAL_PRISM, "VTK_PENTAGONAL_PRISM" },
+    { VTK_HEXAGONAL_PRISM, "VTK_HEXAGONAL_PRISM" }, { VTK_QUADRATIC_EDGE, "VTK_QUADRATIC_EDGE" },
+    { VTK_QUADRATIC_TRIANGLE, "VTK_QUADRATIC_TRIANGLE" },
+    { VTK_QUADRATIC_QUAD, "VTK_QUADRATIC_QUAD" }, { VTK_QUADRATIC_TETRA, "VTK_QUADRATIC_TETRA" },
+    { VTK_QUADRATIC_HEXAHEDRON, "VTK_QUADRATIC_HEXAHEDRON" },
+    { VTK_QUADRATIC_WEDGE, "VTK_QUADRATIC_WEDGE" },
+    { VTK_QUADRATIC_PYRAMID, "VTK_QUADRATIC_PYRAMID" },
+    { VTK_BIQUADRATIC_QUAD, "VTK_BIQUADRATIC_QUAD" },
+    { VTK_TRIQUADRATIC_HEXAHEDRON, "VTK_TRIQUADRATIC_HEXAHEDRON" },
+    { VTK_QUADRATIC_LINEAR_QUAD, "VTK_QUADRATIC_LINEAR_QUAD" },
+    { VTK_QUADRATIC_LINEAR_WEDGE, "VTK_QUADRATIC_LINEAR_WEDGE" },
+    { VTK_BIQUADRATIC_QUADRATIC_WEDGE, "VTK_BIQUADRATIC_QUADRATIC_WEDGE" },
+    { VTK_BIQUADRATIC_QUADRATIC_HEXAHEDRON, "VTK_BIQUADRATIC_QUADRATIC_HEXAHEDRON" },
+    { VTK_BIQUADRATIC_TRIANGLE, "VTK_BIQUADRATIC_TRIANGLE" }, { VTK_CUBIC_LINE, "VTK_CUBIC_LINE" },
+    { VTK_QUADRATIC_POLYGON, "VTK_QUADRATIC_POLYGON" },
+    { VTK_TRIQUADRATIC_PYRAMID, "VTK_TRIQUADRATIC_PYRAMID" }, { VTK_POLYHEDRON, "VTK_POLYHEDRON" },
+    { VTK_LAGRANGE_CURVE, "VTK_LAGRANGE_CURVE" },
+    { VTK_LAGRANGE_TRIANGLE, "VTK_LAGRANGE_TRIANGLE" },
+    { VTK_LAGRANGE_QUADRILATERAL, "VTK_LAGRANGE_QUADRILATERAL" },
+    { VTK_LAGRANGE_TETRAHEDRON, "VTK_LAGRANGE_TETRAHEDRON" },
+    { VTK_LAGRANGE_HEXAHEDRON, "VTK_LAGRANGE_HEXAHEDRON" },
+    { VTK_LAGRANGE_WEDGE, "VTK_LAGRANGE_WEDGE" }, { VTK_LAGRANGE_PYRAMID, "VTK_LAGRANGE_PYRAMID" },
+    { VTK_BEZIER_CURVE, "VTK_BEZIER_CURVE" }, { VTK_BEZIER_TRIANGLE, "VTK_BEZIER_TRIANGLE" },
+    { VTK_BEZIER_QUADRILATERAL, "VTK_BEZIER_QUADRILATERAL" },
+    { VTK_BEZIER_TETRAHEDRON, "VTK_BEZIER_TETRAHEDRON" },
+    { VTK_BEZIER_HEXAHEDRON, "VTK_BEZIER_HEXAHEDRON" }, { VTK_BEZIER_WEDGE, "VTK_BEZIER_WEDGE" },
+    { VTK_BEZIER_PYRAMID, "VTK_BEZIER_PYRAMID" } };
+  for (const auto& n : kNames)
+  {
+    if (n.first == type)
+    {
+      return n.second;
+    }
+  }
+  return "cell type " + std::to_string(type);
+}
+
+/// The supported cells as the messages name them.
+const char* const kSupportedCellTypes = "quadratic tetrahedra (VTK_QUADRATIC_TETRA, 10-point "
+                                        "VTK_LAGRANGE_TETRAHEDRON and VTK_BEZIER_TETRAHEDRON) and "
+                                        "VTK_TETRA";
+
+/// What a VTK cell is to the kernel, by its type and topological dimension.
+cq::CellKind KindOf(unsigned char type, unsigned char dimension)
+{
+  if (dimension < 3)
+  {
+    return cq::CellKind::LowerDimensional;
+  }
+  switch (type)
+  {
+    case VTK_TETRA:
+      return cq::CellKind::LinearTet;
+    case VTK_QUADRATIC_TETRA:
+      return cq::CellKind::QuadraticTet;
+    case VTK_LAGRANGE_TETRAHEDRON:
+      return cq::CellKind::LagrangeTet;
+    case VTK_BEZIER_TETRAHEDRON:
+      return cq::CellKind::BezierTet;
+    default:
+      return cq::CellKind::Unsupported3D;
+  }
+}
+} // namespace
 
 void vtkCurvedQuadraticIntake::Reset()
 {
@@ -74,7 +153,7 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
     std::copy(range.begin(), range.end(), points.begin());
   }
   std::vector<unsigned char> types(static_cast<size_t>(numCells));
-  std::vector<unsigned char> dims(static_cast<size_t>(numCells));
+  std::vector<cq::CellKind> kinds(static_cast<size_t>(numCells));
   std::vector<int64_t> offsets(static_cast<size_t>(numCells + 1), 0);
   std::vector<int64_t> conn;
   if (numCells > 0)
@@ -131,7 +210,7 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
         probe->SetCellType(t);
         dimOf[t] = probe->GetCellDimension();
       }
-      dims[c] = static_cast<unsigned char>(dimOf[t]);
+      kinds[c] = KindOf(t, static_cast<unsigned char>(dimOf[t]));
     }
   }
   std::vector<double> weights;
@@ -147,8 +226,10 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
   cq::MeshInput in;
   in.Points = points.data();
   in.NumPoints = numPoints;
+  in.CellKinds = kinds.data();
   in.CellTypes = types.data();
-  in.CellDimensions = dims.data();
+  in.CellTypeName = &CellTypeName;
+  in.SupportedCellTypes = kSupportedCellTypes;
   in.NumCells = numCells;
   in.Offsets = offsets.data();
   in.Connectivity = conn.data();
@@ -190,7 +271,8 @@ bool vtkCurvedQuadraticIntake::UpdateField(
   }
   const std::string name = array->GetName() ? array->GetName() : "(unnamed)";
   const int nc = array->GetNumberOfComponents();
-  const vtkIdType need = cellData ? this->Grid->GetNumberOfCells() : this->Grid->GetNumberOfPoints();
+  const vtkIdType need =
+    cellData ? this->Grid->GetNumberOfCells() : this->Grid->GetNumberOfPoints();
   if (array->GetNumberOfTuples() < need)
   {
     error = "array '" + name + "' has " + std::to_string(array->GetNumberOfTuples()) +

@@ -53,8 +53,8 @@ public:
    * (point data when `cellData` is false, else cell data). Returns false with
    * `error` naming the array and the first bad point or cell.
    */
-  bool UpdateField(vtkDataArray* array, bool cellData, int vectorMode, int component,
-    std::string& error);
+  bool UpdateField(
+    vtkDataArray* array, bool cellData, int vectorMode, int component, std::string& error);
 
   const cq::Mesh& GetMesh() const { return this->Mesh; }
   const cq::MeshReport& GetReport() const { return this->Report; }

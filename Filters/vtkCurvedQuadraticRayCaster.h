@@ -16,10 +16,14 @@
  *   a miss) when ComputeDepth is on; "SegmentCount" (int, element segments
  *   along the ray) when ComputeSegmentCounts is on.
  *
- * Rays and compositing follow ../shared/DESIGN.md exactly: pixel (i, j) has
- * NDC ((i + 0.5) / W * 2 - 1, (j + 0.5) / H * 2 - 1); perspective rays start
- * at the camera position, parallel rays on the camera plane; rays are not
- * clipped by the clipping range. Opacity a of the scalar opacity function is
+ * Rays and compositing follow docs/design.md exactly: pixel (i, j) has NDC
+ * ((i + 0.5) / W * 2 - 1, (j + 0.5) / H * 2 - 1), and its ray is the line
+ * of points the camera's projection times model-view matrix (the matrices
+ * VTK draws geometry with, aspect W / H) maps there, so every camera setting
+ * applies: WindowCenter, ViewShear, UseHorizontalViewAngle, off-axis and
+ * explicit projections, user, user-view and model transforms. Perspective
+ * rays start at the camera position, parallel rays on the camera plane; rays
+ * are not clipped by the clipping range. Opacity a of the scalar opacity function is
  * the opacity of a slab of the property's unit distance u: extinction
  * sigma = -ln(1 - a) / u; colour c * sigma is emitted.
  *
@@ -56,7 +60,7 @@
  * bad mesh (see vtkCurvedQuadraticIntake), a missing, non-numeric or empty
  * scalar array, a degenerate camera (position at the focal point, view-up
  * parallel to the view direction, view angle outside (0, 180), parallel scale
- * <= 0), an image size <= 0 or above MaximumNumberOfPixels, bad accuracy
+ * <= 0, a singular projection), an image size <= 0 or above MaximumNumberOfPixels, bad accuracy
  * settings. The next update with good settings succeeds.
  *
  * Threads: vtkSMPTools over 8 x 8 pixel tiles; every pixel is computed alone, so
@@ -234,11 +238,12 @@ protected:
   vtkIdType MaximumNumberOfPixels = vtkIdType(1) << 26;
   double Background[3] = { 0, 0, 0 };
   int Method = EXACT;
-  int TessellationLevel = 20;
+  // The kernel's defaults (cq::TraceOptions), set by the constructor.
+  int TessellationLevel;
   double SampleDistance = 0;
-  double FieldTolerance = 1e-7;
-  double IntegrationTolerance = 1e-4;
-  double TerminationTransmittance = 1e-6;
+  double FieldTolerance;
+  double IntegrationTolerance;
+  double TerminationTransmittance;
   int VectorMode = MAGNITUDE;
   int VectorComponent = 0;
   bool SkipUnsupportedCells = false;
@@ -248,6 +253,12 @@ protected:
 
 private:
   vtkCurvedQuadraticRayCaster(const vtkCurvedQuadraticRayCaster&) = delete;
+  // RequestData's steps.
+  bool CheckSettings();
+  bool CheckRayLengths();
+  template <typename Functor>
+  void RenderTiles(Functor& tiles, vtkIdType tilesY, double progress0);
+
   void operator=(const vtkCurvedQuadraticRayCaster&) = delete;
 
   struct vtkInternals;

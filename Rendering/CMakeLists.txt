@@ -5,3 +5,6 @@
 vtk_module_add_module(CurvedQuadratic::Rendering
   CLASSES vtkCurvedQuadraticVolumeMapper)
 vtk_module_compile_options(CurvedQuadratic::Rendering PRIVATE ${CQ_WARNING_FLAGS})
+# The camera glue's header (Filters/vtkCurvedQuadraticCamera.h) names kernel types.
+vtk_module_include(CurvedQuadratic::Rendering
+  PRIVATE "$<TARGET_PROPERTY:CurvedQuadraticKernel,INTERFACE_INCLUDE_DIRECTORIES>")

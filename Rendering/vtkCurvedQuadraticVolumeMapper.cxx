@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "vtkCurvedQuadraticVolumeMapper.h"
 
+#include "vtkCurvedQuadraticCamera.h"
 #include "vtkCurvedQuadraticRayCaster.h"
 
 #include "vtkAlgorithmOutput.h"
@@ -37,21 +38,11 @@ namespace
 // Warnings given once per mapper.
 enum : unsigned int
 {
-  WarnProjection = 1u << 0,
   WarnTransform = 1u << 1,
   WarnClipping = 1u << 2,
   WarnShading = 1u << 3,
   WarnDepth = 1u << 4,
 };
-
-// Far enough for any mesh, and finite: the BVH's slab tests would turn an
-// infinity times zero into NaN.
-constexpr float kNoGeometry = std::numeric_limits<float>::max();
-
-double Norm3(const double v[3])
-{
-  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-}
 
 }
 
@@ -59,6 +50,11 @@ double Norm3(const double v[3])
 vtkCurvedQuadraticVolumeMapper::vtkCurvedQuadraticVolumeMapper()
   : RayCaster(vtkCurvedQuadraticRayCaster::New())
 {
+  // An identity view transform: the ray camera's model and explicit
+  // projection matrices carry the whole view (UpdateRayCamera).
+  this->RayCamera->SetPosition(0, 0, 0);
+  this->RayCamera->SetFocalPoint(0, 0, -1);
+  this->RayCamera->SetViewUp(0, 1, 0);
   // Messages of the ray caster become the mapper's, so observers of the
   // mapper (and users reading the output window) see who failed.
   this->MessageRelay->SetClientData(this);
@@ -186,153 +182,59 @@ void vtkCurvedQuadraticVolumeMapper::WarnOnce(unsigned int flag, const std::stri
 }
 
 //------------------------------------------------------------------------------
-bool vtkCurvedQuadraticVolumeMapper::ComputeViewFrame(
-  vtkRenderer* ren, vtkVolume* vol, int width, int height, ViewFrame& f)
+bool vtkCurvedQuadraticVolumeMapper::UpdateRayCamera(vtkRenderer* ren, vtkVolume* vol)
 {
-  vtkCamera* camera = ren->GetActiveCamera();
-  const double aspect = ren->GetTiledAspectRatio();
-
   // The matrices OpenGL draws the geometry with (vtkOpenGLCamera::GetKeyMatrices),
   // composed with the volume's: data -> eye -> clip.
+  vtkCamera* camera = ren->GetActiveCamera();
   double dataToEye[16], proj[16], dataToClip[16];
   vtkMatrix4x4::Multiply4x4(
     camera->GetModelViewTransformMatrix()->GetData(), vol->GetMatrix()->GetData(), dataToEye);
-  std::copy_n(camera->GetProjectionTransformMatrix(aspect, -1, 1)->GetData(), 16, proj);
+  std::copy_n(
+    camera->GetProjectionTransformMatrix(ren->GetTiledAspectRatio(), -1, 1)->GetData(), 16, proj);
   vtkMatrix4x4::Multiply4x4(proj, dataToEye, dataToClip);
-  vtkMatrix4x4::Invert(dataToClip, f.ClipToData);
-
-  // Rays of an orthonormal camera frame exist in data space only if data ->
-  // eye is a similarity: L^T L = s^2 I with det L > 0.
-  const double* m = dataToEye;
-  double g[3][3];
-  for (int r = 0; r < 3; ++r)
-  {
-    for (int c = 0; c < 3; ++c)
-    {
-      g[r][c] = m[r] * m[c] + m[4 + r] * m[4 + c] + m[8 + r] * m[8 + c];
-    }
-  }
-  const double s2 = (g[0][0] + g[1][1] + g[2][2]) / 3;
-  bool similarity =
-    s2 > 0 && std::isfinite(s2) && m[12] == 0 && m[13] == 0 && m[14] == 0 && m[15] == 1;
-  for (int r = 0; r < 3 && similarity; ++r)
-  {
-    for (int c = 0; c < 3; ++c)
-    {
-      similarity = similarity && std::abs(g[r][c] - (r == c ? s2 : 0.0)) <= 1e-9 * s2;
-    }
-  }
-  const double lin[3][3] = { { m[0], m[1], m[2] }, { m[4], m[5], m[6] }, { m[8], m[9], m[10] } };
-  if (!similarity || !(vtkMath::Determinant3x3(lin) > 0))
+  const double det = vtkMatrix4x4::Determinant(dataToClip);
+  if (!(std::abs(det) > 0) || !std::isfinite(det))
   {
     this->WarnOnce(WarnTransform,
-      "The volume's matrix (with the camera's model and user transforms) is not a rotation, "
-      "uniform scale and translation: the curved volume is not drawn");
+      "The volume's data-to-clip matrix (the volume's matrix with the camera's model-view and "
+      "projection) is singular or not finite: the curved volume is not drawn");
     return false;
   }
-  f.DataPerEye = 1.0 / std::sqrt(s2);
-
-  double eyeToData[16];
-  vtkMatrix4x4::Invert(dataToEye, eyeToData);
-  const double origin[4] = { 0, 0, 0, 1 };
-  double eye[4];
-  vtkMatrix4x4::MultiplyPoint(eyeToData, origin, eye);
-  for (int k = 0; k < 3; ++k)
-  {
-    f.Eye[k] = eye[k] / eye[3];
-    f.Forward[k] = -eyeToData[4 * k + 2];
-    f.Up[k] = eyeToData[4 * k + 1];
-  }
-  vtkMath::Normalize(f.Forward);
-  vtkMath::Normalize(f.Up);
-
-  // The projection: VTK's perspective (bottom row 0 0 -1 0) or parallel
-  // (0 0 0 1) one; the ray caster knows only the centred, square-pixel kind.
-  const double* p = proj;
-  const double tiny = 1e-12;
-  const bool parallel =
-    std::abs(p[12]) + std::abs(p[13]) + std::abs(p[14]) < tiny && std::abs(p[15] - 1) < tiny;
-  const bool perspective = std::abs(p[12]) + std::abs(p[13]) < tiny && std::abs(p[14] + 1) < tiny &&
-    std::abs(p[15]) < tiny;
-  if ((!parallel && !perspective) || !(p[0] > 0) || !(p[5] > 0) || !std::isfinite(p[0] + p[5]))
-  {
-    this->WarnOnce(WarnProjection,
-      "The camera's projection matrix is neither a perspective nor a parallel one: the curved "
-      "volume is not drawn");
-    return false;
-  }
-  f.Parallel = parallel;
-  const double offCentre =
-    parallel ? std::abs(p[3]) + std::abs(p[7]) : std::abs(p[2]) / p[0] + std::abs(p[6]) / p[5];
-  const double shear = std::abs(p[1]) / p[0] + std::abs(p[4]) / p[5];
-  const double pixelAspect = std::abs(p[0] * width / height - p[5]) / p[5];
-  if (offCentre > 1e-9 || shear > 1e-9 || pixelAspect > 1e-6)
-  {
-    this->WarnOnce(WarnProjection,
-      "The camera's projection is off-centre, sheared or has non-square pixels (WindowCenter, "
-      "ViewShear, stereo, an explicit matrix, tiles or a pixel aspect): the curved volume is "
-      "drawn with the centred frustum of the same vertical view angle and does not line up with "
-      "the other props exactly");
-  }
-  f.TanHalfAngle = parallel ? 0.0 : 1.0 / p[5];
-  f.ParallelScale = parallel ? f.DataPerEye / p[5] : 0.0;
-
-  // The ray caster's camera: same rays, in data coordinates.
-  double distance = camera->GetDistance() * f.DataPerEye;
-  if (!(distance > 0) || !std::isfinite(distance))
-  {
-    distance = 1;
-  }
+  // The ray caster's camera: an identity view, data -> eye as its model
+  // transform and the projection as an explicit one, so its composite is this
+  // data-to-clip matrix exactly (shear, non-uniform scale, off-axis and
+  // off-centre projections included). Set only on a change: each set marks
+  // the camera, and so the ray caster, modified.
   vtkCamera* rc = this->RayCamera;
-  rc->SetPosition(f.Eye);
-  rc->SetFocalPoint(f.Eye[0] + distance * f.Forward[0], f.Eye[1] + distance * f.Forward[1],
-    f.Eye[2] + distance * f.Forward[2]);
-  rc->SetViewUp(f.Up);
-  rc->SetParallelProjection(parallel);
-  if (parallel)
+  vtkMatrix4x4* model = rc->GetModelTransformMatrix();
+  vtkMatrix4x4* explicitProj = rc->GetExplicitProjectionTransformMatrix();
+  const bool sameModel = std::equal(dataToEye, dataToEye + 16, model->GetData());
+  const bool sameProj = explicitProj && rc->GetUseExplicitProjectionTransformMatrix() &&
+    std::equal(proj, proj + 16, explicitProj->GetData());
+  if (!sameModel)
   {
-    rc->SetParallelScale(f.ParallelScale);
+    rc->SetModelTransformMatrix(dataToEye);
   }
-  else
+  if (!sameProj)
   {
-    rc->SetViewAngle(vtkMath::DegreesFromRadians(2 * std::atan(f.TanHalfAngle)));
+    this->RayProjection->DeepCopy(proj);
+    rc->SetExplicitProjectionTransformMatrix(this->RayProjection);
+    rc->UseExplicitProjectionTransformMatrixOn();
+    rc->Modified();
   }
   return true;
 }
 
 //------------------------------------------------------------------------------
-void vtkCurvedQuadraticVolumeMapper::ComputeRayLengths(const ViewFrame& f, int width, int height)
+void vtkCurvedQuadraticVolumeMapper::UpdateRayLengths(int width, int height)
 {
-  std::vector<float> lengths(static_cast<size_t>(width) * height);
-  for (int j = 0; j < height; ++j)
+  std::vector<float> lengths;
+  std::string error;
+  if (!vtkCurvedQuadraticCamera::RayLengthsFromDepth(
+        this->RayCamera, width, height, this->DepthBuffer.data(), lengths, error))
   {
-    for (int i = 0; i < width; ++i)
-    {
-      const size_t pix = static_cast<size_t>(j) * width + i;
-      const float z = this->DepthBuffer[pix];
-      if (!(z < 1.0f))
-      {
-        lengths[pix] = kNoGeometry; // the cleared depth: nothing drawn here
-        continue;
-      }
-      // The point the pixel shows, unprojected at the pixel's centre (the ray
-      // caster's pixel convention is OpenGL's).
-      const double ndc[4] = { (i + 0.5) / width * 2 - 1, (j + 0.5) / height * 2 - 1, 2.0 * z - 1.0,
-        1.0 };
-      double q[4];
-      vtkMatrix4x4::MultiplyPoint(f.ClipToData, ndc, q);
-      if (!(q[3] != 0) || !std::isfinite(q[3]))
-      {
-        lengths[pix] = kNoGeometry;
-        continue;
-      }
-      const double d[3] = { q[0] / q[3] - f.Eye[0], q[1] / q[3] - f.Eye[1],
-        q[2] / q[3] - f.Eye[2] };
-      // Perspective rays start at the eye; parallel ones on the plane through
-      // it, normal to the view direction.
-      const double s = f.Parallel ? vtkMath::Dot(d, f.Forward) : Norm3(d);
-      lengths[pix] = std::isfinite(s) ? static_cast<float>(std::max(0.0, s)) : kNoGeometry;
-    }
+    lengths.assign(static_cast<size_t>(width) * height, vtkCurvedQuadraticCamera::kNoGeometry);
   }
   // Same lengths: leave the ray caster up to date, so an unchanged view is not cast again.
   if (!this->RayLengthsSet || lengths != this->RayLengths)
@@ -487,8 +389,7 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
   {
     return;
   }
-  ViewFrame frame;
-  if (!this->ComputeViewFrame(ren, vol, width, height, frame))
+  if (!this->UpdateRayCamera(ren, vol))
   {
     return;
   }
@@ -511,7 +412,7 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
   }
   if (useDepth)
   {
-    this->ComputeRayLengths(frame, width, height);
+    this->UpdateRayLengths(width, height);
   }
   else if (this->RayLengthsSet)
   {
@@ -591,6 +492,8 @@ void vtkCurvedQuadraticVolumeMapper::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "MessageRelay: " << this->MessageRelay.GetPointer() << "\n";
   os << indent << "RayCamera:\n";
   this->RayCamera->PrintSelf(os, indent.GetNextIndent());
+  os << indent << "RayProjection:\n";
+  this->RayProjection->PrintSelf(os, indent.GetNextIndent());
   os << indent << "RayLengths: "
      << (this->RayLengthsSet ? std::to_string(this->RayLengths.size()) + " set" : "none") << "\n";
   os << indent << "DepthBuffer: " << this->DepthBuffer.size() << " values\n";

@@ -10,21 +10,16 @@
  * for every camera; only a changed mesh rebuilds them.
  *
  * The image has the viewport's size in pixels and follows the renderer's
- * active camera, perspective or parallel: the mapper derives a ray caster
- * camera in the volume's data coordinates from the camera's model-view and
- * projection matrices (those OpenGL draws the geometry with), so
- * UseHorizontalViewAngle, camera model and user-view transforms and a
- * vtkVolume matrix are honoured exactly when
- * - the projection is centred (no WindowCenter, ViewShear, stereo eye offset
- *   or off-axis explicit matrix) and its pixels are square; otherwise a
- *   warning is given once and the volume is drawn with the centred frustum of
- *   the same vertical view angle (it then does not line up with geometry);
- * - data -> eye is a similarity (rotation, uniform scale, translation);
- *   otherwise (non-uniform scale, shear, mirror) a warning is given once and
- *   the volume is not drawn, since the ray caster's rays are those of an
- *   orthonormal camera frame.
- * Lengths (SampleDistance, the opacity unit distance) are in data units, as
- * the ray caster reads them. As in the ray caster, rays are not clipped by
+ * active camera: its rays are those of the data-to-clip matrix OpenGL draws
+ * the geometry with (the camera's projection and model-view matrices times
+ * the vtkVolume's matrix; docs/design.md, "The ray contract"), so every
+ * camera setting (perspective or parallel, WindowCenter, ViewShear,
+ * UseHorizontalViewAngle, off-axis and explicit projections, model, user and
+ * user-view transforms) and any invertible volume matrix (shear, non-uniform
+ * scale and mirrors included) place the volume where VTK places the other
+ * props. A singular or non-finite matrix is warned about once and the volume
+ * is not drawn. Lengths (SampleDistance, the opacity unit distance) are in
+ * data units, as the ray caster reads them. As in the ray caster, rays are not clipped by
  * the camera's clipping range (only by opaque geometry).
  *
  * Opaque geometry already drawn in the renderer: with
@@ -142,22 +137,11 @@ private:
   vtkCurvedQuadraticVolumeMapper(const vtkCurvedQuadraticVolumeMapper&) = delete;
   void operator=(const vtkCurvedQuadraticVolumeMapper&) = delete;
 
-  /// The ray caster's camera in data coordinates and the pixel unprojection.
-  struct ViewFrame
-  {
-    double Eye[3];
-    double Forward[3];
-    double Up[3];
-    double ClipToData[16]; // row-major inverse of projection * model-view * volume matrix
-    double DataPerEye;     // data units per eye-space unit (1 / uniform scale)
-    bool Parallel;
-    double TanHalfAngle;  // perspective: tan of half the vertical view angle
-    double ParallelScale; // parallel: half height in data units
-  };
-
-  bool ComputeViewFrame(vtkRenderer* ren, vtkVolume* vol, int width, int height, ViewFrame& f);
+  /// The ray caster's camera: the renderer's data-to-clip matrix for this volume.
+  bool UpdateRayCamera(vtkRenderer* ren, vtkVolume* vol);
+  /// The rays' lengths to the depth buffer's geometry, handed to the ray caster.
+  void UpdateRayLengths(int width, int height);
   bool ForwardScalarSelection(vtkUnstructuredGrid* input);
-  void ComputeRayLengths(const ViewFrame& f, int width, int height);
   void WarnOnce(unsigned int flag, const std::string& text);
   static void RelayMessage(vtkObject* caller, unsigned long event, void* self, void* text);
 
@@ -165,6 +149,7 @@ private:
   // a plain pointer reported to the garbage collector (see ReportReferences).
   vtkCurvedQuadraticRayCaster* RayCaster = nullptr;
   vtkNew<vtkCamera> RayCamera;             // the view in data coordinates
+  vtkNew<vtkMatrix4x4> RayProjection;      // its explicit projection
   vtkNew<vtkCallbackCommand> MessageRelay; // ray caster messages -> this mapper
   std::vector<float> DepthBuffer;          // viewport depth, window coordinates
   std::vector<float> RayLengths;           // last lengths given to the ray caster

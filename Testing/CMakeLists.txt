@@ -4,24 +4,25 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# Kernel tests: the headers in Filters/Core and GoogleTest, nothing else.
+# Kernel tests: the kernel library (Filters/Core) and GoogleTest, nothing else.
 file(GLOB cq_kernel_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/Core/Test*.cxx")
 foreach (src IN LISTS cq_kernel_tests)
   get_filename_component(name "${src}" NAME_WE)
   add_executable(${name} "${src}")
-  target_include_directories(${name} PRIVATE "${CurvedQuadratic_SOURCE_DIR}/Filters/Core"
-    "${CMAKE_CURRENT_SOURCE_DIR}/Core")
+  target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Core"
+    "${CMAKE_CURRENT_SOURCE_DIR}/Support")
   target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
-  target_link_libraries(${name} PRIVATE GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE CurvedQuadratic::Kernel GTest::gtest_main)
   gtest_discover_tests(${name} PROPERTIES LABELS kernel DISCOVERY_TIMEOUT 120)
 endforeach ()
 
 # The kernel fuzz target (Fuzz/cqFuzzKernel.cxx) replayed over its seed corpus;
 # libFuzzer itself runs from scripts/fuzz.sh (clang, a build of its own).
 add_executable(cqFuzzReplay Fuzz/cqFuzzKernel.cxx Fuzz/cqFuzzReplay.cxx)
-target_include_directories(cqFuzzReplay PRIVATE "${CurvedQuadratic_SOURCE_DIR}/Filters/Core"
-  "${CMAKE_CURRENT_SOURCE_DIR}/Core")
+target_include_directories(cqFuzzReplay PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Core"
+  "${CMAKE_CURRENT_SOURCE_DIR}/Support")
 target_compile_options(cqFuzzReplay PRIVATE ${CQ_WARNING_FLAGS})
+target_link_libraries(cqFuzzReplay PRIVATE CurvedQuadratic::Kernel)
 add_test(NAME FuzzCorpusReplay COMMAND cqFuzzReplay "${CMAKE_CURRENT_SOURCE_DIR}/Fuzz/corpus")
 set_tests_properties(FuzzCorpusReplay PROPERTIES LABELS kernel TIMEOUT 120)
 
@@ -31,15 +32,15 @@ foreach (src IN LISTS cq_filter_tests)
   get_filename_component(name "${src}" NAME_WE)
   add_executable(${name} "${src}")
   target_include_directories(${name} PRIVATE
-    "${CurvedQuadratic_SOURCE_DIR}/Filters" "${CurvedQuadratic_SOURCE_DIR}/Filters/Core"
-    "${CMAKE_CURRENT_SOURCE_DIR}/Filters")
+    "${CurvedQuadratic_SOURCE_DIR}/Filters" "${CMAKE_CURRENT_SOURCE_DIR}/Filters"
+    "${CMAKE_CURRENT_SOURCE_DIR}/Support")
   target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
   target_compile_definitions(${name} PRIVATE
     "CQ_DATA_DIR=\"${CQ_DATA_DIR}\""
     "CQ_BASELINE_DIR=\"${CMAKE_CURRENT_SOURCE_DIR}/Baselines\""
     "CQ_TEST_OUTPUT_DIR=\"${CMAKE_CURRENT_BINARY_DIR}/Temporary\"")
   target_link_libraries(${name} PRIVATE
-    CurvedQuadratic::Filters VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::IOXML VTK::IOLegacy
+    CurvedQuadratic::Filters CurvedQuadratic::Kernel VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::IOXML VTK::IOLegacy
     VTK::IOImage VTK::ImagingCore VTK::RenderingCore GTest::gtest_main)
   gtest_discover_tests(${name} PROPERTIES LABELS filters DISCOVERY_TIMEOUT 120)
 endforeach ()

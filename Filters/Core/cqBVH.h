@@ -4,9 +4,9 @@
 // caller does the exact primitive tests; the BVH only promises never to miss a
 // primitive whose box is touched.
 //
-// Build: binned SAH over box centroids (16 bins, or one per primitive in
-// smaller nodes; all three axes), O(n log n), single-threaded and free of
-// library-unspecified ordering, so the same input gives the same arrays bit
+// Build (cqBVH.cxx, once per mesh): binned SAH over box centroids (16 bins, or
+// one per primitive in smaller nodes; all three axes), O(n log n), single-threaded
+// and free of library-unspecified ordering, so the same input gives the same arrays bit
 // for bit (~3 s for 2.6M face boxes on one core). Degenerate sets (identical centroids, no
 // usable bin split) and nodes deeper than kSahDepthLimit fall back to an
 // object-median split, which halves the count: depth <= kSahDepthLimit + 32.
@@ -42,7 +42,6 @@
 
 #include "cqTypes.h"
 
-#include <algorithm>
 #include <cfloat>
 #include <cmath>
 #include <cstddef>
@@ -50,7 +49,6 @@
 #include <limits>
 #include <stdexcept>
 #include <type_traits>
-#include <utility>
 #include <vector>
 
 namespace cq
@@ -122,38 +120,6 @@ inline BVHBox ToFloatBox(const Box3& b)
     f.Max[a] = RoundUpToFloat(b.Max[a]);
   }
   return f;
-}
-
-/// Does the closed box b meet the closed box q? (exact: floats widen exactly)
-inline bool BoxesOverlap(const BVHBox& b, const Box3& q)
-{
-  for (int a = 0; a < 3; ++a)
-  {
-    if (q.Max[a] < b.Min[a] || q.Min[a] > b.Max[a])
-    {
-      return false;
-    }
-  }
-  return true;
-}
-
-/// Does the plane Dot(normal, x) == offset meet the closed box b? Conservative:
-/// the corner extremes of Dot(normal, x) are widened by 8 ulp of the magnitude
-/// of their terms (their rounding error is <= 3 ulp of it); NaN counts as a hit.
-inline bool BoxMeetsPlane(const BVHBox& b, const Vec3& normal, double offset)
-{
-  double lo = 0, hi = 0, mag = std::fabs(offset);
-  for (int a = 0; a < 3; ++a)
-  {
-    const double n = normal[a];
-    const double p = n * static_cast<double>(b.Min[a]);
-    const double q = n * static_cast<double>(b.Max[a]);
-    lo += p < q ? p : q;
-    hi += p < q ? q : p;
-    mag += std::fabs(p) > std::fabs(q) ? std::fabs(p) : std::fabs(q);
-  }
-  const double pad = 8 * DBL_EPSILON * mag;
-  return !(lo - pad > offset || hi + pad < offset);
 }
 
 /// A ray prepared for repeated slab tests.
@@ -237,62 +203,10 @@ public:
   /// clamped to [1, 255]; a leaf holds at most maxLeafSize primitives and, if
   /// maxLeafSize >= 3, at least 2 (unless there is a single primitive).
   /// ctx (optional): checked (Check, fractions lo..hi of its build) before
-  /// each node of >= kCheckPrimitives primitives; cancelled: the tree is left
-  /// empty. The tree does not depend on ctx.
+  /// each node of >= 16384 primitives (a subtree below that builds in a few
+  /// ms); cancelled: the tree is left empty. The tree does not depend on ctx.
   void Build(const std::vector<Box3>& primBoxes, int maxLeafSize = 4, BuildContext* ctx = nullptr,
-    double lo = 0, double hi = 1)
-  {
-    this->Clear();
-    if (primBoxes.size() >= 0xFFFFFFFFu)
-    {
-      throw std::length_error("cq::BVH: too many primitives");
-    }
-    this->MaxLeaf = static_cast<uint32_t>(std::min(255, std::max(1, maxLeafSize)));
-    this->MinLeaf = this->MaxLeaf >= 3 ? 2 : 1;
-
-    std::vector<PrimRef> refs;
-    refs.reserve(primBoxes.size());
-    for (size_t i = 0; i < primBoxes.size(); ++i)
-    {
-      const Box3& b = primBoxes[i];
-      bool valid = true;
-      for (int a = 0; a < 3; ++a)
-      {
-        valid = valid && b.Min[a] <= b.Max[a]; // false for NaN too
-      }
-      if (valid)
-      {
-        refs.push_back({ ToFloatBox(b), static_cast<uint32_t>(i) });
-      }
-    }
-    const size_t n = refs.size();
-    const uint32_t n32 = static_cast<uint32_t>(n);
-    if (n == 0)
-    {
-      return;
-    }
-    // Exact node bound (leaves hold >= MinLeaf primitives): no reallocation.
-    const size_t maxLeaves = std::max<size_t>(1, n / this->MinLeaf);
-    this->Nodes.reserve(2 * maxLeaves - 1);
-    this->Nodes.push_back(BVHNode{});
-    this->Monitor = { ctx, lo, hi, 0, n32 };
-    this->BuildNode(refs, 0, 0, n32, 0, ComputeBounds(refs, 0, n32));
-    this->Monitor = BuildMonitor();
-    if (ctx && ctx->Cancelled)
-    {
-      this->Clear();
-      return;
-    }
-    this->Nodes.shrink_to_fit();
-
-    this->Boxes.resize(n);
-    this->Order.resize(n);
-    for (size_t i = 0; i < n; ++i)
-    {
-      this->Boxes[i] = refs[i].Box;
-      this->Order[i] = refs[i].Id;
-    }
-  }
+    double lo = 0, double hi = 1);
 
   void Clear()
   {
@@ -434,405 +348,33 @@ public:
   /// nodeMask[k] = 1 if node k holds a primitive with primFlag[id] != 0, else 0
   /// (for Traverse: per-render culling without a rebuild). O(nodes +
   /// primitives), bottom-up: children are stored after their parent.
-  void MarkNodes(const uint8_t* primFlag, std::vector<uint8_t>& nodeMask) const
-  {
-    nodeMask.assign(this->Nodes.size(), 0);
-    for (size_t k = this->Nodes.size(); k-- > 0;)
-    {
-      const BVHNode& nd = this->Nodes[k];
-      uint8_t any = 0;
-      if (nd.Count == 0)
-      {
-        any = nodeMask[nd.Index] | nodeMask[nd.Index + 1];
-      }
-      else
-      {
-        for (uint32_t s = nd.Index; s < nd.Index + nd.Count && !any; ++s)
-        {
-          any = primFlag[this->Order[s]] != 0;
-        }
-      }
-      nodeMask[k] = any;
-    }
-  }
-
-  /// Calls visit(primId) for every primitive whose stored box meets the closed
-  /// box q. visit may return bool (false stops) or void.
-  template <class Visitor>
-  void QueryBox(const Box3& q, Visitor&& visit) const
-  {
-    for (int a = 0; a < 3; ++a)
-    {
-      if (!(q.Min[a] <= q.Max[a]))
-      {
-        return; // empty or NaN query
-      }
-    }
-    this->Query([&q](const BVHBox& b) { return BoxesOverlap(b, q); }, visit);
-  }
-
-  /// Calls visit(primId) for every primitive whose stored box meets the plane
-  /// Dot(normal, x) == offset (BoxMeetsPlane). visit may return bool or void.
-  template <class Visitor>
-  void QueryPlane(const Vec3& normal, double offset, Visitor&& visit) const
-  {
-    this->Query(
-      [&normal, offset](const BVHBox& b) { return BoxMeetsPlane(b, normal, offset); }, visit);
-  }
+  void MarkNodes(const uint8_t* primFlag, std::vector<uint8_t>& nodeMask) const;
 
 private:
-  struct PrimRef
-  {
-    BVHBox Box;
-    uint32_t Id;
-  };
+  // The build's working types and steps (cqBVH.cxx).
+  struct PrimRef;
+  struct Split;
+  struct Bounds;
+  struct BuildMonitor;
 
-  struct Bin
-  {
-    BVHBox Box;
-    uint32_t Count;
-  };
-
-  struct Split
-  {
-    int Axis = -1;
-    int Bin = 0; // left side: bins < Bin
-    int NumBins = 0;
-    double Scale = 0;
-    double Cost = std::numeric_limits<double>::infinity();
-  };
-
-  template <class Test, class Visitor>
-  void Query(const Test& test, Visitor& visit) const
-  {
-    using R = decltype(visit(uint32_t{}));
-    if (this->Nodes.empty() || !test(this->Nodes[0].Box))
-    {
-      return;
-    }
-    uint32_t stack[kStackSize];
-    int sp = 0;
-    stack[sp++] = 0;
-    while (sp > 0)
-    {
-      const BVHNode& nd = this->Nodes[stack[--sp]];
-      if (nd.Count == 0)
-      {
-        // Right first on the stack so the left subtree is visited first.
-        for (uint32_t c = nd.Index + 2; c-- > nd.Index;)
-        {
-          if (test(this->Nodes[c].Box))
-          {
-            if (sp >= kStackSize) // cannot happen, see Traverse
-            {
-              throw std::logic_error("cq::BVH: query stack overflow");
-            }
-            stack[sp++] = c;
-          }
-        }
-        continue;
-      }
-      for (uint32_t s = nd.Index; s < nd.Index + nd.Count; ++s)
-      {
-        if (!test(this->Boxes[s]))
-        {
-          continue;
-        }
-        if constexpr (std::is_same_v<std::decay_t<R>, bool>)
-        {
-          if (!visit(this->Order[s]))
-          {
-            return;
-          }
-        }
-        else
-        {
-          visit(this->Order[s]);
-        }
-      }
-    }
-  }
-
-  static BVHBox EmptyBox()
-  {
-    const float inf = std::numeric_limits<float>::infinity();
-    return BVHBox{ { inf, inf, inf }, { -inf, -inf, -inf } };
-  }
-
-  static void Grow(BVHBox& b, const BVHBox& c)
-  {
-    for (int a = 0; a < 3; ++a)
-    {
-      b.Min[a] = c.Min[a] < b.Min[a] ? c.Min[a] : b.Min[a];
-      b.Max[a] = c.Max[a] > b.Max[a] ? c.Max[a] : b.Max[a];
-    }
-  }
-
-  /// Twice the centroid along axis a, finite (infinite boxes are clamped) so
-  /// that binning and sorting see an ordinary total order.
-  static double Centroid2(const BVHBox& b, int a)
-  {
-    const double c = static_cast<double>(b.Min[a]) + static_cast<double>(b.Max[a]);
-    if (c != c)
-    {
-      return 0; // (-inf, +inf)
-    }
-    return c < -1e39 ? -1e39 : (c > 1e39 ? 1e39 : c);
-  }
-
-  /// SAH surface metric: half area, or half perimeter when the node itself is
-  /// flat in two axes (collinear boxes would otherwise all cost 0).
-  static double Metric(const BVHBox& b, bool perimeter)
-  {
-    const double dx = static_cast<double>(b.Max[0]) - b.Min[0];
-    const double dy = static_cast<double>(b.Max[1]) - b.Min[1];
-    const double dz = static_cast<double>(b.Max[2]) - b.Min[2];
-    return perimeter ? dx + dy + dz : dx * dy + dy * dz + dz * dx;
-  }
-
-  /// Box and centroid bounds of a range of PrimRefs.
-  struct Bounds
-  {
-    BVHBox Box = EmptyBox();
-    double CMin[3] = { std::numeric_limits<double>::infinity(),
-      std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity() };
-    double CMax[3] = { -std::numeric_limits<double>::infinity(),
-      -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity() };
-
-    void Add(const BVHBox& b, const double c[3])
-    {
-      Grow(this->Box, b);
-      for (int a = 0; a < 3; ++a)
-      {
-        this->CMin[a] = c[a] < this->CMin[a] ? c[a] : this->CMin[a];
-        this->CMax[a] = c[a] > this->CMax[a] ? c[a] : this->CMax[a];
-      }
-    }
-  };
-
-  static Bounds ComputeBounds(const std::vector<PrimRef>& refs, uint32_t begin, uint32_t end)
-  {
-    Bounds bd;
-    for (uint32_t i = begin; i < end; ++i)
-    {
-      const double c[3] = { Centroid2(refs[i].Box, 0), Centroid2(refs[i].Box, 1),
-        Centroid2(refs[i].Box, 2) };
-      bd.Add(refs[i].Box, c);
-    }
-    return bd;
-  }
-
-  static int BinOf(double c2, double cMin, double scale, int nBins)
-  {
-    const double t = (c2 - cMin) * scale;
-    return t > 0 ? (t < nBins ? static_cast<int>(t) : nBins - 1) : 0;
-  }
-
-  void BuildNode(std::vector<PrimRef>& refs, uint32_t nodeIdx, uint32_t begin, uint32_t end,
-    int depth, const Bounds& bd)
-  {
-    this->Nodes[nodeIdx].Box = bd.Box;
-    this->Depth = std::max(this->Depth, depth);
-    const uint32_t count = end - begin;
-    BuildMonitor& mon = this->Monitor;
-    if (mon.Ctx &&
-      (mon.Ctx->Cancelled ||
-        (count >= kCheckPrimitives &&
-          !mon.Ctx->Check(mon.Lo + (mon.Hi - mon.Lo) * mon.Placed / mon.Total))))
-    {
-      return; // cancelled: Build clears the tree
-    }
-
-    uint32_t mid = 0;
-    Bounds left, right;
-    bool leaf = count <= this->MaxLeaf && count < 2 * this->MinLeaf;
-    if (!leaf)
-    {
-      Split split;
-      if (depth < kSahDepthLimit)
-      {
-        split = this->FindSahSplit(refs, begin, end, bd);
-      }
-      if (split.Axis >= 0)
-      {
-        // Leaf cost count * 1 against traversal 1 + SAH (both times the metric).
-        const bool perimeter = Metric(bd.Box, false) <= 0;
-        const double m = Metric(bd.Box, perimeter);
-        leaf = count <= this->MaxLeaf && count * m <= m + split.Cost;
-        if (!leaf)
-        {
-          mid = Partition(refs, begin, end, split, bd.CMin[split.Axis], left, right);
-        }
-      }
-      else
-      {
-        leaf = count <= this->MaxLeaf;
-        if (!leaf)
-        {
-          mid = MedianSplit(refs, begin, end, bd);
-          left = ComputeBounds(refs, begin, mid);
-          right = ComputeBounds(refs, mid, end);
-        }
-      }
-    }
-    if (leaf)
-    {
-      this->Nodes[nodeIdx].Index = begin;
-      this->Nodes[nodeIdx].Count = count;
-      mon.Placed += count;
-      return;
-    }
-    const uint32_t child = static_cast<uint32_t>(this->Nodes.size());
-    this->Nodes.push_back(BVHNode{});
-    this->Nodes.push_back(BVHNode{});
-    this->Nodes[nodeIdx].Index = child;
-    this->Nodes[nodeIdx].Count = 0;
-    this->BuildNode(refs, child, begin, mid, depth + 1, left);
-    this->BuildNode(refs, child + 1, mid, end, depth + 1, right);
-  }
-
+  static Bounds ComputeBounds(const std::vector<PrimRef>& refs, uint32_t begin, uint32_t end);
+  void BuildNode(std::vector<PrimRef>& refs, BuildMonitor& mon, uint32_t nodeIdx, uint32_t begin,
+    uint32_t end, int depth, const Bounds& bd);
   /// Best binned SAH split with >= MinLeaf primitives on each side; Axis < 0
   /// when there is none (all centroids in one bin on every axis). Small nodes
   /// use fewer bins (one per primitive) to keep their fixed cost down.
   Split FindSahSplit(
-    const std::vector<PrimRef>& refs, uint32_t begin, uint32_t end, const Bounds& bd) const
-  {
-    const int nBins = static_cast<int>(std::min<uint32_t>(kBins, end - begin));
-    Bin bins[3][kBins];
-    bool usable[3];
-    double scale[3];
-    for (int a = 0; a < 3; ++a)
-    {
-      const double ext = bd.CMax[a] - bd.CMin[a];
-      scale[a] = ext > 0 ? nBins / ext : 0;
-      usable[a] = ext > 0 && std::isfinite(scale[a]);
-      for (int k = 0; k < nBins; ++k)
-      {
-        bins[a][k] = Bin{ EmptyBox(), 0 };
-      }
-    }
-    if (!usable[0] && !usable[1] && !usable[2])
-    {
-      return Split{};
-    }
-    for (uint32_t i = begin; i < end; ++i)
-    {
-      const BVHBox& b = refs[i].Box;
-      for (int a = 0; a < 3; ++a)
-      {
-        if (usable[a])
-        {
-          Bin& bin = bins[a][BinOf(Centroid2(b, a), bd.CMin[a], scale[a], nBins)];
-          Grow(bin.Box, b);
-          ++bin.Count;
-        }
-      }
-    }
-    const bool perimeter = Metric(bd.Box, false) <= 0;
-    Split best;
-    for (int a = 0; a < 3; ++a)
-    {
-      if (!usable[a])
-      {
-        continue;
-      }
-      // rightCost[k]: metric * count of bins >= k.
-      double rightCost[kBins];
-      uint32_t rightCount[kBins];
-      BVHBox acc = EmptyBox();
-      uint32_t n = 0;
-      for (int k = nBins - 1; k > 0; --k)
-      {
-        Grow(acc, bins[a][k].Box);
-        n += bins[a][k].Count;
-        rightCount[k] = n;
-        rightCost[k] = n > 0 ? Metric(acc, perimeter) * n : 0;
-      }
-      acc = EmptyBox();
-      n = 0;
-      for (int k = 1; k < nBins; ++k)
-      {
-        Grow(acc, bins[a][k - 1].Box);
-        n += bins[a][k - 1].Count;
-        if (n < this->MinLeaf || rightCount[k] < this->MinLeaf)
-        {
-          continue;
-        }
-        const double cost = Metric(acc, perimeter) * n + rightCost[k];
-        if (cost < best.Cost) // strict: ties keep the first (deterministic)
-        {
-          best.Axis = a;
-          best.Bin = k;
-          best.NumBins = nBins;
-          best.Scale = scale[a];
-          best.Cost = cost;
-        }
-      }
-    }
-    return best;
-  }
-
+    const std::vector<PrimRef>& refs, uint32_t begin, uint32_t end, const Bounds& bd) const;
   /// In-place two-pointer partition (bins < split.Bin go left) that also
   /// gathers the children's bounds; an element classified twice is harmless
   /// since min/max is idempotent.
   static uint32_t Partition(std::vector<PrimRef>& refs, uint32_t begin, uint32_t end,
-    const Split& split, double cMin, Bounds& left, Bounds& right)
-  {
-    auto isLeft = [&](const PrimRef& r)
-    {
-      const double c[3] = { Centroid2(r.Box, 0), Centroid2(r.Box, 1), Centroid2(r.Box, 2) };
-      const bool l = BinOf(c[split.Axis], cMin, split.Scale, split.NumBins) < split.Bin;
-      (l ? left : right).Add(r.Box, c);
-      return l;
-    };
-    uint32_t i = begin, j = end;
-    for (;;)
-    {
-      while (i < j && isLeft(refs[i]))
-      {
-        ++i;
-      }
-      while (i < j && !isLeft(refs[j - 1]))
-      {
-        --j;
-      }
-      if (i >= j)
-      {
-        break;
-      }
-      std::swap(refs[i], refs[j - 1]);
-      ++i;
-      --j;
-    }
-    return i;
-  }
-
+    const Split& split, double cMin, Bounds& left, Bounds& right);
   /// Halves the range along the widest centroid axis. The sort key (centroid,
   /// id) is a total order, so the result does not depend on std::sort's
   /// algorithm; with all centroids equal the current order is simply cut.
   static uint32_t MedianSplit(
-    std::vector<PrimRef>& refs, uint32_t begin, uint32_t end, const Bounds& bd)
-  {
-    int axis = 0;
-    for (int a = 1; a < 3; ++a)
-    {
-      if (bd.CMax[a] - bd.CMin[a] > bd.CMax[axis] - bd.CMin[axis])
-      {
-        axis = a;
-      }
-    }
-    if (bd.CMax[axis] - bd.CMin[axis] > 0)
-    {
-      std::sort(refs.begin() + begin, refs.begin() + end,
-        [axis](const PrimRef& p, const PrimRef& q)
-        {
-          const double cp = Centroid2(p.Box, axis);
-          const double cq = Centroid2(q.Box, axis);
-          return cp < cq || (cp == cq && p.Id < q.Id);
-        });
-    }
-    return begin + (end - begin) / 2;
-  }
+    std::vector<PrimRef>& refs, uint32_t begin, uint32_t end, const Bounds& bd);
 
   std::vector<BVHNode> Nodes;
   std::vector<BVHBox> Boxes;
@@ -840,18 +382,6 @@ private:
   uint32_t MaxLeaf = 4;
   uint32_t MinLeaf = 2;
   int Depth = 0;
-  /// Build's progress and cancellation (only during Build).
-  struct BuildMonitor
-  {
-    BuildContext* Ctx = nullptr;
-    double Lo = 0, Hi = 1;
-    uint32_t Placed = 0; ///< primitives in finished leaves
-    uint32_t Total = 1;
-  };
-  BuildMonitor Monitor;
-  /// Nodes at least this large check the BuildContext: a subtree below it
-  /// builds in a few ms.
-  static constexpr uint32_t kCheckPrimitives = 16384;
 };
 
 } // namespace cq

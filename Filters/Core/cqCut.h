@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Cutting planes by in-plane rays (Wiley et al. 2004, section 9): one ray per
-// row of samples, segments from the ray caster's code (cqRayTrace.h), and per
+// row of samples, segments from the ray caster's code (cqSegments.h), and per
 // sample the containing element and its exact parameter coordinates.
 #ifndef cqCut_h
 #define cqCut_h
 
-#include "cqRayTrace.h"
+#include "cqParameterCurve.h"
+#include "cqSegments.h"
+#include "cqTraceRay.h"
 
 namespace cq
 {
@@ -77,7 +79,7 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
   size_t curveSegment = static_cast<size_t>(-1);
   BezierTet tet;
   LocalTet local; // tet relative to its P0, for InvertNear
-  Vec3 ctl; // middle control point of the segment's parameter curve
+  Vec3 ctl;       // middle control point of the segment's parameter curve
   for (int i = 0; i < n; ++i)
   {
     const double s = static_cast<double>(i) / (n - 1) - shift;
@@ -163,8 +165,8 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
 /// Interpolates an input point array at a sample: nodal shape functions for
 /// Lagrange cells, Bernstein for Bezier cells, barycentric for VTK_TETRA.
 /// values: numComponents per input point. out: numComponents.
-inline void InterpolatePointArray(const Mesh& m, int32_t e, const Vec3& uvw,
-  const double* values, int numComponents, double* out)
+inline void InterpolatePointArray(
+  const Mesh& m, int32_t e, const Vec3& uvw, const double* values, int numComponents, double* out)
 {
   const int64_t* nodes = m.NodeIds.data() + 10 * static_cast<int64_t>(e);
   double w[10];

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Transfer functions and the emission-absorption integral along one ray segment
-// (DESIGN.md, "The compositing contract"). No VTK includes; header-only.
+// The emission-absorption integral along one ray segment (docs/design.md, "The
+// compositing contract"); the transfer functions are in cqTransferFunction.h.
+// No VTK includes; the per-segment code is inline.
 //
 // On a segment of length L with field f(t), t in [0, 1], s = t L:
 //   sigma(s) = -ln(1 - a(f(s))) / u            (a clamped to [0, 1], u = unit distance)
@@ -16,6 +17,7 @@
 #define cqIntegrate_h
 
 #include "cqPolynomial.h"
+#include "cqTransferFunction.h"
 
 #include <algorithm>
 #include <cfloat>
@@ -27,38 +29,6 @@ namespace cq
 
 namespace detail
 {
-/// Piecewise-linear interpolation with clamped ends (vtkPiecewiseFunction /
-/// vtkColorTransferFunction with Clamping on, midpoint 0.5, sharpness 0).
-/// X sorted ascending; repeated X make a jump: the default is the right limit
-/// (the value just above x), leftLimit = true gives the value just below x.
-/// Empty function: 0 (as VTK).
-inline double PwlEval(const std::vector<double>& X, const std::vector<double>& Y, double x,
-  bool leftLimit = false)
-{
-  const size_t n = std::min(X.size(), Y.size());
-  if (n == 0)
-  {
-    return 0;
-  }
-  const double* b = X.data();
-  const size_t i = static_cast<size_t>(
-    (leftLimit ? std::lower_bound(b, b + n, x) : std::upper_bound(b, b + n, x)) - b);
-  if (i == 0)
-  {
-    return Y[0];
-  }
-  if (i == n)
-  {
-    return Y[n - 1];
-  }
-  const double x0 = X[i - 1], x1 = X[i];
-  if (leftLimit && x == x1)
-  {
-    return Y[i];
-  }
-  return Y[i - 1] + (x - x0) * ((Y[i] - Y[i - 1]) / (x1 - x0));
-}
-
 /// Largest opacity used in -ln(1 - a): 1 - 2^-53, so sigma <= 36.7 / u. Only
 /// reached within round-off of a point where a = 1 (which is handled as
 /// opaque), so the cap costs nothing but keeps every value finite.
@@ -92,284 +62,6 @@ inline double Sigma(double a, double invUnit)
 }
 } // namespace detail
 
-/// One interval between consecutive split points of a finalized transfer
-/// function: opacity and colour are linear in f over it.
-struct TFInterval
-{
-  double X0, X1;         ///< field range (-/+HUGE_VAL for the two clamped outer ones)
-  double A0, A1;         ///< unclamped opacity at X0 (right limit) and X1 (left limit)
-  double XRef;           ///< finite reference point of the linear forms below
-  double ARef, SA;       ///< a(x) = ARef + (x - XRef) SA
-  double CRef[3], SC[3]; ///< c(x) = CRef + (x - XRef) SC
-  bool Transparent;      ///< a <= 0 on the whole interval: contributes nothing
-  bool Opaque;           ///< a >= 1 on the whole interval
-  bool Constant;         ///< a and c constant
-
-  double OpacityLinear(double x) const { return ARef + (x - XRef) * SA; }
-  /// Unclamped opacity, exact at the interval's end points.
-  double OpacityExactAt(double x) const
-  {
-    return x == X0 ? A0 : (x == X1 ? A1 : OpacityLinear(x));
-  }
-  void Color(double x, double rgb[3]) const
-  {
-    for (int k = 0; k < 3; ++k)
-    {
-      rgb[k] = CRef[k] + (x - XRef) * SC[k];
-    }
-  }
-};
-
-/// VTK's transfer functions copied into plain arrays: scalar opacity nodes
-/// (OpacityX[k], Opacity[k]) and RGB colour nodes (ColorX[k], R/G/B[k]), X sorted
-/// ascending, linear in between, clamped to the end values outside. Call
-/// Finalize() after filling (and after any change): it validates the arrays and
-/// precomputes the tables the integrators use, so the per-segment code does not
-/// allocate. OpacityAt / ColorAt / Breakpoints work without Finalize().
-struct TransferFunction
-{
-  std::vector<double> OpacityX, Opacity;
-  std::vector<double> ColorX, R, G, B;
-  double UnitDistance = 1;
-
-  // Filled by Finalize().
-  std::vector<double> SplitX;      ///< split points used by the exact integrator
-  std::vector<TFInterval> Intervals; ///< SplitX.size() + 1 intervals
-  std::vector<int> NonTransparentBefore;   ///< # non-transparent intervals before index k
-  double InvUnit = 1;              ///< 1 / UnitDistance
-  double ColorScale = 1;           ///< max(1, max |colour|), for early termination
-  bool Finalized = false;
-
-  double OpacityAt(double f) const { return detail::PwlEval(OpacityX, Opacity, f); }
-  void ColorAt(double f, double rgb[3]) const
-  {
-    rgb[0] = detail::PwlEval(ColorX, R, f);
-    rgb[1] = detail::PwlEval(ColorX, G, f);
-    rgb[2] = detail::PwlEval(ColorX, B, f);
-  }
-
-  /// Merged, sorted, unique x values of both functions: between consecutive
-  /// breakpoints a(f) and c(f) are linear.
-  void Breakpoints(std::vector<double>& out) const
-  {
-    out.clear();
-    out.insert(out.end(), OpacityX.begin(), OpacityX.end());
-    out.insert(out.end(), ColorX.begin(), ColorX.end());
-    std::sort(out.begin(), out.end());
-    out.erase(std::unique(out.begin(), out.end()), out.end());
-  }
-
-  bool IsFinalized() const { return Finalized; }
-
-  /// Index into Intervals of the interval containing x (a split point belongs to
-  /// the interval above it).
-  int IntervalIndex(double x) const
-  {
-    return static_cast<int>(std::upper_bound(SplitX.begin(), SplitX.end(), x) - SplitX.begin());
-  }
-
-  /// Validate and build the integration tables. Returns false (and leaves the
-  /// function unusable for the integrators, which then return "no effect") for
-  /// mismatched array sizes, unsorted or non-finite values, or UnitDistance <= 0.
-  ///
-  /// Split points: all breakpoints plus the points where the linear opacity
-  /// crosses 0 or 1 (so clamping never happens inside an interval), minus those
-  /// breakpoints that have zero opacity on both sides (colour kinks where
-  /// nothing is emitted need no split).
-  bool Finalize()
-  {
-    Finalized = false;
-    SplitX.clear();
-    Intervals.clear();
-    NonTransparentBefore.clear();
-    const bool sizesOk = OpacityX.size() == Opacity.size() && ColorX.size() == R.size() &&
-      ColorX.size() == G.size() && ColorX.size() == B.size();
-    if (!sizesOk || !(UnitDistance > 0) || !std::isfinite(UnitDistance))
-    {
-      return false;
-    }
-    auto finiteSorted = [](const std::vector<double>& x)
-    {
-      for (size_t i = 0; i < x.size(); ++i)
-      {
-        if (!std::isfinite(x[i]) || (i > 0 && x[i] < x[i - 1]))
-        {
-          return false;
-        }
-      }
-      return true;
-    };
-    auto finite = [](const std::vector<double>& v)
-    {
-      for (double y : v)
-      {
-        if (!std::isfinite(y))
-        {
-          return false;
-        }
-      }
-      return true;
-    };
-    if (!finiteSorted(OpacityX) || !finiteSorted(ColorX) || !finite(Opacity) || !finite(R) ||
-      !finite(G) || !finite(B))
-    {
-      return false;
-    }
-    InvUnit = 1.0 / UnitDistance;
-    ColorScale = 1;
-    for (const std::vector<double>* v : { &R, &G, &B })
-    {
-      for (double y : *v)
-      {
-        ColorScale = std::max(ColorScale, std::fabs(y));
-      }
-    }
-
-    std::vector<double> xs;
-    Breakpoints(xs);
-    const size_t nb = xs.size();
-    for (size_t k = 0; k + 1 < nb; ++k)
-    {
-      const double a0 = detail::PwlEval(OpacityX, Opacity, xs[k]);
-      const double a1 = detail::PwlEval(OpacityX, Opacity, xs[k + 1], true);
-      for (double level : { 0.0, 1.0 })
-      {
-        if ((a0 - level) * (a1 - level) < 0)
-        {
-          const double x = xs[k] + (level - a0) / (a1 - a0) * (xs[k + 1] - xs[k]);
-          if (x > xs[k] && x < xs[k + 1])
-          {
-            xs.push_back(x);
-          }
-        }
-      }
-    }
-    std::sort(xs.begin(), xs.end());
-    xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
-
-    // Elementary intervals e = 0..n between consecutive xs (outer two unbounded).
-    const size_t n = xs.size();
-    std::vector<TFInterval> elem(n + 1);
-    for (size_t e = 0; e <= n; ++e)
-    {
-      TFInterval& I = elem[e];
-      I.X0 = (e == 0) ? -HUGE_VAL : xs[e - 1];
-      I.X1 = (e == n) ? HUGE_VAL : xs[e];
-      double c0[3], c1[3];
-      if (n == 0)
-      {
-        I.XRef = 0;
-        I.A0 = I.A1 = OpacityAt(0);
-        ColorAt(0, c0);
-        std::copy(c0, c0 + 3, c1);
-      }
-      else
-      {
-        // Outer intervals are constant (clamping); evaluate at their finite end
-        // from the inside of the interval.
-        const double lo = (e == 0) ? xs[0] : xs[e - 1];
-        const double hi = (e == n) ? xs[n - 1] : xs[e];
-        const bool loLeft = (e == 0);     // (-inf, xs0]: value just below xs0
-        const bool hiLeft = (e != n);     // [.., xs_e): value just below xs_e
-        I.XRef = (e == 0) ? hi : lo;
-        I.A0 = detail::PwlEval(OpacityX, Opacity, lo, loLeft);
-        I.A1 = detail::PwlEval(OpacityX, Opacity, hi, hiLeft);
-        c0[0] = detail::PwlEval(ColorX, R, lo, loLeft);
-        c0[1] = detail::PwlEval(ColorX, G, lo, loLeft);
-        c0[2] = detail::PwlEval(ColorX, B, lo, loLeft);
-        c1[0] = detail::PwlEval(ColorX, R, hi, hiLeft);
-        c1[1] = detail::PwlEval(ColorX, G, hi, hiLeft);
-        c1[2] = detail::PwlEval(ColorX, B, hi, hiLeft);
-      }
-      const bool bounded = (e > 0 && e < n);
-      const double w = bounded ? I.X1 - I.X0 : 1.0;
-      I.ARef = (e == 0) ? I.A1 : I.A0;
-      I.SA = bounded ? (I.A1 - I.A0) / w : 0.0;
-      I.Constant = (I.SA == 0);
-      for (int k = 0; k < 3; ++k)
-      {
-        I.CRef[k] = (e == 0) ? c1[k] : c0[k];
-        I.SC[k] = bounded ? (c1[k] - c0[k]) / w : 0.0;
-        I.Constant = I.Constant && I.SC[k] == 0;
-      }
-      if (!bounded)
-      {
-        I.A0 = I.A1 = I.ARef;
-      }
-      I.Transparent = std::max(I.A0, I.A1) <= 0;
-      I.Opaque = std::min(I.A0, I.A1) >= 1;
-    }
-
-    // Drop split points with transparent intervals on both sides; merge those.
-    Intervals.push_back(elem[0]);
-    for (size_t k = 0; k < n; ++k)
-    {
-      const TFInterval& next = elem[k + 1];
-      if (Intervals.back().Transparent && next.Transparent)
-      {
-        Intervals.back().X1 = next.X1;
-        continue;
-      }
-      SplitX.push_back(xs[k]);
-      Intervals.push_back(next);
-    }
-    NonTransparentBefore.assign(Intervals.size() + 1, 0);
-    for (size_t k = 0; k < Intervals.size(); ++k)
-    {
-      NonTransparentBefore[k + 1] = NonTransparentBefore[k] + (Intervals[k].Transparent ? 0 : 1);
-    }
-    Finalized = true;
-    return true;
-  }
-
-  /// True when the opacity is exactly 0 (or clamps to 0) over all of
-  /// [fmin, fmax]: a segment whose field stays in that range can be skipped.
-  /// O(log n) after Finalize(), a scan of the nodes otherwise.
-  bool IsTransparentOver(double fmin, double fmax) const
-  {
-    if (fmin > fmax)
-    {
-      std::swap(fmin, fmax);
-    }
-    if (!(fmin == fmin) || !(fmax == fmax))
-    {
-      return false;
-    }
-    if (Finalized)
-    {
-      // Intervals lo..hi overlap [fmin, fmax]. Interval lo may only touch fmin
-      // with its upper end (outside the range: skip it); interval hi may only
-      // touch fmax with its lower end (only its value there counts).
-      const size_t ns = SplitX.size();
-      size_t lo = static_cast<size_t>(
-        std::lower_bound(SplitX.begin(), SplitX.end(), fmin) - SplitX.begin());
-      const size_t hi = static_cast<size_t>(
-        std::upper_bound(SplitX.begin(), SplitX.end(), fmax) - SplitX.begin());
-      if (lo < ns && SplitX[lo] == fmin && lo < hi)
-      {
-        ++lo;
-      }
-      if (hi > lo && SplitX[hi - 1] == fmax)
-      {
-        return NonTransparentBefore[hi] - NonTransparentBefore[lo] == 0 && Intervals[hi].A0 <= 0;
-      }
-      return NonTransparentBefore[hi + 1] - NonTransparentBefore[lo] == 0;
-    }
-    // Unfinalized: the value at fmin (right limit), both limits at fmax, and the
-    // nodes strictly inside.
-    double amax = std::max({ detail::PwlEval(OpacityX, Opacity, fmin),
-      detail::PwlEval(OpacityX, Opacity, fmax, true), detail::PwlEval(OpacityX, Opacity, fmax) });
-    for (size_t k = 0; k < OpacityX.size() && k < Opacity.size(); ++k)
-    {
-      if (OpacityX[k] > fmin && OpacityX[k] < fmax)
-      {
-        amax = std::max(amax, Opacity[k]);
-      }
-    }
-    return amax <= 0;
-  }
-};
-
 /// Result of one segment: premultiplied RGB, transmittance T(L), the number of
 /// transfer-function pieces integrated (non-transparent, closed form or
 /// quadrature) and of field evaluations.
@@ -393,40 +85,6 @@ inline void Composite(double rgba[4], double& transmittance, const SegmentResult
   rgba[3] = 1.0 - transmittance;
 }
 
-/// Closed form for a constant field f over length L (constant cells, tests):
-/// T = exp(-sigma L), C = c (1 - T), computed as -expm1 for small sigma L;
-/// a >= 1 gives T = 0, C = c. Uses OpacityAt / ColorAt directly (no Finalize).
-inline SegmentResult IntegrateConstantField(double f, double length, const TransferFunction& tf)
-{
-  SegmentResult r{ { 0, 0, 0 }, 1.0, 0, 0 };
-  if (!(length > 0) || !(tf.UnitDistance > 0))
-  {
-    return r;
-  }
-  const double a = detail::ClampUnit(tf.OpacityAt(f));
-  if (a <= 0)
-  {
-    return r;
-  }
-  double c[3];
-  tf.ColorAt(f, c);
-  r.Pieces = 1;
-  if (a >= 1)
-  {
-    r.Transmittance = 0;
-    std::copy(c, c + 3, r.RGB);
-    return r;
-  }
-  const double tau = -detail::LogOneMinus(a) * length / tf.UnitDistance;
-  const double alpha = -std::expm1(-tau);
-  for (int k = 0; k < 3; ++k)
-  {
-    r.RGB[k] = c[k] * alpha;
-  }
-  r.Transmittance = std::exp(-tau);
-  return r;
-}
-
 namespace detail
 {
 /// Gauss-Legendre rule of M points on [0, 1] with its collocation matrix
@@ -440,6 +98,9 @@ template <int M>
 struct GaussTable
 {
   double X[M], W[M], A[M][M];
+  // Inline on purpose: built where it is used, the table never escapes, so GaussStep
+  // keeps its entries in registers across its log and exp calls (an out-of-line
+  // constructor costs GaussStep<8> 4 % more instructions).
   GaussTable()
   {
     const int m = M;
@@ -653,8 +314,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
     // Faint piece: a stays within [A0, A1] here, so its whole contribution is
     // at most T tauMax max(1, |c|); when that is below the local tolerance any
     // estimate in [0, contribution] will do: keep the single step.
-    const double tauMax =
-      Sigma(std::max(I.A0, I.A1), tf.InvUnit) * length * (tb - ta);
+    const double tauMax = Sigma(std::max(I.A0, I.A1), tf.InvUnit) * length * (tb - ta);
     if (acc.T * tauMax * tf.ColorScale <= tol * std::max((tb - ta) * paramScale, kExactTolFloor))
     {
       AccumulateSub(acc, coarse);
@@ -752,7 +412,8 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
         splits[ns++] = { cross[i].T, cross[i].Level };
       }
     }
-    std::sort(splits, splits + ns, [](const SplitPoint& a, const SplitPoint& b) { return a.T < b.T; });
+    std::sort(
+      splits, splits + ns, [](const SplitPoint& a, const SplitPoint& b) { return a.T < b.T; });
   }
   double ta = 0, xa = f.C[0];
   for (int i = 0; i <= ns && !acc.Done; ++i)

@@ -2,6 +2,7 @@
 // Tests of cq::BVH: traversal and queries against brute force, early
 // termination, structure invariants, determinism, memory, edge cases.
 #include "cqBVH.h"
+#include "cqBVHOracles.h"
 
 #include <gtest/gtest.h>
 
@@ -686,7 +687,7 @@ TEST(BVH, QueryBoxMatchesBruteForce)
         q.Min.x = q.Max.x;
       }
       std::vector<uint32_t> ids, brute;
-      bvh.QueryBox(q, [&ids](uint32_t id) { ids.push_back(id); });
+      cq::QueryBox(bvh, q, [&ids](uint32_t id) { ids.push_back(id); });
       std::sort(ids.begin(), ids.end());
       for (size_t k = 0; k < bvh.NumPrimitives(); ++k)
       {
@@ -716,86 +717,10 @@ TEST(BVH, QueryBoxMatchesBruteForce)
   BVH bvh;
   bvh.Build({ MakeBox({ 0, 0, 0 }, { 1, 1, 1 }) });
   int n = 0;
-  bvh.QueryBox(Box3(), [&n](uint32_t) { ++n; }); // default Box3 is empty
+  cq::QueryBox(bvh, Box3(), [&n](uint32_t) { ++n; }); // default Box3 is empty
   EXPECT_EQ(n, 0);
-  bvh.QueryBox(MakeBox({ 1, 1, 1 }, { 2, 2, 2 }), [&n](uint32_t) { return ++n, false; });
+  cq::QueryBox(bvh, MakeBox({ 1, 1, 1 }, { 2, 2, 2 }), [&n](uint32_t) { return ++n, false; });
   EXPECT_EQ(n, 1); // corner contact counts
-}
-
-TEST(BVH, QueryPlaneMatchesBruteForce)
-{
-  Rng rng(11);
-  for (Kind kind : { Kind::Uniform, Kind::Slivers, Kind::Flat })
-  {
-    for (double scale : { 1.0, 1e9, 1e-6 })
-    {
-      std::vector<Box3> boxes = RandomBoxes(rng, kind, 3000, scale, scale > 1 ? 1e9 : 0);
-      BVH bvh;
-      bvh.Build(boxes);
-      size_t total = 0;
-      for (int i = 0; i < 100; ++i)
-      {
-        Vec3 n(rng.U(-1, 1), rng.U(-1, 1), rng.U(-1, 1));
-        if (i % 3 == 0)
-        {
-          n = Vec3(0, 0, 0);
-          n[rng.I(3)] = 1; // axis-aligned planes, e.g. exactly on lattice faces
-        }
-        else if (i % 3 == 1)
-        {
-          n[rng.I(3)] = 0;
-        }
-        const Box3& ref = boxes[rng.I(3000)];
-        const Vec3 p = i % 2 ? ref.Min : ref.Max; // through a box corner
-        const double offset = cq::Dot(n, p);
-        std::vector<uint32_t> ids, brute;
-        bvh.QueryPlane(n, offset, [&ids](uint32_t id) { ids.push_back(id); });
-        std::sort(ids.begin(), ids.end());
-        for (size_t k = 0; k < bvh.NumPrimitives(); ++k)
-        {
-          if (cq::BoxMeetsPlane(bvh.PrimitiveBoxes()[k], n, offset))
-          {
-            brute.push_back(bvh.PrimitiveOrder()[k]);
-          }
-        }
-        std::sort(brute.begin(), brute.end());
-        ASSERT_EQ(ids, brute);
-        // Long-double reference on the original boxes must be covered.
-        for (size_t k = 0; k < boxes.size(); ++k)
-        {
-          long double lo = 0, hi = 0;
-          for (int a = 0; a < 3; ++a)
-          {
-            const long double u = static_cast<long double>(n[a]) * boxes[k].Min[a];
-            const long double v = static_cast<long double>(n[a]) * boxes[k].Max[a];
-            lo += std::min(u, v);
-            hi += std::max(u, v);
-          }
-          if (lo <= offset && offset <= hi)
-          {
-            ASSERT_TRUE(std::binary_search(ids.begin(), ids.end(), static_cast<uint32_t>(k)))
-              << "plane " << i << " misses box " << k;
-          }
-        }
-        total += ids.size();
-      }
-      EXPECT_GT(total, 100u);
-    }
-  }
-}
-
-// Pinned: the plane x = 0.3 holds the flat box exactly (0.3 is not a float, so
-// its stored box is [0.29999998, 0.30000001] in x).
-TEST(BVH, PinnedPlaneThroughFlatBox)
-{
-  BVH bvh;
-  bvh.Build({ MakeBox({ 0.3, 0, 0 }, { 0.3, 1, 1 }), MakeBox({ 0.5, 0, 0 }, { 0.6, 1, 1 }) });
-  std::vector<uint32_t> ids;
-  bvh.QueryPlane(Vec3(1, 0, 0), 0.3, [&ids](uint32_t id) { ids.push_back(id); });
-  ASSERT_EQ(ids.size(), 1u);
-  EXPECT_EQ(ids[0], 0u);
-  EXPECT_EQ(bvh.PrimitiveBoxes()[0].Min[0], 0.29999998f);
-  EXPECT_EQ(bvh.PrimitiveBoxes()[0].Max[0], 0.30000001f);
 }
 
 TEST(BVH, OutwardRounding)
@@ -832,9 +757,8 @@ TEST(BVH, EmptyAndSingle)
   r.Direction = Vec3(1, 0, 0);
   int n = 0;
   bvh.Traverse(r, -kInf, kInf, [&n](uint32_t, double, double) { ++n; });
-  bvh.QueryBox(
-    MakeBox({ -1e300, -1e300, -1e300 }, { 1e300, 1e300, 1e300 }), [&n](uint32_t) { ++n; });
-  bvh.QueryPlane(Vec3(0, 0, 0), 0, [&n](uint32_t) { ++n; });
+  cq::QueryBox(
+    bvh, MakeBox({ -1e300, -1e300, -1e300 }, { 1e300, 1e300, 1e300 }), [&n](uint32_t) { ++n; });
   EXPECT_EQ(n, 0);
 
   // Empty and NaN boxes are left out.

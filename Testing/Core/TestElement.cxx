@@ -3,6 +3,7 @@
 // validity proof, classification and inversion. Seeded property tests plus pinned
 // regressions with literal coordinates.
 #include "cqElement.h"
+#include "cqElementOracles.h"
 
 #include <gtest/gtest.h>
 
@@ -789,7 +790,7 @@ TEST(DetJ, BlossomSubdivisionReproducesPolynomial)
     DetJBezier sub;
     for (int g = 0; g < 20; ++g)
     {
-      const int* a = elementdetail::kDetJ.Args[g];
+      const int* a = detail::kDetJ.Args[g];
       sub.C[g] = BlossomDetJ(c, q[a[0]], q[a[1]], q[a[2]]);
     }
     for (int k = 0; k < 5; ++k)
@@ -833,7 +834,7 @@ TEST(Validity, SplitTilesParent)
       BarycentricWeights(RandomUvwInside(rng), qk);
     }
     double kids[8][4][4];
-    elementdetail::SplitParamTet(Q, kids);
+    detail::SplitParamTet(Q, kids);
     double sum = 0;
     for (auto& kid : kids)
     {

@@ -4,6 +4,7 @@
 // references computed here independently (raw OpacityAt / ColorAt, composite
 // Simpson in long double).
 #include "cqIntegrate.h"
+#include "cqIntegrateOracles.h"
 #include "cqPolynomial.h"
 #include "cqTestTransferFunction.h"
 
@@ -652,7 +653,8 @@ TEST(Polynomial, LevelCrossingsPinned)
   EXPECT_EQ(LevelCrossings(p, levels, 3, c, 1), 4);
 }
 
-TEST(Polynomial, FitChebyshevExactForPolynomials)
+// The Chebyshev tables behind FitAdaptive, at every degree.
+TEST(Polynomial, InterpolateLobattoExactForPolynomials)
 {
   std::mt19937_64 rng(5);
   double worst = 0;
@@ -661,15 +663,12 @@ TEST(Polynomial, FitChebyshevExactForPolynomials)
     for (int m = 0; m <= n; ++m)
     {
       const BernsteinPoly q = RandomPoly(rng, m);
-      int calls = 0;
-      const BernsteinPoly p = FitChebyshev(
-        [&](double t)
-        {
-          ++calls;
-          return Eval(q, t);
-        },
-        n);
-      EXPECT_EQ(calls, n + 1);
+      double v[kMaxPolyDegree + 1];
+      for (int j = 0; j <= n; ++j)
+      {
+        v[j] = Eval(q, LobattoNode(n, j));
+      }
+      const BernsteinPoly p = detail::InterpolateLobatto(v, n);
       EXPECT_EQ(p.Degree, n);
       EXPECT_EQ(p.C[0], q.C[0]); // end values interpolated exactly
       EXPECT_EQ(p.C[n], q.C[m]);
@@ -682,7 +681,8 @@ TEST(Polynomial, FitChebyshevExactForPolynomials)
       }
     }
   }
-  std::cout << "[ info ] FitChebyshev max error on polynomials of degree <= n: " << worst << "\n";
+  std::cout << "[ info ] InterpolateLobatto max error on polynomials of degree <= n: " << worst
+            << "\n";
 }
 
 TEST(Polynomial, FitAdaptive)

@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Tests of cqPatch.h: ray against a quadratic Bezier triangle, exact and tessellated.
 #include "cqElement.h"
+#include "cqFlatTriangle.h"
+#include "cqIntersectPatch.h"
 #include "cqPatch.h"
+#include "cqTessellation.h"
 
 #include <gtest/gtest.h>
 

@@ -286,7 +286,7 @@ TEST(RayTrace, FarFromTheOriginAndTiny)
 }
 } // namespace
 
-// The derivative-bound skip (TraceScene::ElementDerivatives): on two curved
+// The derivative-bound skip (FieldTables::Derivatives): on two curved
 // tetrahedra (edge nodes moved by up to 4 % of the mesh) with a smooth field
 // and a narrow opacity peak, seeded rays give the same RGBA with and without
 // the bounds (to 1e-9: a skipped segment's fit could at most put round-off
@@ -305,22 +305,26 @@ TEST(RayTrace, DerivativeBoundSkipChangesNothing)
   {
     values.push_back(0.75 * Dot(p, p) + 0.1 * p.z); // smooth, quadratic in x
   }
-  std::vector<double> coeffs, bounds;
+  std::vector<double> coeffs;
   std::string why;
   ASSERT_TRUE(BuildBezierField(mesh, values.data(), false, coeffs, why)) << why;
-  ElementFieldBounds(coeffs, bounds);
-  TraceScene plain, skipping;
-  BuildTraceScene(mesh, plain);
-  BuildTraceScene(mesh, skipping);
-  UpdateFieldDerivatives(skipping, coeffs);
-  for (const FieldDerivativeBounds& b : skipping.ElementDerivatives)
+  TraceScene scene;
+  BuildTraceScene(mesh, scene);
+  FieldTables plain, skipping;
+  ElementFieldBounds(coeffs, plain.Bounds);
+  ASSERT_TRUE(BuildFieldTables(mesh, coeffs, skipping));
+  ASSERT_EQ(plain.Bounds, skipping.Bounds);
+  for (const FieldDerivativeBounds& b : skipping.Derivatives)
   {
     ASSERT_TRUE(std::isfinite(b.Curvature)); // mildly curved: bounded
   }
   const TransferFunction tf = cqtest::SimpleTF({ -1.0, 0.39, 0.40, 0.41, 2.0 },
     { 0.0, 0.0, 0.9, 0.0, 0.0 }, 0.05, { 0.0, 1.0 }, { 1.0, 0.0 }, { 0.5, 0.5 }, { 0.0, 1.0 });
   ASSERT_TRUE(tf.IsFinalized());
-  const TraceOptions opt;
+  TraceInputs in;
+  in.Scene = &scene;
+  in.Field = coeffs.data();
+  in.Transfer = &tf;
   TraceScratch scratch;
   TraceStats plainStats, skipStats;
   int lit = 0;
@@ -330,11 +334,12 @@ TEST(RayTrace, DerivativeBoundSkipChangesNothing)
     const Vec3 target = 0.5 * Vec3(uni(rng) + 1, uni(rng) + 1, uni(rng) + 1) - mesh.Origin;
     ray.Origin = target + 3.0 * Normalized(Vec3(uni(rng), uni(rng), uni(rng)));
     ray.Direction = target - ray.Origin;
-    double a[4], b[4];
-    TraceRay(
-      plain, coeffs.data(), bounds.data(), 1.0, tf, ray, opt, scratch, a, nullptr, plainStats);
-    TraceRay(
-      skipping, coeffs.data(), bounds.data(), 1.0, tf, ray, opt, scratch, b, nullptr, skipStats);
+    in.Tables = &plain;
+    const RayResult ra = TraceRay(in, ray, scratch, plainStats);
+    in.Tables = &skipping;
+    const RayResult rb = TraceRay(in, ray, scratch, skipStats);
+    const double* a = ra.RGBA;
+    const double* b = rb.RGBA;
     for (int c = 0; c < 4; ++c)
     {
       ASSERT_NEAR(a[c], b[c], 1e-9) << "ray " << k << " channel " << c;

@@ -4,7 +4,7 @@
 #ifndef cqTestTransferFunction_h
 #define cqTestTransferFunction_h
 
-#include "cqIntegrate.h"
+#include "cqTransferFunction.h"
 
 #include <gtest/gtest.h>
 

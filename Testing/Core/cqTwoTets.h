@@ -28,8 +28,7 @@ struct TwoTetArrays
   std::vector<cq::Vec3> Nodes; ///< reference positions: 5 corners, then the 9 midpoints
   std::vector<double> Xyz;     ///< placed positions, 3 per node
   std::vector<int64_t> Conn;   ///< 2 x 10 node ids
-  unsigned char Types[2] = { cq::kCellQuadraticTetra, cq::kCellQuadraticTetra };
-  unsigned char Dims[2] = { 3, 3 };
+  cq::CellKind Kinds[2] = { cq::CellKind::QuadraticTet, cq::CellKind::QuadraticTet };
   int64_t Offsets[3] = { 0, 10, 20 };
 
   /// The intake's view of the arrays (valid while this object lives).
@@ -38,8 +37,7 @@ struct TwoTetArrays
     cq::MeshInput in;
     in.Points = this->Xyz.data();
     in.NumPoints = static_cast<int64_t>(this->Nodes.size());
-    in.CellTypes = this->Types;
-    in.CellDimensions = this->Dims;
+    in.CellKinds = this->Kinds;
     in.NumCells = 2;
     in.Offsets = this->Offsets;
     in.Connectivity = this->Conn.data();

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// vtkCurvedQuadraticCutter: the output contract of ../shared/DESIGN.md, exact
+// vtkCurvedQuadraticCutter: the output contract of docs/design.md, exact
 // values against an independent reference (cq::PointLocator: BVH over element
 // boxes + converged Newton inversion, sharing nothing with the cutter's ray /
 // face-hit / segment code), special planes (on shared faces, through edges,
@@ -7,7 +7,7 @@
 // ball.2.vtu, bad settings, caching, far-off and tiny meshes, and the paper's
 // method for comparison.
 //
-// Error measure (DESIGN.md, "Cut error"): max over valid samples of
+// Error measure (docs/design.md, "Error measures"): max over valid samples of
 // |value - exact| / range, where range is the input array's nodal range.
 //
 // Tolerances, and why they hold:
@@ -293,7 +293,7 @@ public:
     const double pad = 1e-9 * this->Size;
     q.Add(x - Vec3(pad, pad, pad));
     q.Add(x + Vec3(pad, pad, pad));
-    this->Loc.Elements.QueryBox(q,
+    cq::QueryBox(this->Loc.Elements, q,
       [&](uint32_t e)
       {
         const cq::InverseResult r = cq::Invert(this->Mesh().Element(e), x);
@@ -456,8 +456,8 @@ Check CompareToReference(Reference& ref, vtkImageData* img, const Rect& r, const
 /// minimum barycentric weight >= -1e-3 at x (exact inversions; the factor 2
 /// covers the Newton nonlinearity), widened by a float ulp (both outputs keep
 /// the input's type) and 1e-12 of the range. That is asserted sample by sample;
-/// the plain difference to the cutter relative to the range (DESIGN.md: "about
-/// 1e-5") is reported.
+/// the plain difference to the cutter relative to the range (vtkProbeFilter is
+/// accurate to about 1e-5) is reported.
 struct ProbeCheck
 {
   vtkIdType BothValid = 0;
@@ -533,12 +533,11 @@ ProbeCheck CompareToProbe(
       const double pad = 1e-3 * ref.Size;
       q.Add(x - Vec3(pad, pad, pad));
       q.Add(x + Vec3(pad, pad, pad));
-      ref.Loc.Elements.QueryBox(q,
+      cq::QueryBox(ref.Loc.Elements, q,
         [&](uint32_t e)
         {
           const cq::InverseResult inv = cq::Invert(ref.Mesh().Element(e), x);
-          if (inv.Status == cq::InverseStatus::Failed ||
-            cq::MinWeight(inv.Uvw) < -1e-3)
+          if (inv.Status == cq::InverseStatus::Failed || cq::MinWeight(inv.Uvw) < -1e-3)
           {
             return;
           }
@@ -841,7 +840,7 @@ TEST(Cutter, PlanesTouchingTheMeshAtAVertexOrAnEdge)
 
 TEST(Cutter, SamplesExactlyOnTheOuterBoundaryCountAsInside)
 {
-  // DESIGN.md / the cutter's header: segments are half-open [S0, S1) with the
+  // docs/design.md and the cutter's header: segments are half-open [S0, S1) with the
   // mesh's last exit closed, so a sample exactly on the outer boundary (in
   // the contract's exact arithmetic) is inside, as it is for the reference
   // (Locate accepts barycentric weights >= -1e-12). Cases: samples on the

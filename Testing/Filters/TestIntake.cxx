@@ -126,7 +126,6 @@ TEST(Intake, Figure7IsOneCurvedElement)
   for (int f = 0; f < 4; ++f)
   {
     EXPECT_FALSE(m.IsFaceAffine(0, f));
-    EXPECT_FALSE(m.IsFacePlanar(0, f));
   }
   // Field: nodal corner 0, edge 0.5 -> Bezier 0 and 1 (the paper's coefficients).
   std::string err;

@@ -4,17 +4,18 @@
 // independent point-location marcher (cqReference.h), and the pipeline
 // contract (arrays, MTime, caching, threads, abort, leave-out, bad input).
 //
-// Rays come from DESIGN.md's ray contract in world coordinates (ContractRays
-// in cqRayCasterTestUtil.h), independently of vtkCurvedQuadraticPipelineUtil,
-// so a contract slip in the filter's camera code shows up as an image error.
+// Rays come from the ray contract of docs/design.md in world coordinates
+// (ContractRays in cqRayCasterTestUtil.h), independently of the filter's
+// camera code, so a contract slip there shows up as an image error.
 #include "cqRayCasterTestUtil.h"
 #include "cqTestUtil.h"
 #include "vtkCurvedQuadraticIntake.h"
 #include "vtkCurvedQuadraticPaperSource.h"
-#include "vtkCurvedQuadraticPipelineUtil.h"
 #include "vtkCurvedQuadraticRayCaster.h"
+#include "vtkCurvedQuadraticSceneCache.h"
 
 #include "cqIntegrate.h"
+#include "cqIntegrateOracles.h"
 #include "cqPolynomial.h"
 #include "cqReference.h"
 
@@ -1007,7 +1008,7 @@ TEST(RayCaster, AbortDuringTheMeshBuildStopsSoon)
   std::printf("[ abort in build ] requested at progress %.4f, Update returned %.3f s later "
               "(%.3f s in all)\n",
     obs->Progress, latency, total);
-  EXPECT_LT(obs->Progress, vtkCurvedQuadraticPipelineUtil::kBuildProgressShare);
+  EXPECT_LT(obs->Progress, vtkCurvedQuadraticSceneCache::kBuildProgressShare);
   EXPECT_EQ(msg->Errors, 0) << msg->LastError;
   EXPECT_EQ(rc->GetOutput()->GetNumberOfPoints(), 0);
   EXPECT_EQ(rc->GetNumberOfMeshBuilds(), 0);
@@ -1025,13 +1026,13 @@ TEST(RayCaster, AbortDuringTheMeshBuildStopsSoon)
   ASSERT_GE(log->Values.size(), 3u);
   EXPECT_TRUE(std::is_sorted(log->Values.begin(), log->Values.end()));
   EXPECT_EQ(log->Values.back(), 1.0);
-  EXPECT_LT(log->Values.front(), vtkCurvedQuadraticPipelineUtil::kBuildProgressShare);
+  EXPECT_LT(log->Values.front(), vtkCurvedQuadraticSceneCache::kBuildProgressShare);
 }
 
 // The default view frames the points the tetrahedra use: an unused point far
 // away, or holding NaN (as FE files with dropped elements can carry), changes
-// nothing. Camera settings the rays do not follow are named in a warning.
-TEST(RayCaster, DefaultViewFramesTheElementsAndNamesIgnoredCameraSettings)
+// nothing.
+TEST(RayCaster, DefaultViewFramesTheElements)
 {
   auto g = Cubes(4, M_PI / 2);
   auto prop = TwistedProperty();
@@ -1052,22 +1053,6 @@ TEST(RayCaster, DefaultViewFramesTheElementsAndNamesIgnoredCameraSettings)
     EXPECT_EQ(msg->Errors, 0) << far << ": " << msg->LastError;
     EXPECT_EQ(img.RGBA, ref.RGBA) << "an unused point at x = " << far << " moved the view";
   }
-  vtkNew<vtkCamera> cam;
-  cam->DeepCopy(TwistedCamera());
-  cam->SetWindowCenter(0.1, 0);
-  cam->UseHorizontalViewAngleOn();
-  auto rc = MakeCaster(g, cam, prop, 24, 20);
-  vtkNew<cqtest::MessageObserver> msg;
-  msg->Watch(rc);
-  rc->Update();
-  EXPECT_EQ(msg->Errors, 0) << msg->LastError;
-  EXPECT_EQ(msg->Warnings, 1);
-  EXPECT_TRUE(Contains(msg->LastWarning, "WindowCenter")) << msg->LastWarning;
-  EXPECT_TRUE(Contains(msg->LastWarning, "UseHorizontalViewAngle")) << msg->LastWarning;
-  msg->Clear();
-  rc->SetCamera(TwistedCamera());
-  rc->Update();
-  EXPECT_EQ(msg->Warnings, 0) << msg->LastWarning;
 }
 
 TEST(RayCaster, ZeroOpacitySegmentsAreSkipped)

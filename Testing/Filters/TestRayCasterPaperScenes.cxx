@@ -205,7 +205,7 @@ void AccuracyStudy(int id, int W, int H)
     return e;
   };
 
-  // Defaults: the documented accuracy 1e-3 (DESIGN.md's target).
+  // Defaults: the documented accuracy 1e-3 (docs/design.md).
   auto def = MakeCaster(s, W, H);
   run("defaults", def, 1e-3);
 

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Helpers shared by the vtkCurvedQuadraticRayCaster tests (TestRayCaster and
-// TestRayCasterPaperScenes): timing, a seeded generator, DESIGN.md's rays
+// TestRayCasterPaperScenes): timing, a seeded generator, the rays of docs/design.md
 // built independently of the filter's camera code, reading and comparing the
 // "RGBA" output, transfer functions given once for the property and the
 // reference, cameras, and the independent marcher of cqReference.h. One copy, so
@@ -86,9 +86,10 @@ struct Rng
   }
 };
 
-/// Rays of DESIGN.md's contract, in world coordinates, unit directions.
-/// Written from the contract, not through vtkCurvedQuadraticPipelineUtil, so a
-/// contract slip in the filter's camera code shows up as an image error.
+/// Rays of the contract's camera frame (docs/design.md, "The ray contract"),
+/// in world coordinates, unit directions. Written from the contract, not
+/// through the filter's camera code (vtkCurvedQuadraticCamera), so a slip
+/// there shows up as an image error.
 struct ContractRays
 {
   cq::Vec3 P, F, R, U;

@@ -12,9 +12,14 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 if (NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "the fuzzer needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
 endif ()
+# The kernel library, instrumented like the fuzz target itself.
+add_compile_options(-g -O1 -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined
+  -fno-sanitize-recover=all)
+add_subdirectory(../../Filters/Core kernel)
 add_executable(cqFuzzKernel cqFuzzKernel.cxx)
-target_include_directories(cqFuzzKernel PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../../Filters/Core"
-  "${CMAKE_CURRENT_SOURCE_DIR}/../Core")
+target_include_directories(cqFuzzKernel PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../Core"
+  "${CMAKE_CURRENT_SOURCE_DIR}/../Support")
+target_link_libraries(cqFuzzKernel PRIVATE CurvedQuadratic::Kernel)
 target_compile_options(cqFuzzKernel PRIVATE -g -O1 -fno-omit-frame-pointer
   -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -Wall -Wextra)
 target_link_options(cqFuzzKernel PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -15,11 +15,14 @@
 // Seeds: Testing/Fuzz/corpus (make_seeds.py says how they were made).
 #include "cqBVH.h"
 #include "cqElement.h"
+#include "cqFlatTriangle.h"
 #include "cqIntegrate.h"
+#include "cqIntersectPatch.h"
 #include "cqMesh.h"
 #include "cqPatch.h"
 #include "cqPolynomial.h"
 #include "cqRayTrace.h"
+#include "cqTessellation.h"
 #include "cqTwoTets.h"
 #include "cqTypes.h"
 
@@ -320,8 +323,8 @@ void FuzzMeshRay(Reader& in)
   std::vector<double> coeffs;
   std::string why;
   Require(BuildBezierField(mesh, values.data(), false, coeffs, why), "mesh: field refused");
-  std::vector<double> bounds;
-  ElementFieldBounds(coeffs, bounds);
+  FieldTables tables; // bounds only: the derivative skip is checked below
+  ElementFieldBounds(coeffs, tables.Bounds);
   TraceScene scene;
   BuildTraceScene(mesh, scene);
 
@@ -368,10 +371,15 @@ void FuzzMeshRay(Reader& in)
   }
   TraceScratch scratch;
   TraceStats stats;
-  double rgba[4];
-  double first = 0;
-  TraceRay(
-    scene, coeffs.data(), bounds.data(), 2.0, tf, ray, opt, scratch, rgba, &first, stats, 4.0);
+  TraceInputs tin;
+  tin.Scene = &scene;
+  tin.Field = coeffs.data();
+  tin.Tables = &tables;
+  tin.FieldScale = 2.0;
+  tin.Transfer = &tf;
+  tin.Options = opt;
+  const RayResult result = TraceRay(tin, ray, scratch, stats, 4.0);
+  const double* rgba = result.RGBA;
 
   for (int c = 0; c < 4; ++c)
   {
@@ -394,19 +402,22 @@ void FuzzMeshRay(Reader& in)
     // down to 4e-4 wide) puts into a peak: ~1e-5 at most; a wrong skip would lose O(a).
     // Neither is used with the paper's method (its tessellated faces can disagree with
     // the true elements: regress-paper-culled-vertex).
-    TraceScene culled;
-    BuildTraceScene(mesh, culled);
-    UpdateCulling(culled, bounds.data(), tf);
+    const CullMasks culling = ComputeCulling(scene, tables.Bounds.data(), tf);
+    TraceInputs cin = tin;
+    cin.Culling = &culling;
     TraceScratch s2;
     TraceStats st2;
-    double c1[4], c2[4];
-    TraceRay(culled, coeffs.data(), bounds.data(), 2.0, tf, ray, opt, s2, c1, nullptr, st2, 4.0);
+    const RayResult r1 = TraceRay(cin, ray, s2, st2, 4.0);
+    const double* c1 = r1.RGBA;
     for (int c = 0; c < 4; ++c)
     {
       Require(c1[c] == rgba[c], "culling: RGBA changed", c1[c], rgba[c]);
     }
-    UpdateFieldDerivatives(culled, coeffs);
-    TraceRay(culled, coeffs.data(), bounds.data(), 2.0, tf, ray, opt, s2, c2, nullptr, st2, 4.0);
+    FieldTables withDerivatives;
+    Require(BuildFieldTables(mesh, coeffs, withDerivatives), "field tables: cancelled");
+    cin.Tables = &withDerivatives;
+    const RayResult r2 = TraceRay(cin, ray, s2, st2, 4.0);
+    const double* c2 = r2.RGBA;
     for (int c = 0; c < 4; ++c)
     {
       Require(

@@ -2,7 +2,7 @@
 /**
  * cqref::MarchReference: an independent image reference for the benchmark.
  *
- * It computes the emission-absorption integral of ../shared/DESIGN.md ("The
+ * It computes the emission-absorption integral of docs/design.md ("The
  * ray contract", "The compositing contract") along a ray through a mesh of
  * tetrahedra (VTK_TETRA, VTK_QUADRATIC_TETRA, 10-node VTK_LAGRANGE_TETRAHEDRON
  * and VTK_BEZIER_TETRAHEDRON) and shares no code with the filters, so that a

@@ -12,13 +12,14 @@ foreach (src IN LISTS cq_rendering_tests)
   get_filename_component(name "${src}" NAME_WE)
   add_executable(${name} "${src}")
   target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
-  target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../Filters")
+  target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../Filters"
+    "${CMAKE_CURRENT_SOURCE_DIR}/../Support")
   target_compile_definitions(${name} PRIVATE
     "CQ_DATA_DIR=\"${CQ_DATA_DIR}\""
     "CQ_BASELINE_DIR=\"${CMAKE_CURRENT_SOURCE_DIR}/../Baselines/Rendering\""
     "CQ_TEST_OUTPUT_DIR=\"${CMAKE_CURRENT_BINARY_DIR}/Temporary\"")
   target_link_libraries(${name} PRIVATE
-    CurvedQuadratic::Rendering CurvedQuadratic::Filters
+    CurvedQuadratic::Rendering CurvedQuadratic::Filters CurvedQuadratic::Kernel
     VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel VTK::FiltersSources
     VTK::IOImage VTK::IOLegacy VTK::IOXML VTK::ImagingCore VTK::RenderingCore VTK::RenderingOpenGL2
     VTK::RenderingVolume GTest::gtest_main)

@@ -30,11 +30,13 @@
 #include "vtkImageData.h"
 #include "vtkImageMapToColors.h"
 #include "vtkMath.h"
+#include "vtkMatrix4x4.h"
 #include "vtkNew.h"
 #include "vtkPNGReader.h"
 #include "vtkPNGWriter.h"
 #include "vtkPlaneSource.h"
 #include "vtkPointData.h"
+#include "vtkPoints.h"
 #include "vtkPolyDataMapper.h"
 #include "vtkProperty.h"
 #include "vtkRenderWindow.h"
@@ -42,6 +44,7 @@
 #include "vtkSmartPointer.h"
 #include "vtkSphereSource.h"
 #include "vtkTexture.h"
+#include "vtkTransform.h"
 #include "vtkUnsignedCharArray.h"
 #include "vtkUnstructuredGrid.h"
 #include "vtkVolume.h"
@@ -184,6 +187,25 @@ int CountDiffering(vtkImageData* a, vtkImageData* b, int tolerance)
   return n;
 }
 
+/// Largest RGB difference between a window image and a ray caster's
+/// "Colors", and the caster's lit pixels.
+void CompareToCast(vtkImageData* image, vtkImageData* cast, int& worst, int& lit)
+{
+  auto* colors = vtkArrayDownCast<vtkUnsignedCharArray>(cast->GetPointData()->GetArray("Colors"));
+  ASSERT_NE(colors, nullptr);
+  worst = 0;
+  lit = 0;
+  for (int j = 0; j < kHeight; ++j)
+  {
+    for (int i = 0; i < kWidth; ++i)
+    {
+      const unsigned char* c = colors->GetPointer(4 * (j * kWidth + i));
+      worst = std::max(worst, ChannelDiff(c, Pixel(image, i, j)));
+      lit += c[0] + c[1] + c[2] > 0;
+    }
+  }
+}
+
 /// Pixels that are not the black background.
 int CountLit(vtkImageData* a)
 {
@@ -273,7 +295,7 @@ void WritePNG(vtkImageData* image, const std::string& path)
   return ::testing::AssertionSuccess() << report.str();
 }
 
-/// DESIGN.md's ray of pixel (i, j) for a camera (normalised direction).
+/// The contract's ray (docs/design.md) of pixel (i, j) for a camera (normalised direction).
 void PixelRay(vtkCamera* camera, int i, int j, double origin[3], double dir[3])
 {
   double p[3], f[3], up[3], fwd[3], right[3], u[3];
@@ -616,39 +638,49 @@ TEST(VolumeMapper, MatchesTheRayCaster)
       camera->SetViewAngle(h * 180 / vtkMath::Pi());
       image = scene.Grab();
     }
-    auto* colors = vtkArrayDownCast<vtkUnsignedCharArray>(cast->GetPointData()->GetArray("Colors"));
-    ASSERT_NE(colors, nullptr);
     int worst = 0, lit = 0;
-    for (int j = 0; j < kHeight; ++j)
-    {
-      for (int i = 0; i < kWidth; ++i)
-      {
-        const unsigned char* c = colors->GetPointer(4 * (j * kWidth + i));
-        worst = std::max(worst, ChannelDiff(c, Pixel(image, i, j)));
-        lit += c[0] + c[1] + c[2] > 0;
-      }
-    }
+    CompareToCast(image, cast, worst, lit);
     EXPECT_GT(lit, 2000) << "mode " << mode;
     EXPECT_LE(worst, 1) << "mode " << mode << " (0 parallel, 1 perspective, 2 horizontal angle)";
   }
 }
 
 //------------------------------------------------------------------------------
-// A projection the ray caster cannot follow is drawn centred, with one warning.
-TEST(VolumeMapper, OffCentreProjectionWarnsOnce)
+// Off-centre, sheared and horizontal-angle projections: the mapper's rays come
+// from the renderer's matrices, so its image is the ray caster's of the same
+// camera (up to the colour buffer's rounding), with no warning.
+TEST(VolumeMapper, EveryProjectionMatchesTheRayCaster)
 {
-  Scene scene;
-  vtkNew<MessageCounter> messages;
-  messages->Watch(scene.Mapper);
-  auto centred = scene.Grab();
-  EXPECT_EQ(messages->Warnings, 0) << messages->LastWarning;
-  scene.Camera()->SetWindowCenter(0.3, 0);
-  scene.Grab();
-  auto shifted = scene.Grab();
-  EXPECT_EQ(messages->Warnings, 1);
-  EXPECT_NE(messages->LastWarning.find("off-centre"), std::string::npos) << messages->LastWarning;
-  EXPECT_EQ(messages->Errors, 0) << messages->LastError;
-  EXPECT_GT(CountLit(shifted), 2000);
+  for (int mode = 0; mode < 3; ++mode)
+  {
+    Scene scene;
+    vtkNew<MessageCounter> messages;
+    messages->Watch(scene.Mapper);
+    vtkCamera* camera = scene.Camera();
+    if (mode == 0)
+    {
+      camera->SetWindowCenter(0.3, -0.1);
+    }
+    else if (mode == 1)
+    {
+      camera->SetViewShear(0.2, 0.1, 1.0);
+    }
+    else
+    {
+      camera->UseHorizontalViewAngleOn();
+      camera->ParallelProjectionOn();
+      camera->SetParallelScale(0.9);
+      camera->SetWindowCenter(-0.2, 0.1);
+    }
+    auto image = scene.Grab();
+    auto cast = scene.RayCast();
+    int worst = 0, lit = 0;
+    CompareToCast(image, cast, worst, lit);
+    EXPECT_GT(lit, 1000) << "mode " << mode;
+    EXPECT_LE(worst, 1) << "mode " << mode << " (0 window centre, 1 view shear, 2 parallel)";
+    EXPECT_EQ(messages->Warnings, 0) << messages->LastWarning;
+    EXPECT_EQ(messages->Errors, 0) << messages->LastError;
+  }
 }
 
 //------------------------------------------------------------------------------
@@ -672,15 +704,65 @@ TEST(VolumeMapper, VolumeMatrix)
   auto image = moved.Grab();
   EXPECT_LE(CountDiffering(expected, image, 1), 0);
 
+  // A sheared, non-uniformly scaled and rotated volume lands where VTK puts
+  // the transformed mesh: the ray caster's image of the mesh with its points
+  // moved by the volume's matrix, seen by the same camera. Lengths along the
+  // rays are data lengths in the mapper and world lengths in the moved mesh,
+  // so the opacity is made stiff (unit distance 1e-5): every ray that meets a
+  // peak is opaque there and takes its colour, whatever the length scale.
   Scene stretched;
   vtkNew<MessageCounter> messages;
   messages->Watch(stretched.Mapper);
-  stretched.Volume->SetScale(1, 1, 2);
-  auto none = stretched.Grab();
-  stretched.Grab();
-  EXPECT_EQ(CountLit(none), 0);
-  EXPECT_EQ(messages->Warnings, 1) << "warned once";
-  EXPECT_NE(messages->LastWarning.find("not drawn"), std::string::npos) << messages->LastWarning;
+  stretched.Property->SetScalarOpacityUnitDistance(1e-5);
+  vtkNew<vtkTransform> transform;
+  transform->Translate(0.1, -0.05, 0.0);
+  transform->RotateY(15);
+  transform->Scale(1.0, 0.8, 1.4);
+  vtkNew<vtkMatrix4x4> shear;
+  shear->SetElement(0, 1, 0.25);
+  shear->SetElement(2, 0, -0.15);
+  transform->Concatenate(shear);
+  stretched.Volume->SetUserTransform(transform);
+  auto drawn = stretched.Grab();
+  EXPECT_EQ(messages->Warnings, 0) << messages->LastWarning;
+  EXPECT_EQ(messages->Errors, 0) << messages->LastError;
+
+  stretched.Source->Update();
+  vtkNew<vtkUnstructuredGrid> movedGrid;
+  movedGrid->DeepCopy(stretched.Source->GetOutput());
+  vtkNew<vtkPoints> points;
+  points->SetDataTypeToDouble();
+  vtkMatrix4x4* m = stretched.Volume->GetMatrix();
+  for (vtkIdType k = 0; k < movedGrid->GetNumberOfPoints(); ++k)
+  {
+    double in[4] = { 0, 0, 0, 1 }, out[4];
+    movedGrid->GetPoint(k, in);
+    m->MultiplyPoint(in, out);
+    points->InsertNextPoint(out[0] / out[3], out[1] / out[3], out[2] / out[3]);
+  }
+  movedGrid->SetPoints(points);
+  vtkNew<vtkCurvedQuadraticRayCaster> caster;
+  caster->SetInputData(movedGrid);
+  caster->SetVolumeProperty(stretched.Property);
+  caster->SetCamera(stretched.Camera());
+  caster->SetImageSize(kWidth, kHeight);
+  caster->Update();
+  auto* colors =
+    vtkArrayDownCast<vtkUnsignedCharArray>(caster->GetOutput()->GetPointData()->GetArray("Colors"));
+  ASSERT_NE(colors, nullptr);
+  int lit = 0, differing = 0;
+  for (int j = 0; j < kHeight; ++j)
+  {
+    for (int i = 0; i < kWidth; ++i)
+    {
+      const unsigned char* c = colors->GetPointer(4 * (j * kWidth + i));
+      lit += c[0] + c[1] + c[2] > 0;
+      differing += ChannelDiff(c, Pixel(drawn, i, j)) > kPixelTolerance;
+    }
+  }
+  EXPECT_GT(lit, 2000);
+  // Rays grazing a peak's edge (opaque in one frame, not yet in the other).
+  EXPECT_LE(differing, lit / 100) << "of " << lit << " lit pixels";
 }
 
 //------------------------------------------------------------------------------

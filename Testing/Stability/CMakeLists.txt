@@ -7,14 +7,14 @@ foreach (src IN LISTS cq_stability_tests)
   get_filename_component(name "${src}" NAME_WE)
   add_executable(${name} "${src}")
   target_include_directories(${name} PRIVATE
-    "${CurvedQuadratic_SOURCE_DIR}/Filters" "${CurvedQuadratic_SOURCE_DIR}/Filters/Core"
-    "${CMAKE_CURRENT_SOURCE_DIR}/../Filters" "${CMAKE_CURRENT_SOURCE_DIR}")
+    "${CurvedQuadratic_SOURCE_DIR}/Filters" "${CMAKE_CURRENT_SOURCE_DIR}/../Filters"
+    "${CMAKE_CURRENT_SOURCE_DIR}/../Support" "${CMAKE_CURRENT_SOURCE_DIR}")
   target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
   target_compile_definitions(${name} PRIVATE
     "CQ_DATA_DIR=\"${CQ_DATA_DIR}\""
     "CQ_TEST_OUTPUT_DIR=\"${CMAKE_CURRENT_BINARY_DIR}/Temporary\"")
   target_link_libraries(${name} PRIVATE
-    CurvedQuadratic::Filters VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel
+    CurvedQuadratic::Filters CurvedQuadratic::Kernel VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel
     VTK::FiltersCore VTK::IOXML VTK::IOLegacy VTK::RenderingCore GTest::gtest_main)
   gtest_discover_tests(${name} PROPERTIES LABELS stability TIMEOUT 300 DISCOVERY_TIMEOUT 120)
 endforeach ()

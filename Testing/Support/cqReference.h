@@ -8,6 +8,7 @@
 #define cqReference_h
 
 #include "cqBVH.h"
+#include "cqBVHOracles.h"
 #include "cqElement.h"
 #include "cqIntegrate.h"
 #include "cqMesh.h"
@@ -44,21 +45,23 @@ struct PointLocator
     double bestWeight = -1e300;
     Box3 q;
     q.Add(x);
-    this->Elements.QueryBox(q, [&](uint32_t e) {
-      const BezierTet tet = this->M->Element(e);
-      const InverseResult r = LocateInElement(tet, x);
-      if (r.Status != InverseStatus::Inside)
+    QueryBox(this->Elements, q,
+      [&](uint32_t e)
       {
-        return;
-      }
-      const double w = MinWeight(r.Uvw);
-      if (w > bestWeight)
-      {
-        bestWeight = w;
-        best = static_cast<int32_t>(e);
-        uvw = r.Uvw;
-      }
-    });
+        const BezierTet tet = this->M->Element(e);
+        const InverseResult r = LocateInElement(tet, x);
+        if (r.Status != InverseStatus::Inside)
+        {
+          return;
+        }
+        const double w = MinWeight(r.Uvw);
+        if (w > bestWeight)
+        {
+          bestWeight = w;
+          best = static_cast<int32_t>(e);
+          uvw = r.Uvw;
+        }
+      });
     return best;
   }
 };
@@ -115,7 +118,8 @@ inline double RayExtent(const PointLocator& loc, const Ray& ray)
   const double hi[3] = { b.Max[0], b.Max[1], b.Max[2] };
   for (int corner = 0; corner < 8; ++corner)
   {
-    const Vec3 p(corner & 1 ? hi[0] : lo[0], corner & 2 ? hi[1] : lo[1], corner & 4 ? hi[2] : lo[2]);
+    const Vec3 p(
+      corner & 1 ? hi[0] : lo[0], corner & 2 ? hi[1] : lo[1], corner & 4 ? hi[2] : lo[2]);
     sFar = std::max(sFar, Dot(p - ray.Origin, ray.Direction) / Dot(ray.Direction, ray.Direction));
   }
   return sFar;

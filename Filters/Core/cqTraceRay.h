@@ -1,0 +1,66 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// One ray through the mesh, front to back: its segments, the field along
+// each, and the emission-absorption integral (docs/design.md, "The
+// compositing contract"). The ray caster traces one per pixel.
+#ifndef cqTraceRay_h
+#define cqTraceRay_h
+
+#include "cqCulling.h"
+#include "cqFieldTables.h"
+#include "cqIntegrate.h"
+#include "cqSegments.h"
+#include "cqTraceOptions.h"
+#include "cqTraceScene.h"
+#include "cqTypes.h"
+
+#include <vector>
+
+namespace cq
+{
+
+/// A piece of a segment waiting on TraceRay's split stack (segments whose
+/// field does not fit one polynomial are halved, at most 12 times).
+struct SegmentPiece
+{
+  RaySegment Seg;
+  int Depth;
+};
+
+/// Per-ray scratch space (one per thread).
+struct TraceScratch
+{
+  std::vector<RayHit> Hits;
+  std::vector<RaySegment> Segments;
+  SegmentPiece Pieces[32]; // here, not on TraceRay's stack: its Vec3s zero on construction
+};
+
+/// What a trace reads: the scene, the field and its tables, the transfer
+/// function, this render's culling and the options. Plain pointers into
+/// tables owned by the caller, who keeps them alive during the trace.
+struct TraceInputs
+{
+  const TraceScene* Scene = nullptr;
+  const double* Field = nullptr;       ///< 10 Bezier coefficients per element
+  const FieldTables* Tables = nullptr; ///< Bounds required, Derivatives optional
+  double FieldScale = 1;               ///< the field's range: FieldTolerance is relative to it
+  const TransferFunction* Transfer = nullptr;
+  const CullMasks* Culling = nullptr; ///< optional: elements left out as empty space
+  TraceOptions Options;
+};
+
+/// What one ray gives.
+struct RayResult
+{
+  double RGBA[4] = { 0, 0, 0, 0 }; ///< premultiplied; RGBA[3] = 1 - transmittance
+  double FirstHit = -1;            ///< distance from the origin to the first segment, -1: none
+};
+
+/// Integrates one ray front to back, up to the ray parameter sMax. Segments
+/// of elements whose field bounds map to zero opacity are skipped, and with
+/// the field's derivative bounds so are segments that provably stay there.
+RayResult TraceRay(const TraceInputs& in, const Ray& ray, TraceScratch& scratch, TraceStats& stats,
+  double sMax = 1e300);
+
+} // namespace cq
+
+#endif

@@ -1,0 +1,166 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "cqTransferFunction.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace cq
+{
+
+void TransferFunction::Breakpoints(std::vector<double>& out) const
+{
+  out.clear();
+  out.insert(out.end(), OpacityX.begin(), OpacityX.end());
+  out.insert(out.end(), ColorX.begin(), ColorX.end());
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+}
+
+bool TransferFunction::Finalize()
+{
+  Finalized = false;
+  SplitX.clear();
+  Intervals.clear();
+  NonTransparentBefore.clear();
+  const bool sizesOk = OpacityX.size() == Opacity.size() && ColorX.size() == R.size() &&
+    ColorX.size() == G.size() && ColorX.size() == B.size();
+  if (!sizesOk || !(UnitDistance > 0) || !std::isfinite(UnitDistance))
+  {
+    return false;
+  }
+  auto finiteSorted = [](const std::vector<double>& x)
+  {
+    for (size_t i = 0; i < x.size(); ++i)
+    {
+      if (!std::isfinite(x[i]) || (i > 0 && x[i] < x[i - 1]))
+      {
+        return false;
+      }
+    }
+    return true;
+  };
+  auto finite = [](const std::vector<double>& v)
+  {
+    for (double y : v)
+    {
+      if (!std::isfinite(y))
+      {
+        return false;
+      }
+    }
+    return true;
+  };
+  if (!finiteSorted(OpacityX) || !finiteSorted(ColorX) || !finite(Opacity) || !finite(R) ||
+    !finite(G) || !finite(B))
+  {
+    return false;
+  }
+  InvUnit = 1.0 / UnitDistance;
+  ColorScale = 1;
+  for (const std::vector<double>* v : { &R, &G, &B })
+  {
+    for (double y : *v)
+    {
+      ColorScale = std::max(ColorScale, std::fabs(y));
+    }
+  }
+
+  std::vector<double> xs;
+  Breakpoints(xs);
+  const size_t nb = xs.size();
+  for (size_t k = 0; k + 1 < nb; ++k)
+  {
+    const double a0 = detail::PwlEval(OpacityX, Opacity, xs[k]);
+    const double a1 = detail::PwlEval(OpacityX, Opacity, xs[k + 1], true);
+    for (double level : { 0.0, 1.0 })
+    {
+      if ((a0 - level) * (a1 - level) < 0)
+      {
+        const double x = xs[k] + (level - a0) / (a1 - a0) * (xs[k + 1] - xs[k]);
+        if (x > xs[k] && x < xs[k + 1])
+        {
+          xs.push_back(x);
+        }
+      }
+    }
+  }
+  std::sort(xs.begin(), xs.end());
+  xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
+
+  // Elementary intervals e = 0..n between consecutive xs (outer two unbounded).
+  const size_t n = xs.size();
+  std::vector<TFInterval> elem(n + 1);
+  for (size_t e = 0; e <= n; ++e)
+  {
+    TFInterval& I = elem[e];
+    I.X0 = (e == 0) ? -HUGE_VAL : xs[e - 1];
+    I.X1 = (e == n) ? HUGE_VAL : xs[e];
+    double c0[3], c1[3];
+    if (n == 0)
+    {
+      I.XRef = 0;
+      I.A0 = I.A1 = OpacityAt(0);
+      ColorAt(0, c0);
+      std::copy(c0, c0 + 3, c1);
+    }
+    else
+    {
+      // Outer intervals are constant (clamping); evaluate at their finite end
+      // from the inside of the interval.
+      const double lo = (e == 0) ? xs[0] : xs[e - 1];
+      const double hi = (e == n) ? xs[n - 1] : xs[e];
+      const bool loLeft = (e == 0); // (-inf, xs0]: value just below xs0
+      const bool hiLeft = (e != n); // [.., xs_e): value just below xs_e
+      I.XRef = (e == 0) ? hi : lo;
+      I.A0 = detail::PwlEval(OpacityX, Opacity, lo, loLeft);
+      I.A1 = detail::PwlEval(OpacityX, Opacity, hi, hiLeft);
+      c0[0] = detail::PwlEval(ColorX, R, lo, loLeft);
+      c0[1] = detail::PwlEval(ColorX, G, lo, loLeft);
+      c0[2] = detail::PwlEval(ColorX, B, lo, loLeft);
+      c1[0] = detail::PwlEval(ColorX, R, hi, hiLeft);
+      c1[1] = detail::PwlEval(ColorX, G, hi, hiLeft);
+      c1[2] = detail::PwlEval(ColorX, B, hi, hiLeft);
+    }
+    const bool bounded = (e > 0 && e < n);
+    const double w = bounded ? I.X1 - I.X0 : 1.0;
+    I.ARef = (e == 0) ? I.A1 : I.A0;
+    I.SA = bounded ? (I.A1 - I.A0) / w : 0.0;
+    I.Constant = (I.SA == 0);
+    for (int k = 0; k < 3; ++k)
+    {
+      I.CRef[k] = (e == 0) ? c1[k] : c0[k];
+      I.SC[k] = bounded ? (c1[k] - c0[k]) / w : 0.0;
+      I.Constant = I.Constant && I.SC[k] == 0;
+    }
+    if (!bounded)
+    {
+      I.A0 = I.A1 = I.ARef;
+    }
+    I.Transparent = std::max(I.A0, I.A1) <= 0;
+    I.Opaque = std::min(I.A0, I.A1) >= 1;
+  }
+
+  // Drop split points with transparent intervals on both sides; merge those.
+  Intervals.push_back(elem[0]);
+  for (size_t k = 0; k < n; ++k)
+  {
+    const TFInterval& next = elem[k + 1];
+    if (Intervals.back().Transparent && next.Transparent)
+    {
+      Intervals.back().X1 = next.X1;
+      continue;
+    }
+    SplitX.push_back(xs[k]);
+    Intervals.push_back(next);
+  }
+  NonTransparentBefore.assign(Intervals.size() + 1, 0);
+  for (size_t k = 0; k < Intervals.size(); ++k)
+  {
+    NonTransparentBefore[k + 1] = NonTransparentBefore[k] + (Intervals[k].Transparent ? 0 : 1);
+  }
+  Finalized = true;
+  return true;
+}
+
+} // namespace cq

@@ -1,0 +1,177 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Transfer functions: VTK's piecewise-linear opacity and colour functions in
+// plain arrays, and the tables (TFInterval) that Finalize() builds for the
+// segment integrators of cqIntegrate.h. No VTK includes.
+#ifndef cqTransferFunction_h
+#define cqTransferFunction_h
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <vector>
+
+namespace cq
+{
+
+namespace detail
+{
+/// Piecewise-linear interpolation with clamped ends (vtkPiecewiseFunction /
+/// vtkColorTransferFunction with Clamping on, midpoint 0.5, sharpness 0).
+/// X sorted ascending; repeated X make a jump: the default is the right limit
+/// (the value just above x), leftLimit = true gives the value just below x.
+/// Empty function: 0 (as VTK).
+inline double PwlEval(
+  const std::vector<double>& X, const std::vector<double>& Y, double x, bool leftLimit = false)
+{
+  const size_t n = std::min(X.size(), Y.size());
+  if (n == 0)
+  {
+    return 0;
+  }
+  const double* b = X.data();
+  const size_t i = static_cast<size_t>(
+    (leftLimit ? std::lower_bound(b, b + n, x) : std::upper_bound(b, b + n, x)) - b);
+  if (i == 0)
+  {
+    return Y[0];
+  }
+  if (i == n)
+  {
+    return Y[n - 1];
+  }
+  const double x0 = X[i - 1], x1 = X[i];
+  if (leftLimit && x == x1)
+  {
+    return Y[i];
+  }
+  return Y[i - 1] + (x - x0) * ((Y[i] - Y[i - 1]) / (x1 - x0));
+}
+} // namespace detail
+
+/// One interval between consecutive split points of a finalized transfer
+/// function: opacity and colour are linear in f over it.
+struct TFInterval
+{
+  double X0, X1;         ///< field range (-/+HUGE_VAL for the two clamped outer ones)
+  double A0, A1;         ///< unclamped opacity at X0 (right limit) and X1 (left limit)
+  double XRef;           ///< finite reference point of the linear forms below
+  double ARef, SA;       ///< a(x) = ARef + (x - XRef) SA
+  double CRef[3], SC[3]; ///< c(x) = CRef + (x - XRef) SC
+  bool Transparent;      ///< a <= 0 on the whole interval: contributes nothing
+  bool Opaque;           ///< a >= 1 on the whole interval
+  bool Constant;         ///< a and c constant
+
+  double OpacityLinear(double x) const { return ARef + (x - XRef) * SA; }
+  /// Unclamped opacity, exact at the interval's end points.
+  double OpacityExactAt(double x) const { return x == X0 ? A0 : (x == X1 ? A1 : OpacityLinear(x)); }
+  void Color(double x, double rgb[3]) const
+  {
+    for (int k = 0; k < 3; ++k)
+    {
+      rgb[k] = CRef[k] + (x - XRef) * SC[k];
+    }
+  }
+};
+
+/// VTK's transfer functions copied into plain arrays: scalar opacity nodes
+/// (OpacityX[k], Opacity[k]) and RGB colour nodes (ColorX[k], R/G/B[k]), X sorted
+/// ascending, linear in between, clamped to the end values outside. Call
+/// Finalize() after filling (and after any change): it validates the arrays and
+/// precomputes the tables the integrators use, so the per-segment code does not
+/// allocate. OpacityAt / ColorAt / Breakpoints work without Finalize().
+struct TransferFunction
+{
+  std::vector<double> OpacityX, Opacity;
+  std::vector<double> ColorX, R, G, B;
+  double UnitDistance = 1;
+
+  // Filled by Finalize().
+  std::vector<double> SplitX;            ///< split points used by the exact integrator
+  std::vector<TFInterval> Intervals;     ///< SplitX.size() + 1 intervals
+  std::vector<int> NonTransparentBefore; ///< # non-transparent intervals before index k
+  double InvUnit = 1;                    ///< 1 / UnitDistance
+  double ColorScale = 1;                 ///< max(1, max |colour|), for early termination
+  bool Finalized = false;
+
+  double OpacityAt(double f) const { return detail::PwlEval(OpacityX, Opacity, f); }
+  void ColorAt(double f, double rgb[3]) const
+  {
+    rgb[0] = detail::PwlEval(ColorX, R, f);
+    rgb[1] = detail::PwlEval(ColorX, G, f);
+    rgb[2] = detail::PwlEval(ColorX, B, f);
+  }
+
+  /// Merged, sorted, unique x values of both functions: between consecutive
+  /// breakpoints a(f) and c(f) are linear.
+  void Breakpoints(std::vector<double>& out) const;
+
+  bool IsFinalized() const { return Finalized; }
+
+  /// Index into Intervals of the interval containing x (a split point belongs to
+  /// the interval above it).
+  int IntervalIndex(double x) const
+  {
+    return static_cast<int>(std::upper_bound(SplitX.begin(), SplitX.end(), x) - SplitX.begin());
+  }
+
+  /// Validate and build the integration tables. Returns false (and leaves the
+  /// function unusable for the integrators, which then return "no effect") for
+  /// mismatched array sizes, unsorted or non-finite values, or UnitDistance <= 0.
+  ///
+  /// Split points: all breakpoints plus the points where the linear opacity
+  /// crosses 0 or 1 (so clamping never happens inside an interval), minus those
+  /// breakpoints that have zero opacity on both sides (colour kinks where
+  /// nothing is emitted need no split).
+  bool Finalize();
+
+  /// True when the opacity is exactly 0 (or clamps to 0) over all of
+  /// [fmin, fmax]: a segment whose field stays in that range can be skipped.
+  /// O(log n) after Finalize(), a scan of the nodes otherwise.
+  bool IsTransparentOver(double fmin, double fmax) const
+  {
+    if (fmin > fmax)
+    {
+      std::swap(fmin, fmax);
+    }
+    if (!(fmin == fmin) || !(fmax == fmax))
+    {
+      return false;
+    }
+    if (Finalized)
+    {
+      // Intervals lo..hi overlap [fmin, fmax]. Interval lo may only touch fmin
+      // with its upper end (outside the range: skip it); interval hi may only
+      // touch fmax with its lower end (only its value there counts).
+      const size_t ns = SplitX.size();
+      size_t lo =
+        static_cast<size_t>(std::lower_bound(SplitX.begin(), SplitX.end(), fmin) - SplitX.begin());
+      const size_t hi =
+        static_cast<size_t>(std::upper_bound(SplitX.begin(), SplitX.end(), fmax) - SplitX.begin());
+      if (lo < ns && SplitX[lo] == fmin && lo < hi)
+      {
+        ++lo;
+      }
+      if (hi > lo && SplitX[hi - 1] == fmax)
+      {
+        return NonTransparentBefore[hi] - NonTransparentBefore[lo] == 0 && Intervals[hi].A0 <= 0;
+      }
+      return NonTransparentBefore[hi + 1] - NonTransparentBefore[lo] == 0;
+    }
+    // Unfinalized: the value at fmin (right limit), both limits at fmax, and the
+    // nodes strictly inside.
+    double amax = std::max({ detail::PwlEval(OpacityX, Opacity, fmin),
+      detail::PwlEval(OpacityX, Opacity, fmax, true), detail::PwlEval(OpacityX, Opacity, fmax) });
+    for (size_t k = 0; k < OpacityX.size() && k < Opacity.size(); ++k)
+    {
+      if (OpacityX[k] > fmin && OpacityX[k] < fmax)
+      {
+        amax = std::max(amax, Opacity[k]);
+      }
+    }
+    return amax <= 0;
+  }
+};
+
+} // namespace cq
+
+#endif

@@ -1,0 +1,31 @@
+// SPDX-License-Identifier: BSD-3-Clause
+/**
+ * @file    vtkCurvedQuadraticTransferFunction.h
+ * @brief   A vtkVolumeProperty's transfer functions as the kernel's
+ *          piecewise-linear tables (docs/design.md, "The compositing contract").
+ */
+#ifndef vtkCurvedQuadraticTransferFunction_h
+#define vtkCurvedQuadraticTransferFunction_h
+
+#include "CurvedQuadraticFiltersModule.h" // for export macro
+#include "cqIntegrate.h"
+
+#include <string>
+
+class vtkVolumeProperty;
+
+namespace vtkCurvedQuadraticTransferFunction
+{
+/**
+ * Component 0 of `property` as piecewise-linear tables: node intervals that
+ * are not linear (midpoint other than 0.5, sharpness other than 0, a colour
+ * space other than RGB) resampled at 64 points each. Without a property: a
+ * gray ramp over `range`, opacity 0 to 1, unit distance diagonal / 10.
+ * False with `error` for an opacity function without nodes, a unit distance
+ * that is not positive or a node that is not finite.
+ */
+CURVEDQUADRATICFILTERS_EXPORT bool Convert(vtkVolumeProperty* property, const double range[2],
+  double diagonal, cq::TransferFunction& tf, std::string& error);
+}
+
+#endif
