@@ -83,6 +83,13 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
     tf.Opacity.push_back(0.0);
   }
   // Colour nodes (RGB, or gray for one-channel properties).
+  auto addColor = [&tf](double x, double r, double g, double b)
+  {
+    tf.ColorX.push_back(x);
+    tf.R.push_back(r);
+    tf.G.push_back(g);
+    tf.B.push_back(b);
+  };
   if (property->GetColorChannels(0) == 1)
   {
     vtkPiecewiseFunction* gray = property->GetGrayTransferFunction(0);
@@ -91,10 +98,7 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
     {
       double v[4];
       gray->GetNodeValue(k, v);
-      tf.ColorX.push_back(v[0]);
-      tf.R.push_back(v[1]);
-      tf.G.push_back(v[1]);
-      tf.B.push_back(v[1]);
+      addColor(v[0], v[1], v[1], v[1]);
     }
   }
   else
@@ -106,10 +110,7 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
     {
       double v[6];
       color->GetNodeValue(k, v);
-      tf.ColorX.push_back(v[0]);
-      tf.R.push_back(v[1]);
-      tf.G.push_back(v[2]);
-      tf.B.push_back(v[3]);
+      addColor(v[0], v[1], v[2], v[3]);
       if (k + 1 < nc && (!linearSpace || v[4] != 0.5 || v[5] != 0.0))
       {
         double w[6];
@@ -119,10 +120,7 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
           const double x = v[0] + (w[0] - v[0]) * q / kResample;
           double rgb[3];
           color->GetColor(x, rgb);
-          tf.ColorX.push_back(x);
-          tf.R.push_back(rgb[0]);
-          tf.G.push_back(rgb[1]);
-          tf.B.push_back(rgb[2]);
+          addColor(x, rgb[0], rgb[1], rgb[2]);
         }
       }
     }

@@ -10,7 +10,7 @@ endif ()
 add_executable(cqbench cqbench.cxx)
 target_compile_options(cqbench PRIVATE ${CQ_WARNING_FLAGS})
 target_include_directories(cqbench PRIVATE
-  "${CurvedQuadratic_SOURCE_DIR}/Filters")
+  "${CurvedQuadratic_SOURCE_DIR}/Filters" "${CMAKE_CURRENT_SOURCE_DIR}/../Filters")
 target_compile_definitions(cqbench PRIVATE "CQ_DATA_DIR=\"${CQ_DATA_DIR}\""
   "CQ_SOURCE_DIR=\"${CurvedQuadratic_SOURCE_DIR}\"")
 target_link_libraries(cqbench PRIVATE

@@ -30,6 +30,7 @@
 #include "vtkCurvedQuadraticRayCaster.h"
 
 #include "cqMarchReference.h"
+#include "cqTestUtil.h"
 
 #include "vtkAxis.h"
 #include "vtkCamera.h"
@@ -408,21 +409,7 @@ vtkSmartPointer<vtkUnstructuredGrid> ReadGrid(const std::string& file)
     std::fprintf(stderr, "cqbench: %s does not exist\n", file.c_str());
     return nullptr;
   }
-  vtkSmartPointer<vtkUnstructuredGrid> g;
-  if (file.size() > 4 && file.substr(file.size() - 4) == ".vtk")
-  {
-    vtkNew<vtkUnstructuredGridReader> reader;
-    reader->SetFileName(file.c_str());
-    reader->Update();
-    g = reader->GetOutput();
-  }
-  else
-  {
-    vtkNew<vtkXMLUnstructuredGridReader> reader;
-    reader->SetFileName(file.c_str());
-    reader->Update();
-    g = reader->GetOutput();
-  }
+  vtkSmartPointer<vtkUnstructuredGrid> g = cqtest::ReadGrid(file);
   if (!g || g->GetNumberOfCells() == 0)
   {
     std::fprintf(stderr, "cqbench: %s holds no cells\n", file.c_str());
@@ -1935,8 +1922,7 @@ std::vector<std::pair<double, double>> SeriesPoints(
   for (const Row& r : Rows)
   {
     if (StartsWith(r.Scene, prefix) && r.Kind == "image" && r.Method == method &&
-      (setting.empty() || r.Setting == setting) && r.Threads == (r.Peer ? r.Threads : 2) &&
-      Usable(r))
+      (setting.empty() || r.Setting == setting) && (r.Peer || r.Threads == 2) && Usable(r))
     {
       pts.emplace_back(byPixels ? double(r.W) * r.H : double(r.Elements), r.Median);
     }

@@ -531,6 +531,30 @@ void RandomDirection(double d[3])
   }
 }
 
+/// A random ray through the cube mesh, from 2 units before a point of
+/// [-0.4, 0.4]^3: its chord [S0, S1] (Hit: it has one) and the linear field
+/// P + Q s along it.
+struct CubeRay
+{
+  double O[3], D[3];
+  LD S0 = 0, S1 = 0, P = 0, Q = 0;
+  bool Hit = false;
+};
+
+CubeRay RandomCubeRay()
+{
+  CubeRay r;
+  RandomDirection(r.D);
+  const double x[3] = { Uniform(-0.4, 0.4), Uniform(-0.4, 0.4), Uniform(-0.4, 0.4) };
+  for (int k = 0; k < 3; ++k)
+  {
+    r.O[k] = x[k] - 2 * r.D[k];
+  }
+  r.Hit = CubeChord(r.O, r.D, r.S0, r.S1);
+  LinearAlong(r.O, r.D, r.P, r.Q);
+  return r;
+}
+
 // A random point of the curved mesh (world) and its X.
 void RandomCurvedPoint(const Shear& sh, int cell, double x[3], double X[3])
 {
@@ -708,13 +732,10 @@ TEST(MarchReference, LinearFieldStraightElements)
   int used = 0;
   for (int n = 0; n < 60; ++n)
   {
-    double d[3];
-    RandomDirection(d);
-    const double x[3] = { Uniform(-0.4, 0.4), Uniform(-0.4, 0.4), Uniform(-0.4, 0.4) };
-    const double o[3] = { x[0] - 2 * d[0], x[1] - 2 * d[1], x[2] - 2 * d[2] };
-    LD s0, s1, p, q;
-    ASSERT_TRUE(CubeChord(o, d, s0, s1));
-    LinearAlong(o, d, p, q);
+    const CubeRay ray = RandomCubeRay();
+    ASSERT_TRUE(ray.Hit);
+    const double *o = ray.O, *d = ray.D;
+    const LD s0 = ray.S0, s1 = ray.S1, p = ray.P, q = ray.Q;
     const LD tau = LinearTau(a0 + (a1 - a0) * p, (a1 - a0) * q, s0, s1, u);
     const LD A = -std::expm1(-tau);
     const cqref::PixelResult r = ref.Ray(o, d);
@@ -1017,13 +1038,10 @@ TEST(MarchReference, OpaqueRegionPointData)
   int stops = 0, entries = 0, passes = 0;
   for (int n = 0; n < 60; ++n)
   {
-    double d[3];
-    RandomDirection(d);
-    const double x[3] = { Uniform(-0.4, 0.4), Uniform(-0.4, 0.4), Uniform(-0.4, 0.4) };
-    const double o[3] = { x[0] - 2 * d[0], x[1] - 2 * d[1], x[2] - 2 * d[2] };
-    LD s0, s1, p, q;
-    ASSERT_TRUE(CubeChord(o, d, s0, s1));
-    LinearAlong(o, d, p, q);
+    const CubeRay ray = RandomCubeRay();
+    ASSERT_TRUE(ray.Hit);
+    const double *o = ray.O, *d = ray.D;
+    const LD s0 = ray.S0, s1 = ray.S1, p = ray.P, q = ray.Q;
     const LD fin = p + q * s0;
     LD rgb[3], A;
     if (fin > v1)
@@ -1087,13 +1105,10 @@ TEST(MarchReference, OpacityRampToOne)
   int stops = 0;
   for (int n = 0; n < 200 && stops < 12; ++n)
   {
-    double d[3];
-    RandomDirection(d);
-    const double x[3] = { Uniform(-0.4, 0.4), Uniform(-0.4, 0.4), Uniform(-0.4, 0.4) };
-    const double o[3] = { x[0] - 2 * d[0], x[1] - 2 * d[1], x[2] - 2 * d[2] };
-    LD s0, s1, p, q;
-    ASSERT_TRUE(CubeChord(o, d, s0, s1));
-    LinearAlong(o, d, p, q);
+    const CubeRay ray = RandomCubeRay();
+    ASSERT_TRUE(ray.Hit);
+    const double *o = ray.O, *d = ray.D;
+    const LD s0 = ray.S0, s1 = ray.S1, p = ray.P, q = ray.Q;
     const LD fin = p + q * s0;
     if (!(fin < v1 - 0.05 && q > 0 && (v1 - p) / q < s1 - 0.05))
     {
@@ -1136,13 +1151,10 @@ TEST(MarchReference, StiffExtinction)
   long long evals = 0;
   for (int n = 0; n < 10; ++n)
   {
-    double d[3];
-    RandomDirection(d);
-    const double x[3] = { Uniform(-0.4, 0.4), Uniform(-0.4, 0.4), Uniform(-0.4, 0.4) };
-    const double o[3] = { x[0] - 2 * d[0], x[1] - 2 * d[1], x[2] - 2 * d[2] };
-    LD s0, s1, p, q;
-    ASSERT_TRUE(CubeChord(o, d, s0, s1));
-    LinearAlong(o, d, p, q);
+    const CubeRay ray = RandomCubeRay();
+    ASSERT_TRUE(ray.Hit);
+    const double *o = ray.O, *d = ray.D;
+    const LD s0 = ray.S0, s1 = ray.S1, p = ray.P, q = ray.Q;
     const cqref::PixelResult r = ref.Ray(o, d);
     EXPECT_TRUE(r.Converged);
     evals += r.Evaluations;
