@@ -585,9 +585,9 @@ int vtkCurvedQuadraticCutter::RequestData(
   {
     return 0;
   }
-  if (this->Method == PAPER)
+  if (this->Method == PAPER && !in.Cache.PrepareTessellation(this, this->TessellationLevel))
   {
-    in.Cache.PrepareTessellation(this->TessellationLevel);
+    return 0;
   }
   std::vector<vtkSource> sources;
   if (!this->CollectArrays(input, sources))

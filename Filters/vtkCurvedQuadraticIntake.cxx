@@ -192,6 +192,18 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
       this->Report.Error = error;
       return false;
     }
+    // The types are read per cell below: a shorter array (SetCells does not
+    // compare them) would be read past its end.
+    vtkUnsignedCharArray* typesArray = grid->GetCellTypesArray();
+    const vtkIdType numTypes = typesArray ? typesArray->GetNumberOfValues() : 0;
+    if (numTypes < numCells)
+    {
+      error = "the grid has " + std::to_string(numCells) + " cells but " +
+        std::to_string(numTypes) + " cell types";
+      this->Report = cq::MeshReport();
+      this->Report.Error = error;
+      return false;
+    }
     if (ctx && !ctx->Check(0.0))
     {
       this->Reset();
@@ -233,6 +245,7 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
   in.NumCells = numCells;
   in.Offsets = offsets.data();
   in.Connectivity = conn.data();
+  in.ConnectivitySize = static_cast<int64_t>(conn.size());
   in.RationalWeights = weights.empty() ? nullptr : weights.data();
   this->Report = cq::BuildMesh(in, options, this->Mesh, ctx);
   if (this->Report.Cancelled)

@@ -132,6 +132,10 @@ struct TileRenderer
       const int64_t segBefore = st.Segments;
       const double sMax = this->RayLengths ? this->RayLengths[p] / cq::Norm(ray.Direction) : 1e300;
       const cq::RayResult r = cq::TraceRay(this->Trace, ray, s, st, sMax);
+      if (r.Cancelled)
+      {
+        return; // an abort: this pixel and the rest of the range stay empty
+      }
       const double* px = r.RGBA;
       for (int c = 0; c < 4; ++c)
       {
@@ -314,14 +318,17 @@ bool vtkCurvedQuadraticRayCaster::CheckSettings()
     vtkErrorMacro("SampleDistance " << this->SampleDistance << " is negative");
     return false;
   }
-  if (!(this->FieldTolerance > 0))
+  // Below 1e-13 neither tolerance can be met in double precision (the field
+  // fit's floor is ~1e-10 of the range), and the work to try grows without end.
+  if (!(this->FieldTolerance >= kMinimumTolerance))
   {
-    vtkErrorMacro("FieldTolerance " << this->FieldTolerance << " must be > 0");
+    vtkErrorMacro("FieldTolerance " << this->FieldTolerance << " must be >= " << kMinimumTolerance);
     return false;
   }
-  if (!(this->IntegrationTolerance > 0))
+  if (!(this->IntegrationTolerance >= kMinimumTolerance))
   {
-    vtkErrorMacro("IntegrationTolerance " << this->IntegrationTolerance << " must be > 0");
+    vtkErrorMacro(
+      "IntegrationTolerance " << this->IntegrationTolerance << " must be >= " << kMinimumTolerance);
     return false;
   }
   if (!(this->TerminationTransmittance >= 0 && this->TerminationTransmittance < 1))
@@ -394,12 +401,21 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   }
   const cq::Mesh& mesh = cache.GetMesh();
   const double* range = cache.GetFieldRange();
+  const double diagonal = cache.GetScene().Size;
+  if (this->Method != EXACT && this->SampleDistance > 0 &&
+    !(this->SampleDistance >= kMinimumSampleFraction * diagonal))
+  {
+    // At most 1e6 samples along the mesh's diagonal: a ray's work stays bounded.
+    vtkErrorMacro("SampleDistance " << this->SampleDistance << " is below "
+                                    << kMinimumSampleFraction << " of the mesh's diagonal ("
+                                    << diagonal << "); use 0 for diagonal / 500");
+    return 0;
+  }
 
   // What every ray reads.
   cq::TransferFunction tf;
   std::string why;
-  if (!vtkCurvedQuadraticTransferFunction::Convert(
-        this->VolumeProperty, range, cache.GetScene().Size, tf, why))
+  if (!vtkCurvedQuadraticTransferFunction::Convert(this->VolumeProperty, range, diagonal, tf, why))
   {
     vtkErrorMacro("VolumeProperty: " << why);
     return 0;
@@ -419,14 +435,14 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   cq::TraceInputs trace;
   trace.Options.Method = static_cast<cq::TraceMethod>(this->Method);
   trace.Options.TessellationLevel = this->TessellationLevel;
-  trace.Options.SampleDistance =
-    this->SampleDistance > 0 ? this->SampleDistance : cache.GetScene().Size / 500;
+  trace.Options.SampleDistance = this->SampleDistance > 0 ? this->SampleDistance : diagonal / 500;
   trace.Options.FieldTolerance = this->FieldTolerance;
   trace.Options.IntegrationTolerance = this->IntegrationTolerance;
   trace.Options.TerminationTransmittance = this->TerminationTransmittance;
-  if (trace.Options.Method == cq::TraceMethod::Paper)
+  if (trace.Options.Method == cq::TraceMethod::Paper &&
+    !cache.PrepareTessellation(this, this->TessellationLevel))
   {
-    cache.PrepareTessellation(this->TessellationLevel);
+    return 0;
   }
   // Leave out the elements this transfer function makes invisible (the image
   // is the same bit for bit); depth and segment counts report every element.
@@ -447,6 +463,10 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     : std::max(std::abs(range[0]), std::numeric_limits<double>::min());
   trace.Transfer = &tf;
   trace.Culling = culling.Active() ? &culling : nullptr;
+  // An abort is seen within one piece of a segment, however slow a pixel is.
+  trace.Cancel = [](void* self)
+  { return static_cast<vtkAlgorithm*>(self)->GetAbortExecute() != 0; };
+  trace.CancelContext = this;
 
   // The outputs, then the tiles.
   const vtkIdType npix = static_cast<vtkIdType>(W) * H;
@@ -468,8 +488,8 @@ int vtkCurvedQuadraticRayCaster::RequestData(
 template <typename Functor>
 void vtkCurvedQuadraticRayCaster::RenderTiles(Functor& tiles, vtkIdType tilesY, double progress0)
 {
-  // Tiles in chunks sized to ~25 ms, so progress is reported and an abort is
-  // honoured well within 0.1 s; inside a chunk, single tiles go to the threads
+  // Tiles in chunks sized to ~25 ms, so progress is reported regularly (an
+  // abort is seen inside the trace itself); inside a chunk, single tiles go to the threads
   // (rows would serialise a chunk of one slow row). Every pixel is computed
   // alone, so the image does not depend on the split.
   const vtkIdType nq = tiles.TilesX * tilesY * kTile * kTile;

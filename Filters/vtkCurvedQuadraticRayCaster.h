@@ -96,6 +96,12 @@ public:
     COMPONENT = 1,
   };
 
+  /// The smallest FieldTolerance and IntegrationTolerance accepted.
+  static constexpr double kMinimumTolerance = 1e-13;
+  /// The smallest SampleDistance accepted (PAPER, SAMPLED), as a fraction of
+  /// the mesh's diagonal: at most 1e6 samples along it.
+  static constexpr double kMinimumSampleFraction = 1e-6;
+
   ///@{
   /// The view. Without a camera the mesh is seen whole from +z (a 30 degree
   /// perspective camera fitted to the bounds, like vtkRenderer::ResetCamera).
@@ -140,14 +146,17 @@ public:
 
   ///@{
   /// PAPER: sub-triangles per face edge (default 20, the paper's 400 per face);
-  /// outside [1, 1000] the render is an error.
+  /// outside [1, 1000], or when the tessellated faces would take more than
+  /// vtkCurvedQuadraticSceneCache's 2 GiB (the memory grows as the level's
+  /// square times the curved faces), the render is an error.
   vtkSetMacro(TessellationLevel, int);
   vtkGetMacro(TessellationLevel, int);
   ///@}
 
   ///@{
   /// PAPER, SAMPLED: distance between samples in world units; 0 (default)
-  /// means 1/500 of the mesh diagonal.
+  /// means 1/500 of the mesh diagonal. Below kMinimumSampleFraction (1e-6) of
+  /// the diagonal the render is an error (a ray's work stays bounded).
   vtkSetMacro(SampleDistance, double);
   vtkGetMacro(SampleDistance, double);
   ///@}
@@ -156,8 +165,9 @@ public:
   /// EXACT: accuracy of the field along a segment, relative to the field's
   /// range (default 1e-7), and absolute tolerance of each ray's RGBA integral
   /// (default 1e-4; the delivered error is 20-40x smaller), shared out among
-  /// the ray's segments by length. Both must be > 0 (else the render is an
-  /// error).
+  /// the ray's segments by length. Both must be >= kMinimumTolerance (1e-13;
+  /// else the render is an error): below it neither can be met in double
+  /// precision and the work to try grows without end.
   vtkSetMacro(FieldTolerance, double);
   vtkGetMacro(FieldTolerance, double);
   vtkSetMacro(IntegrationTolerance, double);

@@ -141,9 +141,21 @@ bool vtkCurvedQuadraticSceneCache::UpdateField(vtkAlgorithm* alg, vtkAbstractArr
 }
 
 //------------------------------------------------------------------------------
-void vtkCurvedQuadraticSceneCache::PrepareTessellation(int level)
+bool vtkCurvedQuadraticSceneCache::PrepareTessellation(vtkAlgorithm* alg, int level)
 {
+  const size_t bytes = cq::TessellationBytes(this->Scene, level);
+  if (bytes > kMaximumTessellationBytes)
+  {
+    vtkErrorWithObjectMacro(alg,
+      "TessellationLevel "
+        << level << " needs " << bytes / (1 << 20)
+        << " MiB of tessellated faces for this mesh, above the "
+        << (kMaximumTessellationBytes >> 20)
+        << " MiB limit: lower TessellationLevel (the memory grows as its square)");
+    return false;
+  }
   cq::PrepareTessellation(this->Scene, level);
+  return true;
 }
 
 //------------------------------------------------------------------------------

@@ -58,8 +58,14 @@ public:
   bool UpdateField(vtkAlgorithm* alg, vtkAbstractArray* array, int association, int vectorMode,
     int component, bool tables);
 
+  /// Most memory the paper's method may spend on tessellated faces (2 GiB):
+  /// its cost grows as TessellationLevel^2 per curved face.
+  static constexpr size_t kMaximumTessellationBytes = size_t(2) << 30;
+
   /// Tessellates the curved faces for the paper's method (cached per level).
-  void PrepareTessellation(int level);
+  /// False, with an error on `alg` naming the memory it would take, when that
+  /// is above kMaximumTessellationBytes.
+  bool PrepareTessellation(vtkAlgorithm* alg, int level);
   /// Whether `level` is a TessellationLevel the paper's method accepts
   /// ([cq::kMinTessellationLevel, cq::kMaxTessellationLevel]); if not, the
   /// error is reported on `alg`.

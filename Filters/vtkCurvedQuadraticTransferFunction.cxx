@@ -7,6 +7,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace vtkCurvedQuadraticTransferFunction
 {
@@ -15,12 +19,108 @@ namespace
 // Appends (x, y) to a piecewise table, resampling a node interval that is not
 // linear (midpoint != 0.5 or sharpness != 0) at 64 points through `eval`.
 constexpr int kResample = 64;
+
+std::string Num(double v)
+{
+  std::ostringstream s;
+  s << v;
+  return s.str();
 }
+
+/// Where a node position lies, for the span check and its message.
+struct NodeAt
+{
+  const char* Function = nullptr;
+  int Index = -1;
+  double X = 0;
+};
+
+/// Node `k` of `function` ("scalar opacity", "RGB", "gray"): its position and
+/// midpoint / sharpness finite (else the interpolation between nodes is NaN),
+/// its values finite and, for colours, within [0, 1] (the integrator's early
+/// termination scales with the largest colour: at 1e16 it would never come).
+/// Empty when the node is good, else what is wrong.
+std::string CheckNode(const char* function, int k, double x, const double* values,
+  const char* const* names, int numValues, bool colour, double midpoint, double sharpness)
+{
+  const std::string node = std::string(function) + " node " + std::to_string(k);
+  if (!std::isfinite(x))
+  {
+    return node + " is at " + Num(x) + ": node positions must be finite";
+  }
+  for (int i = 0; i < numValues; ++i)
+  {
+    const std::string what = node + " has " + names[i] + " = " + Num(values[i]);
+    if (!std::isfinite(values[i]))
+    {
+      return what + ": values must be finite";
+    }
+    if (colour && (values[i] < 0 || values[i] > 1))
+    {
+      return what + ", outside [0, 1] (VTK colours are fractions)";
+    }
+  }
+  if (!std::isfinite(midpoint) || !std::isfinite(sharpness))
+  {
+    return node + " has midpoint " + Num(midpoint) + " and sharpness " + Num(sharpness) +
+      ": both must be finite";
+  }
+  return std::string();
+}
+
+/// The opacity clamped to [0, 1] node by node, with a node added where a
+/// linear piece crosses 0 or 1: the function the integrators clamp anyway, with
+/// no huge values left to overflow their slopes (at +-1e308 the crossings and
+/// slopes overflow). Nothing changes when every value is already in [0, 1].
+void ClampOpacity(std::vector<double>& X, std::vector<double>& A)
+{
+  if (std::all_of(A.begin(), A.end(), [](double a) { return a >= 0 && a <= 1; }))
+  {
+    return;
+  }
+  std::vector<double> x2, a2;
+  for (size_t k = 0; k < X.size(); ++k)
+  {
+    if (k > 0)
+    {
+      const double x0 = X[k - 1], x1 = X[k], a0 = A[k - 1], a1 = A[k];
+      std::pair<double, double> cross[2]; // (fraction along the piece, level)
+      int n = 0;
+      for (double level : { 0.0, 1.0 })
+      {
+        if ((a0 < level && a1 > level) || (a0 > level && a1 < level))
+        {
+          // Halved: a1 - a0 overflows for values near +-1e308.
+          cross[n++] = { (0.5 * level - 0.5 * a0) / (0.5 * a1 - 0.5 * a0), level };
+        }
+      }
+      if (n == 2 && cross[1].first < cross[0].first)
+      {
+        std::swap(cross[0], cross[1]);
+      }
+      for (int i = 0; i < n; ++i)
+      {
+        const double x = x0 + cross[i].first * (x1 - x0);
+        if (x > x0 && x < x1)
+        {
+          x2.push_back(x);
+          a2.push_back(cross[i].second);
+        }
+      }
+    }
+    x2.push_back(X[k]);
+    a2.push_back(std::min(1.0, std::max(0.0, A[k])));
+  }
+  X.swap(x2);
+  A.swap(a2);
+}
+} // namespace
 
 bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal,
   cq::TransferFunction& tf, std::string& error)
 {
   tf = cq::TransferFunction();
+  std::string why;
   if (!property)
   {
     const double lo = range[0], hi = range[1] > range[0] ? range[1] : range[0] + 1;
@@ -31,7 +131,12 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
     tf.G = { 0.0, 1.0 };
     tf.B = { 0.0, 1.0 };
     tf.UnitDistance = diagonal / 10;
-    tf.Finalize();
+    if (!tf.Finalize(&why))
+    {
+      error = "the default transfer function over the field range [" + Num(range[0]) + ", " +
+        Num(range[1]) + "] is unusable: " + why;
+      return false;
+    }
     return true;
   }
   vtkPiecewiseFunction* opacity = property->GetScalarOpacity(0);
@@ -41,23 +146,74 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
     return false;
   }
   tf.UnitDistance = property->GetScalarOpacityUnitDistance(0);
-  if (!(tf.UnitDistance > 0))
+  if (!(tf.UnitDistance > 0) || !std::isfinite(tf.UnitDistance))
   {
     error =
-      "the scalar opacity unit distance (" + std::to_string(tf.UnitDistance) + ") is not positive";
+      "the scalar opacity unit distance (" + Num(tf.UnitDistance) + ") is not positive and finite";
     return false;
   }
-  // Opacity nodes.
+  const bool gray = property->GetColorChannels(0) == 1;
+  vtkPiecewiseFunction* grayFunction = gray ? property->GetGrayTransferFunction(0) : nullptr;
+  vtkColorTransferFunction* color = gray ? nullptr : property->GetRGBTransferFunction(0);
+
+  // Every node first, before any is used; the span of all positions too: the
+  // tables' widths and slopes must stay finite.
+  NodeAt lowest, highest;
+  auto extend = [&](const char* function, int k, double x)
+  {
+    if (!lowest.Function || x < lowest.X)
+    {
+      lowest = { function, k, x };
+    }
+    if (!highest.Function || x > highest.X)
+    {
+      highest = { function, k, x };
+    }
+  };
+  static const char* const kOpacityName[] = { "opacity" };
+  static const char* const kGrayName[] = { "value" };
+  static const char* const kRGBNames[] = { "R", "G", "B" };
   const int no = opacity->GetSize();
+  for (int k = 0; k < no && why.empty(); ++k)
+  {
+    double v[4];
+    opacity->GetNodeValue(k, v);
+    why = CheckNode("scalar opacity", k, v[0], v + 1, kOpacityName, 1, false, v[2], v[3]);
+    extend("scalar opacity", k, v[0]);
+  }
+  const int ng = grayFunction ? grayFunction->GetSize() : 0;
+  for (int k = 0; k < ng && why.empty(); ++k)
+  {
+    double v[4];
+    grayFunction->GetNodeValue(k, v);
+    why = CheckNode("gray", k, v[0], v + 1, kGrayName, 1, true, v[2], v[3]);
+    extend("gray", k, v[0]);
+  }
+  const int nc = color ? color->GetSize() : 0;
+  for (int k = 0; k < nc && why.empty(); ++k)
+  {
+    double v[6];
+    color->GetNodeValue(k, v);
+    why = CheckNode("RGB", k, v[0], v + 1, kRGBNames, 3, true, v[4], v[5]);
+    extend("RGB", k, v[0]);
+  }
+  if (why.empty() && lowest.Function && !std::isfinite(highest.X - lowest.X))
+  {
+    why = std::string(lowest.Function) + " node " + std::to_string(lowest.Index) + " at " +
+      Num(lowest.X) + " and " + highest.Function + " node " + std::to_string(highest.Index) +
+      " at " + Num(highest.X) + " are too far apart: their distance overflows a double";
+  }
+  if (!why.empty())
+  {
+    error = why;
+    return false;
+  }
+
+  // Opacity nodes.
   for (int k = 0; k < no; ++k)
   {
     double v[4];
     opacity->GetNodeValue(k, v);
-    if (!std::isfinite(v[0]) || !std::isfinite(v[1]))
-    {
-      error = "opacity node " + std::to_string(k) + " is not finite";
-      return false;
-    }
     tf.OpacityX.push_back(v[0]);
     tf.Opacity.push_back(v[1]);
     if (k + 1 < no && (v[2] != 0.5 || v[3] != 0.0))
@@ -82,6 +238,7 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
     tf.OpacityX.push_back(hi + eps);
     tf.Opacity.push_back(0.0);
   }
+  ClampOpacity(tf.OpacityX, tf.Opacity);
   // Colour nodes (RGB, or gray for one-channel properties).
   auto addColor = [&tf](double x, double r, double g, double b)
   {
@@ -90,38 +247,28 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
     tf.G.push_back(g);
     tf.B.push_back(b);
   };
-  if (property->GetColorChannels(0) == 1)
+  for (int k = 0; k < ng; ++k)
   {
-    vtkPiecewiseFunction* gray = property->GetGrayTransferFunction(0);
-    const int ng = gray ? gray->GetSize() : 0;
-    for (int k = 0; k < ng; ++k)
-    {
-      double v[4];
-      gray->GetNodeValue(k, v);
-      addColor(v[0], v[1], v[1], v[1]);
-    }
+    double v[4];
+    grayFunction->GetNodeValue(k, v);
+    addColor(v[0], v[1], v[1], v[1]);
   }
-  else
+  const bool linearSpace = color && color->GetColorSpace() == VTK_CTF_RGB;
+  for (int k = 0; k < nc; ++k)
   {
-    vtkColorTransferFunction* color = property->GetRGBTransferFunction(0);
-    const int nc = color ? color->GetSize() : 0;
-    const bool linearSpace = color && color->GetColorSpace() == VTK_CTF_RGB;
-    for (int k = 0; k < nc; ++k)
+    double v[6];
+    color->GetNodeValue(k, v);
+    addColor(v[0], v[1], v[2], v[3]);
+    if (k + 1 < nc && (!linearSpace || v[4] != 0.5 || v[5] != 0.0))
     {
-      double v[6];
-      color->GetNodeValue(k, v);
-      addColor(v[0], v[1], v[2], v[3]);
-      if (k + 1 < nc && (!linearSpace || v[4] != 0.5 || v[5] != 0.0))
+      double w[6];
+      color->GetNodeValue(k + 1, w);
+      for (int q = 1; q < kResample; ++q)
       {
-        double w[6];
-        color->GetNodeValue(k + 1, w);
-        for (int q = 1; q < kResample; ++q)
-        {
-          const double x = v[0] + (w[0] - v[0]) * q / kResample;
-          double rgb[3];
-          color->GetColor(x, rgb);
-          addColor(x, rgb[0], rgb[1], rgb[2]);
-        }
+        const double x = v[0] + (w[0] - v[0]) * q / kResample;
+        double rgb[3];
+        color->GetColor(x, rgb);
+        addColor(x, rgb[0], rgb[1], rgb[2]);
       }
     }
   }
@@ -133,7 +280,11 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
     tf.G = { 1.0 };
     tf.B = { 1.0 };
   }
-  tf.Finalize();
+  if (!tf.Finalize(&why))
+  {
+    error = "the transfer functions give unusable tables: " + why;
+    return false;
+  }
   return true;
 }
 }

@@ -21,8 +21,13 @@ namespace vtkCurvedQuadraticTransferFunction
  * are not linear (midpoint other than 0.5, sharpness other than 0, a colour
  * space other than RGB) resampled at 64 points each. Without a property: a
  * gray ramp over `range`, opacity 0 to 1, unit distance diagonal / 10.
- * False with `error` for an opacity function without nodes, a unit distance
- * that is not positive or a node that is not finite.
+ * Opacities outside [0, 1] are clamped (with a node where a piece crosses 0
+ * or 1, so the function is the clamped one). False with `error` naming the
+ * function (scalar opacity, RGB or gray), the node and the value for: an
+ * opacity function without nodes, a unit distance that is not positive and
+ * finite, a node position, value, midpoint or sharpness that is not finite, a
+ * colour or gray value outside [0, 1] (VTK colours are fractions), nodes whose
+ * distance overflows a double, or tables cq::TransferFunction::Finalize refuses.
  */
 CURVEDQUADRATICFILTERS_EXPORT bool Convert(vtkVolumeProperty* property, const double range[2],
   double diagonal, cq::TransferFunction& tf, std::string& error);

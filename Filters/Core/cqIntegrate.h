@@ -171,7 +171,23 @@ struct SubResult
 {
   double Tau;
   double C[3];
+  /// The optical depth to the step's first node exceeds kStiffDepth: every
+  /// node sees less than e^-8 of the light entering the step, so the rule
+  /// misses almost all of what the step emits (for very stiff extinction it
+  /// returns C ~ 0 for an opaque step, and so do both its halves: the
+  /// step-halving error estimate cannot see it). Such a step is halved until
+  /// it is not stiff (kExactMaxDepth: see IntegratePiece for the limit there).
+  bool Stiff;
 };
+
+/// See SubResult::Stiff. A step with tau(first node) <= 8 resolves its light
+/// well enough that its halves differ from it by far more than any local
+/// tolerance when it is inaccurate (the half steps' first nodes see >= e^-4).
+/// Only steps whose whole optical depth exceeds 8 / X[0] (170 at M = 5, 400 at
+/// M = 8) can be stiff: ordinary scenes never take this path, and a very stiff
+/// piece costs 2 steps per halving of its front sub-interval until that one is
+/// resolved (the ray is then opaque: early termination).
+constexpr double kStiffDepth = 8;
 
 struct PieceContext
 {
@@ -205,13 +221,17 @@ inline SubResult GaussStep(const PieceContext& pc, double p, double q)
     }
   }
   *pc.Evaluations += M;
-  SubResult r{ 0, { 0, 0, 0 } };
+  SubResult r{ 0, { 0, 0, 0 }, false };
   for (int i = 0; i < M; ++i)
   {
     double tauI = 0;
     for (int j = 0; j < M; ++j)
     {
       tauI += g.A[i][j] * sig[j];
+    }
+    if (i == 0)
+    {
+      r.Stiff = h * tauI > kStiffDepth;
     }
     const double e = std::exp(-h * tauI) * g.W[i] * sig[i];
     r.Tau += g.W[i] * sig[i];
@@ -248,6 +268,56 @@ constexpr double kExactTolFloor = 1e-3;
 /// Split points kept per segment before it is halved instead (no heap).
 constexpr int kExactMaxSplits = 256;
 constexpr int kExactMaxHalvings = 20;
+
+/// Work per piece. A smooth piece needs a few bisections (a log-singular end
+/// ~2 per level, <= 100); so does a stiff front (2 per halving of the optical
+/// depth down to kStiffDepth). A piece still unresolved after
+/// kExactQuietBisections is one whose integrand the error estimate cannot
+/// resolve: the field's evaluation round-off dx (RoundOffOf) times a transfer
+/// function as steep as 1 / dx (nodes at the field's round-off level, e.g. a
+/// ramp over the range of a near-constant field) makes sigma and c noise
+/// between the quadrature nodes, which no halving removes. From then on:
+/// - a piece whose field varies by at most dx is constant to round-off: it is
+///   integrated in closed form at the field's mean over the piece (what the
+///   contract gives for a constant field, exact to the data's resolution);
+/// - otherwise a sub-interval is also accepted when its estimate differs by no
+///   more than the noise the round-off dx can cause (NoiseRate): the result is
+///   within tol of the integral of some field within dx of f, the best the
+///   data resolve. Typically a few more bisections.
+/// kExactMaxBisections caps the rest (2 M (1 + cap) evaluations per piece):
+/// the remaining sub-intervals are then accepted as they are, with an error
+/// of up to their step-halving estimates (not reached in the measured cases:
+/// near-constant pieces finish within ~35 bisections past the quiet budget).
+constexpr int kExactQuietBisections = 256;
+constexpr int kExactMaxBisections = 2048;
+
+/// Bound on |Eval(f, t) - f(t)| (Eval has de Casteljau's backward error, at
+/// most ~(2 n + 1) eps / 2 relative to max |C_i|): twice that.
+inline double RoundOffOf(const BernsteinPoly& f)
+{
+  double cmax = 0;
+  for (int i = 0; i <= f.Degree; ++i)
+  {
+    cmax = std::max(cmax, std::fabs(f.C[i]));
+  }
+  return 2.0 * (f.Degree + 1) * DBL_EPSILON * cmax;
+}
+
+/// Largest change, per unit length and unit transmittance, that a field error
+/// of dx can make in the estimates of one step (coarse and fine: factor 2)
+/// whose opacity is about a: sigma moves by at most dsig (sigma is convex in
+/// a, so the window [a - da, a + da] is widened by the step's own spread only
+/// where a is near 1: the caller passes the opacity of the step's mean sigma),
+/// tau by h dsig, C by h (dsig |c| + sigma dc) directly and by h dsig C through
+/// the attenuation.
+inline double NoiseRate(const TFInterval& I, double a, double dx, double invUnit, double colorScale)
+{
+  const double da = std::fabs(I.SA) * dx;
+  const double sHi = Sigma(std::min(a + da, kMaxOpacity), invUnit);
+  const double dsig = sHi - Sigma(std::max(a - da, 0.0), invUnit);
+  const double dc = std::max({ std::fabs(I.SC[0]), std::fabs(I.SC[1]), std::fabs(I.SC[2]) }) * dx;
+  return 2 * (2 * dsig * colorScale + sHi * dc);
+}
 
 inline void AccumulateSub(ExactAccumulator& acc, const SubResult& s)
 {
@@ -323,23 +393,78 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
     {
       stack[top++] = { ta, tb, coarse, 0 };
     }
+    const ExactAccumulator start = acc; // restart point if constant to round-off
+    int bisections = 0;
+    double roundOff = 0; // > 0 (the field's round-off) once the piece is integrated to it
     while (top > 0)
     {
+      if (++bisections > kExactQuietBisections && roundOff == 0)
+      {
+        const double dx = RoundOffOf(f);
+        double lo, hi;
+        const BernsteinPoly fp = Restrict(f, ta, tb);
+        CoefficientBounds(fp, lo, hi);
+        if (hi - lo <= dx)
+        {
+          double mean = 0;
+          for (int i = 0; i <= fp.Degree; ++i)
+          {
+            mean += fp.C[i];
+          }
+          mean = std::min(std::max(mean / (fp.Degree + 1), I.X0), I.X1);
+          const int evaluations = acc.Evaluations;
+          acc = start;
+          acc.Evaluations = evaluations;
+          const double tau = Sigma(I.OpacityLinear(mean), tf.InvUnit) * length * (tb - ta);
+          const double alpha = -std::expm1(-tau);
+          double c[3];
+          I.Color(mean, c);
+          for (int k = 0; k < 3; ++k)
+          {
+            acc.C[k] += acc.T * alpha * c[k];
+          }
+          acc.T *= std::exp(-tau);
+          break;
+        }
+        roundOff = std::max(dx, DBL_MIN);
+      }
       const Pending cur = stack[--top];
       const double m = 0.5 * (cur.P + cur.Q);
       const SubResult l = GaussStep<M>(pc, cur.P, m);
       const SubResult r = GaussStep<M>(pc, m, cur.Q);
       const double tl = std::exp(-l.Tau);
-      SubResult fine{ l.Tau + r.Tau, { 0, 0, 0 } };
+      SubResult fine{ l.Tau + r.Tau, { 0, 0, 0 }, l.Stiff };
       double err = std::fabs(std::exp(-fine.Tau) - std::exp(-cur.Coarse.Tau));
       for (int k = 0; k < 3; ++k)
       {
         fine.C[k] = l.C[k] + tl * r.C[k];
         err = std::max(err, std::fabs(fine.C[k] - cur.Coarse.C[k]));
       }
-      const double localTol = tol * std::max((cur.Q - cur.P) * paramScale, kExactTolFloor);
-      if (acc.T * err <= localTol || cur.Depth >= kExactMaxDepth || !(m > cur.P && m < cur.Q))
+      double localTol = tol * std::max((cur.Q - cur.P) * paramScale, kExactTolFloor);
+      if (roundOff > 0)
       {
+        const double h = length * (cur.Q - cur.P);
+        const double aMean = -std::expm1(-std::max(cur.Coarse.Tau, fine.Tau) / (h * tf.InvUnit));
+        localTol += acc.T * h * NoiseRate(I, aMean, roundOff, tf.InvUnit, tf.ColorScale);
+      }
+      const bool last = cur.Depth >= kExactMaxDepth || !(m > cur.P && m < cur.Q) ||
+        bisections > kExactMaxBisections;
+      if ((acc.T * err <= localTol && !cur.Coarse.Stiff) || last)
+      {
+        if (last && fine.Stiff)
+        {
+          // Extinction too stiff to resolve even at the finest step: the
+          // step's light comes from its very front, C = c(front) (1 - e^-tau)
+          // (the limit for sigma -> inf; the colour varies over the step by
+          // |SC| times the field's change over 2^-50 of the piece at most).
+          double c[3];
+          I.Color(Eval(f, cur.P), c);
+          const double alpha = -std::expm1(-fine.Tau);
+          for (int k = 0; k < 3; ++k)
+          {
+            fine.C[k] = alpha * c[k];
+          }
+        }
         AccumulateSub(acc, fine);
         if (acc.T < tEarly)
         {
@@ -451,8 +576,12 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
 /// composited front to back, so attenuation inside a piece is exact up to the quadrature error.
 /// Where a reaches 1 (an opaque interval, or a piece end at an a = 1 node) the ray stops: C += T c
 /// there, T = 0. The segment also stops early once T < 1e-3 tol / max(1, |c|max), an error below
-/// tol/1000. L <= 0 (or an invalid transfer function) gives C = 0, T = 1. A transfer function
-/// without Finalize() is finalized into a temporary copy (slow: allocates).
+/// tol/1000. Stiff extinction (a step's optical depth to its first node above kStiffDepth) is
+/// halved until resolved, so sigma L of 1e12 still gives the colour where the ray turns opaque;
+/// the work per piece is bounded (kExactQuietBisections, kExactMaxBisections: a transfer function
+/// whose nodes sit at the field's round-off level is integrated to that round-off). L <= 0 (or
+/// an invalid transfer function) gives C = 0, T = 1. A transfer function without Finalize() is
+/// finalized into a temporary copy (slow: allocates).
 inline SegmentResult IntegrateSegmentExact(
   const BernsteinPoly& f, double length, const TransferFunction& tf, double tol)
 {

@@ -155,6 +155,49 @@ static bool Checked(BuildContext& run, double done, MeshReport& rep)
 // ---------------------------------------------------------------------------------------------
 // Step 1: the cells
 
+/// The offsets must start at 0, never decrease and end inside the connectivity
+/// (else false with rep.Error naming the first bad cell): every later step reads
+/// a cell's point ids through them without looking again.
+static bool CheckOffsets(const MeshInput& in, MeshReport& rep)
+{
+  const int64_t* o = in.Offsets;
+  if (!o || (!in.Connectivity && o[in.NumCells] > 0))
+  {
+    rep.Error = "the cell array has no offsets or no connectivity";
+    return false;
+  }
+  if (o[0] != 0)
+  {
+    rep.Error =
+      "the cell array is corrupt: its first offset is " + std::to_string(o[0]) + ", not 0";
+    return false;
+  }
+  const int64_t end = in.ConnectivitySize >= 0 ? in.ConnectivitySize : o[in.NumCells];
+  for (int64_t c = 0; c < in.NumCells; ++c)
+  {
+    if (o[c + 1] < o[c])
+    {
+      rep.Error = "the cell array is corrupt: cell " + std::to_string(c) +
+        "'s offsets run backwards (offset " + std::to_string(o[c + 1]) + " after " +
+        std::to_string(o[c]) + ")";
+      return false;
+    }
+    if (o[c + 1] > end)
+    {
+      rep.Error = "the cell array is corrupt: cell " + std::to_string(c) + " ends at offset " +
+        std::to_string(o[c + 1]) + ", past the end of its " + std::to_string(end) + " point ids";
+      return false;
+    }
+  }
+  if (in.ConnectivitySize >= 0 && o[in.NumCells] != in.ConnectivitySize)
+  {
+    rep.Error = "the cell array is corrupt: its last offset is " + std::to_string(o[in.NumCells]) +
+      ", but it holds " + std::to_string(in.ConnectivitySize) + " point ids";
+    return false;
+  }
+  return true;
+}
+
 /// Can the 3D cell c be used? A cell of a supported kind can still have the
 /// wrong number of points or rational weights; the first such Lagrange or
 /// Bezier tetrahedron is described in `detail`.
@@ -211,6 +254,10 @@ static bool SelectCells(
     rep.Error = in.NumPoints > 0
       ? "the mesh has " + std::to_string(in.NumPoints) + " points but no cells"
       : "the mesh is empty (no points, no cells)";
+    return false;
+  }
+  if (!CheckOffsets(in, rep))
+  {
     return false;
   }
   accepted.reserve(static_cast<size_t>(in.NumCells));

@@ -48,8 +48,13 @@ struct MeshInput
   /// The supported cells as the caller names them, for the error on unsupported ones.
   const char* SupportedCellTypes = "linear and quadratic tetrahedra";
   int64_t NumCells = 0;
-  const int64_t* Offsets = nullptr;        ///< NumCells + 1 offsets into Connectivity
-  const int64_t* Connectivity = nullptr;   ///< point ids
+  /// NumCells + 1 offsets into Connectivity: cell c's point ids are
+  /// Connectivity[Offsets[c]] up to Connectivity[Offsets[c + 1]] (exclusive).
+  /// BuildMesh checks them before reading any cell.
+  const int64_t* Offsets = nullptr;
+  const int64_t* Connectivity = nullptr; ///< point ids
+  /// Length of Connectivity; -1: not given (the last offset is trusted).
+  int64_t ConnectivitySize = -1;
   const double* RationalWeights = nullptr; ///< per point (Bezier cells' weights) or null
 };
 

@@ -54,6 +54,11 @@ RayResult TraceRay(
   }
   const double tolPerLength = totalLength > 0 ? opt.IntegrationTolerance / totalLength : 0.0;
   SegmentPiece* stack = scratch.Pieces;
+  auto cancelled = [&in, &result]()
+  {
+    result.Cancelled = in.Cancel && in.Cancel(in.CancelContext);
+    return result.Cancelled;
+  };
   for (const RaySegment& seg : scratch.Segments)
   {
     ++stats.Segments;
@@ -92,6 +97,10 @@ RayResult TraceRay(
     stack[top++] = SegmentPiece{ seg, 0 };
     while (top > 0)
     {
+      if (cancelled())
+      {
+        return result;
+      }
       const SegmentPiece p = stack[--top];
       BernsteinPoly poly;
       const FieldFit fit =

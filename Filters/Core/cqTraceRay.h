@@ -46,6 +46,12 @@ struct TraceInputs
   const TransferFunction* Transfer = nullptr;
   const CullMasks* Culling = nullptr; ///< optional: elements left out as empty space
   TraceOptions Options;
+  /// Optional: polled before every piece of every segment (one field fit and
+  /// its integral, the trace's unit of bounded work); true stops the ray at
+  /// once, with RayResult::Cancelled set. So a caller's abort waits for one
+  /// piece, not for a whole ray.
+  bool (*Cancel)(void* context) = nullptr;
+  void* CancelContext = nullptr;
 };
 
 /// What one ray gives.
@@ -53,6 +59,7 @@ struct RayResult
 {
   double RGBA[4] = { 0, 0, 0, 0 }; ///< premultiplied; RGBA[3] = 1 - transmittance
   double FirstHit = -1;            ///< distance from the origin to the first segment, -1: none
+  bool Cancelled = false;          ///< TraceInputs::Cancel stopped the ray: RGBA is incomplete
 };
 
 /// Integrates one ray front to back, up to the ray parameter sMax. Segments

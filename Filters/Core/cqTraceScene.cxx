@@ -44,6 +44,19 @@ bool BuildTraceScene(const Mesh& m, TraceScene& scene, BuildContext* ctx)
   return true;
 }
 
+size_t TessellationBytes(const TraceScene& scene, int level)
+{
+  const size_t n = static_cast<size_t>(std::max(level, 1));
+  const size_t perFace =
+    (n + 1) * (n + 2) / 2 * sizeof(Vec3) + n * sizeof(Box3) + sizeof(TessellatedPatch);
+  size_t curved = 0;
+  for (const uint8_t affine : scene.FaceAffine)
+  {
+    curved += affine ? 0 : 1;
+  }
+  return curved * perFace + scene.FaceAffine.size() * sizeof(TessellatedPatch);
+}
+
 void PrepareTessellation(TraceScene& scene, int level)
 {
   if (scene.TessellationLevel == level && !scene.Tessellations.empty())

@@ -46,6 +46,11 @@ struct TraceScene
 /// empty and unusable). The scene does not depend on ctx.
 bool BuildTraceScene(const Mesh& m, TraceScene& scene, BuildContext* ctx = nullptr);
 
+/// Bytes the paper method's tessellation of every curved face at `level`
+/// takes ((N + 1)(N + 2) / 2 vertices and N row boxes per face), before it is
+/// made, so a caller can refuse a level whose memory it cannot spend.
+size_t TessellationBytes(const TraceScene& scene, int level);
+
 /// Tessellates the curved faces for the paper method (cached per level).
 void PrepareTessellation(TraceScene& scene, int level);
 

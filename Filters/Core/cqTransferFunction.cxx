@@ -3,6 +3,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+#include <string>
+#include <utility>
 #include <vector>
 
 namespace cq
@@ -17,43 +20,75 @@ void TransferFunction::Breakpoints(std::vector<double>& out) const
   out.erase(std::unique(out.begin(), out.end()), out.end());
 }
 
-bool TransferFunction::Finalize()
+namespace
+{
+std::string Num(double v)
+{
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+/// Empty when every entry of `v` is finite (and, for `sorted`, not below the
+/// one before), else what is wrong with the first bad one.
+std::string CheckArray(const std::vector<double>& v, const char* name, bool sorted)
+{
+  for (size_t i = 0; i < v.size(); ++i)
+  {
+    if (!std::isfinite(v[i]))
+    {
+      return std::string(name) + " " + std::to_string(i) + " is " + Num(v[i]) + " (not finite)";
+    }
+    if (sorted && i > 0 && v[i] < v[i - 1])
+    {
+      return std::string(name) + " " + std::to_string(i) + " (" + Num(v[i]) +
+        ") is below the one before (" + Num(v[i - 1]) + "): positions must ascend";
+    }
+  }
+  return std::string();
+}
+} // namespace
+
+bool TransferFunction::Finalize(std::string* why)
 {
   Finalized = false;
   SplitX.clear();
   Intervals.clear();
   NonTransparentBefore.clear();
-  const bool sizesOk = OpacityX.size() == Opacity.size() && ColorX.size() == R.size() &&
-    ColorX.size() == G.size() && ColorX.size() == B.size();
-  if (!sizesOk || !(UnitDistance > 0) || !std::isfinite(UnitDistance))
+  std::string error;
+  if (OpacityX.size() != Opacity.size() || ColorX.size() != R.size() || ColorX.size() != G.size() ||
+    ColorX.size() != B.size())
   {
-    return false;
+    error = "mismatched table sizes (" + std::to_string(OpacityX.size()) + " opacity positions, " +
+      std::to_string(Opacity.size()) + " opacities, " + std::to_string(ColorX.size()) +
+      " colour positions, " + std::to_string(R.size()) + "/" + std::to_string(G.size()) + "/" +
+      std::to_string(B.size()) + " R/G/B values)";
   }
-  auto finiteSorted = [](const std::vector<double>& x)
+  else if (!(UnitDistance > 0) || !std::isfinite(UnitDistance))
   {
-    for (size_t i = 0; i < x.size(); ++i)
+    error = "the unit distance (" + Num(UnitDistance) + ") is not positive and finite";
+  }
+  else
+  {
+    const std::pair<const std::vector<double>*, const char*> arrays[] = { { &OpacityX,
+                                                                            "opacity position" },
+      { &Opacity, "opacity value" }, { &ColorX, "colour position" }, { &R, "red value" },
+      { &G, "green value" }, { &B, "blue value" } };
+    for (const auto& a : arrays)
     {
-      if (!std::isfinite(x[i]) || (i > 0 && x[i] < x[i - 1]))
+      error = CheckArray(*a.first, a.second, a.first == &OpacityX || a.first == &ColorX);
+      if (!error.empty())
       {
-        return false;
+        break;
       }
     }
-    return true;
-  };
-  auto finite = [](const std::vector<double>& v)
+  }
+  if (!error.empty())
   {
-    for (double y : v)
+    if (why)
     {
-      if (!std::isfinite(y))
-      {
-        return false;
-      }
+      *why = error;
     }
-    return true;
-  };
-  if (!finiteSorted(OpacityX) || !finiteSorted(ColorX) || !finite(Opacity) || !finite(R) ||
-    !finite(G) || !finite(B))
-  {
     return false;
   }
   InvUnit = 1.0 / UnitDistance;
@@ -69,6 +104,16 @@ bool TransferFunction::Finalize()
   std::vector<double> xs;
   Breakpoints(xs);
   const size_t nb = xs.size();
+  if (nb > 1 && !std::isfinite(xs.back() - xs.front()))
+  {
+    // The interval widths and slopes would overflow (a transparent result).
+    if (why)
+    {
+      *why = "the opacity and colour positions span " + Num(xs.front()) + " to " + Num(xs.back()) +
+        ", a width that overflows a double";
+    }
+    return false;
+  }
   for (size_t k = 0; k + 1 < nb; ++k)
   {
     const double a0 = detail::PwlEval(OpacityX, Opacity, xs[k]);

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <string>
 #include <vector>
 
 namespace cq
@@ -116,13 +117,14 @@ struct TransferFunction
 
   /// Validate and build the integration tables. Returns false (and leaves the
   /// function unusable for the integrators, which then return "no effect") for
-  /// mismatched array sizes, unsorted or non-finite values, or UnitDistance <= 0.
+  /// mismatched array sizes, unsorted or non-finite values, or UnitDistance <= 0;
+  /// `why` (optional) then says which array and entry.
   ///
   /// Split points: all breakpoints plus the points where the linear opacity
   /// crosses 0 or 1 (so clamping never happens inside an interval), minus those
   /// breakpoints that have zero opacity on both sides (colour kinks where
   /// nothing is emitted need no split).
-  bool Finalize();
+  bool Finalize(std::string* why = nullptr);
 
   /// True when the opacity is exactly 0 (or clamps to 0) over all of
   /// [fmin, fmax]: a segment whose field stays in that range can be skipped.

@@ -1255,4 +1255,204 @@ TEST(Integrate, EvaluationCountsMatchTheDocumentedCost)
   }
 }
 
+// Near-constant fields (solver noise): f = base + k_i ulp-scale offsets, with
+// the transfer functions that hung, whose nodes sit at the field's round-off
+// level (the renderer's default, a gray ramp over the field's range with
+// opacity 0 -> 1, and a ramp 0 -> 0.9 with constant colour). The evaluated
+// field, and so sigma, is noise between quadrature nodes, which no halving
+// resolves: the old adaptive loop ran to ~1e7 evaluations per segment.
+// Asserted: the documented bound on evaluations per piece, and the result.
+// - base 1e5, d 1e-11: the field varies by less than its evaluation
+//   round-off (RoundOffOf), so it is constant to round-off: the closed form of
+//   its mean value over the chord, A = 1 - (1 - a)^(L / u), RGB = c A, to
+//   1e-15 (the same operations up to the order of the mean's sum). This is
+//   not the integral without the cancellation (below): the data do not
+//   resolve the field at this transfer function's scale.
+// - base 1, d 1e-15 (40 ulps of range): resolved to its evaluation round-off
+//   dx (6 to 10 ulps at degree 2 to 4), integrated to it: within 1e-2 of the
+//   same integral without the cancellation (the field base + g as g, the
+//   nodes shifted by base; to 1e-12). Measured worst 5.5e-3 (degree 4, tol
+//   1e-4): the opacity is uncertain by dx / range ~ 0.25 at each node, which
+//   the quadrature averages; the seeded test below brackets it properly.
+TEST(Integrate, NearConstantFieldBoundedAndClosedForm)
+{
+  const int cap5 = 5 * (1 + 2 * (detail::kExactMaxBisections + detail::kExactMaxDepth + 2));
+  for (double base : { 1e5, 1.0 })
+  {
+    const double d = base == 1 ? 1e-15 : 1e-11;
+    const double lo = base, hi = base + 9 * d;
+    for (int gray = 0; gray < 2; ++gray)
+    {
+      auto makeTF = [&](double b)
+      {
+        return gray ? SimpleTF({ lo - b, hi - b }, { 0.0, 1.0 }, 0.1, { lo - b, hi - b },
+                        { 0.0, 1.0 }, { 0.0, 1.0 }, { 0.0, 1.0 })
+                    : SimpleTF({ lo - b, hi - b }, { 0.0, 0.9 }, 0.3, { lo - b }, { 0.8 },
+                        { 0.4 }, { 0.1 });
+      };
+      const TransferFunction tf = makeTF(0), shifted = makeTF(base);
+      for (int degree : { 2, 4 })
+      {
+        const double k[5] = { 2, 7, 4, 8, 3 };
+        BernsteinPoly f, g;
+        f.Degree = g.Degree = degree;
+        for (int i = 0; i <= degree; ++i)
+        {
+          f.C[i] = base + k[i] * d;
+          g.C[i] = f.C[i] - base; // exact
+        }
+        for (double tol : { 1e-4, 1e-9 })
+        {
+          const SegmentResult r = IntegrateSegmentExact(f, 1.0, tf, tol);
+          const SegmentResult ref = IntegrateSegmentExact(g, 1.0, shifted, 1e-12);
+          ASSERT_TRUE(AllFinite(r));
+          EXPECT_LE(r.Evaluations, tol >= 1e-7 ? cap5 : cap5 / 5 * 8);
+          double cmin, cmax;
+          CoefficientBounds(f, cmin, cmax);
+          if (cmax - cmin <= detail::RoundOffOf(f))
+          {
+            double mean = 0;
+            for (int i = 0; i <= degree; ++i)
+            {
+              mean += f.C[i];
+            }
+            mean /= degree + 1;
+            const double a = tf.OpacityAt(mean);
+            const double T = std::pow(1 - a, 1.0 / tf.UnitDistance);
+            double c[3];
+            tf.ColorAt(mean, c);
+            EXPECT_NEAR(r.Transmittance, T, 1e-15);
+            for (int q = 0; q < 3; ++q)
+            {
+              EXPECT_NEAR(r.RGB[q], c[q] * (1 - T), 1e-15);
+            }
+            EXPECT_EQ(r.Pieces, 1);
+          }
+          else
+          {
+            EXPECT_EQ(base, 1.0);
+            EXPECT_LE(MaxDiff(r, ref), 1e-2) << "degree " << degree << " tol " << tol;
+          }
+          std::printf("[ info ] near-constant %g + %g k, %s, degree %d, tol %g: T %.9g R %.9g, "
+                      "%d evaluations; without cancellation T %.9g R %.9g\n",
+            base, d, gray ? "gray ramp" : "ramp", degree, tol, r.Transmittance, r.RGB[0],
+            r.Evaluations, ref.Transmittance, ref.RGB[0]);
+        }
+      }
+    }
+  }
+  // Pinned: 1e5 + (2, 7, 4) 1e-11 with the gray ramp (unit 0.1): the mean is
+  // the nodes' midpoint to the ulp, a = 1/2, T = 2^-10, R = (1 - 2^-10) / 2.
+  const TransferFunction tf = SimpleTF({ 1e5, 1e5 + 9e-11 }, { 0.0, 1.0 }, 0.1,
+    { 1e5, 1e5 + 9e-11 }, { 0.0, 1.0 }, { 0.0, 1.0 }, { 0.0, 1.0 });
+  const SegmentResult r =
+    IntegrateSegmentExact(FromQuadratic(1e5 + 2e-11, 1e5 + 7e-11, 1e5 + 4e-11), 1.0, tf, 1e-4);
+  EXPECT_EQ(r.Transmittance, 0.0009765625);
+  EXPECT_EQ(r.RGB[0], 0.49951171875);
+  EXPECT_EQ(r.Evaluations, 5 + 10 * detail::kExactQuietBisections);
+}
+
+// Seeded: near-constant fields of random degree 1..6 and base 1e-3..1e8, the
+// offsets 0..64 ulps, the gray ramp over the coefficients' range. Bounded
+// evaluations, finite, and A (opacity increases with the field) within the
+// results of the cancellation-free problem with the field shifted by
+// -+ 4 dx (dx = RoundOffOf: the integrator's result is that of some field
+// within its round-off) widened by tol + the noise allowance measured above.
+TEST(Integrate, NearConstantFieldsSeeded)
+{
+  std::mt19937_64 rng(17);
+  int constant = 0;
+  double worst = 0;
+  for (int trial = 0; trial < 300; ++trial)
+  {
+    const double base = std::pow(10.0, Uniform(rng, -3, 8));
+    const double ulp = std::nextafter(base, HUGE_VAL) - base;
+    BernsteinPoly f, g;
+    f.Degree = g.Degree = 1 + static_cast<int>(rng() % 6);
+    for (int i = 0; i <= f.Degree; ++i)
+    {
+      f.C[i] = base + ulp * static_cast<double>(rng() % 65);
+      g.C[i] = f.C[i] - base;
+    }
+    double lo, hi;
+    CoefficientBounds(f, lo, hi);
+    if (!(hi > lo))
+    {
+      continue;
+    }
+    const double unit = Uniform(rng, 0.05, 2);
+    auto makeTF = [&](double b)
+    {
+      return SimpleTF({ lo - b, hi - b }, { 0.0, 1.0 }, unit, { lo - b, hi - b }, { 0.0, 1.0 },
+        { 0.0, 1.0 }, { 0.0, 1.0 });
+    };
+    const TransferFunction tf = makeTF(0), shifted = makeTF(base);
+    const double tol = trial % 2 ? 1e-4 : 1e-9;
+    const SegmentResult r = IntegrateSegmentExact(f, 1.0, tf, tol);
+    ASSERT_TRUE(AllFinite(r));
+    const int m = tol >= 1e-7 ? 5 : 8;
+    EXPECT_LE(r.Evaluations, m * (1 + 2 * (detail::kExactMaxBisections + detail::kExactMaxDepth + 2)));
+    constant += hi - lo <= detail::RoundOffOf(f);
+    const double dx = 4 * detail::RoundOffOf(f);
+    BernsteinPoly gl = g, gh = g;
+    for (int i = 0; i <= g.Degree; ++i)
+    {
+      gl.C[i] -= dx;
+      gh.C[i] += dx;
+    }
+    const double aLo = 1 - IntegrateSegmentExact(gl, 1.0, shifted, 1e-12).Transmittance;
+    const double aHi = 1 - IntegrateSegmentExact(gh, 1.0, shifted, 1e-12).Transmittance;
+    const double A = 1 - r.Transmittance;
+    worst = std::max({ worst, aLo - A, A - aHi });
+    EXPECT_GE(A, aLo - 5e-3) << "trial " << trial;
+    EXPECT_LE(A, aHi + 5e-3) << "trial " << trial;
+  }
+  std::printf("[ info ] near-constant seeded: %d constant to round-off, worst excess %.3g\n",
+    constant, worst);
+  EXPECT_GT(constant, 10);
+}
+
+// Stiff extinction: u = 1e-6 L down to 1e-12 L, so sigma L ~ 1e5 .. 1e11.
+// The ray is opaque within ~u of where a > 0 and C tends to the colour there.
+// (1) f = 0.2 -> 0.6 linear, a = f, c = (f, 1 - f, 0.5): with sigma ~
+// sigma0 = -ln(0.8) / u at the front, the light comes from a mean depth of
+// 1 / sigma0: R = 0.2 + 0.4 u / ln 1.25 + O(u^2) (second order: the slope of
+// sigma, 45 u^2 here), G = 0.8 - the same, B = 0.5 (1 - T) exactly, T = 0
+// (underflow: tau ~ 1e5 and more). Tolerance tol + 50 u^2.
+// (2) f = -0.1 -> 0.6 (a > 0 from t = 1/7): sigma ~ f / u, tau = f^2 / (1.4 u),
+// R = E[f] = Gamma(3/2) sqrt(1.4 u) (1 + O(sqrt u)): within 2 sqrt(u) of it,
+// relatively, + tol. The old integrator gave C = 0 (black) for all of these.
+TEST(Integrate, StiffExtinctionTendsToTheFrontColour)
+{
+  for (double u : { 1e-6, 1e-8, 1e-10, 1e-12 })
+  {
+    const TransferFunction tf = SimpleTF(
+      { 0.0, 1.0 }, { 0.0, 1.0 }, u, { 0.0, 1.0 }, { 0.0, 1.0 }, { 1.0, 0.0 }, { 0.5, 0.5 });
+    for (double tol : { 1e-4, 1e-10 })
+    {
+      const SegmentResult r = IntegrateSegmentExact(FromQuadratic(0.2, 0.4, 0.6), 1.0, tf, tol);
+      const double shift = 0.4 * u / std::log(1.25);
+      EXPECT_NEAR(r.RGB[0], 0.2 + shift, tol + 50 * u * u) << "u " << u << " tol " << tol;
+      EXPECT_NEAR(r.RGB[1], 0.8 - shift, tol + 50 * u * u) << "u " << u << " tol " << tol;
+      EXPECT_NEAR(r.RGB[2], 0.5, tol);
+      EXPECT_LE(r.Transmittance, 1e-3 * tol);
+      EXPECT_LE(r.Evaluations, 1000);
+      const SegmentResult z = IntegrateSegmentExact(FromQuadratic(-0.1, 0.25, 0.6), 1.0, tf, tol);
+      const double lead = 0.886226925452758 * std::sqrt(1.4 * u);
+      EXPECT_NEAR(z.RGB[0], lead, 2 * std::sqrt(u) * lead + tol) << "u " << u << " tol " << tol;
+      EXPECT_NEAR(z.RGB[1], 1 - lead, 2 * std::sqrt(u) * lead + tol) << "u " << u;
+      EXPECT_LE(z.Transmittance, 1e-3 * tol);
+      EXPECT_LE(z.Evaluations, 1000);
+      std::printf("[ info ] stiff u %g tol %g: R %.12g (limit %.12g), %d evaluations; from a = 0: "
+                  "R %.6g (limit %.6g), %d evaluations\n",
+        u, tol, r.RGB[0], 0.2 + shift, r.Evaluations, z.RGB[0], lead, z.Evaluations);
+    }
+  }
+  // Pinned, u = 1e-6 at tol 1e-10.
+  const TransferFunction tf = SimpleTF(
+    { 0.0, 1.0 }, { 0.0, 1.0 }, 1e-6, { 0.0, 1.0 }, { 0.0, 1.0 }, { 1.0, 0.0 }, { 0.5, 0.5 });
+  const SegmentResult r = IntegrateSegmentExact(FromQuadratic(0.2, 0.4, 0.6), 1.0, tf, 1e-10);
+  EXPECT_NEAR(r.RGB[0], 0.2000017925, 1e-10);
+}
+
 } // namespace

@@ -50,6 +50,7 @@
 #include <limits>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace
@@ -985,6 +986,39 @@ TEST(RayCaster, AbortExecuteStopsSoon)
   const Image img = Grab(rc);
   EXPECT_EQ(img.W, 16);
   EXPECT_GT(MaxAlpha(img), 0.1);
+}
+
+// An abort is seen inside a pixel's work: pixels that take ~0.1 s each
+// (SAMPLED, a sample every 3e-6, ~3e4 samples per segment) in an
+// image that is one render chunk (the first chunk holds >= 4096 pixels), so
+// only the trace's own check can stop it. The abort comes from another thread
+// while Update runs; Update returns within a piece of a segment.
+TEST(RayCaster, AbortWithinASlowPixel)
+{
+  auto g = Cubes(4, M_PI / 2);
+  auto rc = MakeCaster(g, TwistedCamera(), TwistedProperty(), 32, 32);
+  rc->SetMethodToSampled();
+  rc->SetSampleDistance(3e-6);
+  vtkNew<cqtest::MessageObserver> msg;
+  msg->Watch(rc);
+  Clock::time_point requested;
+  std::thread aborter(
+    [&]()
+    {
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      requested = Clock::now();
+      rc->SetAbortExecute(1);
+    });
+  const auto t0 = Clock::now();
+  rc->Update();
+  const auto t1 = Clock::now();
+  aborter.join();
+  const double latency = std::chrono::duration<double>(t1 - requested).count();
+  std::printf("[ abort in a pixel ] Update returned %.4f s after the request (%.3f s in all)\n",
+    latency, std::chrono::duration<double>(t1 - t0).count());
+  EXPECT_EQ(msg->Errors, 0) << msg->LastError;
+  EXPECT_GT(std::chrono::duration<double>(t1 - t0).count(), 0.25) << "returned before the abort";
+  EXPECT_LT(latency, 0.1 * CQ_TIME_GUARD_SCALE);
 }
 
 // An abort during the mesh and BVH build (the first update of a large mesh:

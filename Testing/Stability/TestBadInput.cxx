@@ -4,29 +4,36 @@
 // RequestData must return 0 (the executive reports the failure), the output
 // must be empty, nothing may crash or hang, and the same filter object must
 // give a correct image or cut on the next good update.
+#include "cqMesh.h"
 #include "cqRayCasterTestUtil.h"
 #include "cqTestUtil.h"
 #include "vtkCurvedQuadraticCutter.h"
 #include "vtkCurvedQuadraticPaperSource.h"
 #include "vtkCurvedQuadraticRayCaster.h"
+#include "vtkCurvedQuadraticTransferFunction.h"
 
 #include "vtkCamera.h"
+#include "vtkCellArray.h"
 #include "vtkCellData.h"
+#include "vtkColorTransferFunction.h"
 #include "vtkDataArray.h"
 #include "vtkDoubleArray.h"
 #include "vtkExecutive.h"
 #include "vtkIdList.h"
+#include "vtkIdTypeArray.h"
 #include "vtkImageData.h"
 #include "vtkPiecewiseFunction.h"
 #include "vtkPlane.h"
 #include "vtkPointData.h"
 #include "vtkPoints.h"
 #include "vtkStringArray.h"
+#include "vtkUnsignedCharArray.h"
 #include "vtkUnstructuredGrid.h"
 #include "vtkVolumeProperty.h"
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -114,6 +121,36 @@ void AddCubicTet(vtkUnstructuredGrid* g)
   g->InsertNextCell(VTK_LAGRANGE_TETRAHEDRON, 20, ids);
 }
 
+/// The grid's cells again, with the offsets of its cell array at `index` set
+/// to `offset`, pair by pair (the first and the last offset keep their
+/// consistent values): what a program building the arrays by hand can hand over.
+void SetOffsets(vtkUnstructuredGrid* g, const std::vector<std::pair<vtkIdType, vtkIdType>>& set)
+{
+  vtkCellArray* cells = g->GetCells();
+  vtkNew<vtkIdTypeArray> offsets;
+  vtkNew<vtkIdTypeArray> conn;
+  offsets->DeepCopy(cells->GetOffsetsArray());
+  conn->DeepCopy(cells->GetConnectivityArray());
+  for (const auto& p : set)
+  {
+    offsets->SetValue(p.first, p.second);
+  }
+  vtkNew<vtkCellArray> bad;
+  bad->SetData(offsets, conn);
+  vtkNew<vtkUnsignedCharArray> types;
+  types->DeepCopy(g->GetCellTypesArray());
+  g->SetCells(types, bad);
+}
+
+/// Cell 18 (10 points, as every cell) starts far past the end of the
+/// connectivity; cells 17 and 19 around it get absurd point counts.
+void OffsetPastTheEnd(vtkUnstructuredGrid* g)
+{
+  SetOffsets(g, { { 18, vtkIdType(1) << 40 }, { 19, (vtkIdType(1) << 40) + 10 } });
+}
+const std::string kPastTheEndError = "cell 17 ends at offset " +
+  std::to_string(vtkIdType(1) << 40) + ", past the end of its 400 point ids";
+
 /// One bad-input case. Apply changes a copy of the good grid and/or the filter
 /// (the filter is reset to the good settings before every case).
 struct Case
@@ -142,6 +179,7 @@ void ExpectBadThenGood(Filter* f, vtkUnstructuredGrid* bad, const std::string& w
     cqtest::MessageText(msg->LastError).c_str());
   EXPECT_LT(seconds, 5.0 * CQ_TIME_GUARD_SCALE) << what; // no hang
   ASSERT_GE(msg->Errors, 1) << what << ": no error reported";
+  EXPECT_EQ(msg->Errors, 1) << what << ": more than one error, the last: " << msg->LastError;
   EXPECT_TRUE(cqtest::Contains(msg->LastError, f->GetClassName()))
     << what << ": the error does not name the filter: " << msg->LastError;
   for (const std::string& w : words)
@@ -213,6 +251,25 @@ std::vector<Case> MeshCases(bool cutter)
     [](vtkUnstructuredGrid* g) { cqtest::InvertCell(g, 13); }, { "inverted or folded", "13" } });
   cases.push_back({ "a folded element (cell 7, corners valid)",
     [](vtkUnstructuredGrid* g) { FoldCell(g, 7); }, { "inverted or folded", "7" } });
+  // 10 points per cell: offset 17 is 170, offset 18 is 180.
+  cases.push_back({ "offsets out of order (cell 17)",
+    [](vtkUnstructuredGrid* g) {
+      SetOffsets(g, { { 18, 160 } });
+    },
+    { "Input mesh", "cell 17's offsets run backwards (offset 160 after 170)" } });
+  cases.push_back({ "an offset past the connectivity (cell 18)", &OffsetPastTheEnd,
+    { "Input mesh", kPastTheEndError } });
+  cases.push_back({ "fewer cell types than cells",
+    [](vtkUnstructuredGrid* g)
+    {
+      vtkNew<vtkUnsignedCharArray> types;
+      types->DeepCopy(g->GetCellTypesArray());
+      types->SetNumberOfValues(types->GetNumberOfValues() - 1);
+      vtkNew<vtkCellArray> cells;
+      cells->DeepCopy(g->GetCells());
+      g->SetCells(types, cells);
+    },
+    { "Input mesh", "40 cells but 39 cell types" } });
   cases.push_back({ "NaN in the points (point 17)",
     [](vtkUnstructuredGrid* g) { g->GetPoints()->SetPoint(17, 0.1, kNaN, 0.2); },
     { "point 17", "non-finite" } });
@@ -481,6 +538,256 @@ TEST(BadInput, RayCasterSettings)
   }
 }
 
+/// A fresh copy of the paper's volume property (its own transfer functions).
+vtkSmartPointer<vtkVolumeProperty> PaperProperty()
+{
+  auto p = vtkSmartPointer<vtkVolumeProperty>::New();
+  vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
+    vtkCurvedQuadraticPaperSource::TWISTED_CUBES, p);
+  return p;
+}
+
+/// The paper's property with its RGB node 2 (at 0.3) set to (r, g, b).
+vtkSmartPointer<vtkVolumeProperty> WithColorNode2(double r, double g, double b)
+{
+  auto p = PaperProperty();
+  double node[6] = { 0.3, r, g, b, 0.5, 0.0 };
+  p->GetRGBTransferFunction(0)->SetNodeValue(2, node);
+  return p;
+}
+
+/// A one-channel property: gray ramp with node 1 at value `v`.
+vtkSmartPointer<vtkVolumeProperty> WithGrayNode1(double v)
+{
+  auto p = PaperProperty();
+  vtkNew<vtkPiecewiseFunction> gray;
+  gray->AddPoint(0.0, 0.2);
+  gray->AddPoint(0.3, v);
+  gray->AddPoint(0.6, 1.0);
+  p->SetColor(gray);
+  return p;
+}
+
+/// The paper's colours with an opacity of these nodes (x, a).
+vtkSmartPointer<vtkVolumeProperty> WithOpacity(const std::vector<std::array<double, 2>>& nodes)
+{
+  auto p = PaperProperty();
+  vtkNew<vtkPiecewiseFunction> o;
+  for (const auto& n : nodes)
+  {
+    o->AddPoint(n[0], n[1]);
+  }
+  p->SetScalarOpacity(o);
+  return p;
+}
+
+// Every node of the transfer functions must be finite, colours within [0, 1];
+// the error names the function, the node and the value. Without the checks
+// these gave a transparent image and no error, and colours of 1e16 hung the
+// integrator.
+TEST(BadInput, RayCasterTransferFunctions)
+{
+  CasterFixture fx;
+  vtkCurvedQuadraticRayCaster* rc = fx.Caster;
+  struct Property
+  {
+    const char* What;
+    vtkSmartPointer<vtkVolumeProperty> Value;
+    std::vector<std::string> Words;
+  };
+  auto nanMidpoint = PaperProperty();
+  nanMidpoint->GetScalarOpacity(0)->AddPoint(0.5, 0.3, kNaN, 0.0);
+  auto infPosition = PaperProperty();
+  infPosition->GetRGBTransferFunction(0)->AddRGBPoint(kInf, 1, 1, 1);
+  auto nanPosition = PaperProperty();
+  nanPosition->GetRGBTransferFunction(0)->AddRGBPoint(kNaN, 1, 1, 1);
+  auto infUnit = PaperProperty();
+  infUnit->SetScalarOpacityUnitDistance(kInf);
+  const Property properties[] = {
+    { "a NaN colour value", WithColorNode2(0.5, kNaN, 0.5),
+      { "VolumeProperty: RGB node 2 has G = nan", "finite" } },
+    { "an Inf colour value", WithColorNode2(kInf, 0.5, 0.5), { "RGB node 2 has R = inf" } },
+    { "a colour of 255 (0..255 instead of fractions)", WithColorNode2(1, 255, 0),
+      { "RGB node 2 has G = 255, outside [0, 1] (VTK colours are fractions)" } },
+    { "a colour of 1e16", WithColorNode2(1e16, 0, 0), { "RGB node 2 has R = 1e+16", "[0, 1]" } },
+    { "a negative colour", WithColorNode2(0, 0, -0.5), { "RGB node 2 has B = -0.5", "[0, 1]" } },
+    { "an Inf colour node position", infPosition, { "RGB node 5 is at inf", "finite" } },
+    { "a NaN colour node position", nanPosition, { "RGB node", "is at nan", "finite" } },
+    { "a NaN gray value", WithGrayNode1(kNaN), { "gray node 1 has value = nan", "finite" } },
+    { "a gray value of 2", WithGrayNode1(2.0), { "gray node 1 has value = 2", "[0, 1]" } },
+    { "a NaN opacity", WithOpacity({ { 0.0, 0.0 }, { 0.3, kNaN }, { 1.0, 0.0 } }),
+      { "scalar opacity node 1 has opacity = nan", "finite" } },
+    { "an Inf opacity", WithOpacity({ { 0.0, 0.0 }, { 0.3, -kInf }, { 1.0, 0.0 } }),
+      { "scalar opacity node 1 has opacity = -inf" } },
+    { "a NaN opacity midpoint", nanMidpoint, { "scalar opacity node", "midpoint nan" } },
+    { "opacity nodes at +-1e308", WithOpacity({ { -1e308, 0.0 }, { 1e308, 1.0 } }),
+      { "scalar opacity node 0 at -1e+308", "scalar opacity node 1 at 1e+308", "too far apart" } },
+    { "an Inf opacity unit distance", infUnit, { "unit distance (inf)" } },
+  };
+  for (const Property& p : properties)
+  {
+    rc->SetVolumeProperty(p.Value);
+    ExpectBadThenGood<vtkCurvedQuadraticRayCaster>(
+      rc, fx.Good, p.What, p.Words, [&] { fx.Restore(); }, [&] { fx.CheckGood(); });
+  }
+}
+
+// Opacities far outside [0, 1] and nodes far apart (but with a finite
+// distance) are usable: no error, and the image of the same function clamped
+// to [0, 1] (a step at the crossing, a constant 0.5) by ordinary nodes.
+TEST(BadInput, RayCasterExtremeOpacityNodes)
+{
+  CasterFixture fx;
+  vtkCurvedQuadraticRayCaster* rc = fx.Caster;
+  struct Pair
+  {
+    const char* What;
+    vtkSmartPointer<vtkVolumeProperty> Extreme, Ordinary;
+  };
+  const Pair pairs[] = {
+    { "opacity values -1e308 and 1e308", WithOpacity({ { 0.0, -1e308 }, { 1.0, 1e308 } }),
+      WithOpacity({ { 0.0, 0.0 }, { 0.5, 0.0 }, { 0.5 + 1e-12, 1.0 }, { 1.0, 1.0 } }) },
+    { "opacity values -1e308 and 1e308, a steep ramp",
+      WithOpacity({ { 0.3, -1e308 }, { 0.31, 1e308 } }),
+      WithOpacity({ { 0.0, 0.0 }, { 0.305, 0.0 }, { 0.305 + 1e-12, 1.0 }, { 1.0, 1.0 } }) },
+    { "opacity nodes at +-1e307", WithOpacity({ { -1e307, 0.0 }, { 1e307, 1.0 } }),
+      WithOpacity({ { 0.0, 0.5 }, { 1.0, 0.5 } }) },
+  };
+  for (const Pair& p : pairs)
+  {
+    SCOPED_TRACE(p.What);
+    vtkNew<cqtest::MessageObserver> msg;
+    msg->Watch(rc);
+    rc->SetVolumeProperty(p.Ordinary);
+    rc->Update();
+    const cqtest::Image want = cqtest::Grab(rc);
+    rc->SetVolumeProperty(p.Extreme);
+    const auto t0 = Clock::now();
+    rc->Update();
+    EXPECT_LT(Seconds(t0), 5.0 * CQ_TIME_GUARD_SCALE);
+    EXPECT_EQ(msg->Errors, 0) << msg->LastError;
+    fx.CheckGood();
+    const cqtest::Image got = cqtest::Grab(rc);
+    ASSERT_EQ(got.RGBA.size(), want.RGBA.size());
+    double diff = 0;
+    for (size_t i = 0; i < got.RGBA.size(); ++i)
+    {
+      diff = std::max(diff, std::abs(got.RGBA[i] - want.RGBA[i]));
+    }
+    EXPECT_LT(diff, 1e-6) << "the image differs from that of the clamped function";
+  }
+}
+
+// The conversion itself: an ordinary transfer function gives its nodes as they
+// are; opacities outside [0, 1] are clamped, with a node where they cross 0
+// and 1 (the same function the integrators clamp); a table Finalize refuses is
+// an error with the reason.
+TEST(BadInput, TransferFunctionConversion)
+{
+  const double range[2] = { 0.0, 1.0 };
+  {
+    auto p = PaperProperty();
+    cq::TransferFunction tf;
+    std::string error;
+    ASSERT_TRUE(vtkCurvedQuadraticTransferFunction::Convert(p, range, 1.0, tf, error)) << error;
+    vtkPiecewiseFunction* o = p->GetScalarOpacity(0);
+    ASSERT_EQ(tf.OpacityX.size(), static_cast<size_t>(o->GetSize()));
+    for (int k = 0; k < o->GetSize(); ++k)
+    {
+      double v[4];
+      o->GetNodeValue(k, v);
+      EXPECT_EQ(tf.OpacityX[k], v[0]);
+      EXPECT_EQ(tf.Opacity[k], v[1]);
+    }
+    vtkColorTransferFunction* c = p->GetRGBTransferFunction(0);
+    ASSERT_EQ(tf.ColorX.size(), static_cast<size_t>(c->GetSize()));
+    for (int k = 0; k < c->GetSize(); ++k)
+    {
+      double v[6];
+      c->GetNodeValue(k, v);
+      EXPECT_EQ(tf.ColorX[k], v[0]);
+      EXPECT_EQ(tf.R[k], v[1]);
+      EXPECT_EQ(tf.G[k], v[2]);
+      EXPECT_EQ(tf.B[k], v[3]);
+    }
+    EXPECT_TRUE(tf.IsFinalized());
+  }
+  {
+    auto p = WithOpacity({ { 0.0, -1.0 }, { 0.6, 2.0 }, { 0.9, 0.5 } });
+    cq::TransferFunction tf;
+    std::string error;
+    ASSERT_TRUE(vtkCurvedQuadraticTransferFunction::Convert(p, range, 1.0, tf, error)) << error;
+    const std::vector<double> x = { 0.0, 0.2, 0.4, 0.6, 0.8, 0.9 };
+    const std::vector<double> a = { 0.0, 0.0, 1.0, 1.0, 1.0, 0.5 };
+    ASSERT_EQ(tf.OpacityX.size(), x.size());
+    for (size_t k = 0; k < x.size(); ++k)
+    {
+      EXPECT_NEAR(tf.OpacityX[k], x[k], 1e-15) << k;
+      EXPECT_EQ(tf.Opacity[k], a[k]) << k;
+    }
+    for (double f = -0.1; f < 1.1; f += 0.01)
+    {
+      const double unclamped = f < 0.6 ? -1.0 + 5.0 * f : 2.0 - 5.0 * (f - 0.6);
+      const double want = std::min(1.0, std::max(0.0, f < 0 ? -1.0 : (f > 0.9 ? 0.5 : unclamped)));
+      EXPECT_NEAR(tf.OpacityAt(f), want, 1e-12) << f;
+    }
+  }
+  {
+    cq::TransferFunction tf;
+    tf.OpacityX = { 0.0, 1.0, 0.5 };
+    tf.Opacity = { 0.0, 1.0, 0.0 };
+    tf.ColorX = { 0.0 };
+    tf.R = tf.G = tf.B = { 1.0 };
+    std::string why;
+    EXPECT_FALSE(tf.Finalize(&why));
+    EXPECT_TRUE(cqtest::Contains(why, "opacity position 2 (0.5) is below the one before (1)"))
+      << why;
+    tf.OpacityX = { -1e308, 1e308 };
+    tf.Opacity = { 0.0, 1.0 };
+    EXPECT_FALSE(tf.Finalize(&why));
+    EXPECT_TRUE(cqtest::Contains(why, "overflows")) << why;
+  }
+}
+
+// The kernel's own check of the offsets (cq::BuildMesh, for every caller):
+// two linear tetrahedra, then offsets that start late, run backwards, run past
+// the connectivity or stop short of it.
+TEST(BadInput, KernelMeshOffsets)
+{
+  const double points[] = { 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 1, 1, 1 };
+  const int64_t conn[] = { 0, 1, 2, 3, 1, 2, 3, 4 };
+  const cq::CellKind kinds[] = { cq::CellKind::LinearTet, cq::CellKind::LinearTet };
+  const std::pair<std::array<int64_t, 3>, std::string> cases[] = {
+    { { 0, 4, 8 }, "" },
+    { { 1, 4, 8 }, "first offset is 1, not 0" },
+    { { 0, 4, 2 }, "cell 1's offsets run backwards (offset 2 after 4)" },
+    { { 0, 9, 8 }, "cell 0 ends at offset 9, past the end of its 8 point ids" },
+    { { 0, 4, 7 }, "last offset is 7, but it holds 8 point ids" },
+  };
+  for (const auto& c : cases)
+  {
+    cq::MeshInput in;
+    in.Points = points;
+    in.NumPoints = 5;
+    in.CellKinds = kinds;
+    in.NumCells = 2;
+    in.Offsets = c.first.data();
+    in.Connectivity = conn;
+    in.ConnectivitySize = 8;
+    cq::Mesh mesh;
+    const cq::MeshReport rep = cq::BuildMesh(in, cq::MeshOptions(), mesh);
+    if (c.second.empty())
+    {
+      EXPECT_TRUE(rep.Ok) << rep.Error;
+      EXPECT_EQ(mesh.NumElements(), 2);
+      continue;
+    }
+    EXPECT_FALSE(rep.Ok) << c.second;
+    EXPECT_TRUE(cqtest::Contains(rep.Error, c.second)) << rep.Error;
+    EXPECT_EQ(mesh.NumElements(), 0);
+  }
+}
+
 //------------------------------------------------------------------------------
 // vtkCurvedQuadraticCutter
 //------------------------------------------------------------------------------
@@ -541,6 +848,37 @@ TEST(BadInput, CutterMeshAndField)
     EXPECT_EQ(msg->Errors, 0) << msg->LastError;
     EXPECT_EQ(fx.Cutter->GetOutput()->GetPointData()->GetArray("g"), nullptr);
     fx.Restore();
+  }
+}
+
+// With SkipUnsupportedCells on, the cells around the bad offsets would be
+// skipped as unsupported and cell 18 read 2^40 ids past the end of the
+// connectivity: the offsets must be refused before any cell is read.
+TEST(BadInput, OffsetsWithSkippedCells)
+{
+  CasterFixture caster;
+  caster.Caster->SkipUnsupportedCellsOn();
+  caster.Caster->Update();
+  caster.CheckGood();
+  CutterFixture cutter;
+  cutter.Cutter->SkipUnsupportedCellsOn();
+  cutter.Cutter->Update();
+  cutter.CheckGood();
+  for (const char* c : { "past the end", "out of order" })
+  {
+    auto bad = CopyOf(caster.Good);
+    if (c[0] == 'p')
+    {
+      OffsetPastTheEnd(bad);
+    }
+    else
+    {
+      SetOffsets(bad, { { 18, 160 } });
+    }
+    const std::string words =
+      c[0] == 'p' ? kPastTheEndError : "cell 17's offsets run backwards (offset 160 after 170)";
+    caster.Expect(bad, std::string("offsets ") + c + ", SkipUnsupportedCells on", { words });
+    cutter.Expect(bad, std::string("offsets ") + c + ", SkipUnsupportedCells on", { words });
   }
 }
 

@@ -20,8 +20,14 @@
 //   asserted instead.
 #include "cqStabilityUtil.h"
 
+#include "vtkCellType.h"
+#include "vtkFloatArray.h"
+#include "vtkPoints.h"
+
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -233,4 +239,279 @@ TEST(StabilityFields, OpacityExactlyZero)
   part.Unit = 0.2;
   CheckRender(kSuite, "opacity-0-below-0.55", g, cam, 40, 40, shape, QuadraticField, part, kFloat,
     kDefaults, 1e-9, kLimit);
+}
+
+//==============================================================================
+// Near-constant fields (solver noise): one straight quadratic tetrahedron
+// (corners 0, e_x, e_y, e_z) whose nodal field is base + d i, i the VTK point
+// index, with base, d = 1e5, 1e-11 (16 x 16) and 1, 1e-15 (32 x 32): a field
+// range of 9 d, ~6 and ~40 units in the last place of base. Rendered at the
+// defaults with a ramp property over the nodal range (opacity 0 -> 0.9,
+// constant colour) and with no property (the gray ramp over the range,
+// opacity 0 -> 1, unit 1/10 of the diagonal sqrt 3). The transfer functions'
+// nodes sit at the field's round-off level: the evaluated field, and so sigma
+// and c, are noise between quadrature nodes.
+//
+// Closed form: the field is the quadratic interpolant base + g(x) of the
+// offsets d_i = fl(base + d i) - base (exact doubles); opacity increases with
+// the field, so the exact image of the field shifted by -delta and +delta
+// brackets every pixel's alpha, where delta = 32 units in the last place of
+// base bounds the filter's field error: its evaluation round-off (< 6 ulps)
+// and the fit through the exact inverse map, whose tolerance (1e-7 x range =
+// 1e-21 here) is below round-off, so it ends at the round-off of the
+// inversions and the fit (16 ulps is measurably too few: one pixel of the
+// 1 + 1e-15 i image falls 0.049 below its bracket; 32 holds). The references
+// integrate g -+ delta against the shifted nodes, free of the cancellation.
+// Outside the bracket by at most tol 1e-4 + float output: 2e-4. For 1e5 the
+// bracket is [0, 1] (the field is not resolved at all: it is constant to
+// round-off, and each segment takes the closed form of one value over its
+// chord, A = 1 - (1 - a)^(L / u), RGB = c A: with the gray ramp c = a, so
+// R = a A is checked pixel by pixel, a = 1 - (1 - A)^(u / L), to 1e-5: float
+// output 6e-8 over the slope dA / da <= L / u (1 - a)^(L / u - 1) ~ 6). With
+// the property's constant colour RGB = c A holds for any field, to the
+// integration tolerance 1e-4 (measured: 5e-8 and 3e-6).
+// Hang guard: 0.5 s per image (x CQ_TIME_GUARD_SCALE; Release: <= 0.04 s;
+// the unbounded subdivision took 1.2 to 8 s on these images, and far longer
+// on finer ones).
+//==============================================================================
+namespace
+{
+/// Quadratic shape functions of VTK_QUADRATIC_TETRA on the tetrahedron 0,
+/// e_x, e_y, e_z at the barycentric point (1 - x - y - z, x, y, z).
+double TetInterpolant(const double v[10], const Vec3& p)
+{
+  const double l[4] = { 1 - p.x - p.y - p.z, p.x, p.y, p.z };
+  double s = 0;
+  for (int k = 0; k < 4; ++k)
+  {
+    s += v[k] * l[k] * (2 * l[k] - 1);
+  }
+  for (int e = 0; e < 6; ++e)
+  {
+    s += v[4 + e] * 4 * l[cq::kTetEdge[e][0]] * l[cq::kTetEdge[e][1]];
+  }
+  return s;
+}
+
+vtkSmartPointer<vtkUnstructuredGrid> NoisyTet(const TetShape& t, const double f[10])
+{
+  vtkNew<vtkPoints> pts;
+  pts->SetDataTypeToDouble();
+  vtkNew<vtkDoubleArray> arr;
+  arr->SetName("f");
+  vtkIdType ids[10];
+  for (int k = 0; k < 10; ++k)
+  {
+    const Vec3 x = k < 4 ? t.P[k]
+                         : 0.5 * (t.P[cq::kTetEdge[k - 4][0]] + t.P[cq::kTetEdge[k - 4][1]]);
+    ids[k] = pts->InsertNextPoint(x.x, x.y, x.z);
+    arr->InsertNextValue(f[k]);
+  }
+  auto g = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  g->SetPoints(pts);
+  g->InsertNextCell(VTK_QUADRATIC_TETRA, 10, ids);
+  g->GetPointData()->SetScalars(arr);
+  return g;
+}
+} // namespace
+
+TEST(StabilityFields, NearConstantFieldsFromSolverNoise)
+{
+  constexpr double kNearConstantLimit = 0.5;
+  TetShape shape;
+  shape.P[0] = Vec3(0, 0, 0);
+  shape.P[1] = Vec3(1, 0, 0);
+  shape.P[2] = Vec3(0, 1, 0);
+  shape.P[3] = Vec3(0, 0, 1);
+  auto cam = cqtest::MakeCamera({ 1.7, -1.1, 1.3 }, { 0.25, 0.25, 0.25 }, { 0, 0, 1 }, 25);
+  struct Case
+  {
+    double Base, D;
+    int N;
+  };
+  for (const Case& c : { Case{ 1e5, 1e-11, 16 }, Case{ 1, 1e-15, 32 } })
+  {
+    double f[10], off[10];
+    for (int i = 0; i < 10; ++i)
+    {
+      f[i] = c.Base + c.D * i;
+      off[i] = f[i] - c.Base; // exact (Sterbenz)
+    }
+    const double lo = *std::min_element(off, off + 10), hi = *std::max_element(off, off + 10);
+    ASSERT_GT(hi, lo);
+    auto g = NoisyTet(shape, f);
+    const double delta = 32 * c.Base * DBL_EPSILON;
+    const cqtest::ContractRays rays(cam, c.N, c.N);
+    for (int withProperty = 0; withProperty < 2; ++withProperty)
+    {
+      // The reference transfer function on the offsets (constant colour for
+      // the property; the gray ramp's alpha alone without).
+      RefTF ref;
+      ref.Opacity = { { lo, 0.0 }, { hi, withProperty ? 0.9 : 1.0 } };
+      ref.Unit = withProperty ? 0.3 : std::sqrt(3.0) / 10;
+      ref = withProperty ? WithColor(ref) : ref;
+      RefTF prop = ref;
+      prop.Opacity = { { c.Base + lo, 0.0 }, { c.Base + hi, 0.9 } };
+      auto rc = withProperty ? Caster(g, cam, prop, c.N, c.N)
+                             : cqtest::MakeCaster(g, cam, nullptr, c.N, c.N);
+      double seconds = 0;
+      const Image img = cqtest::Render(rc, &seconds);
+      ASSERT_EQ(img.RGBA.size(), static_cast<size_t>(4 * c.N * c.N));
+      EXPECT_EQ(NonFinite(img), 0);
+      double worst = 0, worstConsistency = 0;
+      int covered = 0;
+      for (int j = 0; j < c.N; ++j)
+      {
+        for (int i = 0; i < c.N; ++i)
+        {
+          const cq::Ray r = rays.Pixel(i, j);
+          std::vector<Interval> iv;
+          shape.Intervals(r, iv);
+          double lower[4], upper[4];
+          ExactRay(r, shape, [&](const Vec3& x) { return TetInterpolant(off, x) - delta; }, ref,
+            lower);
+          ExactRay(r, shape, [&](const Vec3& x) { return TetInterpolant(off, x) + delta; }, ref,
+            upper);
+          const double A = img.At(i, j, 3);
+          worst = std::max({ worst, lower[3] - A, A - upper[3] });
+          if (iv.empty() || iv[0][1] - iv[0][0] < 1e-3)
+          {
+            continue; // missed or grazing: the silhouette, where A is ~0 anyway
+          }
+          ++covered;
+          if (withProperty)
+          {
+            for (int k = 0; k < 3; ++k)
+            {
+              worstConsistency =
+                std::max(worstConsistency, std::fabs(img.At(i, j, k) - ref.Color[k] * A));
+            }
+          }
+          else if (c.Base == 1e5 && A < 1)
+          {
+            const double L = iv[0][1] - iv[0][0];
+            const double a = img.At(i, j, 0) / A;
+            worstConsistency = std::max(
+              worstConsistency, std::fabs(A - (1 - std::pow(1 - a, L / ref.Unit))));
+          }
+        }
+      }
+      char name[96];
+      std::snprintf(name, sizeof(name), "near-constant-%g+%gi-%s", c.Base, c.D,
+        withProperty ? "ramp" : "no-property");
+      std::printf("  %s: %d covered pixels, max alpha %.3f\n", name, covered, cqtest::MaxAlpha(img));
+      EXPECT_GT(covered, c.N * c.N / 8) << name;
+      EXPECT_GT(cqtest::MaxAlpha(img), 0.05) << name;
+      // Outside the bracket by at most the float output (6e-8) + tol 1e-4.
+      Record(kSuite, name, std::max(worst, 0.0), 2e-4, seconds, kNearConstantLimit);
+      Record(kSuite, std::string(name) + "-closed-form", worstConsistency,
+        withProperty ? 1e-4 : 1e-5, seconds, kNearConstantLimit);
+    }
+  }
+}
+
+//==============================================================================
+// Stiff extinction: one curved quadratic tetrahedron 1e6 in size (a part in
+// micrometres) with VTK's default unit distance 1 (so sigma is ~1e6 / the
+// element size), opacity and gray ramps over [0, 1024], and the field
+// F(x) = 900 + 100 x_1 / 1e6 (F is linear and the map quadratic, so the
+// element reproduces F exactly). The ray is opaque within ~1 / sigma(F) < 1
+// unit of where it enters: EXACT must give A = 1 and the colour at the entry
+// point, c = F(entry) / 1024 (the limit sigma -> inf). Tolerance 1e-4: the
+// colour changes by 1e-4 / 1024 per unit, so over the few units the light
+// comes from by < 1e-6; the entry point from the float Depth output (ulp 0.25
+// at 2e6) adds 2.5e-8, the float RGBA 6e-8. SAMPLED (its first sample half a
+// step, 1/1000 of the diagonal, inside) must agree within 2e-3
+// (100 / 1024 x 1.7e3 / 1e6 ~ 1.7e-4, and its opacity correction).
+//==============================================================================
+TEST(StabilityFields, StiffExtinctionInAMicrometreElement)
+{
+  const double size = 1e6;
+  const Vec3 P[4] = { Vec3(0, 0, 0), Vec3(size, 0, 0), Vec3(0, size, 0), Vec3(0, 0, size) };
+  vtkNew<vtkPoints> pts;
+  pts->SetDataTypeToDouble();
+  vtkNew<vtkDoubleArray> arr;
+  arr->SetName("f");
+  auto F = [&](const Vec3& x) { return 900 + 100 * x.x / size; };
+  vtkIdType ids[10];
+  for (int k = 0; k < 10; ++k)
+  {
+    Vec3 x = k < 4 ? P[k] : 0.5 * (P[cq::kTetEdge[k - 4][0]] + P[cq::kTetEdge[k - 4][1]]);
+    if (k >= 4)
+    {
+      // Bulge the edge midpoints outwards (curved faces; a valid element).
+      x = x + 0.06 * size * cq::Normalized(x - Vec3(0.25, 0.25, 0.25) * size);
+    }
+    ids[k] = pts->InsertNextPoint(x.x, x.y, x.z);
+    arr->InsertNextValue(F(x));
+  }
+  auto g = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  g->SetPoints(pts);
+  g->InsertNextCell(VTK_QUADRATIC_TETRA, 10, ids);
+  g->GetPointData()->SetScalars(arr);
+  auto cam = cqtest::MakeCamera(
+    Vec3(1.7, -1.1, 1.3) * size, Vec3(0.25, 0.25, 0.25) * size, { 0, 0, 1 }, 40);
+  const int n = 16;
+  // VTK's default unit distance 1; opacity and gray ramps over [0, 1024]
+  // (VTK's default gray map; its default opacity, 1 everywhere here, would
+  // make every ray opaque at the entry without any integration).
+  vtkNew<vtkVolumeProperty> prop;
+  vtkNew<vtkPiecewiseFunction> opacity;
+  opacity->AddPoint(0, 0);
+  opacity->AddPoint(1024, 1);
+  vtkNew<vtkPiecewiseFunction> gray;
+  gray->AddPoint(0, 0);
+  gray->AddPoint(1024, 1);
+  prop->SetScalarOpacity(opacity);
+  prop->SetColor(gray);
+  ASSERT_EQ(prop->GetScalarOpacityUnitDistance(), 1.0);
+  Image img[2];
+  double seconds[2];
+  vtkFloatArray* depth = nullptr;
+  vtkSmartPointer<vtkCurvedQuadraticRayCaster> keep;
+  for (int m = 0; m < 2; ++m)
+  {
+    auto rc = cqtest::MakeCaster(g, cam, prop, n, n);
+    rc->SetComputeDepth(true);
+    if (m == 1)
+    {
+      rc->SetMethodToSampled();
+    }
+    img[m] = cqtest::Render(rc, &seconds[m]);
+    if (m == 0)
+    {
+      depth = vtkFloatArray::SafeDownCast(rc->GetOutput()->GetPointData()->GetArray("Depth"));
+      keep = rc;
+    }
+  }
+  ASSERT_NE(depth, nullptr);
+  const cqtest::ContractRays rays(cam, n, n);
+  double errFront = 0, errSampled = 0;
+  int covered = 0;
+  for (int j = 0; j < n; ++j)
+  {
+    for (int i = 0; i < n; ++i)
+    {
+      const double d = depth->GetValue(j * n + i);
+      if (d < 0 || img[1].At(i, j, 3) < 0.5)
+      {
+        continue; // a miss, or a ray grazing the silhouette (SAMPLED sees little)
+      }
+      ++covered;
+      const cq::Ray r = rays.Pixel(i, j);
+      const double c = F(r.Origin + d * cq::Normalized(r.Direction)) / 1024;
+      errFront = std::max(errFront, std::fabs(img[0].At(i, j, 3) - 1));
+      for (int k = 0; k < 3; ++k)
+      {
+        errFront = std::max(errFront, std::fabs(img[0].At(i, j, k) - c));
+        errSampled = std::max(errSampled, std::fabs(img[0].At(i, j, k) - img[1].At(i, j, k)));
+      }
+    }
+  }
+  std::printf("  stiff: %d covered pixels, EXACT centre (%.6f, %.3f), SAMPLED %.6f\n", covered,
+    img[0].At(n / 2, n / 2, 0), img[0].At(n / 2, n / 2, 3), img[1].At(n / 2, n / 2, 0));
+  EXPECT_GT(covered, n * n / 8);
+  EXPECT_EQ(NonFinite(img[0]), 0);
+  Record(kSuite, "stiff-1e6-element-vs-front-colour", errFront, 1e-4, seconds[0], kLimit);
+  Record(kSuite, "stiff-1e6-element-vs-sampled", errSampled, 2e-3, seconds[1], kLimit);
 }

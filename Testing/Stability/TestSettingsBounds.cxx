@@ -1,0 +1,164 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Settings whose cost has no natural bound get a documented range, and a
+// value outside it is one clear error before any work: the paper method's
+// tessellation memory (TessellationLevel^2 per curved face), the SAMPLED and
+// PAPER sample distance (samples along the mesh), the EXACT tolerances (work
+// to meet a tolerance below double precision). Inside the range the filters
+// work and report the memory they hold.
+#include "cqRayCasterTestUtil.h"
+#include "cqTestUtil.h"
+#include "vtkCurvedQuadraticCutter.h"
+#include "vtkCurvedQuadraticPaperSource.h"
+#include "vtkCurvedQuadraticRayCaster.h"
+#include "vtkCurvedQuadraticSceneCache.h"
+
+#include "vtkCamera.h"
+#include "vtkImageData.h"
+#include "vtkNew.h"
+#include "vtkSmartPointer.h"
+#include "vtkUnstructuredGrid.h"
+#include "vtkVolumeProperty.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <string>
+
+namespace
+{
+using Clock = std::chrono::steady_clock;
+
+// The paper's 320 twisted tetrahedra, its property and camera.
+struct Twisted
+{
+  vtkNew<vtkCurvedQuadraticPaperSource> Source;
+  vtkNew<vtkVolumeProperty> Property;
+  vtkNew<vtkCamera> Camera;
+  Twisted()
+  {
+    this->Source->SetSceneToTwistedCubes();
+    this->Source->Update();
+    vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
+      vtkCurvedQuadraticPaperSource::TWISTED_CUBES, this->Property);
+    vtkCurvedQuadraticPaperSource::ConfigureCamera(
+      vtkCurvedQuadraticPaperSource::TWISTED_CUBES, this->Camera);
+  }
+  vtkSmartPointer<vtkCurvedQuadraticRayCaster> Caster(int w, int h)
+  {
+    return cqtest::MakeCaster(this->Source->GetOutput(), this->Camera, this->Property, w, h);
+  }
+};
+
+// One update: the number of errors, the last one, and the seconds it took.
+struct Outcome
+{
+  int Errors = 0;
+  std::string Error;
+  double Seconds = 0;
+};
+
+Outcome UpdateOnce(vtkAlgorithm* alg)
+{
+  vtkNew<cqtest::MessageObserver> msg;
+  msg->Watch(alg);
+  const auto t0 = Clock::now();
+  alg->Modified();
+  alg->Update();
+  Outcome o;
+  o.Seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  o.Errors = msg->Errors;
+  o.Error = msg->LastError;
+  alg->RemoveObservers(vtkCommand::ErrorEvent);
+  alg->RemoveObservers(vtkCommand::WarningEvent);
+  return o;
+}
+} // namespace
+
+// TessellationLevel 1000, inside [1, 1000], would take ~8 GiB for 320 tets:
+// refused before any allocation, naming the memory and the limit; level 20
+// renders and its tessellation is in the reported memory.
+TEST(SettingsBounds, TessellationMemoryIsBounded)
+{
+  Twisted t;
+  auto rc = t.Caster(16, 16);
+  rc->SetMethodToPaper();
+  rc->SetTessellationLevel(1000);
+  Outcome o = UpdateOnce(rc);
+  std::printf("[ bounds ] TessellationLevel 1000: %.3f s, error: %s\n", o.Seconds,
+    cqtest::MessageText(o.Error).c_str());
+  EXPECT_EQ(o.Errors, 1);
+  EXPECT_TRUE(cqtest::Contains(o.Error, "TessellationLevel 1000 needs")) << o.Error;
+  EXPECT_TRUE(cqtest::Contains(o.Error, "2048 MiB limit")) << o.Error;
+  EXPECT_EQ(rc->GetOutput()->GetNumberOfPoints(), 0);
+  EXPECT_LT(rc->GetAccelerationMemory(), size_t(64) << 20) << "nothing tessellated";
+  EXPECT_LT(o.Seconds, 1.0 * CQ_TIME_GUARD_SCALE);
+
+  const size_t before = rc->GetAccelerationMemory();
+  rc->SetTessellationLevel(20);
+  o = UpdateOnce(rc);
+  EXPECT_EQ(o.Errors, 0) << o.Error;
+  EXPECT_GT(cqtest::MaxAlpha(cqtest::Grab(rc)), 0.05);
+  // 20: 231 vertices and 20 row boxes per curved face are now held.
+  EXPECT_GT(rc->GetAccelerationMemory(), before + 100 * (231 * 24 + 20 * 48));
+
+  vtkNew<vtkCurvedQuadraticCutter> cutter;
+  cutter->SetInputConnection(t.Source->GetOutputPort());
+  cutter->SetMethod(vtkCurvedQuadraticCutter::PAPER);
+  cutter->SetTessellationLevel(1000);
+  cutter->SetResolution(16, 16);
+  o = UpdateOnce(cutter);
+  EXPECT_EQ(o.Errors, 1);
+  EXPECT_TRUE(cqtest::Contains(o.Error, "TessellationLevel 1000 needs")) << o.Error;
+  cutter->SetTessellationLevel(20);
+  o = UpdateOnce(cutter);
+  EXPECT_EQ(o.Errors, 0) << o.Error;
+}
+
+// A sample every 1e-12 (1e12 samples along the mesh) is refused at once; the
+// smallest accepted distance, 1e-6 of the diagonal, renders in bounded time.
+TEST(SettingsBounds, SampleDistanceIsBounded)
+{
+  Twisted t;
+  auto rc = t.Caster(4, 4);
+  rc->SetMethodToSampled();
+  rc->SetSampleDistance(1e-12);
+  Outcome o = UpdateOnce(rc);
+  std::printf("[ bounds ] SampleDistance 1e-12: %.3f s, error: %s\n", o.Seconds,
+    cqtest::MessageText(o.Error).c_str());
+  EXPECT_EQ(o.Errors, 1);
+  EXPECT_TRUE(cqtest::Contains(o.Error, "SampleDistance 1e-12 is below 1e-06 of the mesh"))
+    << o.Error;
+  EXPECT_TRUE(cqtest::Contains(o.Error, "use 0")) << o.Error;
+  EXPECT_LT(o.Seconds, 1.0 * CQ_TIME_GUARD_SCALE);
+
+  const double diagonal = std::sqrt(5.0); // of the twisted mesh's face boxes
+  rc->SetSampleDistance(1.01e-6 * diagonal);
+  o = UpdateOnce(rc);
+  std::printf("[ bounds ] SampleDistance 1e-6 of the diagonal, 4 x 4: %.3f s\n", o.Seconds);
+  EXPECT_EQ(o.Errors, 0) << o.Error;
+  EXPECT_LT(o.Seconds, 20.0 * CQ_TIME_GUARD_SCALE); // hang guard; ~0.3 s here
+}
+
+// Tolerances below 1e-13 cannot be met in double precision: refused; 1e-13
+// itself renders.
+TEST(SettingsBounds, TolerancesAreBounded)
+{
+  Twisted t;
+  auto rc = t.Caster(8, 8);
+  rc->SetFieldTolerance(1e-300);
+  Outcome o = UpdateOnce(rc);
+  EXPECT_EQ(o.Errors, 1);
+  EXPECT_TRUE(cqtest::Contains(o.Error, "FieldTolerance 1e-300 must be >= 1e-13")) << o.Error;
+  rc->SetFieldTolerance(1e-7);
+  rc->SetIntegrationTolerance(1e-20);
+  o = UpdateOnce(rc);
+  EXPECT_EQ(o.Errors, 1);
+  EXPECT_TRUE(cqtest::Contains(o.Error, "IntegrationTolerance 1e-20 must be >= 1e-13")) << o.Error;
+  rc->SetFieldTolerance(vtkCurvedQuadraticRayCaster::kMinimumTolerance);
+  rc->SetIntegrationTolerance(vtkCurvedQuadraticRayCaster::kMinimumTolerance);
+  o = UpdateOnce(rc);
+  std::printf("[ bounds ] both tolerances 1e-13, 8 x 8: %.3f s\n", o.Seconds);
+  EXPECT_EQ(o.Errors, 0) << o.Error;
+  EXPECT_GT(cqtest::MaxAlpha(cqtest::Grab(rc)), 0.05);
+}
