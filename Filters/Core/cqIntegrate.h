@@ -328,6 +328,22 @@ inline void AccumulateSub(ExactAccumulator& acc, const SubResult& s)
   acc.T *= std::exp(-s.Tau);
 }
 
+/// The closed form of a piece [ta, tb] over which opacity and colour are those
+/// of the field value x: a constant extinction over its length.
+inline void AddConstantPiece(ExactAccumulator& acc, const TFInterval& I, const TransferFunction& tf,
+  double x, double length, double ta, double tb)
+{
+  const double tau = Sigma(I.OpacityLinear(x), tf.InvUnit) * length * (tb - ta);
+  const double alpha = -std::expm1(-tau);
+  double c[3];
+  I.Color(x, c);
+  for (int k = 0; k < 3; ++k)
+  {
+    acc.C[k] += acc.T * alpha * c[k];
+  }
+  acc.T *= std::exp(-tau);
+}
+
 inline void Wall(ExactAccumulator& acc, const TFInterval& I, double x)
 {
   double c[3];
@@ -359,15 +375,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
   ++acc.Pieces;
   if (I.Constant || fConstant)
   {
-    const double tau = Sigma(I.OpacityLinear(xa), tf.InvUnit) * length * (tb - ta);
-    const double alpha = -std::expm1(-tau);
-    double c[3];
-    I.Color(xa, c);
-    for (int k = 0; k < 3; ++k)
-    {
-      acc.C[k] += acc.T * alpha * c[k];
-    }
-    acc.T *= std::exp(-tau);
+    AddConstantPiece(acc, I, tf, xa, length, ta, tb);
   }
   else
   {
@@ -415,15 +423,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
           const int evaluations = acc.Evaluations;
           acc = start;
           acc.Evaluations = evaluations;
-          const double tau = Sigma(I.OpacityLinear(mean), tf.InvUnit) * length * (tb - ta);
-          const double alpha = -std::expm1(-tau);
-          double c[3];
-          I.Color(mean, c);
-          for (int k = 0; k < 3; ++k)
-          {
-            acc.C[k] += acc.T * alpha * c[k];
-          }
-          acc.T *= std::exp(-tau);
+          AddConstantPiece(acc, I, tf, mean, length, ta, tb);
           break;
         }
         roundOff = std::max(dx, DBL_MIN);
