@@ -14,6 +14,7 @@
 #include "vtkCommand.h"
 #include "vtkDataArray.h"
 #include "vtkExecutive.h"
+#include "vtkIdList.h"
 #include "vtkImageData.h"
 #include "vtkMath.h"
 #include "vtkNew.h"
@@ -28,6 +29,7 @@
 #include "vtkXMLImageDataWriter.h"
 #include "vtkXMLUnstructuredGridReader.h"
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -154,17 +156,47 @@ std::vector<double> ParseList(const std::string& s, size_t n, const char* what)
   return v;
 }
 
+/// A whole number in [lo, hi]: "2.7", "1e300", "-3" or "12abc" are errors
+/// naming the flag and its range (never a cast out of range).
+int ParseInt(const std::string& s, const char* what, long long lo, long long hi)
+{
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(s.c_str(), &end, 10);
+  if (s.empty() || *end != '\0' || errno == ERANGE || v < lo || v > hi)
+  {
+    Fail(std::string(what) + " needs a whole number in [" + std::to_string(lo) + ", " +
+      std::to_string(hi) + "], not '" + s + "'");
+  }
+  return static_cast<int>(v);
+}
+
+/// WxH with both in [1, 2^26] (the ray caster's pixel limit bounds the product).
 void ParseSize(const std::string& s, int& w, int& h, const char* what)
 {
-  if (std::sscanf(s.c_str(), "%dx%d", &w, &h) != 2)
+  const size_t x = s.find('x');
+  if (x == std::string::npos || x == 0 || x + 1 >= s.size())
   {
-    Fail(std::string(what) + " needs WxH, e.g. 800x600");
+    Fail(std::string(what) + " needs WxH, e.g. 800x600, not '" + s + "'");
   }
+  w = ParseInt(s.substr(0, x), what, 1, 1 << 26);
+  h = ParseInt(s.substr(x + 1), what, 1, 1 << 26);
 }
 
 double ParseNumber(const std::string& s, const char* what)
 {
   return ParseList(s, 1, what)[0];
+}
+
+/// A number > 0 (unit distance, zoom, peak width).
+double ParsePositive(const std::string& s, const char* what)
+{
+  const double v = ParseNumber(s, what);
+  if (!(v > 0))
+  {
+    Fail(std::string(what) + " needs a number > 0, not '" + s + "'");
+  }
+  return v;
 }
 
 Options Parse(int argc, char** argv)
@@ -173,7 +205,8 @@ Options Parse(int argc, char** argv)
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
-    auto value = [&]() -> std::string {
+    auto value = [&]() -> std::string
+    {
       if (i + 1 >= argc)
       {
         Fail(a + " needs a value");
@@ -190,7 +223,7 @@ Options Parse(int argc, char** argv)
     else if (a == "--cell-array")
       o.CellArray = value();
     else if (a == "--component")
-      o.Component = static_cast<int>(ParseNumber(value(), "--component"));
+      o.Component = ParseInt(value(), "--component", 0, 1 << 20);
     else if (a == "--skip-unsupported")
       o.SkipUnsupported = true;
     else if (a == "--skip-invalid")
@@ -200,7 +233,7 @@ Options Parse(int argc, char** argv)
     else if (a == "--elevation")
       o.Elevation = ParseNumber(value(), "--elevation");
     else if (a == "--zoom")
-      o.Zoom = ParseNumber(value(), "--zoom");
+      o.Zoom = ParsePositive(value(), "--zoom");
     else if (a == "--position")
       o.Position = ParseList(value(), 3, "--position");
     else if (a == "--focal")
@@ -214,19 +247,19 @@ Options Parse(int argc, char** argv)
     else if (a == "--peaks")
       o.Peaks = ParseList(value(), 0, "--peaks");
     else if (a == "--width")
-      o.Width = ParseNumber(value(), "--width");
+      o.Width = ParsePositive(value(), "--width");
     else if (a == "--opacity")
       o.Opacity = ParseNumber(value(), "--opacity");
     else if (a == "--range")
       o.Range = ParseList(value(), 2, "--range");
     else if (a == "--unit-distance")
-      o.UnitDistance = ParseNumber(value(), "--unit-distance");
+      o.UnitDistance = ParsePositive(value(), "--unit-distance");
     else if (a == "--size")
       ParseSize(value(), o.W, o.H, "--size");
     else if (a == "--method")
       o.Method = value();
     else if (a == "--tessellation")
-      o.Tessellation = static_cast<int>(ParseNumber(value(), "--tessellation"));
+      o.Tessellation = ParseInt(value(), "--tessellation", 1, 1000);
     else if (a == "--step")
       o.Step = ParseNumber(value(), "--step");
     else if (a == "--field-tol")
@@ -234,7 +267,7 @@ Options Parse(int argc, char** argv)
     else if (a == "--integration-tol")
       o.IntegrationTol = ParseNumber(value(), "--integration-tol");
     else if (a == "--threads")
-      o.Threads = static_cast<int>(ParseNumber(value(), "--threads"));
+      o.Threads = ParseInt(value(), "--threads", 1, 4096);
     else if (a == "--output")
       o.Output = value();
     else if (a == "--vti")
@@ -247,10 +280,20 @@ Options Parse(int argc, char** argv)
       o.Quiet = true;
     else if (!a.empty() && a[0] == '-')
       Fail("unknown option " + a + " (see --help)");
+    else if (a.empty())
+      Fail("an empty file name was given");
     else if (o.Input.empty())
       o.Input = a;
     else
       Fail("more than one input file given");
+  }
+  if (o.Opacity != -1 && !(o.Opacity >= 0 && o.Opacity <= 1))
+  {
+    Fail("--opacity needs a number in [0, 1]");
+  }
+  if (o.Step < 0)
+  {
+    Fail("--step needs a distance >= 0 (0: diagonal / 500)");
   }
   if (o.Method != "exact" && o.Method != "paper" && o.Method != "sampled")
   {
@@ -331,7 +374,8 @@ public:
 
 bool EndsWith(const std::string& s, const std::string& suffix)
 {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+    s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 vtkSmartPointer<vtkUnstructuredGrid> ReadMesh(const std::string& path)
@@ -385,8 +429,8 @@ void ArrayRange(vtkDataArray* a, int component, double range[2])
 
 /// Writes `png` (its active scalars) as PNG and, if `vti` is not empty, `data`
 /// as .vti; any failure is the tool's one-line error.
-void WriteOutputs(vtkImageData* png, vtkImageData* data, const std::string& output,
-  const std::string& vti)
+void WriteOutputs(
+  vtkImageData* png, vtkImageData* data, const std::string& output, const std::string& vti)
 {
   vtkNew<vtkPNGWriter> writer;
   writer->SetFileName(output.c_str());
@@ -405,6 +449,47 @@ void WriteOutputs(vtkImageData* png, vtkImageData* data, const std::string& outp
     {
       Fail("cannot write '" + vti + "'");
     }
+  }
+}
+
+/// The bounds of the points the cells use: an unused point far away (FE files
+/// can keep the nodes of dropped elements) must not move the view or the unit
+/// distance, as it does not move the ray caster's own default view.
+void UsedPointBounds(vtkUnstructuredGrid* grid, double bounds[6])
+{
+  std::vector<char> used(static_cast<size_t>(grid->GetNumberOfPoints()), 0);
+  vtkNew<vtkIdList> ids;
+  for (vtkIdType c = 0; c < grid->GetNumberOfCells(); ++c)
+  {
+    grid->GetCellPoints(c, ids);
+    for (vtkIdType k = 0; k < ids->GetNumberOfIds(); ++k)
+    {
+      const vtkIdType id = ids->GetId(k);
+      if (id >= 0 && id < grid->GetNumberOfPoints())
+      {
+        used[id] = 1;
+      }
+    }
+  }
+  bounds[0] = bounds[2] = bounds[4] = 1e300;
+  bounds[1] = bounds[3] = bounds[5] = -1e300;
+  for (vtkIdType i = 0; i < grid->GetNumberOfPoints(); ++i)
+  {
+    double p[3];
+    grid->GetPoint(i, p);
+    if (!used[i] || !std::isfinite(p[0] + p[1] + p[2]))
+    {
+      continue;
+    }
+    for (int a = 0; a < 3; ++a)
+    {
+      bounds[2 * a] = std::min(bounds[2 * a], p[a]);
+      bounds[2 * a + 1] = std::max(bounds[2 * a + 1], p[a]);
+    }
+  }
+  if (bounds[0] > bounds[1])
+  {
+    grid->GetBounds(bounds); // no used finite point: the intake will say why
   }
 }
 
@@ -435,8 +520,9 @@ int main(int argc, char** argv)
   {
     grid = ReadMesh(o.Input);
   }
-  const std::string output =
-    !o.Output.empty() ? o.Output : (defaultScene ? "out/default.png" : "out/" + Basename(o.Input) + ".png");
+  const std::string output = !o.Output.empty()
+    ? o.Output
+    : (defaultScene ? "out/default.png" : "out/" + Basename(o.Input) + ".png");
 
   // The array to show.
   vtkDataArray* array = nullptr;
@@ -488,9 +574,10 @@ int main(int argc, char** argv)
     range[1] = o.Range[1];
   }
   double bounds[6];
-  grid->GetBounds(bounds);
+  UsedPointBounds(grid, bounds);
   const double diag = std::sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) +
-    (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) + (bounds[5] - bounds[4]) * (bounds[5] - bounds[4]));
+    (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
+    (bounds[5] - bounds[4]) * (bounds[5] - bounds[4]));
 
   vtkNew<ErrorCatcher> catcher;
   catcher->Quiet = o.Quiet;
@@ -509,7 +596,8 @@ int main(int argc, char** argv)
     cutter->SetPoint1(c[3], c[4], c[5]);
     cutter->SetPoint2(c[6], c[7], c[8]);
     cutter->SetResolution(o.NX, o.NY);
-    cutter->SetMethod(o.Method == "paper" ? vtkCurvedQuadraticCutter::PAPER : vtkCurvedQuadraticCutter::EXACT);
+    cutter->SetMethod(
+      o.Method == "paper" ? vtkCurvedQuadraticCutter::PAPER : vtkCurvedQuadraticCutter::EXACT);
     cutter->SetTessellationLevel(o.Tessellation);
     cutter->SetSkipUnsupportedCells(o.SkipUnsupported);
     cutter->SetSkipInvalidCells(o.SkipInvalid);
@@ -537,9 +625,9 @@ int main(int argc, char** argv)
   const std::string tf = !o.Tf.empty() ? o.Tf : (defaultScene ? "paper" : "ramp");
   if (tf == "paper")
   {
-    vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
-      defaultScene ? vtkCurvedQuadraticPaperSource::TWISTED_CUBES
-                   : vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON,
+    vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(defaultScene
+        ? vtkCurvedQuadraticPaperSource::TWISTED_CUBES
+        : vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON,
       property);
   }
   else
@@ -586,7 +674,8 @@ int main(int argc, char** argv)
   vtkNew<vtkCamera> camera;
   if (defaultScene && o.Position.empty() && o.Focal.empty())
   {
-    vtkCurvedQuadraticPaperSource::ConfigureCamera(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, camera);
+    vtkCurvedQuadraticPaperSource::ConfigureCamera(
+      vtkCurvedQuadraticPaperSource::TWISTED_CUBES, camera);
   }
   else
   {

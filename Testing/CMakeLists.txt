@@ -94,6 +94,34 @@ if (TARGET cqrender)
   cq_cli_test(CliEscher escher-p2.vtk png "--size 160x120 --azimuth 30 --elevation 20" "")
   cq_cli_test(CliRefusesHexahedra notch_disp.vtu error ""
     "^cqrender: error: .*VTK_QUADRATIC_HEXAHEDRON")
+
+  # A point no cell uses, far away, moves neither the view nor the unit distance.
+  add_test(NAME CliIgnoresUnusedPoints
+    COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:cqrender>"
+      "-DDATA=${CMAKE_CURRENT_SOURCE_DIR}/Data/unused-far-point.vtu"
+      "-DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/Temporary/CliIgnoresUnusedPoints.png" "-DEXPECT=png"
+      "-DARGS=--size 64x48" "-DMESSAGE=" -P "${CMAKE_CURRENT_SOURCE_DIR}/RunCli.cmake")
+  set_tests_properties(CliIgnoresUnusedPoints PROPERTIES LABELS cli)
+
+  # Arguments are parsed strictly: one line naming the flag and its range, exit 1.
+  function(cq_cli_args_test name message)
+    add_test(NAME ${name}
+      COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:cqrender>"
+        "-DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/Temporary/${name}.png" "-DARGS=${ARGN}"
+        "-DMESSAGE=${message}" -P "${CMAKE_CURRENT_SOURCE_DIR}/RunCliArgs.cmake")
+    set_tests_properties(${name} PROPERTIES LABELS cli)
+  endfunction()
+  cq_cli_args_test(CliArgSizeJunk "^cqrender: error: --size needs a whole number" --size 64x64junk)
+  cq_cli_args_test(CliArgSizeOverflow "--size needs a whole number in \\[1, 67108864\\]"
+    --size 99999999999x2)
+  cq_cli_args_test(CliArgTessellationRange "--tessellation needs a whole number in \\[1, 1000\\]"
+    --tessellation 1e10)
+  cq_cli_args_test(CliArgComponentFraction "--component needs a whole number" --component 2.7)
+  cq_cli_args_test(CliArgComponentNegative "--component needs a whole number" --component -3)
+  cq_cli_args_test(CliArgThreads "--threads needs a whole number in \\[1, 4096\\]" --threads 1e20)
+  cq_cli_args_test(CliArgUnitDistance "--unit-distance needs a number > 0" --unit-distance 0)
+  cq_cli_args_test(CliArgZoom "--zoom needs a number > 0" --zoom -2)
+  cq_cli_args_test(CliArgEmptyFile "an empty file name" EMPTY)
 endif ()
 
 # The paper's figures example writes all its images.
