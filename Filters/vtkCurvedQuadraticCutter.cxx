@@ -379,13 +379,22 @@ bool vtkCurvedQuadraticCutter::CollectArrays(
       {
         continue;
       }
-      if (!arr->GetName() ||
-        std::any_of(sources.begin(), sources.end(),
-          [&](const vtkSource& s) { return !std::strcmp(s.Array->GetName(), arr->GetName()); }))
+      const char* where = pass == 0 ? "point" : "cell";
+      // The output holds point arrays by name: an unnamed array, or a cell
+      // array named like a point array, has no place there.
+      if (!arr->GetName() || !*arr->GetName())
       {
+        vtkWarningMacro("Skipping the unnamed " << where << " array " << a
+                                                << ": the cut's arrays are found by name");
         continue;
       }
-      const char* where = pass == 0 ? "point" : "cell";
+      if (std::any_of(sources.begin(), sources.end(),
+            [&](const vtkSource& s) { return !std::strcmp(s.Array->GetName(), arr->GetName()); }))
+      {
+        vtkWarningMacro("Skipping " << where << " array '" << arr->GetName()
+                                    << "': a point array of that name is resampled already");
+        continue;
+      }
       if (arr->GetNumberOfTuples() < need)
       {
         // Not resamplable; an error only when asked for by name.

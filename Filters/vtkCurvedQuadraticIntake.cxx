@@ -21,43 +21,45 @@
 
 namespace
 {
+/// The cell types VTK 9.1 defines, with their names.
+const std::pair<int, const char*> kCellTypeNames[] = { { VTK_EMPTY_CELL, "VTK_EMPTY_CELL" },
+  { VTK_VERTEX, "VTK_VERTEX" }, { VTK_POLY_VERTEX, "VTK_POLY_VERTEX" }, { VTK_LINE, "VTK_LINE" },
+  { VTK_POLY_LINE, "VTK_POLY_LINE" }, { VTK_TRIANGLE, "VTK_TRIANGLE" },
+  { VTK_TRIANGLE_STRIP, "VTK_TRIANGLE_STRIP" }, { VTK_POLYGON, "VTK_POLYGON" },
+  { VTK_PIXEL, "VTK_PIXEL" }, { VTK_QUAD, "VTK_QUAD" }, { VTK_TETRA, "VTK_TETRA" },
+  { VTK_VOXEL, "VTK_VOXEL" }, { VTK_HEXAHEDRON, "VTK_HEXAHEDRON" }, { VTK_WEDGE, "VTK_WEDGE" },
+  { VTK_PYRAMID, "VTK_PYRAMID" }, { VTK_PENTAGONAL_PRISM, "VTK_PENTAGONAL_PRISM" },
+  { VTK_HEXAGONAL_PRISM, "VTK_HEXAGONAL_PRISM" }, { VTK_QUADRATIC_EDGE, "VTK_QUADRATIC_EDGE" },
+  { VTK_QUADRATIC_TRIANGLE, "VTK_QUADRATIC_TRIANGLE" },
+  { VTK_QUADRATIC_QUAD, "VTK_QUADRATIC_QUAD" }, { VTK_QUADRATIC_TETRA, "VTK_QUADRATIC_TETRA" },
+  { VTK_QUADRATIC_HEXAHEDRON, "VTK_QUADRATIC_HEXAHEDRON" },
+  { VTK_QUADRATIC_WEDGE, "VTK_QUADRATIC_WEDGE" },
+  { VTK_QUADRATIC_PYRAMID, "VTK_QUADRATIC_PYRAMID" },
+  { VTK_BIQUADRATIC_QUAD, "VTK_BIQUADRATIC_QUAD" },
+  { VTK_TRIQUADRATIC_HEXAHEDRON, "VTK_TRIQUADRATIC_HEXAHEDRON" },
+  { VTK_QUADRATIC_LINEAR_QUAD, "VTK_QUADRATIC_LINEAR_QUAD" },
+  { VTK_QUADRATIC_LINEAR_WEDGE, "VTK_QUADRATIC_LINEAR_WEDGE" },
+  { VTK_BIQUADRATIC_QUADRATIC_WEDGE, "VTK_BIQUADRATIC_QUADRATIC_WEDGE" },
+  { VTK_BIQUADRATIC_QUADRATIC_HEXAHEDRON, "VTK_BIQUADRATIC_QUADRATIC_HEXAHEDRON" },
+  { VTK_BIQUADRATIC_TRIANGLE, "VTK_BIQUADRATIC_TRIANGLE" }, { VTK_CUBIC_LINE, "VTK_CUBIC_LINE" },
+  { VTK_QUADRATIC_POLYGON, "VTK_QUADRATIC_POLYGON" },
+  { VTK_TRIQUADRATIC_PYRAMID, "VTK_TRIQUADRATIC_PYRAMID" }, { VTK_POLYHEDRON, "VTK_POLYHEDRON" },
+  { VTK_LAGRANGE_CURVE, "VTK_LAGRANGE_CURVE" }, { VTK_LAGRANGE_TRIANGLE, "VTK_LAGRANGE_TRIANGLE" },
+  { VTK_LAGRANGE_QUADRILATERAL, "VTK_LAGRANGE_QUADRILATERAL" },
+  { VTK_LAGRANGE_TETRAHEDRON, "VTK_LAGRANGE_TETRAHEDRON" },
+  { VTK_LAGRANGE_HEXAHEDRON, "VTK_LAGRANGE_HEXAHEDRON" },
+  { VTK_LAGRANGE_WEDGE, "VTK_LAGRANGE_WEDGE" }, { VTK_LAGRANGE_PYRAMID, "VTK_LAGRANGE_PYRAMID" },
+  { VTK_BEZIER_CURVE, "VTK_BEZIER_CURVE" }, { VTK_BEZIER_TRIANGLE, "VTK_BEZIER_TRIANGLE" },
+  { VTK_BEZIER_QUADRILATERAL, "VTK_BEZIER_QUADRILATERAL" },
+  { VTK_BEZIER_TETRAHEDRON, "VTK_BEZIER_TETRAHEDRON" },
+  { VTK_BEZIER_HEXAHEDRON, "VTK_BEZIER_HEXAHEDRON" }, { VTK_BEZIER_WEDGE, "VTK_BEZIER_WEDGE" },
+  { VTK_BEZIER_PYRAMID, "VTK_BEZIER_PYRAMID" } };
+
 /// VTK's name of a cell type, for the kernel's messages.
 std::string CellTypeName(int type)
 {
-  static const std::pair<int, const char*> kNames[] = { { VTK_EMPTY_CELL, "VTK_EMPTY_CELL" },
-    { VTK_VERTEX, "VTK_VERTEX" }, { VTK_POLY_VERTEX, "VTK_POLY_VERTEX" }, { VTK_LINE, "VTK_LINE" },
-    { VTK_POLY_LINE, "VTK_POLY_LINE" }, { VTK_TRIANGLE, "VTK_TRIANGLE" },
-    { VTK_TRIANGLE_STRIP, "VTK_TRIANGLE_STRIP" }, { VTK_POLYGON, "VTK_POLYGON" },
-    { VTK_PIXEL, "VTK_PIXEL" }, { VTK_QUAD, "VTK_QUAD" }, { VTK_TETRA, "VTK_TETRA" },
-    { VTK_VOXEL, "VTK_VOXEL" }, { VTK_HEXAHEDRON, "VTK_HEXAHEDRON" }, { VTK_WEDGE, "VTK_WEDGE" },
-    { VTK_PYRAMID, "VTK_PYRAMID" }, { VTK_PENTAGONAL_PRISM, "VTK_PENTAGONAL_PRISM" },
-    { VTK_HEXAGONAL_PRISM, "VTK_HEXAGONAL_PRISM" }, { VTK_QUADRATIC_EDGE, "VTK_QUADRATIC_EDGE" },
-    { VTK_QUADRATIC_TRIANGLE, "VTK_QUADRATIC_TRIANGLE" },
-    { VTK_QUADRATIC_QUAD, "VTK_QUADRATIC_QUAD" }, { VTK_QUADRATIC_TETRA, "VTK_QUADRATIC_TETRA" },
-    { VTK_QUADRATIC_HEXAHEDRON, "VTK_QUADRATIC_HEXAHEDRON" },
-    { VTK_QUADRATIC_WEDGE, "VTK_QUADRATIC_WEDGE" },
-    { VTK_QUADRATIC_PYRAMID, "VTK_QUADRATIC_PYRAMID" },
-    { VTK_BIQUADRATIC_QUAD, "VTK_BIQUADRATIC_QUAD" },
-    { VTK_TRIQUADRATIC_HEXAHEDRON, "VTK_TRIQUADRATIC_HEXAHEDRON" },
-    { VTK_QUADRATIC_LINEAR_QUAD, "VTK_QUADRATIC_LINEAR_QUAD" },
-    { VTK_QUADRATIC_LINEAR_WEDGE, "VTK_QUADRATIC_LINEAR_WEDGE" },
-    { VTK_BIQUADRATIC_QUADRATIC_WEDGE, "VTK_BIQUADRATIC_QUADRATIC_WEDGE" },
-    { VTK_BIQUADRATIC_QUADRATIC_HEXAHEDRON, "VTK_BIQUADRATIC_QUADRATIC_HEXAHEDRON" },
-    { VTK_BIQUADRATIC_TRIANGLE, "VTK_BIQUADRATIC_TRIANGLE" }, { VTK_CUBIC_LINE, "VTK_CUBIC_LINE" },
-    { VTK_QUADRATIC_POLYGON, "VTK_QUADRATIC_POLYGON" },
-    { VTK_TRIQUADRATIC_PYRAMID, "VTK_TRIQUADRATIC_PYRAMID" }, { VTK_POLYHEDRON, "VTK_POLYHEDRON" },
-    { VTK_LAGRANGE_CURVE, "VTK_LAGRANGE_CURVE" },
-    { VTK_LAGRANGE_TRIANGLE, "VTK_LAGRANGE_TRIANGLE" },
-    { VTK_LAGRANGE_QUADRILATERAL, "VTK_LAGRANGE_QUADRILATERAL" },
-    { VTK_LAGRANGE_TETRAHEDRON, "VTK_LAGRANGE_TETRAHEDRON" },
-    { VTK_LAGRANGE_HEXAHEDRON, "VTK_LAGRANGE_HEXAHEDRON" },
-    { VTK_LAGRANGE_WEDGE, "VTK_LAGRANGE_WEDGE" }, { VTK_LAGRANGE_PYRAMID, "VTK_LAGRANGE_PYRAMID" },
-    { VTK_BEZIER_CURVE, "VTK_BEZIER_CURVE" }, { VTK_BEZIER_TRIANGLE, "VTK_BEZIER_TRIANGLE" },
-    { VTK_BEZIER_QUADRILATERAL, "VTK_BEZIER_QUADRILATERAL" },
-    { VTK_BEZIER_TETRAHEDRON, "VTK_BEZIER_TETRAHEDRON" },
-    { VTK_BEZIER_HEXAHEDRON, "VTK_BEZIER_HEXAHEDRON" }, { VTK_BEZIER_WEDGE, "VTK_BEZIER_WEDGE" },
-    { VTK_BEZIER_PYRAMID, "VTK_BEZIER_PYRAMID" } };
-  for (const auto& n : kNames)
+
+  for (const auto& n : kCellTypeNames)
   {
     if (n.first == type)
     {
@@ -71,6 +73,20 @@ std::string CellTypeName(int type)
 const char* const kSupportedCellTypes = "quadratic tetrahedra (VTK_QUADRATIC_TETRA, 10-point "
                                         "VTK_LAGRANGE_TETRAHEDRON and VTK_BEZIER_TETRAHEDRON) and "
                                         "VTK_TETRA";
+
+/// Whether VTK defines `type`: an unknown code is an unsupported cell, named
+/// by its number, not probed (vtkGenericCell would make it an empty cell).
+bool KnownCellType(int type)
+{
+  for (const auto& n : kCellTypeNames)
+  {
+    if (n.first == type)
+    {
+      return true;
+    }
+  }
+  return false;
+}
 
 /// What a VTK cell is to the kernel, by its type and topological dimension.
 cq::CellKind KindOf(unsigned char type, unsigned char dimension)
@@ -217,6 +233,11 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
     {
       const unsigned char t = static_cast<unsigned char>(grid->GetCellType(c));
       types[c] = t;
+      if (!KnownCellType(t))
+      {
+        kinds[c] = cq::CellKind::Unsupported3D;
+        continue;
+      }
       if (dimOf[t] < 0)
       {
         probe->SetCellType(t);
@@ -228,6 +249,14 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
   std::vector<double> weights;
   if (vtkDataArray* w = weightsArray)
   {
+    if (w->GetNumberOfTuples() < numPoints)
+    {
+      // Missing weights are not 1: the rational cells would be drawn wrong.
+      this->Reset();
+      error = "the RationalWeights array has " + std::to_string(w->GetNumberOfTuples()) +
+        " values for " + std::to_string(numPoints) + " points";
+      return false;
+    }
     weights.resize(static_cast<size_t>(numPoints), 1.0);
     for (vtkIdType i = 0; i < numPoints && i < w->GetNumberOfTuples(); ++i)
     {

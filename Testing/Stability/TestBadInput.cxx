@@ -314,6 +314,20 @@ void RunMeshCases(Fixture& fx, bool cutter, double weight)
   rational->GetPointData()->SetRationalWeights(w);
   fx.Expect(
     rational, "a rational Bezier weight of " + std::to_string(weight), { "rational weight" });
+  // Fewer weights than points: an error, not weights of 1 for the rest.
+  auto shortWeights = GoodGrid(VTK_BEZIER_TETRAHEDRON);
+  vtkNew<vtkDoubleArray> sw;
+  sw->SetName("RationalWeights");
+  sw->SetNumberOfTuples(shortWeights->GetNumberOfPoints() - 1);
+  sw->Fill(1.0);
+  shortWeights->GetPointData()->SetRationalWeights(sw);
+  fx.Expect(shortWeights, "a short RationalWeights array",
+    { "RationalWeights array has " + std::to_string(shortWeights->GetNumberOfPoints() - 1) });
+  // A cell type VTK does not define: named by its number, not called
+  // lower-dimensional.
+  auto unknown = CopyOf(fx.Good);
+  unknown->GetCellTypesArray()->SetValue(0, 200);
+  fx.Expect(unknown, "an unknown cell type (200)", { "cell type 200" });
 }
 
 //------------------------------------------------------------------------------
@@ -880,6 +894,35 @@ TEST(BadInput, OffsetsWithSkippedCells)
     caster.Expect(bad, std::string("offsets ") + c + ", SkipUnsupportedCells on", { words });
     cutter.Expect(bad, std::string("offsets ") + c + ", SkipUnsupportedCells on", { words });
   }
+}
+
+// Arrays the cut cannot hold are left out with a warning that names them: an
+// unnamed point array, and a cell array named like a point array (the output
+// holds point arrays by name). The cut itself succeeds.
+TEST(BadInput, CutterNamesTheArraysItLeavesOut)
+{
+  CutterFixture fx;
+  auto grid = CopyOf(fx.Good);
+  vtkNew<vtkDoubleArray> unnamed;
+  unnamed->SetNumberOfTuples(grid->GetNumberOfPoints());
+  unnamed->Fill(1.0);
+  grid->GetPointData()->AddArray(unnamed);
+  vtkNew<vtkDoubleArray> twin;
+  twin->SetName("f");
+  twin->SetNumberOfTuples(grid->GetNumberOfCells());
+  twin->Fill(2.0);
+  grid->GetCellData()->AddArray(twin);
+  vtkNew<cqtest::MessageObserver> msg;
+  msg->Watch(fx.Cutter);
+  fx.Cutter->SetInputData(grid);
+  fx.Cutter->Update();
+  EXPECT_EQ(msg->Errors, 0) << msg->LastError;
+  EXPECT_EQ(msg->Warnings, 2) << msg->LastWarning;
+  EXPECT_TRUE(cqtest::Contains(msg->LastWarning, "cell array 'f'")) << msg->LastWarning;
+  fx.CheckGood();
+  vtkDataArray* f = fx.Cutter->GetOutput()->GetPointData()->GetArray("f");
+  ASSERT_NE(f, nullptr);
+  EXPECT_NE(f->GetRange()[1], 2.0) << "the cell array replaced the point array";
 }
 
 TEST(BadInput, CutterArraysAndRectangle)
