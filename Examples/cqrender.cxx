@@ -16,8 +16,11 @@
 #include "vtkExecutive.h"
 #include "vtkIdList.h"
 #include "vtkImageData.h"
+#include "vtkLogger.h"
 #include "vtkMath.h"
 #include "vtkNew.h"
+#include "vtkObjectFactory.h"
+#include "vtkOutputWindow.h"
 #include "vtkPNGWriter.h"
 #include "vtkPiecewiseFunction.h"
 #include "vtkPointData.h"
@@ -34,9 +37,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
+#include <new>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <vector>
 
 namespace
@@ -306,6 +312,21 @@ Options Parse(int argc, char** argv)
   return o;
 }
 
+/// VTK's output window, silenced: messages of objects nobody observes are
+/// not printed (cqrender reports every failure itself, in one line).
+class QuietOutputWindow : public vtkOutputWindow
+{
+public:
+  static QuietOutputWindow* New();
+  vtkTypeMacro(QuietOutputWindow, vtkOutputWindow);
+  void DisplayText(const char*) override {}
+  void DisplayErrorText(const char*) override {}
+  void DisplayWarningText(const char*) override {}
+  void DisplayGenericWarningText(const char*) override {}
+  void DisplayDebugText(const char*) override {}
+};
+vtkStandardNewMacro(QuietOutputWindow);
+
 /// Turns VTK error events into one line and remembers them.
 class ErrorCatcher : public vtkCommand
 {
@@ -429,26 +450,43 @@ void ArrayRange(vtkDataArray* a, int component, double range[2])
 
 /// Writes `png` (its active scalars) as PNG and, if `vti` is not empty, `data`
 /// as .vti; any failure is the tool's one-line error.
+/// Removes a file a failed run wrote: a regular file only (a device such as
+/// /dev/full stays).
+void RemoveOutput(const std::string& path)
+{
+  std::error_code ec;
+  if (!path.empty() && std::filesystem::is_regular_file(path, ec))
+  {
+    std::filesystem::remove(path, ec);
+  }
+}
+
+/// The .vti (if asked for), then the PNG. A failure leaves neither behind, so
+/// a failed run never leaves one output without the other.
 void WriteOutputs(
   vtkImageData* png, vtkImageData* data, const std::string& output, const std::string& vti)
 {
+  const char* why = " (does its folder exist, is the disk full?)";
+  if (!vti.empty())
+  {
+    vtkNew<vtkXMLImageDataWriter> vw;
+    vw->SetFileName(vti.c_str());
+    vw->SetInputData(data);
+    if (!vw->Write() || vw->GetErrorCode())
+    {
+      RemoveOutput(vti);
+      Fail("cannot write '" + vti + "'" + why);
+    }
+  }
   vtkNew<vtkPNGWriter> writer;
   writer->SetFileName(output.c_str());
   writer->SetInputData(png);
   writer->Write();
   if (writer->GetErrorCode())
   {
-    Fail("cannot write '" + output + "' (does its folder exist?)");
-  }
-  if (!vti.empty())
-  {
-    vtkNew<vtkXMLImageDataWriter> vw;
-    vw->SetFileName(vti.c_str());
-    vw->SetInputData(data);
-    if (!vw->Write())
-    {
-      Fail("cannot write '" + vti + "'");
-    }
+    RemoveOutput(output);
+    RemoveOutput(vti);
+    Fail("cannot write '" + output + "'" + why);
   }
 }
 
@@ -500,9 +538,24 @@ std::string Basename(const std::string& path)
 }
 } // namespace
 
-int main(int argc, char** argv)
+int Run(int argc, char** argv)
 {
+  // One line on stderr per failure: the objects cqrender watches hand their
+  // messages to it (ErrorCatcher); VTK's own log of the others (readers'
+  // arrays, writers, executives) would come first, with colour escapes and
+  // an information dump, and say the same thing worse.
+  vtkNew<QuietOutputWindow> quiet;
+  vtkOutputWindow::SetInstance(quiet);
+  vtkLogger::SetStderrVerbosity(vtkLogger::VERBOSITY_OFF);
   const Options o = Parse(argc, argv);
+  // libpng refuses wider or taller images (its user limit), after the work.
+  constexpr int kPngMax = 1000000;
+  const int pw = o.Cut.empty() ? o.W : o.NX, ph = o.Cut.empty() ? o.H : o.NY;
+  if (pw > kPngMax || ph > kPngMax)
+  {
+    Fail("a PNG image is at most " + std::to_string(kPngMax) + " pixels a side (libpng's limit); " +
+      std::to_string(pw) + " x " + std::to_string(ph) + " was asked for");
+  }
   if (o.Threads > 0)
   {
     vtkSMPTools::Initialize(o.Threads);
@@ -764,4 +817,18 @@ int main(int argc, char** argv)
     o.H, o.Method.c_str(), dt, 100.0 * covered / std::max<vtkIdType>(1, rgba->GetNumberOfTuples()),
     output.c_str());
   return 0;
+}
+
+int main(int argc, char** argv)
+{
+  try
+  {
+    return Run(argc, argv);
+  }
+  catch (const std::bad_alloc&)
+  {
+    // A file whose header claims more points or cells than memory holds.
+    Fail("out of memory (a corrupt file claiming too many points or cells, or too large a mesh "
+         "or image for this machine)");
+  }
 }

@@ -122,6 +122,21 @@ if (TARGET cqrender)
   cq_cli_args_test(CliArgUnitDistance "--unit-distance needs a number > 0" --unit-distance 0)
   cq_cli_args_test(CliArgZoom "--zoom needs a number > 0" --zoom -2)
   cq_cli_args_test(CliArgEmptyFile "an empty file name" EMPTY)
+  # Failures to write are one line and exit 1; nothing half written is kept.
+  cq_cli_args_test(CliWriteDiskFull "cannot write '/dev/full'" --vti /dev/full)
+  cq_cli_args_test(CliWriteNoFolder "cannot write '/nonexistent-folder/x.vti'"
+    --vti /nonexistent-folder/x.vti)
+  cq_cli_args_test(CliPngTooWide "a PNG image is at most 1000000 pixels a side" --size 67108864x1)
+  # A header claiming 10^12 points: one line, exit 1, not an uncaught bad_alloc.
+  # The sanitizers' allocator must return null (then new throws) rather than abort.
+  add_test(NAME CliHugeHeader
+    COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:cqrender>"
+      "-DDATA=${CMAKE_CURRENT_SOURCE_DIR}/Data/huge-header.vtu"
+      "-DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/Temporary/CliHugeHeader.png" "-DEXPECT=error"
+      "-DARGS=--size 8x8" "-DMESSAGE=^cqrender: error: (out of memory|cannot read)"
+      -P "${CMAKE_CURRENT_SOURCE_DIR}/RunCli.cmake")
+  set_tests_properties(CliHugeHeader PROPERTIES LABELS cli
+    ENVIRONMENT "ASAN_OPTIONS=allocator_may_return_null=1:detect_leaks=0")
 endif ()
 
 # The paper's figures example writes all its images.
