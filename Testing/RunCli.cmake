@@ -26,6 +26,10 @@ else ()
   if (rc EQUAL 0)
     message(FATAL_ERROR "cqrender should have failed on ${DATA}: ${out}")
   endif ()
+  # A sanitizer runtime's own notes (ASan's "failed to allocate" under
+  # allocator_may_return_null) are not the tool's output.
+  string(REGEX REPLACE "==[0-9]+==WARNING: AddressSanitizer failed to allocate[^\n]*\n?" "" err
+    "${err}")
   string(STRIP "${err}" err)
   string(FIND "${err}" "\n" newline)
   if (NOT newline EQUAL -1 OR NOT err MATCHES "${MESSAGE}")
