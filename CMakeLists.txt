@@ -15,6 +15,20 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 include(GNUInstallDirs)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
+
+# Installed binaries find each other under any prefix, with no LD_LIBRARY_PATH:
+# the libraries look beside themselves, cqrender looks from bin/ into the
+# library folder. Folders of linked libraries outside the system's (a VTK
+# installed elsewhere) are kept too.
+if (APPLE)
+  set(cq_origin "@loader_path")
+else ()
+  set(cq_origin "$ORIGIN")
+endif ()
+file(RELATIVE_PATH cq_bin_to_lib "/prefix/${CMAKE_INSTALL_BINDIR}" "/prefix/${CMAKE_INSTALL_LIBDIR}")
+set(CMAKE_INSTALL_RPATH "${cq_origin}")
+set(CQ_INSTALL_RPATH_BIN "${cq_origin}/${cq_bin_to_lib}")
+set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
 include(CTest)
 
 option(BUILD_SHARED_LIBS "Build shared libraries" ON)
@@ -48,7 +62,7 @@ endif ()
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel CommonMath CommonSystem FiltersCore
   RenderingCore RenderingVolume ${cq_gl_components}
-  IOXML IOLegacy IOImage ImagingCore)
+  IOXML IOXMLParser IOLegacy IOExodus IOImage ImagingCore RenderingFreeType)
 
 # The numeric kernel (VTK-free static library), linked into the filters module.
 set(CQ_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/CurvedQuadratic")

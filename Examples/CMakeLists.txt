@@ -5,8 +5,8 @@ foreach (src IN LISTS cq_examples)
   add_executable(${name} "${src}")
   target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
   target_link_libraries(${name} PRIVATE CurvedQuadratic::Filters
-    VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOLegacy VTK::IOImage VTK::ImagingCore
-    VTK::RenderingCore)
+    VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::IOXML VTK::IOXMLParser VTK::IOLegacy
+    VTK::IOExodus VTK::IOImage VTK::ImagingCore VTK::RenderingCore VTK::RenderingFreeType)
 endforeach ()
 
 # Examples that open render windows (OpenGL): with the rendering module only.
@@ -16,6 +16,7 @@ if (TARGET CurvedQuadratic::Rendering)
     get_filename_component(name "${src}" NAME_WE)
     add_executable(${name} "${src}")
     target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
+    target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
     target_link_libraries(${name} PRIVATE CurvedQuadratic::Rendering CurvedQuadratic::Filters
       VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::FiltersModeling VTK::FiltersSources VTK::IOXML
       VTK::IOImage VTK::ImagingCore VTK::RenderingCore VTK::RenderingOpenGL2
@@ -23,3 +24,8 @@ if (TARGET CurvedQuadratic::Rendering)
     vtk_module_autoinit(TARGETS ${name} MODULES VTK::RenderingOpenGL2 VTK::InteractionStyle)
   endforeach ()
 endif ()
+
+# The command-line tool is installed; the examples are source to read and stay
+# in the build tree. Its RUNPATH finds the libraries from the bin folder.
+set_target_properties(cqrender PROPERTIES INSTALL_RPATH "${CQ_INSTALL_RPATH_BIN}")
+install(TARGETS cqrender RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}" COMPONENT runtime)

@@ -7,6 +7,7 @@
 //   twisted-cut.png (+ .vti)               a cut of the twisted mesh, 652 x 621
 // with the paper's colour map (red, orange, yellow, green, blue over [0, 1]),
 // and prints the time of each.
+#include "cqExampleErrors.h"
 #include "cqExampleUtil.h"
 #include "vtkCurvedQuadraticCutter.h"
 #include "vtkCurvedQuadraticPaperSource.h"
@@ -71,8 +72,8 @@ bool Render(int scene, int w, int h, const std::string& path)
 
 /// Cuts the scene with the rectangle (o, p1, p2), writes the paper's colour
 /// map of the scalar as PNG (outside: black) and the raw cut as .vti.
-bool Cut(int scene, const double o[3], const double p1[3], const double p2[3], double lo,
-  double hi, const std::string& base)
+bool Cut(int scene, const double o[3], const double p1[3], const double p2[3], double lo, double hi,
+  const std::string& base)
 {
   vtkNew<vtkCurvedQuadraticPaperSource> source;
   source->SetScene(scene);
@@ -103,20 +104,29 @@ bool Cut(int scene, const double o[3], const double p1[3], const double p2[3], d
 
 int main(int argc, char** argv)
 {
+  if (cqexample::WantsHelp(argc, argv))
+  {
+    std::printf("usage: PaperFigures [output folder (default: out)] "
+                "[figure7|figure8|figure12|twisted-cut]\n"
+                "  writes the paper's figures (all, or the one named) into the folder\n");
+    return 0;
+  }
   const std::string dir = argc > 1 ? argv[1] : "out";
   const std::string only = argc > 2 ? argv[2] : "";
   auto want = [&](const char* name) { return only.empty() || only == name; };
   if (!only.empty() && !want("figure7") && !want("figure8") && !want("figure12") &&
     !want("twisted-cut"))
   {
-    std::fprintf(stderr, "PaperFigures: unknown figure '%s' (figure7, figure8, figure12, twisted-cut)\n",
+    std::fprintf(stderr,
+      "PaperFigures: unknown figure '%s' (figure7, figure8, figure12, twisted-cut)\n",
       only.c_str());
     return 1;
   }
   bool ok = true;
   if (want("figure7"))
   {
-    ok &= Render(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, 487, 473, dir + "/figure7.png");
+    ok &=
+      Render(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, 487, 473, dir + "/figure7.png");
   }
   if (want("figure8"))
   {
@@ -128,21 +138,25 @@ int main(int argc, char** argv)
     // through the centroid of Figure 7's tetrahedron (field in [0, 1]).
     const double a0[3] = { -0.1, -0.1, 0.25 }, a1[3] = { 1.1, -0.1, 0.25 },
                  a2[3] = { -0.1, 1.0, 0.25 };
-    ok &= Cut(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, a0, a1, a2, 0, 1, dir + "/figure12a");
+    ok &=
+      Cut(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, a0, a1, a2, 0, 1, dir + "/figure12a");
     const double b0[3] = { -0.1, 0.2887, -0.1 }, b1[3] = { 1.1, 0.2887, -0.1 },
                  b2[3] = { -0.1, 0.2887, 1.0 };
-    ok &= Cut(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, b0, b1, b2, 0, 1, dir + "/figure12b");
+    ok &=
+      Cut(vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON, b0, b1, b2, 0, 1, dir + "/figure12b");
   }
   if (want("twisted-cut"))
   {
     // The twisted mesh at z = 0.1 (field in [0, 0.5625]).
     const double c0[3] = { -0.75, -0.75, 0.1 }, c1[3] = { 0.75, -0.75, 0.1 },
                  c2[3] = { -0.75, 0.75, 0.1 };
-    ok &= Cut(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, c0, c1, c2, 0, 0.6, dir + "/twisted-cut");
+    ok &=
+      Cut(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, c0, c1, c2, 0, 0.6, dir + "/twisted-cut");
   }
   if (!ok)
   {
-    std::fprintf(stderr, "PaperFigures: a figure failed (is '%s' a writable folder?)\n", dir.c_str());
+    std::fprintf(
+      stderr, "PaperFigures: a figure failed (is '%s' a writable folder?)\n", dir.c_str());
     return 1;
   }
   return 0;

@@ -1,28 +1,34 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // cqrender: render or cut a mesh of curved quadratic tetrahedra from the
-// command line. With no input file it renders the built-in default scene, the
-// paper's Figure 8 (320 twisted curved tetrahedra), to out/default.png.
-// `cqrender --help` lists the options.
+// command line, or describe it (--info). With no input file it uses the
+// built-in default scene, the paper's Figure 8 (320 twisted curved
+// tetrahedra). `cqrender --help` lists the options.
 #include "cqExampleUtil.h"
+#include "cqLegend.h"
+#include "cqReadMesh.h"
 #include "vtkCurvedQuadraticCutter.h"
 #include "vtkCurvedQuadraticPaperSource.h"
 #include "vtkCurvedQuadraticRayCaster.h"
 
 #include "vtkCamera.h"
 #include "vtkCellData.h"
+#include "vtkCellTypes.h"
 #include "vtkColorTransferFunction.h"
 #include "vtkCommand.h"
 #include "vtkDataArray.h"
 #include "vtkExecutive.h"
+#include "vtkGenericCell.h"
 #include "vtkIdList.h"
 #include "vtkImageData.h"
 #include "vtkLogger.h"
 #include "vtkMath.h"
+#include "vtkMatrix3x3.h"
 #include "vtkNew.h"
 #include "vtkObjectFactory.h"
 #include "vtkOutputWindow.h"
 #include "vtkPNGWriter.h"
 #include "vtkPiecewiseFunction.h"
+#include "vtkPlane.h"
 #include "vtkPointData.h"
 #include "vtkSMPTools.h"
 #include "vtkSmartPointer.h"
@@ -32,6 +38,7 @@
 #include "vtkXMLImageDataWriter.h"
 #include "vtkXMLUnstructuredGridReader.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -39,37 +46,56 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <new>
 #include <sstream>
 #include <string>
 #include <system_error>
 #include <vector>
 
+#ifdef _WIN32
+#include <io.h>
+#else
+#include <unistd.h>
+#endif
+
 namespace
 {
-const char* kUsage = R"(usage: cqrender [options] [mesh.vtu | mesh.vtk]
+const char* kUsage = R"(usage: cqrender [options] [mesh file]
 
 Renders a mesh of curved quadratic tetrahedra (VTK_QUADRATIC_TETRA, 10-point
-VTK_LAGRANGE_TETRAHEDRON / VTK_BEZIER_TETRAHEDRON, VTK_TETRA) exactly, or
-cuts it with a plane. Without a file: the paper's Figure 8 twisted mesh.
+VTK_LAGRANGE_TETRAHEDRON / VTK_BEZIER_TETRAHEDRON, VTK_TETRA) exactly, cuts it
+with a plane, or describes it (--info). Without a file: the paper's Figure 8
+twisted mesh. Files: .vtu, .pvtu (every piece), .vtm (every unstructured
+block), .pvd (one time step, every part), legacy .vtk, Exodus II (.e, .exo,
+.ex2, .exii, .g, .gen: every element block and result).
 
 input
-  --array NAME           point array to render (default: the active scalars)
-  --cell-array NAME      cell array to render (a constant per element)
+  --array NAME           point array to show (default: the active scalars)
+  --cell-array NAME      cell array to show (a constant per element)
   --component K          component K of a vector array (default: magnitude)
   --skip-unsupported     leave out unsupported 3D cells instead of failing
   --skip-invalid         leave out inverted elements instead of failing
-camera (default: the whole mesh in view from +z, 30 degree perspective)
+  --info                 print the cell types, bounds, arrays (association,
+                         components, ranges) and validity (inverted elements
+                         and where they are); renders nothing
+  --time-step N          .pvd and Exodus: time step N (from 0; default 0)
+  --time T               .pvd and Exodus: the time step nearest time T
+camera (default: the tetrahedra in view from +z, 30 degree perspective; faces,
+edges and the cells --skip-unsupported and --skip-invalid leave out are not
+framed)
   --azimuth DEG --elevation DEG --zoom F
   --position X,Y,Z --focal X,Y,Z --view-up X,Y,Z
   --parallel             parallel projection
 transfer function
-  --tf ramp|peaks|paper  ramp: opacity 0 -> --opacity over the range (default
-                         for files); peaks: narrow peaks at --peaks values of
-                         --width; paper: the paper's peaks (default scene)
+  --tf ramp|peaks|paper  ramp: opacity 0.2 -> --opacity over the range and
+                         the cool-to-warm colour map (default for files);
+                         peaks: narrow peaks at --peaks values of --width,
+                         cool to warm; paper: the paper's peaks and colour
+                         map (default scene)
   --peaks V1,V2,...      peak values (default: 5 evenly over the range)
   --width W              peak half width (default: 1% of the range)
-  --opacity A            peak / ramp-top opacity (default 0.8 / 0.5)
+  --opacity A            peak / ramp-top opacity (default 0.8)
   --range LO,HI          field range of the colour map (default: data range)
   --unit-distance U      opacity unit distance (default: diagonal / 20)
 image and accuracy
@@ -80,29 +106,53 @@ image and accuracy
   --field-tol T          exact: field accuracy relative to the range ({field-tol})
   --integration-tol T    exact: integral tolerance per ray ({integration-tol})
   --threads N            worker threads (default: all cores)
+cut instead of render: a PNG of the array through the paper's colour map
+(--range), black outside the mesh; a plane that misses the mesh is an error;
+the summary line says where the image's x and y axes point
+  --slice x=V            the plane x = V (also y=V, z=V), the smallest
+                         rectangle in it that covers the tetrahedra's bounds
+  --slice normal=NX,NY,NZ[,origin=X,Y,Z]
+                         the plane through origin (default: the centre of
+                         those bounds), the rectangle likewise
+  --cut OX,OY,OZ,P1X,P1Y,P1Z,P2X,P2Y,P2Z
+                         the rectangle from origin O to corners P1 and P2
+                         (vtkPlaneSource convention)
+  --resolution NXxNY     cut samples (default {cut-samples} along the rectangle's
+                         longer side, square samples)
 output
-  --output FILE.png      image (default out/default.png or out/<mesh>.png)
-  --vti FILE.vti         also write the image data (RGBA, Colors)
-  --cut OX,OY,OZ,P1X,P1Y,P1Z,P2X,P2Y,P2Z   cut instead of render: the plane
-                         rectangle (vtkPlaneSource convention); writes a
-                         colour-mapped PNG (--output) and .vti (--vti)
-  --resolution NXxNY     cut samples (default 512x512)
-  --quiet                no progress bar
+  --output FILE.png      image (default out/default.png or out/<mesh>.png;
+                         a cut: out/default-cut.png or out/<mesh>-cut.png)
+  --vti FILE.vti         also write the image data (render: RGBA, Colors;
+                         cut: the array and vtkValidPointMask)
+  --legend, --no-legend  a colour legend in the PNG, at its right edge (on by
+                         default for files; images under 200 x 120 get none)
+  --quiet                no progress bar (drawn only when stderr is a
+                         terminal; warnings are always shown)
   --help                 this text
 )";
 
+/// Samples along the longer side of a cut's rectangle unless --resolution.
+constexpr int kCutSamples = 512;
+
 struct Options
 {
-  std::string Input, Array, CellArray, Output, Vti, Tf, Cut;
+  std::string Input, Array, CellArray, Output, Vti, Tf;
   int Component = -1;
   bool SkipUnsupported = false, SkipInvalid = false, Parallel = false, Quiet = false;
+  bool Info = false;
+  int Legend = -1; // -1: on for files
+  cqread::TimeChoice Time;
   double Azimuth = 0, Elevation = 0, Zoom = 1;
   std::vector<double> Position, Focal, ViewUp, Peaks, Range;
   double Width = -1, Opacity = -1, UnitDistance = -1;
-  int W = 766, H = 717, NX = 512, NY = 512;
+  int W = 766, H = 717, NX = 0, NY = 0; // NX = 0: the cut's default resolution
   std::string Method = "exact";
   int Tessellation, Threads = 0;
   double Step = 0, FieldTol, IntegrationTol;
+  // A cut: Cut (nine numbers), or a plane (--slice): normal and, optionally, origin.
+  std::vector<double> Cut, SliceNormal, SliceOrigin;
+  int SliceAxis = -1; // --slice x=V (0), y=V (1), z=V (2): SliceOrigin[SliceAxis] = V
+  bool Cutting() const { return !this->Cut.empty() || !this->SliceNormal.empty(); }
 
   Options()
   {
@@ -131,11 +181,20 @@ std::string Usage(const Options& o)
   fill("{tessellation}", o.Tessellation);
   fill("{field-tol}", o.FieldTol);
   fill("{integration-tol}", o.IntegrationTol);
+  fill("{cut-samples}", kCutSamples);
   return u;
 }
 
+/// A progress bar line that has not ended yet: a failure ends it first, so
+/// the error stays a line of its own.
+bool ProgressLineOpen = false;
+
 [[noreturn]] void Fail(const std::string& msg)
 {
+  if (ProgressLineOpen)
+  {
+    std::fputc('\n', stderr);
+  }
   std::fprintf(stderr, "cqrender: error: %s\n", msg.c_str());
   std::exit(1);
 }
@@ -205,9 +264,46 @@ double ParsePositive(const std::string& s, const char* what)
   return v;
 }
 
+/// --slice x=V (y=, z=) or normal=NX,NY,NZ[,origin=X,Y,Z].
+void ParseSlice(const std::string& s, Options& o)
+{
+  const std::string form =
+    "--slice needs x=V, y=V, z=V or normal=NX,NY,NZ[,origin=X,Y,Z], not '" + s + "'";
+  if (s.size() > 2 && s[1] == '=' && (s[0] == 'x' || s[0] == 'y' || s[0] == 'z'))
+  {
+    o.SliceAxis = s[0] - 'x';
+    o.SliceNormal = { 0, 0, 0 };
+    o.SliceNormal[o.SliceAxis] = 1;
+    o.SliceOrigin = { 0, 0, 0 };
+    o.SliceOrigin[o.SliceAxis] = ParseNumber(s.substr(2), "--slice");
+    return;
+  }
+  if (s.compare(0, 7, "normal=") != 0)
+  {
+    Fail(form);
+  }
+  std::string normal = s.substr(7);
+  const size_t at = normal.find(",origin=");
+  if (at != std::string::npos)
+  {
+    o.SliceOrigin = ParseList(normal.substr(at + 8), 3, "--slice origin=");
+    normal.erase(at);
+  }
+  else if (normal.find('=') != std::string::npos)
+  {
+    Fail(form);
+  }
+  o.SliceNormal = ParseList(normal, 3, "--slice normal=");
+  if (o.SliceNormal[0] == 0 && o.SliceNormal[1] == 0 && o.SliceNormal[2] == 0)
+  {
+    Fail("--slice normal=0,0,0 is no direction");
+  }
+}
+
 Options Parse(int argc, char** argv)
 {
   Options o;
+  bool sliceGiven = false;
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
@@ -234,6 +330,16 @@ Options Parse(int argc, char** argv)
       o.SkipUnsupported = true;
     else if (a == "--skip-invalid")
       o.SkipInvalid = true;
+    else if (a == "--info")
+      o.Info = true;
+    else if (a == "--time-step")
+      o.Time.TimeStep = ParseInt(value(), "--time-step", 0, 1 << 30);
+    else if (a == "--time")
+      o.Time.Time = ParseNumber(value(), "--time");
+    else if (a == "--legend")
+      o.Legend = 1;
+    else if (a == "--no-legend")
+      o.Legend = 0;
     else if (a == "--azimuth")
       o.Azimuth = ParseNumber(value(), "--azimuth");
     else if (a == "--elevation")
@@ -265,7 +371,8 @@ Options Parse(int argc, char** argv)
     else if (a == "--method")
       o.Method = value();
     else if (a == "--tessellation")
-      o.Tessellation = ParseInt(value(), "--tessellation", 1, 1000);
+      o.Tessellation = ParseInt(
+        value(), "--tessellation", 1, vtkCurvedQuadraticRayCaster::kMaximumTessellationLevel);
     else if (a == "--step")
       o.Step = ParseNumber(value(), "--step");
     else if (a == "--field-tol")
@@ -279,7 +386,16 @@ Options Parse(int argc, char** argv)
     else if (a == "--vti")
       o.Vti = value();
     else if (a == "--cut")
-      o.Cut = value();
+      o.Cut = ParseList(value(), 9, "--cut");
+    else if (a == "--slice")
+    {
+      if (sliceGiven)
+      {
+        Fail("--slice given twice: one cut per run");
+      }
+      sliceGiven = true;
+      ParseSlice(value(), o);
+    }
     else if (a == "--resolution")
       ParseSize(value(), o.NX, o.NY, "--resolution");
     else if (a == "--quiet")
@@ -309,6 +425,26 @@ Options Parse(int argc, char** argv)
   {
     Fail("--tf must be ramp, peaks or paper");
   }
+  if (!o.Cut.empty() && sliceGiven)
+  {
+    Fail("--cut and --slice both given: one cut per run");
+  }
+  if (!o.Array.empty() && !o.CellArray.empty())
+  {
+    Fail("--array and --cell-array both given: one array is shown");
+  }
+  if (o.Time.TimeStep >= 0 && std::isfinite(o.Time.Time))
+  {
+    Fail("--time and --time-step both given: one time step is shown");
+  }
+  if (o.Input.empty() && (o.Time.TimeStep >= 0 || std::isfinite(o.Time.Time)))
+  {
+    Fail("--time and --time-step need a .pvd or Exodus file");
+  }
+  if (o.Info && (!o.Output.empty() || !o.Vti.empty() || o.Cutting()))
+  {
+    Fail("--info writes no image: drop --output, --vti, --cut and --slice");
+  }
   return o;
 }
 
@@ -327,11 +463,61 @@ public:
 };
 vtkStandardNewMacro(QuietOutputWindow);
 
-/// Turns VTK error events into one line and remembers them.
-class ErrorCatcher : public vtkCommand
+/// The filters' messages name their C++ settings; cqrender's user types
+/// flags, so the flags are named instead.
+std::string ForTheCommandLine(std::string text, bool error)
+{
+  auto replaceAll = [&text](const std::string& from, const std::string& to)
+  {
+    for (size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()))
+    {
+      text.replace(at, from.size(), to);
+    }
+  };
+  static const char* const kSettings[][2] = { { "SkipInvalidCells", "--skip-invalid" },
+    { "SkipUnsupportedCells", "--skip-unsupported" }, { "SampleDistance", "--step" },
+    { "FieldTolerance", "--field-tol" }, { "IntegrationTolerance", "--integration-tol" },
+    { "TessellationLevel", "--tessellation" }, { "ImageSize", "--size" },
+    { "VectorComponent", "--component" }, { "MaximumNumberOfPixels", "the ray caster's limit" },
+    { "MaximumNumberOfSamples", "the cutter's limit" },
+    { "leave it out with AddArrayName", "show another array (--array, --cell-array)" },
+    { "SetInputArrayToProcess", "--array or --cell-array" } };
+  for (const auto& s : kSettings)
+  {
+    replaceAll(s[0], s[1]);
+  }
+  replaceAll("turn --skip-invalid on", "pass --skip-invalid");
+  replaceAll("turn --skip-unsupported on", "pass --skip-unsupported");
+  if (text.compare(0, 11, "Resolution ") == 0)
+  {
+    text.replace(0, 10, "--resolution");
+  }
+  // Where inverted elements come from, and the cure besides leaving them out.
+  if (error && text.find("inverted or folded") != std::string::npos &&
+    text.find("-optimize_ho") == std::string::npos)
+  {
+    const std::string hint = "gmsh's default -order 2 output on CAD geometry often has them: "
+                             "re-mesh with gmsh's high-order optimisation (-optimize_ho)";
+    const std::string skip = "pass --skip-invalid to leave them out";
+    const size_t at = text.find(skip);
+    if (at != std::string::npos)
+    {
+      text.insert(at, hint + ", or ");
+    }
+    else
+    {
+      text += "; " + hint + ", or " + skip;
+    }
+  }
+  return text;
+}
+
+/// Keeps a filter's error (for the tool's one line) and its warnings, which
+/// are printed only when the step succeeds: a failing run says one thing.
+class MessageCatcher : public vtkCommand
 {
 public:
-  static ErrorCatcher* New() { return new ErrorCatcher; }
+  static MessageCatcher* New() { return new MessageCatcher; }
   void Execute(vtkObject*, unsigned long event, void* data) override
   {
     std::string text = data ? static_cast<const char*>(data) : "";
@@ -345,18 +531,47 @@ public:
     {
       text.pop_back();
     }
-    if (event == vtkCommand::ErrorEvent)
+    const bool error = event == vtkCommand::ErrorEvent;
+    text = ForTheCommandLine(text, error);
+    if (error)
     {
-      this->Message = text;
+      if (this->Message.empty())
+      {
+        this->Message = text;
+      }
     }
-    else if (!this->Quiet)
+    else if (std::find(this->Printed.begin(), this->Printed.end(), text) == this->Printed.end() &&
+      std::find(this->Warnings.begin(), this->Warnings.end(), text) == this->Warnings.end())
     {
-      std::fprintf(stderr, "cqrender: warning: %s\n", text.c_str());
+      this->Warnings.push_back(text); // once, though a filter updates twice (a cut's probe)
     }
   }
+  /// Fails with the error, if any; else prints and forgets the warnings.
+  void Report()
+  {
+    if (!this->Message.empty())
+    {
+      Fail(this->Message);
+    }
+    for (const std::string& w : this->Warnings)
+    {
+      std::fprintf(stderr, "cqrender: warning: %s\n", w.c_str());
+    }
+    this->Printed.insert(this->Printed.end(), this->Warnings.begin(), this->Warnings.end());
+    this->Warnings.clear();
+  }
   std::string Message;
-  bool Quiet = false;
+  std::vector<std::string> Warnings, Printed;
 };
+
+bool StderrIsTerminal()
+{
+#ifdef _WIN32
+  return _isatty(_fileno(stderr)) != 0;
+#else
+  return isatty(fileno(stderr)) != 0;
+#endif
+}
 
 /// A progress bar on stderr, shown only once the work has taken a second.
 class ProgressBar : public vtkCommand
@@ -382,9 +597,19 @@ public:
     const int n = static_cast<int>(p * 40);
     std::fprintf(stderr, "\r%s [%-40s] %3d%%", this->What.c_str(), std::string(n, '#').c_str(),
       static_cast<int>(p * 100));
+    ProgressLineOpen = p < 1.0;
     if (p >= 1.0)
     {
       std::fputc('\n', stderr);
+    }
+  }
+  /// Ends a line left open (an update that stopped short of 100%).
+  void Finish()
+  {
+    if (ProgressLineOpen)
+    {
+      std::fputc('\n', stderr);
+      ProgressLineOpen = false;
     }
   }
   std::chrono::steady_clock::time_point Start = std::chrono::steady_clock::now();
@@ -399,40 +624,115 @@ bool EndsWith(const std::string& s, const std::string& suffix)
     s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-vtkSmartPointer<vtkUnstructuredGrid> ReadMesh(const std::string& path)
+/// The file as one grid (cqReadMesh.h), or the tool's one-line error.
+cqread::MeshFile ReadMesh(const std::string& path, const cqread::TimeChoice& time)
 {
-  if (!std::ifstream(path).good())
+  cqread::MeshFile m = cqread::Read(path, time);
+  if (!m.Grid)
   {
-    Fail("cannot open '" + path + "'");
+    Fail(m.Error);
   }
-  vtkSmartPointer<vtkUnstructuredGrid> grid;
-  vtkNew<ErrorCatcher> catcher;
-  if (EndsWith(path, ".vtu"))
+  return m;
+}
+
+std::string Components(int n)
+{
+  return std::to_string(n) + (n == 1 ? " component" : " components");
+}
+
+/// A name as the user would type it after a flag (quoted when it has spaces).
+std::string Typed(const std::string& name)
+{
+  return name.find_first_of(" \t()'") == std::string::npos ? name : "'" + name + "'";
+}
+
+/// Every array of the mesh with its association and components, for the
+/// messages on a name that is not there.
+std::string ArrayList(vtkUnstructuredGrid* grid)
+{
+  std::string list;
+  for (int cell = 0; cell < 2; ++cell)
   {
-    vtkNew<vtkXMLUnstructuredGridReader> r;
-    r->AddObserver(vtkCommand::ErrorEvent, catcher);
-    r->SetFileName(path.c_str());
-    r->Update();
-    grid = r->GetOutput();
+    vtkFieldData* fd = cell ? static_cast<vtkFieldData*>(grid->GetCellData())
+                            : static_cast<vtkFieldData*>(grid->GetPointData());
+    for (int k = 0; k < fd->GetNumberOfArrays(); ++k)
+    {
+      vtkAbstractArray* a = fd->GetAbstractArray(k);
+      if (!a || !a->GetName())
+      {
+        continue;
+      }
+      list += (list.empty() ? "" : ", ") + std::string("'") + a->GetName() + "' (" +
+        (cell ? "cell, " : "point, ") +
+        (vtkDataArray::SafeDownCast(a) ? Components(a->GetNumberOfComponents())
+                                       : std::string("not numeric")) +
+        ")";
+    }
   }
-  else if (EndsWith(path, ".vtk"))
+  return list.empty() ? "" : "its arrays: " + list;
+}
+
+/// The numeric array `name` of the association the flag asks for; a name of
+/// the other association says which flag shows it.
+vtkDataArray* FindArray(vtkUnstructuredGrid* grid, const std::string& name, bool cell)
+{
+  vtkFieldData* want = cell ? static_cast<vtkFieldData*>(grid->GetCellData())
+                            : static_cast<vtkFieldData*>(grid->GetPointData());
+  vtkFieldData* other = cell ? static_cast<vtkFieldData*>(grid->GetPointData())
+                             : static_cast<vtkFieldData*>(grid->GetCellData());
+  const std::string assoc = cell ? "cell" : "point", otherAssoc = cell ? "point" : "cell";
+  if (vtkDataArray* a = want->GetArray(name.c_str()))
   {
-    vtkNew<vtkUnstructuredGridReader> r;
-    r->AddObserver(vtkCommand::ErrorEvent, catcher);
-    r->SetFileName(path.c_str());
-    r->Update();
-    grid = r->GetOutput();
+    return a;
   }
-  else
+  if (vtkAbstractArray* a = want->GetAbstractArray(name.c_str()))
   {
-    Fail("'" + path + "' is neither a .vtu nor a legacy .vtk file");
+    Fail(assoc + " array '" + name + "' is not numeric (" + a->GetClassName() + "); " +
+      ArrayList(grid));
   }
-  if (!catcher->Message.empty() || !grid || grid->GetNumberOfPoints() == 0)
+  if (vtkDataArray* a = other->GetArray(name.c_str()))
   {
-    Fail("cannot read an unstructured grid from '" + path + "'" +
-      (catcher->Message.empty() ? "" : ": " + catcher->Message));
+    Fail("'" + name + "' is a " + otherAssoc + " array (" + Components(a->GetNumberOfComponents()) +
+      "), not a " + assoc + " array: use " + (cell ? "--array " : "--cell-array ") + Typed(name));
   }
-  return grid;
+  const std::string list = ArrayList(grid);
+  Fail("no " + assoc + " array '" + name + "' in the mesh; " +
+    (list.empty() ? "it has no named arrays" : list));
+}
+
+/// "point array 'U' (magnitude)", for the summaries.
+std::string DescribeArray(vtkDataArray* a, bool cell, int component)
+{
+  std::string d =
+    std::string(cell ? "cell" : "point") + " array '" + (a->GetName() ? a->GetName() : "") + "'";
+  if (a->GetNumberOfComponents() > 1)
+  {
+    d += component < 0 ? " (magnitude)" : " (component " + std::to_string(component) + ")";
+  }
+  return d;
+}
+
+std::string Number(double v)
+{
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+std::string Interval(double lo, double hi)
+{
+  return "[" + Number(lo) + ", " + Number(hi) + "]";
+}
+
+std::string Vector(const double v[3])
+{
+  return "(" + Number(v[0]) + ", " + Number(v[1]) + ", " + Number(v[2]) + ")";
+}
+
+std::string BoundsText(const double b[6])
+{
+  return "x " + Interval(b[0], b[1]) + ", y " + Interval(b[2], b[3]) + ", z " +
+    Interval(b[4], b[5]);
 }
 
 /// The scalar range of the chosen array (magnitude or component).
@@ -448,8 +748,6 @@ void ArrayRange(vtkDataArray* a, int component, double range[2])
   }
 }
 
-/// Writes `png` (its active scalars) as PNG and, if `vti` is not empty, `data`
-/// as .vti; any failure is the tool's one-line error.
 /// Removes a file a failed run wrote: a regular file only (a device such as
 /// /dev/full stays).
 void RemoveOutput(const std::string& path)
@@ -459,6 +757,29 @@ void RemoveOutput(const std::string& path)
   {
     std::filesystem::remove(path, ec);
   }
+}
+
+/// The PNG's picture: `image`'s "Colors" (or its active scalars) copied, with
+/// the legend of `colors` over [lo, hi] titled `title` drawn in when asked.
+vtkSmartPointer<vtkImageData> WithLegend(vtkImageData* image, const char* colorsName, bool legend,
+  vtkScalarsToColors* colors, double lo, double hi, const std::string& title)
+{
+  vtkDataArray* src =
+    colorsName ? image->GetPointData()->GetArray(colorsName) : image->GetPointData()->GetScalars();
+  auto pixels = vtkSmartPointer<vtkUnsignedCharArray>::New();
+  pixels->DeepCopy(src);
+  pixels->SetName("Colors");
+  auto png = vtkSmartPointer<vtkImageData>::New();
+  png->CopyStructure(image);
+  png->GetPointData()->SetScalars(pixels);
+  int dims[3];
+  image->GetDimensions(dims);
+  std::string error;
+  if (legend && !cqlegend::Draw(pixels, dims[0], dims[1], colors, lo, hi, title, error))
+  {
+    Fail(error + "; --no-legend leaves it out");
+  }
+  return png;
 }
 
 /// The .vti (if asked for), then the PNG. A failure leaves neither behind, so
@@ -490,28 +811,87 @@ void WriteOutputs(
   }
 }
 
-/// The bounds of the points the cells use: an unused point far away (FE files
-/// can keep the nodes of dropped elements) must not move the view or the unit
-/// distance, as it does not move the ray caster's own default view.
-void UsedPointBounds(vtkUnstructuredGrid* grid, double bounds[6])
+/// Whether the filters support cell c, by its type and size: VTK_TETRA, and
+/// 10-point quadratic, Lagrange or (weights 1) Bezier tetrahedra. The others
+/// are left out (lower-dimensional cells always, other 3D cells with
+/// --skip-unsupported) or make the render fail. Validity is not looked at.
+bool SupportedCell(vtkUnstructuredGrid* grid, vtkIdType c, vtkIdList* ids, vtkDataArray* weights)
 {
-  std::vector<char> used(static_cast<size_t>(grid->GetNumberOfPoints()), 0);
-  vtkNew<vtkIdList> ids;
-  for (vtkIdType c = 0; c < grid->GetNumberOfCells(); ++c)
+  const int type = grid->GetCellType(c);
+  grid->GetCellPoints(c, ids);
+  const vtkIdType n = ids->GetNumberOfIds();
+  switch (type)
   {
-    grid->GetCellPoints(c, ids);
-    for (vtkIdType k = 0; k < ids->GetNumberOfIds(); ++k)
-    {
-      const vtkIdType id = ids->GetId(k);
-      if (id >= 0 && id < grid->GetNumberOfPoints())
+    case VTK_TETRA:
+      return n == 4;
+    case VTK_QUADRATIC_TETRA:
+    case VTK_LAGRANGE_TETRAHEDRON:
+      return n == 10;
+    case VTK_BEZIER_TETRAHEDRON:
+      if (n != 10)
       {
-        used[id] = 1;
+        return false;
+      }
+      for (vtkIdType k = 0; weights && k < n; ++k)
+      {
+        const vtkIdType id = ids->GetId(k);
+        if (id >= 0 && id < weights->GetNumberOfTuples() && weights->GetComponent(id, 0) != 1.0)
+        {
+          return false;
+        }
+      }
+      return true;
+    default:
+      return false;
+  }
+}
+
+/// The bounds of the points the supported cells use: an unused point far away
+/// (FE files can keep the nodes of dropped elements), a face or edge written
+/// beside the tetrahedra or a cell --skip-unsupported leaves out must not move
+/// the view or the unit distance, as they do not move the filters' own
+/// default view. Cells --skip-invalid leaves out are taken off afterwards,
+/// from the filter's own bounds (GetMeshBounds). `supported` (optional) gets
+/// their number.
+void FramingBounds(vtkUnstructuredGrid* grid, double bounds[6], vtkIdType* supported = nullptr)
+{
+  const vtkIdType np = grid->GetNumberOfPoints();
+  std::vector<char> used(static_cast<size_t>(np), 0);
+  vtkNew<vtkIdList> ids;
+  vtkDataArray* weights = grid->GetPointData()->GetRationalWeights();
+  vtkIdType count = 0;
+  // Pass 1 (all cells) only when no cell is supported: the render fails then
+  // and says why, but a view must exist until it does.
+  for (int pass = 0; pass < 2 && count == 0; ++pass)
+  {
+    for (vtkIdType c = 0; c < grid->GetNumberOfCells(); ++c)
+    {
+      if (pass == 0 && !SupportedCell(grid, c, ids, weights)) // SupportedCell reads the ids
+      {
+        continue;
+      }
+      if (pass == 1)
+      {
+        grid->GetCellPoints(c, ids);
+      }
+      count += pass == 0 ? 1 : 0;
+      for (vtkIdType k = 0; k < ids->GetNumberOfIds(); ++k)
+      {
+        const vtkIdType id = ids->GetId(k);
+        if (id >= 0 && id < np)
+        {
+          used[id] = 1;
+        }
       }
     }
   }
+  if (supported)
+  {
+    *supported = count;
+  }
   bounds[0] = bounds[2] = bounds[4] = 1e300;
   bounds[1] = bounds[3] = bounds[5] = -1e300;
-  for (vtkIdType i = 0; i < grid->GetNumberOfPoints(); ++i)
+  for (vtkIdType i = 0; i < np; ++i)
   {
     double p[3];
     grid->GetPoint(i, p);
@@ -536,21 +916,278 @@ std::string Basename(const std::string& path)
   std::string b = path.substr(path.find_last_of('/') + 1);
   return b.substr(0, b.find_last_of('.'));
 }
+
+/// The ids in a message's "cell ids 4, 17 and 3 more" (the listed ones).
+std::vector<vtkIdType> ListedCellIds(const std::string& text)
+{
+  std::vector<vtkIdType> ids;
+  const size_t at = text.find("cell ids ");
+  if (at == std::string::npos)
+  {
+    return ids;
+  }
+  const char* p = text.c_str() + at + 9;
+  while (*p >= '0' && *p <= '9')
+  {
+    char* end = nullptr;
+    ids.push_back(static_cast<vtkIdType>(std::strtoll(p, &end, 10)));
+    p = end;
+    if (p[0] != ',' || p[1] != ' ')
+    {
+      break;
+    }
+    p += 2;
+  }
+  return ids;
+}
+
+/// --info: what the file holds and whether the filters take it, on stdout.
+/// The validity comes from the cutter's intake, the code every render runs
+/// (on the geometry alone, so that an array with NaN does not stop it).
+void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name)
+{
+  std::printf("cqrender: %s\n", name.c_str());
+  double bounds[6];
+  vtkIdType supported = 0;
+  FramingBounds(grid, bounds, &supported);
+
+  // Cell types.
+  std::map<int, std::pair<vtkIdType, vtkIdType>> byType; // type -> (cells, supported)
+  vtkNew<vtkIdList> ids;
+  vtkDataArray* weights = grid->GetPointData()->GetRationalWeights();
+  std::vector<char> used(static_cast<size_t>(grid->GetNumberOfPoints()), 0);
+  for (vtkIdType c = 0; c < grid->GetNumberOfCells(); ++c)
+  {
+    auto& n = byType[grid->GetCellType(c)];
+    ++n.first;
+    n.second += SupportedCell(grid, c, ids, weights) ? 1 : 0; // and reads the cell's ids
+    for (vtkIdType k = 0; k < ids->GetNumberOfIds(); ++k)
+    {
+      const vtkIdType id = ids->GetId(k);
+      if (id >= 0 && id < grid->GetNumberOfPoints())
+      {
+        used[id] = 1;
+      }
+    }
+  }
+  std::printf("points      %lld (%lld used by the cells)\n",
+    static_cast<long long>(grid->GetNumberOfPoints()),
+    static_cast<long long>(std::count(used.begin(), used.end(), 1)));
+  std::printf("cells       %lld\n", static_cast<long long>(grid->GetNumberOfCells()));
+  bool unsupported = false;
+  vtkNew<vtkGenericCell> probe;
+  for (const auto& t : byType)
+  {
+    const char* cls = vtkCellTypes::GetClassNameFromTypeId(t.first);
+    const bool known = std::string(cls) != "UnknownClass";
+    int dimension = 3;
+    if (known)
+    {
+      probe->SetCellType(t.first);
+      dimension = probe->GetCellDimension();
+    }
+    std::string what;
+    if (t.second.second == t.second.first)
+    {
+      what = "supported";
+    }
+    else if (dimension < 3)
+    {
+      what = "lower-dimensional, left out";
+    }
+    else
+    {
+      unsupported = true;
+      what = (t.second.second ? std::to_string(t.second.second) + " supported, the others " : "") +
+        std::string("unsupported (--skip-unsupported leaves them out)");
+    }
+    std::printf("            %lld %s (type %d): %s\n", static_cast<long long>(t.second.first),
+      known ? cls : "unknown cell type", t.first, what.c_str());
+  }
+  std::printf("bounds      %s (%s)\n", BoundsText(bounds).c_str(),
+    supported ? "the points the supported cells use: the default view"
+              : "the points the cells use");
+  double all[6];
+  grid->GetBounds(all);
+  if (!std::equal(all, all + 6, bounds))
+  {
+    std::printf("            %s (all points)\n", BoundsText(all).c_str());
+  }
+
+  // Arrays.
+  bool anyArray = false;
+  for (int cell = 0; cell < 2; ++cell)
+  {
+    vtkFieldData* fd = cell ? static_cast<vtkFieldData*>(grid->GetCellData())
+                            : static_cast<vtkFieldData*>(grid->GetPointData());
+    for (int k = 0; k < fd->GetNumberOfArrays(); ++k)
+    {
+      vtkAbstractArray* aa = fd->GetAbstractArray(k);
+      if (!aa)
+      {
+        continue;
+      }
+      std::string line = std::string(cell ? "cell" : "point") + " '" +
+        (aa->GetName() ? aa->GetName() : "(unnamed)") + "': ";
+      vtkDataArray* a = vtkDataArray::SafeDownCast(aa);
+      if (!a)
+      {
+        line += std::string(aa->GetClassName()) + ", not numeric";
+      }
+      else
+      {
+        const int nc = a->GetNumberOfComponents();
+        line += Components(nc) + ", " + a->GetDataTypeAsString();
+        vtkIdType bad = 0;
+        for (vtkIdType i = 0; i < a->GetNumberOfTuples(); ++i)
+        {
+          for (int c = 0; c < nc; ++c)
+          {
+            bad += std::isfinite(a->GetComponent(i, c)) ? 0 : 1;
+          }
+        }
+        double r[2];
+        a->GetRange(r, nc == 1 ? 0 : -1);
+        line += nc == 1 ? ", range " + Interval(r[0], r[1]) : ", magnitude " + Interval(r[0], r[1]);
+        for (int c = 0; nc > 1 && c < nc; ++c)
+        {
+          a->GetRange(r, c);
+          line += (c ? ", " : "; components ") + Interval(r[0], r[1]);
+        }
+        if (bad)
+        {
+          line += "; " + std::to_string(bad) + " values not finite (NaN or Inf)";
+        }
+        const vtkIdType need = cell ? grid->GetNumberOfCells() : grid->GetNumberOfPoints();
+        if (a->GetNumberOfTuples() != need)
+        {
+          line += "; " + std::to_string(a->GetNumberOfTuples()) + " tuples for " +
+            std::to_string(need) + (cell ? " cells" : " points");
+        }
+        if (!cell && a == grid->GetPointData()->GetRationalWeights())
+        {
+          line += " (the rational weights)";
+        }
+      }
+      std::printf("%s%s\n", anyArray ? "            " : "arrays      ", line.c_str());
+      anyArray = true;
+    }
+  }
+  if (!anyArray)
+  {
+    std::printf("arrays      none\n");
+  }
+
+  // Validity: the intake with both skips on, so that it reports every kind.
+  vtkNew<vtkUnstructuredGrid> geometry;
+  geometry->ShallowCopy(grid);
+  geometry->GetPointData()->Initialize();
+  geometry->GetCellData()->Initialize();
+  if (weights)
+  {
+    geometry->GetPointData()->SetRationalWeights(weights);
+  }
+  vtkNew<vtkCurvedQuadraticCutter> intake;
+  vtkNew<MessageCatcher> catcher, executiveErrors;
+  intake->AddObserver(vtkCommand::ErrorEvent, catcher);
+  intake->AddObserver(vtkCommand::WarningEvent, catcher);
+  intake->GetExecutive()->AddObserver(vtkCommand::ErrorEvent, executiveErrors);
+  intake->SetInputData(geometry);
+  intake->SetResolution(2, 2);
+  intake->SkipUnsupportedCellsOn();
+  intake->SkipInvalidCellsOn();
+  intake->Update();
+  auto strip = [](std::string s)
+  {
+    const std::string prefix = "Input mesh: ";
+    return s.compare(0, prefix.size(), prefix) == 0 ? s.substr(prefix.size()) : s;
+  };
+  std::string inverted;
+  for (const std::string& w : catcher->Warnings)
+  {
+    if (w.find("inverted or folded") != std::string::npos)
+    {
+      inverted = strip(w);
+    }
+    else if (w.find("lower-dimensional cells") == std::string::npos &&
+      w.find("unsupported 3D cells") == std::string::npos)
+    {
+      std::printf("intake      %s\n", strip(w).c_str());
+    }
+  }
+  if (!catcher->Message.empty())
+  {
+    std::printf(
+      "validity    not checked\nrender      fails: %s\n", strip(catcher->Message).c_str());
+    return;
+  }
+  if (inverted.empty())
+  {
+    std::printf("validity    %lld tetrahedra, all valid (det J proven positive over each)\n",
+      static_cast<long long>(supported));
+  }
+  else
+  {
+    // The intake's count and ids; it says "skipped" as --info ran it with
+    // --skip-invalid.
+    const std::string skipped = "skipped ";
+    if (inverted.compare(0, skipped.size(), skipped) == 0)
+    {
+      inverted = inverted.substr(skipped.size());
+    }
+    std::printf("validity    %s\n", inverted.c_str());
+    for (vtkIdType c : ListedCellIds(inverted))
+    {
+      if (c < 0 || c >= grid->GetNumberOfCells())
+      {
+        continue;
+      }
+      grid->GetCellPoints(c, ids);
+      double centre[3] = { 0, 0, 0 }, b[6] = { 1e300, -1e300, 1e300, -1e300, 1e300, -1e300 };
+      for (vtkIdType k = 0; k < ids->GetNumberOfIds(); ++k)
+      {
+        double p[3];
+        grid->GetPoint(ids->GetId(k), p);
+        for (int a = 0; a < 3; ++a)
+        {
+          centre[a] += p[a] / ids->GetNumberOfIds();
+          b[2 * a] = std::min(b[2 * a], p[a]);
+          b[2 * a + 1] = std::max(b[2 * a + 1], p[a]);
+        }
+      }
+      std::printf("            cell %lld: centre %s, %s\n", static_cast<long long>(c),
+        Vector(centre).c_str(), BoundsText(b).c_str());
+    }
+  }
+  std::string render = "as it is";
+  if (unsupported || !inverted.empty())
+  {
+    render = std::string("needs") + (unsupported ? " --skip-unsupported" : "") +
+      (inverted.empty() ? "" : " --skip-invalid") + " (then leaves those cells out)";
+  }
+  if (!inverted.empty())
+  {
+    render += "; gmsh's default -order 2 output on CAD geometry often has inverted elements: "
+              "re-mesh with its high-order optimisation (-optimize_ho) to draw every cell";
+  }
+  std::printf("render      %s\n", render.c_str());
+}
 } // namespace
 
 int Run(int argc, char** argv)
 {
   // One line on stderr per failure: the objects cqrender watches hand their
-  // messages to it (ErrorCatcher); VTK's own log of the others (readers'
+  // messages to it (MessageCatcher); VTK's own log of the others (readers'
   // arrays, writers, executives) would come first, with colour escapes and
   // an information dump, and say the same thing worse.
   vtkNew<QuietOutputWindow> quiet;
   vtkOutputWindow::SetInstance(quiet);
   vtkLogger::SetStderrVerbosity(vtkLogger::VERBOSITY_OFF);
   const Options o = Parse(argc, argv);
+  const bool cutting = o.Cutting();
   // libpng refuses wider or taller images (its user limit), after the work.
   constexpr int kPngMax = 1000000;
-  const int pw = o.Cut.empty() ? o.W : o.NX, ph = o.Cut.empty() ? o.H : o.NY;
+  const int pw = cutting ? o.NX : o.W, ph = cutting ? o.NY : o.H;
   if (pw > kPngMax || ph > kPngMax)
   {
     Fail("a PNG image is at most " + std::to_string(kPngMax) + " pixels a side (libpng's limit); " +
@@ -562,6 +1199,8 @@ int Run(int argc, char** argv)
   }
   const bool defaultScene = o.Input.empty();
   vtkSmartPointer<vtkUnstructuredGrid> grid;
+  std::string what =
+    defaultScene ? "default scene (paper Figure 8, 320 curved tetrahedra)" : o.Input;
   if (defaultScene)
   {
     vtkNew<vtkCurvedQuadraticPaperSource> src;
@@ -571,31 +1210,41 @@ int Run(int argc, char** argv)
   }
   else
   {
-    grid = ReadMesh(o.Input);
+    const cqread::MeshFile m = ReadMesh(o.Input, o.Time);
+    grid = m.Grid;
+    if (m.NumberOfTimeSteps > 0)
+    {
+      what += " at time step " + std::to_string(m.TimeStep) + " of " +
+        std::to_string(m.NumberOfTimeSteps) + " (t = " + Number(m.Time) + ")";
+    }
   }
-  const std::string output = !o.Output.empty()
-    ? o.Output
-    : (defaultScene ? "out/default.png" : "out/" + Basename(o.Input) + ".png");
+  const bool legend = o.Legend == 1 || (o.Legend == -1 && !defaultScene);
+  if (o.Info)
+  {
+    PrintInfo(grid, what);
+    return 0;
+  }
+  // A cut has a name of its own: it never replaces the render of the same mesh.
+  std::string output = o.Output;
+  if (output.empty())
+  {
+    output = "out/" + (defaultScene ? std::string("default") : Basename(o.Input)) +
+      (cutting ? "-cut.png" : ".png");
+    std::error_code ec;
+    std::filesystem::create_directories("out", ec); // else the writer says why
+  }
 
   // The array to show.
   vtkDataArray* array = nullptr;
   bool cellData = false;
   if (!o.CellArray.empty())
   {
-    array = grid->GetCellData()->GetArray(o.CellArray.c_str());
+    array = FindArray(grid, o.CellArray, true);
     cellData = true;
-    if (!array)
-    {
-      Fail("no numeric cell array '" + o.CellArray + "' in the mesh");
-    }
   }
   else if (!o.Array.empty())
   {
-    array = grid->GetPointData()->GetArray(o.Array.c_str());
-    if (!array)
-    {
-      Fail("no numeric point array '" + o.Array + "' in the mesh");
-    }
+    array = FindArray(grid, o.Array, false);
   }
   else
   {
@@ -611,14 +1260,22 @@ int Run(int argc, char** argv)
     }
     if (!array)
     {
-      Fail("the mesh has no numeric point or cell array to show");
+      const std::string list = ArrayList(grid);
+      Fail("the mesh has no numeric point or cell array to show" +
+        (list.empty() ? std::string() : "; " + list));
     }
   }
   if (o.Component >= array->GetNumberOfComponents())
   {
     Fail("array '" + std::string(array->GetName() ? array->GetName() : "") + "' has " +
-      std::to_string(array->GetNumberOfComponents()) + " components");
+      Components(array->GetNumberOfComponents()) + ": --component " + std::to_string(o.Component) +
+      " does not exist");
   }
+  const std::string shown = DescribeArray(array, cellData, o.Component);
+  const std::string title = std::string(array->GetName() ? array->GetName() : "(unnamed)") +
+    (array->GetNumberOfComponents() == 1 ? std::string()
+        : o.Component >= 0               ? " [" + std::to_string(o.Component) + "]"
+                                         : " (magnitude)");
   double range[2];
   ArrayRange(array, o.Component, range);
   if (o.Range.size() == 2)
@@ -627,72 +1284,211 @@ int Run(int argc, char** argv)
     range[1] = o.Range[1];
   }
   double bounds[6];
-  UsedPointBounds(grid, bounds);
-  const double diag = std::sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) +
+  FramingBounds(grid, bounds);
+  double diag = std::sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) +
     (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
     (bounds[5] - bounds[4]) * (bounds[5] - bounds[4]));
 
-  vtkNew<ErrorCatcher> catcher;
-  catcher->Quiet = o.Quiet;
+  vtkNew<MessageCatcher> catcher;
   vtkNew<ProgressBar> bar;
+  // A bar only for a person watching: in a log or a pipe it is noise.
+  const bool showProgress = !o.Quiet && StderrIsTerminal();
 
-  if (!o.Cut.empty())
+  if (cutting)
   {
-    const std::vector<double> c = ParseList(o.Cut, 9, "--cut");
     vtkNew<vtkCurvedQuadraticCutter> cutter;
     cutter->AddObserver(vtkCommand::ErrorEvent, catcher);
     cutter->AddObserver(vtkCommand::WarningEvent, catcher);
-    vtkNew<ErrorCatcher> executiveErrors;
+    vtkNew<MessageCatcher> executiveErrors;
     cutter->GetExecutive()->AddObserver(vtkCommand::ErrorEvent, executiveErrors);
     cutter->SetInputData(grid);
-    cutter->SetOrigin(c[0], c[1], c[2]);
-    cutter->SetPoint1(c[3], c[4], c[5]);
-    cutter->SetPoint2(c[6], c[7], c[8]);
-    cutter->SetResolution(o.NX, o.NY);
+    if (o.SkipInvalid)
+    {
+      // The plane is fitted to the elements kept: the cutter says which after
+      // building its tables (kept for the cut itself).
+      cutter->SetSkipUnsupportedCells(o.SkipUnsupported);
+      cutter->SetSkipInvalidCells(true);
+      cutter->AddArrayName(array->GetName());
+      cutter->SetResolution(2, 2);
+      cutter->Update();
+      catcher->Report();
+      cutter->GetMeshBounds(bounds);
+    }
+    std::string plane;
+    vtkNew<vtkPlane> slice;
+    if (!o.Cut.empty())
+    {
+      cutter->SetOrigin(o.Cut[0], o.Cut[1], o.Cut[2]);
+      cutter->SetPoint1(o.Cut[3], o.Cut[4], o.Cut[5]);
+      cutter->SetPoint2(o.Cut[6], o.Cut[7], o.Cut[8]);
+      plane = "--cut rectangle";
+    }
+    else
+    {
+      // The cutter fits the rectangle in the plane to the mesh's bounds.
+      double origin[3] = { 0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]),
+        0.5 * (bounds[4] + bounds[5]) };
+      if (o.SliceAxis >= 0)
+      {
+        origin[o.SliceAxis] = o.SliceOrigin[o.SliceAxis];
+        plane = std::string("plane ") + static_cast<char>('x' + o.SliceAxis) + " = " +
+          Number(origin[o.SliceAxis]);
+      }
+      else
+      {
+        if (o.SliceOrigin.size() == 3)
+        {
+          std::copy(o.SliceOrigin.begin(), o.SliceOrigin.end(), origin);
+        }
+        plane = "plane through " + Vector(origin) + " normal to " + Vector(o.SliceNormal.data());
+      }
+      slice->SetOrigin(origin);
+      slice->SetNormal(o.SliceNormal.data());
+      cutter->SetPlane(slice);
+    }
     cutter->SetMethod(
       o.Method == "paper" ? vtkCurvedQuadraticCutter::PAPER : vtkCurvedQuadraticCutter::EXACT);
     cutter->SetTessellationLevel(o.Tessellation);
     cutter->SetSkipUnsupportedCells(o.SkipUnsupported);
     cutter->SetSkipInvalidCells(o.SkipInvalid);
     cutter->AddArrayName(array->GetName());
-    cutter->Update();
-    if (!catcher->Message.empty())
+    int nx = o.NX, ny = o.NY;
+    if (nx == 0)
     {
-      Fail(catcher->Message);
+      // Square samples, kCutSamples along the longer side: the rectangle's
+      // sides from an update at 2 x 2 (the mesh tables it builds are kept).
+      cutter->SetResolution(2, 2);
+      cutter->Update();
+      catcher->Report();
+      const double* s = cutter->GetOutput()->GetSpacing();
+      const double lu = s[0], lv = s[1];
+      nx = ny = kCutSamples;
+      if (lu > lv)
+      {
+        ny = 1 + std::max(1, static_cast<int>(std::lround((kCutSamples - 1) * lv / lu)));
+      }
+      else if (lv > lu)
+      {
+        nx = 1 + std::max(1, static_cast<int>(std::lround((kCutSamples - 1) * lu / lv)));
+      }
     }
+    cutter->SetResolution(nx, ny);
+    if (showProgress)
+    {
+      bar->What = "cqrender: cutting";
+      cutter->AddObserver(vtkCommand::ProgressEvent, bar);
+    }
+    cutter->Update();
+    bar->Finish();
     vtkImageData* cut = cutter->GetOutput();
-    vtkSmartPointer<vtkImageData> png =
+    // A plane beside the mesh would make an all-black image that looks like
+    // a result: it is an error, with the bounds to aim at.
+    vtkDataArray* mask = cut->GetPointData()->GetArray("vtkValidPointMask");
+    vtkIdType inside = 0;
+    for (vtkIdType i = 0; mask && catcher->Message.empty() && i < mask->GetNumberOfTuples(); ++i)
+    {
+      inside += mask->GetComponent(i, 0) != 0 ? 1 : 0;
+    }
+    if (catcher->Message.empty() && inside == 0)
+    {
+      Fail("the " + plane + " misses the mesh: none of its " + std::to_string(nx) + " x " +
+        std::to_string(ny) + " samples lies inside; the tetrahedra span " + BoundsText(bounds));
+    }
+    catcher->Report();
+    vtkSmartPointer<vtkImageData> colours =
       cqexample::PaperColors(cut, array->GetName(), o.Component, range[0], range[1]);
-    if (!png)
+    if (!colours)
     {
       Fail("the cut has no array '" + std::string(array->GetName()) + "'");
     }
-    WriteOutputs(png, cut, output, o.Vti);
-    std::printf("cqrender: cut %d x %d of '%s' -> %s\n", o.NX, o.NY,
-      array->GetName() ? array->GetName() : "", output.c_str());
+    vtkNew<vtkColorTransferFunction> paperMap;
+    vtkCurvedQuadraticPaperSource::ConfigurePaperColorMap(paperMap, range[0], range[1]);
+    WriteOutputs(WithLegend(colours, nullptr, legend, paperMap, range[0], range[1], title), cut,
+      output, o.Vti);
+    // Which way is up: the image axes of a fitted plane are the cutter's choice.
+    vtkMatrix3x3* d = cut->GetDirectionMatrix();
+    const double ax[3] = { d->GetElement(0, 0), d->GetElement(1, 0), d->GetElement(2, 0) };
+    const double ay[3] = { d->GetElement(0, 1), d->GetElement(1, 1), d->GetElement(2, 1) };
+    std::printf("cqrender: %s, cut %d x %d by the %s, %s, paper colour map over %s, image x along "
+                "%s, y along %s, %.1f%% of pixels covered -> %s\n",
+      what.c_str(), nx, ny, plane.c_str(), shown.c_str(), Interval(range[0], range[1]).c_str(),
+      Vector(ax).c_str(), Vector(ay).c_str(),
+      100.0 * inside / std::max<vtkIdType>(1, static_cast<vtkIdType>(nx) * ny), output.c_str());
     return 0;
+  }
+
+  vtkNew<vtkCurvedQuadraticRayCaster> caster;
+  caster->AddObserver(vtkCommand::ErrorEvent, catcher);
+  caster->AddObserver(vtkCommand::WarningEvent, catcher);
+  // The executive's own "returned failure" message adds nothing to ours.
+  vtkNew<MessageCatcher> executiveErrors;
+  caster->GetExecutive()->AddObserver(vtkCommand::ErrorEvent, executiveErrors);
+  if (showProgress)
+  {
+    bar->What = "cqrender: rendering";
+    caster->AddObserver(vtkCommand::ProgressEvent, bar);
+  }
+  caster->SetInputData(grid);
+  caster->SetInputArrayToProcess(0, 0, 0,
+    cellData ? vtkDataObject::FIELD_ASSOCIATION_CELLS : vtkDataObject::FIELD_ASSOCIATION_POINTS,
+    array->GetName());
+  if (o.Component >= 0)
+  {
+    caster->SetVectorMode(vtkCurvedQuadraticRayCaster::COMPONENT);
+    caster->SetVectorComponent(o.Component);
+  }
+  caster->SetMethod(o.Method == "paper" ? vtkCurvedQuadraticRayCaster::PAPER
+      : o.Method == "sampled"           ? vtkCurvedQuadraticRayCaster::SAMPLED
+                                        : vtkCurvedQuadraticRayCaster::EXACT);
+  caster->SetTessellationLevel(o.Tessellation);
+  caster->SetSampleDistance(o.Step);
+  caster->SetFieldTolerance(o.FieldTol);
+  caster->SetIntegrationTolerance(o.IntegrationTol);
+  caster->SetSkipUnsupportedCells(o.SkipUnsupported);
+  caster->SetSkipInvalidCells(o.SkipInvalid);
+  // With --skip-invalid, the view frames the elements kept: the caster says
+  // which after building its tables at 1 x 1 (kept for the render itself).
+  if (o.SkipInvalid)
+  {
+    caster->SetImageSize(1, 1);
+    caster->Update();
+    catcher->Report();
+    caster->GetMeshBounds(bounds);
+    diag = std::sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) +
+      (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
+      (bounds[5] - bounds[4]) * (bounds[5] - bounds[4]));
   }
 
   // Transfer function.
   vtkNew<vtkVolumeProperty> property;
   const std::string tf = !o.Tf.empty() ? o.Tf : (defaultScene ? "paper" : "ramp");
+  std::string opacityText;
   if (tf == "paper")
   {
     vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(defaultScene
         ? vtkCurvedQuadraticPaperSource::TWISTED_CUBES
         : vtkCurvedQuadraticPaperSource::FIGURE7_TETRAHEDRON,
       property);
+    opacityText = "the paper's opacity peaks";
   }
   else
   {
+    // ParaView's default map, bright at both ends: on black, the dark low end
+    // of other maps leaves most of a typical field (low stress, say) unseen.
     vtkNew<vtkColorTransferFunction> ctf;
-    vtkCurvedQuadraticPaperSource::ConfigurePaperColorMap(ctf, range[0], range[1]);
+    ctf->SetColorSpaceToDiverging();
+    ctf->AddRGBPoint(range[0], 0.231, 0.299, 0.754);
+    ctf->AddRGBPoint(range[1], 0.706, 0.016, 0.150);
     vtkNew<vtkPiecewiseFunction> pwf;
     const double span = range[1] - range[0];
     if (tf == "ramp")
     {
-      pwf->AddPoint(range[0], 0.0);
-      pwf->AddPoint(range[1], o.Opacity >= 0 ? o.Opacity : 0.5);
+      // A floor of 0.2: the whole body shows, the high values stand out.
+      const double top = o.Opacity >= 0 ? o.Opacity : 0.8;
+      const double floor = std::min(0.2, top);
+      pwf->AddPoint(range[0], floor);
+      pwf->AddPoint(range[1], top);
+      opacityText = "opacity ramp " + Number(floor) + " -> " + Number(top);
     }
     else
     {
@@ -713,6 +1509,7 @@ int Run(int argc, char** argv)
         pwf->AddPoint(p + w, 0.0);
       }
       pwf->AddPoint(range[1] + span, 0.0);
+      opacityText = std::to_string(peaks.size()) + " opacity peaks";
     }
     property->SetColor(ctf);
     property->SetScalarOpacity(pwf);
@@ -721,6 +1518,12 @@ int Run(int argc, char** argv)
   if (o.UnitDistance > 0)
   {
     property->SetScalarOpacityUnitDistance(o.UnitDistance);
+  }
+  // The colour map's own range: --tf paper brings the paper's, not the data's.
+  double colourRange[2] = { range[0], range[1] };
+  if (vtkColorTransferFunction* ctf = property->GetRGBTransferFunction(0))
+  {
+    ctf->GetRange(colourRange);
   }
 
   // Camera.
@@ -762,48 +1565,19 @@ int Run(int argc, char** argv)
     camera->Zoom(o.Zoom);
   }
 
-  vtkNew<vtkCurvedQuadraticRayCaster> caster;
-  caster->AddObserver(vtkCommand::ErrorEvent, catcher);
-  caster->AddObserver(vtkCommand::WarningEvent, catcher);
-  // The executive's own "returned failure" message adds nothing to ours.
-  vtkNew<ErrorCatcher> executiveErrors;
-  caster->GetExecutive()->AddObserver(vtkCommand::ErrorEvent, executiveErrors);
-  if (!o.Quiet)
-  {
-    bar->What = "cqrender: rendering";
-    caster->AddObserver(vtkCommand::ProgressEvent, bar);
-  }
-  caster->SetInputData(grid);
-  caster->SetInputArrayToProcess(0, 0, 0,
-    cellData ? vtkDataObject::FIELD_ASSOCIATION_CELLS : vtkDataObject::FIELD_ASSOCIATION_POINTS,
-    array->GetName());
-  if (o.Component >= 0)
-  {
-    caster->SetVectorMode(vtkCurvedQuadraticRayCaster::COMPONENT);
-    caster->SetVectorComponent(o.Component);
-  }
   caster->SetCamera(camera);
   caster->SetVolumeProperty(property);
   caster->SetImageSize(o.W, o.H);
-  caster->SetMethod(o.Method == "paper" ? vtkCurvedQuadraticRayCaster::PAPER
-      : o.Method == "sampled"           ? vtkCurvedQuadraticRayCaster::SAMPLED
-                                        : vtkCurvedQuadraticRayCaster::EXACT);
-  caster->SetTessellationLevel(o.Tessellation);
-  caster->SetSampleDistance(o.Step);
-  caster->SetFieldTolerance(o.FieldTol);
-  caster->SetIntegrationTolerance(o.IntegrationTol);
-  caster->SetSkipUnsupportedCells(o.SkipUnsupported);
-  caster->SetSkipInvalidCells(o.SkipInvalid);
   const auto t0 = std::chrono::steady_clock::now();
   caster->Update();
   const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!catcher->Message.empty())
-  {
-    Fail(catcher->Message);
-  }
+  bar->Finish();
+  catcher->Report();
   vtkImageData* image = caster->GetOutput();
   image->GetPointData()->SetActiveScalars("Colors");
-  WriteOutputs(image, image, output, o.Vti);
+  WriteOutputs(WithLegend(image, "Colors", legend, property->GetRGBTransferFunction(0),
+                 colourRange[0], colourRange[1], title),
+    image, output, o.Vti);
   // How much of the image shows the volume (alpha above 1e-3): a quick check
   // that the view and the transfer function show something.
   vtkDataArray* rgba = image->GetPointData()->GetArray("RGBA");
@@ -812,9 +1586,11 @@ int Run(int argc, char** argv)
   {
     covered += rgba->GetComponent(i, 3) > 1e-3 ? 1 : 0;
   }
-  std::printf("cqrender: %s, %d x %d, %s method, %.3f s, %.1f%% of pixels covered -> %s\n",
-    defaultScene ? "default scene (paper Figure 8, 320 curved tetrahedra)" : o.Input.c_str(), o.W,
-    o.H, o.Method.c_str(), dt, 100.0 * covered / std::max<vtkIdType>(1, rgba->GetNumberOfTuples()),
+  std::printf("cqrender: %s, %s, %s colour map over %s, %s, %d x %d, %s method, %.3f s, %.1f%% "
+              "of pixels covered -> %s\n",
+    what.c_str(), shown.c_str(), tf == "paper" ? "paper" : "cool-to-warm",
+    Interval(colourRange[0], colourRange[1]).c_str(), opacityText.c_str(), o.W, o.H,
+    o.Method.c_str(), dt, 100.0 * covered / std::max<vtkIdType>(1, rgba->GetNumberOfTuples()),
     output.c_str());
   return 0;
 }

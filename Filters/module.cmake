@@ -11,6 +11,7 @@ set(_cq_classes
 set(_cq_private_classes
   vtkCurvedQuadraticBuildContext
   vtkCurvedQuadraticCamera
+  vtkCurvedQuadraticCompositeInput
   vtkCurvedQuadraticIntake
   vtkCurvedQuadraticSceneCache
   vtkCurvedQuadraticTransferFunction)

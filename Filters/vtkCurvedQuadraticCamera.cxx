@@ -48,8 +48,6 @@ void GetMatrices(vtkCamera* camera, double aspect, const cq::Vec3& shift, double
   std::copy_n(modelView + 8, 4, eyePlane);
 }
 
-namespace
-{
 // The checks VTK's camera does not make: it moves a focal point that equals
 // the position and accepts a view-up along the view direction, both of which
 // leave no frame to look through.
@@ -103,6 +101,8 @@ bool CheckCamera(vtkCamera* camera, std::string& error)
   return true;
 }
 
+namespace
+{
 // The default view: the bounds seen whole from +z, 30 degrees.
 void DefaultCamera(const double bounds[6], vtkCamera* camera)
 {

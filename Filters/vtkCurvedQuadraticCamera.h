@@ -34,6 +34,15 @@ CURVEDQUADRATICFILTERS_EXPORT void GetMatrices(vtkCamera* camera, double aspect,
   const cq::Vec3& shift, double worldToClip[16], double eyePlane[4]);
 
 /**
+ * False (with `error` saying why) for a camera that defines no view: a
+ * position, focal point or view-up that is not finite, a position at the
+ * focal point, a view-up parallel to the view direction, a view angle
+ * outside (0, 180) or a parallel scale <= 0 (the last two unless the
+ * projection is explicit).
+ */
+CURVEDQUADRATICFILTERS_EXPORT bool CheckCamera(vtkCamera* camera, std::string& error);
+
+/**
  * The rays of a w x h image, origins shifted by -shift. Without a camera: the
  * box `bounds` seen whole from +z with a 30 degree view angle, view-up +y.
  * Errors (false, `error` set) for a degenerate camera: a position, focal

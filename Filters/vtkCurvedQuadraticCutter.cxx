@@ -36,6 +36,8 @@ struct vtkCurvedQuadraticCutter::vtkInternals
 {
   vtkCurvedQuadraticSceneCache Cache;
   vtkIdType ElementsTouched = 0;
+  // AbortExecute: set from any thread while RequestData polls it.
+  std::atomic<bool> Abort{ false };
 };
 
 // An input array to resample, copied to doubles once, and its output.
@@ -45,6 +47,11 @@ struct vtkCurvedQuadraticCutter::vtkSource
   bool Cell;
   std::vector<double> Values;
   vtkSmartPointer<vtkDataArray> Out;
+  // The output type's finite range: an interpolant overshoots its nodes (by
+  // up to 1/8 of their spread), and a value past the type is clamped, never
+  // converted out of range.
+  double Lowest = -std::numeric_limits<double>::max();
+  double Highest = std::numeric_limits<double>::max();
 };
 
 //------------------------------------------------------------------------------
@@ -124,6 +131,20 @@ vtkMTimeType vtkCurvedQuadraticCutter::GetMTime()
   return t;
 }
 
+void vtkCurvedQuadraticCutter::SetAbortExecute(vtkTypeBool abort)
+{
+  // A flag only (it guards no data): relaxed. Modified() as vtkSetMacro does.
+  if (this->Internals->Abort.exchange(abort != 0, std::memory_order_relaxed) != (abort != 0))
+  {
+    this->Modified();
+  }
+}
+
+vtkTypeBool vtkCurvedQuadraticCutter::GetAbortExecute()
+{
+  return this->Internals->Abort.load(std::memory_order_relaxed) ? 1 : 0;
+}
+
 void vtkCurvedQuadraticCutter::AddArrayName(const char* name)
 {
   if (name)
@@ -147,6 +168,10 @@ int vtkCurvedQuadraticCutter::GetNumberOfArrayNames() const
   return static_cast<int>(this->ArrayNames.size());
 }
 
+void vtkCurvedQuadraticCutter::GetMeshBounds(double bounds[6]) const
+{
+  this->Internals->Cache.GetBounds(bounds);
+}
 vtkIdType vtkCurvedQuadraticCutter::GetNumberOfMeshBuilds() const
 {
   return this->Internals->Cache.GetNumberOfMeshBuilds();
@@ -161,6 +186,8 @@ vtkIdType vtkCurvedQuadraticCutter::GetLastNumberOfElementsTouched() const
 int vtkCurvedQuadraticCutter::FillInputPortInformation(int, vtkInformation* info)
 {
   info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkUnstructuredGrid");
+  // Composite inputs (the pieces of a .pvtu, a .vtm, Exodus blocks) as one mesh.
+  info->Append(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkCompositeDataSet");
   return 1;
 }
 
@@ -437,6 +464,22 @@ bool vtkCurvedQuadraticCutter::CollectArrays(
       s.Out->SetNumberOfComponents(nc);
       s.Out->SetNumberOfTuples(nsamples);
       s.Out->Fill(0.0); // rows an abort leaves undone read as outside
+      if (s.Out->GetDataType() == VTK_FLOAT)
+      {
+        s.Lowest = -std::numeric_limits<float>::max();
+        s.Highest = std::numeric_limits<float>::max();
+      }
+      else if (s.Out->GetDataType() != VTK_DOUBLE)
+      {
+        // Integers: exact as doubles, but for the largest 64-bit ones, which
+        // round up to 2^63 or 2^64 (out of range): the double below them.
+        s.Lowest = s.Out->GetDataTypeMin();
+        s.Highest = s.Out->GetDataTypeMax();
+        if (s.Out->GetDataTypeSize() == 8)
+        {
+          s.Highest = std::nextafter(s.Highest, 0.0);
+        }
+      }
       sources.push_back(std::move(s));
     }
   }
@@ -477,7 +520,9 @@ vtkSmartPointer<vtkCharArray> vtkCurvedQuadraticCutter::CutRows(
   vtkSMPThreadLocal<cq::TraceScratch> scratch;
   vtkSMPThreadLocal<std::vector<cq::RowSample>> rowBuf;
   vtkSMPThreadLocal<std::vector<double>> valBuf;
-  std::vector<unsigned char> touched(static_cast<size_t>(mesh.NumElements()), 0);
+  // Atomic: rows on different threads may mark the same element (relaxed
+  // stores of the same value, read after the loop has joined).
+  std::vector<std::atomic<unsigned char>> touched(static_cast<size_t>(mesh.NumElements()));
   char* maskPtr = mask->GetPointer(0);
   auto cutRows = [&](vtkIdType j0, vtkIdType j1)
   {
@@ -496,7 +541,7 @@ vtkSmartPointer<vtkCharArray> vtkCurvedQuadraticCutter::CutRows(
         maskPtr[id] = rs.Element >= 0 ? 1 : 0;
         if (rs.Element >= 0)
         {
-          touched[rs.Element] = 1; // benign race: every writer stores 1
+          touched[rs.Element].store(1, std::memory_order_relaxed);
         }
         for (vtkSource& src : sources)
         {
@@ -517,7 +562,7 @@ vtkSmartPointer<vtkCharArray> vtkCurvedQuadraticCutter::CutRows(
           }
           for (int c = 0; c < nc; ++c)
           {
-            src.Out->SetComponent(id, c, val[c]);
+            src.Out->SetComponent(id, c, std::min(src.Highest, std::max(src.Lowest, val[c])));
           }
         }
       }
@@ -573,7 +618,6 @@ void vtkCurvedQuadraticCutter::SetOutputGeometry(vtkImageData* output, const dou
 int vtkCurvedQuadraticCutter::RequestData(
   vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {
-  vtkUnstructuredGrid* input = vtkUnstructuredGrid::GetData(inputVector[0], 0);
   vtkImageData* output = vtkImageData::GetData(outputVector, 0);
   vtkInternals& in = *this->Internals;
   output->Initialize();
@@ -584,6 +628,12 @@ int vtkCurvedQuadraticCutter::RequestData(
   }
   // Mesh tables and BVH (cached until the mesh changes); an abort returns an
   // empty output and no error.
+  vtkUnstructuredGrid* input =
+    in.Cache.ResolveInput(this, vtkDataObject::GetData(inputVector[0], 0));
+  if (!input)
+  {
+    return 0;
+  }
   if (!in.Cache.UpdateMesh(this, input, this->SkipUnsupportedCells, this->SkipInvalidCells))
   {
     return this->GetAbortExecute() ? 1 : 0;
@@ -612,6 +662,9 @@ int vtkCurvedQuadraticCutter::RequestData(
 void vtkCurvedQuadraticCutter::PrintSelf(ostream& os, vtkIndent indent)
 {
   this->Superclass::PrintSelf(os, indent);
+  // The superclass prints its own member, which the atomic replaces.
+  os << indent << "AbortExecute (this filter's): " << (this->GetAbortExecute() ? "On" : "Off")
+     << "\n";
   const char* modes[] = { "DEFAULT_RECTANGLE", "EXPLICIT_RECTANGLE", "PLANE_RECTANGLE" };
   os << indent << "RectangleMode: " << modes[this->RectangleMode] << "\n";
   os << indent << "Origin: " << this->Origin[0] << ", " << this->Origin[1] << ", "

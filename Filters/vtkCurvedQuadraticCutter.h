@@ -100,6 +100,13 @@ public:
   vtkMTimeType GetMTime() override;
 
   ///@{
+  /// AbortExecute kept in an atomic: it may be set from another thread while
+  /// RequestData runs (vtkAlgorithm's is a plain int in VTK 9.1).
+  void SetAbortExecute(vtkTypeBool abort) override;
+  vtkTypeBool GetAbortExecute() override;
+  ///@}
+
+  ///@{
   /// Samples along the first and second axis (each >= 2; default 256 x 256).
   vtkSetVector2Macro(Resolution, int);
   vtkGetVector2Macro(Resolution, int);
@@ -118,7 +125,9 @@ public:
   ///@}
 
   ///@{
-  /// PAPER: sub-triangles per face edge (default 20).
+  /// PAPER: sub-triangles per face edge (default 20); outside [1, 64]
+  /// (vtkCurvedQuadraticSceneCache::kMaximumTessellationLevel) or above its
+  /// 2 GiB of tessellated faces, the update is an error.
   vtkSetMacro(TessellationLevel, int);
   vtkGetMacro(TessellationLevel, int);
   ///@}
@@ -144,6 +153,11 @@ public:
   int GetNumberOfArrayNames() const;
   ///@}
 
+  /// Bounds of the points the last update's elements use (xmin, xmax, ...):
+  /// unused points and the cells it left out (lower-dimensional, unsupported,
+  /// invalid) do not count. What the default view and rectangle frame; a unit
+  /// box before a successful update.
+  void GetMeshBounds(double bounds[6]) const;
   /// How many times the mesh tables and BVH were built (cache test).
   vtkIdType GetNumberOfMeshBuilds() const;
   /// Elements visited by the last update (those whose segments held samples).

@@ -16,6 +16,7 @@
 #include "vtkUnstructuredGrid.h"
 
 #include <cmath>
+#include <limits>
 #include <string>
 #include <utility>
 
@@ -327,27 +328,55 @@ bool vtkCurvedQuadraticIntake::UpdateField(
       std::to_string(component) + " does not exist";
     return false;
   }
+  // Values beyond 2^500 are scaled by a power of two (exact): the Bezier
+  // conversion (2 f_mid - (f_a + f_b) / 2) and the kernel's tables then stay
+  // finite up to the largest double. Magnitudes are summed relative to the
+  // largest component, so that squares neither overflow nor underflow.
+  const bool magnitude = nc > 1 && vectorMode != COMPONENT;
+  const int first = nc > 1 && vectorMode == COMPONENT ? component : 0;
+  const int last = magnitude ? nc : first + 1;
+  double largest = 0;
+  for (vtkIdType i = 0; i < need; ++i)
+  {
+    for (int c = first; c < last; ++c)
+    {
+      largest = std::max(largest, std::abs(array->GetComponent(i, c)));
+    }
+  }
+  const int exponent =
+    std::isfinite(largest) && largest > std::ldexp(1.0, 500) ? -std::ilogb(largest) : 0;
   std::vector<double> values(static_cast<size_t>(need));
   for (vtkIdType i = 0; i < need; ++i)
   {
-    if (nc == 1)
+    if (!magnitude)
     {
-      values[i] = array->GetComponent(i, 0);
+      values[i] = std::ldexp(array->GetComponent(i, first), exponent);
+      continue;
     }
-    else if (vectorMode == COMPONENT)
+    double m = 0;
+    bool finite = true;
+    for (int c = 0; c < nc; ++c)
     {
-      values[i] = array->GetComponent(i, component);
+      const double v = array->GetComponent(i, c);
+      finite = finite && std::isfinite(v);
+      m = std::max(m, std::abs(v));
     }
-    else
+    if (!finite)
     {
-      double s = 0;
-      for (int c = 0; c < nc; ++c)
-      {
-        const double v = array->GetComponent(i, c);
-        s += v * v;
-      }
-      values[i] = std::sqrt(s);
+      values[i] = std::numeric_limits<double>::quiet_NaN(); // reported below
+      continue;
     }
+    // Relative to the largest component only where squares would leave the
+    // normal range, so ordinary magnitudes round as the plain sum does.
+    const bool plain = exponent == 0 && m > std::ldexp(1.0, -500);
+    const double unit = plain || m == 0 ? 1.0 : m;
+    double s = 0;
+    for (int c = 0; c < nc; ++c)
+    {
+      const double v = array->GetComponent(i, c) / unit;
+      s += v * v;
+    }
+    values[i] = plain ? std::sqrt(s) : std::ldexp(unit, exponent) * std::sqrt(s);
   }
   std::string why;
   if (!cq::BuildBezierField(this->Mesh, values.data(), cellData, this->Field, why))
@@ -363,6 +392,7 @@ bool vtkCurvedQuadraticIntake::UpdateField(
     this->FieldRange[0] = std::min(this->FieldRange[0], v);
     this->FieldRange[1] = std::max(this->FieldRange[1], v);
   }
+  this->FieldScale = std::ldexp(1.0, exponent);
   this->FieldArray = array;
   this->FieldTime = array->GetMTime();
   this->FieldMeshTime = this->MeshTime;

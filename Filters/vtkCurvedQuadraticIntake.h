@@ -59,8 +59,13 @@ public:
   const cq::Mesh& GetMesh() const { return this->Mesh; }
   const cq::MeshReport& GetReport() const { return this->Report; }
   const std::vector<double>& GetField() const { return this->Field; }
-  /// Range of the field's values at the control points (bounds the field).
+  /// Range of the field's values at the control points (bounds the field),
+  /// in the kernel's units: the array's values times GetFieldScale().
   const double* GetFieldRange() const { return this->FieldRange; }
+  /// The power of two the kernel's field is the array's values times: 1, or
+  /// 2^-k that brings the largest magnitude into [1, 2) when it is beyond
+  /// 2^+-500. Transfer-function nodes are scaled alike; exact in binary.
+  double GetFieldScale() const { return this->FieldScale; }
   /// Changes whenever GetField() is recomputed.
   vtkMTimeType GetFieldTime() const { return this->FieldStamp; }
 
@@ -81,6 +86,7 @@ private:
 
   std::vector<double> Field;
   double FieldRange[2] = { 0, 0 };
+  double FieldScale = 1;
   vtkDataArray* FieldArray = nullptr;
   vtkMTimeType FieldTime = 0;
   vtkMTimeType FieldMeshTime = 0;

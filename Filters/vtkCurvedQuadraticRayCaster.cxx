@@ -26,6 +26,7 @@
 #include "vtkVolumeProperty.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -40,6 +41,8 @@ struct vtkCurvedQuadraticRayCaster::vtkInternals
   cq::TraceStats Last;
   std::vector<float> RayLengths;
   int RayLengthSize[2] = { 0, 0 };
+  // AbortExecute: set from any thread while the workers poll it.
+  std::atomic<bool> Abort{ false };
 };
 
 namespace
@@ -97,6 +100,14 @@ struct Outputs
 // the cache; index q runs over the tiles' pixels, those past the image's
 // right and top edges are left out.
 constexpr int kTile = 8;
+
+static_assert(vtkCurvedQuadraticRayCaster::kMaximumTessellationLevel ==
+    vtkCurvedQuadraticSceneCache::kMaximumTessellationLevel,
+  "one tessellation range for both filters");
+
+// The field's rounding, in ulps of its largest value, below which FieldTolerance
+// is not asked for: the evaluations through exact inversions carry ~10.
+constexpr double kFieldRoundOffUlps = 64;
 
 // Renders the pixels of tile-order indices [q0, q1): vtkSMPTools' functor.
 struct TileRenderer
@@ -242,6 +253,22 @@ vtkMTimeType vtkCurvedQuadraticRayCaster::GetMTime()
   return t;
 }
 
+//------------------------------------------------------------------------------
+void vtkCurvedQuadraticRayCaster::SetAbortExecute(vtkTypeBool abort)
+{
+  // A flag only (it guards no data): relaxed. Modified() as vtkSetMacro does.
+  if (this->Internals->Abort.exchange(abort != 0, std::memory_order_relaxed) != (abort != 0))
+  {
+    this->Modified();
+  }
+}
+
+vtkTypeBool vtkCurvedQuadraticRayCaster::GetAbortExecute()
+{
+  return this->Internals->Abort.load(std::memory_order_relaxed) ? 1 : 0;
+}
+
+//------------------------------------------------------------------------------
 vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfHits() const
 {
   return this->Internals->Last.Hits;
@@ -258,6 +285,10 @@ vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfFieldEvaluations() const
 {
   return this->Internals->Last.FieldEvaluations;
 }
+void vtkCurvedQuadraticRayCaster::GetMeshBounds(double bounds[6]) const
+{
+  this->Internals->Cache.GetBounds(bounds);
+}
 vtkIdType vtkCurvedQuadraticRayCaster::GetNumberOfMeshBuilds() const
 {
   return this->Internals->Cache.GetNumberOfMeshBuilds();
@@ -271,6 +302,8 @@ size_t vtkCurvedQuadraticRayCaster::GetAccelerationMemory() const
 int vtkCurvedQuadraticRayCaster::FillInputPortInformation(int, vtkInformation* info)
 {
   info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkUnstructuredGrid");
+  // Composite inputs (the pieces of a .pvtu, a .vtm, Exodus blocks) as one mesh.
+  info->Append(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkCompositeDataSet");
   return 1;
 }
 
@@ -373,7 +406,6 @@ bool vtkCurvedQuadraticRayCaster::CheckRayLengths()
 int vtkCurvedQuadraticRayCaster::RequestData(
   vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {
-  vtkUnstructuredGrid* input = vtkUnstructuredGrid::GetData(inputVector[0], 0);
   vtkImageData* output = vtkImageData::GetData(outputVector, 0);
   vtkInternals& in = *this->Internals;
   vtkCurvedQuadraticSceneCache& cache = in.Cache;
@@ -389,12 +421,17 @@ int vtkCurvedQuadraticRayCaster::RequestData(
 
   // Mesh tables, BVH, the field and its tables (each cached until what it
   // depends on changes). An abort returns an empty output and no error.
+  vtkUnstructuredGrid* input = cache.ResolveInput(this, vtkDataObject::GetData(inputVector[0], 0));
+  if (!input)
+  {
+    return 0;
+  }
   if (!cache.UpdateMesh(this, input, this->SkipUnsupportedCells, this->SkipInvalidCells))
   {
     return this->GetAbortExecute() ? 1 : 0;
   }
   int association = vtkDataObject::FIELD_ASSOCIATION_POINTS;
-  vtkAbstractArray* scalars = this->GetInputAbstractArrayToProcess(0, inputVector, association);
+  vtkAbstractArray* scalars = this->GetInputAbstractArrayToProcess(0, input, association);
   if (!cache.UpdateField(this, scalars, association, this->VectorMode, this->VectorComponent, true))
   {
     return this->GetAbortExecute() ? 1 : 0;
@@ -415,7 +452,8 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   // What every ray reads.
   cq::TransferFunction tf;
   std::string why;
-  if (!vtkCurvedQuadraticTransferFunction::Convert(this->VolumeProperty, range, diagonal, tf, why))
+  if (!vtkCurvedQuadraticTransferFunction::Convert(
+        this->VolumeProperty, range, diagonal, tf, why, cache.GetFieldScale()))
   {
     vtkErrorMacro("VolumeProperty: " << why);
     return 0;
@@ -438,7 +476,12 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   trace.Options.SampleDistance = this->SampleDistance > 0 ? this->SampleDistance : diagonal / 500;
   trace.Options.FieldTolerance = this->FieldTolerance;
   trace.Options.IntegrationTolerance = this->IntegrationTolerance;
-  trace.Options.TerminationTransmittance = this->TerminationTransmittance;
+  // 0 still stops where the rest of the ray cannot matter (EXACT: below 1e-3 of
+  // its tolerance, where each segment stops too): past that point every
+  // segment would still be fitted to FieldTolerance, for nothing (seconds
+  // under a stiff extinction).
+  trace.Options.TerminationTransmittance = std::max(this->TerminationTransmittance,
+    this->Method == EXACT ? 1e-3 * this->IntegrationTolerance : std::numeric_limits<double>::min());
   if (trace.Options.Method == cq::TraceMethod::Paper &&
     !cache.PrepareTessellation(this, this->TessellationLevel))
   {
@@ -461,12 +504,18 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   trace.FieldScale = range[1] > range[0]
     ? range[1] - range[0]
     : std::max(std::abs(range[0]), std::numeric_limits<double>::min());
+  // No fit beats the rounding of the field's own values: a near-constant field
+  // (solver noise on a constant, a range of a few ulps) is fitted to that, not
+  // halved to the kernel's depth limit in every segment.
+  const double magnitude = std::max(std::abs(range[0]), std::abs(range[1]));
+  trace.Options.FieldTolerance = std::max(this->FieldTolerance,
+    kFieldRoundOffUlps * std::numeric_limits<double>::epsilon() * magnitude / trace.FieldScale);
   trace.Transfer = &tf;
   trace.Culling = culling.Active() ? &culling : nullptr;
   // An abort is seen within one piece of a segment, however slow a pixel is.
-  trace.Cancel = [](void* self)
-  { return static_cast<vtkAlgorithm*>(self)->GetAbortExecute() != 0; };
-  trace.CancelContext = this;
+  trace.Cancel = [](void* abort)
+  { return static_cast<std::atomic<bool>*>(abort)->load(std::memory_order_relaxed); };
+  trace.CancelContext = &in.Abort;
 
   // The outputs, then the tiles.
   const vtkIdType npix = static_cast<vtkIdType>(W) * H;
@@ -520,6 +569,9 @@ void vtkCurvedQuadraticRayCaster::RenderTiles(Functor& tiles, vtkIdType tilesY, 
 void vtkCurvedQuadraticRayCaster::PrintSelf(ostream& os, vtkIndent indent)
 {
   this->Superclass::PrintSelf(os, indent);
+  // The superclass prints its own member, which the atomic replaces.
+  os << indent << "AbortExecute (this filter's): " << (this->GetAbortExecute() ? "On" : "Off")
+     << "\n";
   os << indent << "Camera: " << this->Camera << "\n";
   os << indent << "VolumeProperty: " << this->VolumeProperty << "\n";
   os << indent << "ImageSize: " << this->ImageSize[0] << " x " << this->ImageSize[1] << "\n";

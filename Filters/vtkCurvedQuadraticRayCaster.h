@@ -47,8 +47,9 @@
  * segments whose fitted field stays where the opacity is 0 are skipped without
  * integration; a ray stops once its
  * transmittance is below TerminationTransmittance (so alpha is at most that
- * much too small); Depth and SegmentCount cost nothing unless asked for; the
- * mesh tables and the face BVH are rebuilt only when the mesh changes.
+ * much too small; at 0, 1e-3 x IntegrationTolerance with EXACT); Depth and SegmentCount cost
+ * nothing unless asked for; the mesh tables and the face BVH are rebuilt only when the mesh
+ * changes.
  *
  * Transfer functions: component 0 of the volume property, RGB colour
  * (GetRGBTransferFunction) or gray, and the scalar opacity. Nodes with a
@@ -99,8 +100,12 @@ public:
   /// The smallest FieldTolerance and IntegrationTolerance accepted.
   static constexpr double kMinimumTolerance = 1e-13;
   /// The smallest SampleDistance accepted (PAPER, SAMPLED), as a fraction of
-  /// the mesh's diagonal: at most 1e6 samples along it.
-  static constexpr double kMinimumSampleFraction = 1e-6;
+  /// the mesh's diagonal: at most 5000 samples along it (10x the default's),
+  /// so a 64 x 64 image takes at most ~0.3 s (2 threads).
+  static constexpr double kMinimumSampleFraction = 2e-4;
+  /// The largest TessellationLevel (both filters; the PAPER method): a ray
+  /// tests up to its square of triangles per curved face it meets.
+  static constexpr int kMaximumTessellationLevel = 64;
 
   ///@{
   /// The view. Without a camera the mesh is seen whole from +z (a 30 degree
@@ -146,16 +151,17 @@ public:
 
   ///@{
   /// PAPER: sub-triangles per face edge (default 20, the paper's 400 per face);
-  /// outside [1, 1000], or when the tessellated faces would take more than
-  /// vtkCurvedQuadraticSceneCache's 2 GiB (the memory grows as the level's
-  /// square times the curved faces), the render is an error.
+  /// outside [1, 64] (vtkCurvedQuadraticSceneCache::kMaximumTessellationLevel:
+  /// a ray's work grows as the level's square), or when the tessellated faces
+  /// would take more than vtkCurvedQuadraticSceneCache's 2 GiB (the memory
+  /// grows as the level's square times the curved faces), the render is an error.
   vtkSetMacro(TessellationLevel, int);
   vtkGetMacro(TessellationLevel, int);
   ///@}
 
   ///@{
   /// PAPER, SAMPLED: distance between samples in world units; 0 (default)
-  /// means 1/500 of the mesh diagonal. Below kMinimumSampleFraction (1e-6) of
+  /// means 1/500 of the mesh diagonal. Below kMinimumSampleFraction (2e-4) of
   /// the diagonal the render is an error (a ray's work stays bounded).
   vtkSetMacro(SampleDistance, double);
   vtkGetMacro(SampleDistance, double);
@@ -167,7 +173,9 @@ public:
   /// (default 1e-4; the delivered error is 20-40x smaller), shared out among
   /// the ray's segments by length. Both must be >= kMinimumTolerance (1e-13;
   /// else the render is an error): below it neither can be met in double
-  /// precision and the work to try grows without end.
+  /// precision and the work to try grows without end. The field is fitted no
+  /// closer than its own rounding, 64 ulps of its largest magnitude (a field
+  /// whose range is a few ulps, like solver noise on a constant, to its range).
   vtkSetMacro(FieldTolerance, double);
   vtkGetMacro(FieldTolerance, double);
   vtkSetMacro(IntegrationTolerance, double);
@@ -175,8 +183,10 @@ public:
   ///@}
 
   ///@{
-  /// Rays stop once their transmittance is below this (default 1e-6; 0 never);
-  /// outside [0, 1) the render is an error.
+  /// Rays stop once their transmittance is below this (default 1e-6); outside
+  /// [0, 1) the render is an error. 0 stops only where the rest of the ray
+  /// cannot matter: below 1e-3 x IntegrationTolerance (EXACT, as each segment
+  /// already stops) or where the transmittance underflows (PAPER, SAMPLED).
   vtkSetMacro(TerminationTransmittance, double);
   vtkGetMacro(TerminationTransmittance, double);
   ///@}
@@ -226,6 +236,11 @@ public:
   vtkIdType GetLastNumberOfSegments() const;
   vtkIdType GetLastNumberOfSkippedSegments() const;
   vtkIdType GetLastNumberOfFieldEvaluations() const;
+  /// Bounds of the points the last update's elements use (xmin, xmax, ...):
+  /// unused points and the cells it left out (lower-dimensional, unsupported,
+  /// invalid) do not count. What the default view and rectangle frame; a unit
+  /// box before a successful update.
+  void GetMeshBounds(double bounds[6]) const;
   /// How many times the mesh tables and BVH were built (cache test).
   vtkIdType GetNumberOfMeshBuilds() const;
   /// Bytes held by the mesh tables plus the acceleration structure.
@@ -233,6 +248,13 @@ public:
 
   /// The output follows the camera and the volume property (and its transfer functions).
   vtkMTimeType GetMTime() override;
+
+  ///@{
+  /// AbortExecute kept in an atomic: it may be set from another thread while
+  /// RequestData runs (vtkAlgorithm's is a plain int in VTK 9.1).
+  void SetAbortExecute(vtkTypeBool abort) override;
+  vtkTypeBool GetAbortExecute() override;
+  ///@}
 
 protected:
   vtkCurvedQuadraticRayCaster();

@@ -15,6 +15,20 @@
 #include <string>
 
 //------------------------------------------------------------------------------
+vtkUnstructuredGrid* vtkCurvedQuadraticSceneCache::ResolveInput(
+  vtkAlgorithm* alg, vtkDataObject* input)
+{
+  std::string error;
+  vtkUnstructuredGrid* grid = this->Input.Resolve(input, error);
+  if (!grid)
+  {
+    vtkErrorWithObjectMacro(alg, << error);
+    this->SceneValid = false;
+  }
+  return grid;
+}
+
+//------------------------------------------------------------------------------
 bool vtkCurvedQuadraticSceneCache::UpdateMesh(
   vtkAlgorithm* alg, vtkUnstructuredGrid* input, bool skipUnsupported, bool skipInvalid)
 {
@@ -161,11 +175,12 @@ bool vtkCurvedQuadraticSceneCache::PrepareTessellation(vtkAlgorithm* alg, int le
 //------------------------------------------------------------------------------
 bool vtkCurvedQuadraticSceneCache::CheckTessellationLevel(vtkAlgorithm* alg, int level)
 {
-  if (level < cq::kMinTessellationLevel || level > cq::kMaxTessellationLevel)
+  static_assert(kMaximumTessellationLevel <= cq::kMaxTessellationLevel, "the kernel's range");
+  if (level < cq::kMinTessellationLevel || level > kMaximumTessellationLevel)
   {
     vtkErrorWithObjectMacro(alg,
       "TessellationLevel " << level << " is outside [" << cq::kMinTessellationLevel << ", "
-                           << cq::kMaxTessellationLevel << "]");
+                           << kMaximumTessellationLevel << "]");
     return false;
   }
   return true;

@@ -17,6 +17,7 @@
 #define vtkCurvedQuadraticSceneCache_h
 
 #include "CurvedQuadraticFiltersModule.h" // for export macro
+#include "vtkCurvedQuadraticCompositeInput.h"
 #include "vtkCurvedQuadraticIntake.h"
 
 #include "cqFieldTables.h"
@@ -30,6 +31,7 @@
 
 class vtkAbstractArray;
 class vtkAlgorithm;
+class vtkDataObject;
 class vtkUnstructuredGrid;
 
 class CURVEDQUADRATICFILTERS_EXPORT vtkCurvedQuadraticSceneCache
@@ -39,6 +41,14 @@ public:
   /// happens in the update ([0, kBuildProgressShare]); the work after it then
   /// reports in [GetProgressAfterBuild(), 1].
   static constexpr double kBuildProgressShare = 0.25;
+
+  /**
+   * The grid the filter works on: `input` itself, or the appended leaves of a
+   * composite input (vtkCurvedQuadraticCompositeInput, cached). nullptr, with
+   * an error on `alg`, for no input, another data type or a leaf that is not
+   * a vtkUnstructuredGrid.
+   */
+  vtkUnstructuredGrid* ResolveInput(vtkAlgorithm* alg, vtkDataObject* input);
 
   /**
    * Mesh tables and trace scene up to date with `input`. False when the mesh
@@ -66,8 +76,13 @@ public:
   /// False, with an error on `alg` naming the memory it would take, when that
   /// is above kMaximumTessellationBytes.
   bool PrepareTessellation(vtkAlgorithm* alg, int level);
+  /// The largest TessellationLevel the filters accept (the kernel's is 1000):
+  /// a ray tests up to level^2 triangles per curved face it meets, so a
+  /// 64 x 64 image of 10 elements at 64 takes ~0.2 s, at 1000 minutes.
+  static constexpr int kMaximumTessellationLevel = 64;
+
   /// Whether `level` is a TessellationLevel the paper's method accepts
-  /// ([cq::kMinTessellationLevel, cq::kMaxTessellationLevel]); if not, the
+  /// ([cq::kMinTessellationLevel, kMaximumTessellationLevel]); if not, the
   /// error is reported on `alg`.
   static bool CheckTessellationLevel(vtkAlgorithm* alg, int level);
 
@@ -76,6 +91,7 @@ public:
   const std::vector<double>& GetField() const { return this->Intake.GetField(); }
   /// Range of the field's Bezier coefficients (it bounds the field).
   const double* GetFieldRange() const { return this->Intake.GetFieldRange(); }
+  double GetFieldScale() const { return this->Intake.GetFieldScale(); }
   const cq::FieldTables& GetFieldTables() const { return this->Tables; }
   /// The mesh's node bounds as VTK bounds (xmin, xmax, ...); a unit box when empty.
   void GetBounds(double bounds[6]) const;
@@ -86,6 +102,7 @@ public:
   size_t GetMemoryBytes() const;
 
 private:
+  vtkCurvedQuadraticCompositeInput Input;
   vtkCurvedQuadraticIntake Intake;
   cq::TraceScene Scene;
   bool SceneValid = false;

@@ -117,7 +117,7 @@ void ClampOpacity(std::vector<double>& X, std::vector<double>& A)
 } // namespace
 
 bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal,
-  cq::TransferFunction& tf, std::string& error)
+  cq::TransferFunction& tf, std::string& error, double fieldScale)
 {
   tf = cq::TransferFunction();
   std::string why;
@@ -197,7 +197,8 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
     why = CheckNode("RGB", k, v[0], v + 1, kRGBNames, 3, true, v[4], v[5]);
     extend("RGB", k, v[0]);
   }
-  if (why.empty() && lowest.Function && !std::isfinite(highest.X - lowest.X))
+  if (why.empty() && lowest.Function &&
+    !std::isfinite(fieldScale * highest.X - fieldScale * lowest.X))
   {
     why = std::string(lowest.Function) + " node " + std::to_string(lowest.Index) + " at " +
       Num(lowest.X) + " and " + highest.Function + " node " + std::to_string(highest.Index) +
@@ -214,7 +215,7 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
   {
     double v[4];
     opacity->GetNodeValue(k, v);
-    tf.OpacityX.push_back(v[0]);
+    tf.OpacityX.push_back(fieldScale * v[0]);
     tf.Opacity.push_back(v[1]);
     if (k + 1 < no && (v[2] != 0.5 || v[3] != 0.0))
     {
@@ -223,7 +224,7 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
       for (int q = 1; q < kResample; ++q)
       {
         const double x = v[0] + (w[0] - v[0]) * q / kResample;
-        tf.OpacityX.push_back(x);
+        tf.OpacityX.push_back(fieldScale * x);
         tf.Opacity.push_back(opacity->GetValue(x));
       }
     }
@@ -240,9 +241,9 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
   }
   ClampOpacity(tf.OpacityX, tf.Opacity);
   // Colour nodes (RGB, or gray for one-channel properties).
-  auto addColor = [&tf](double x, double r, double g, double b)
+  auto addColor = [&tf, fieldScale](double x, double r, double g, double b)
   {
-    tf.ColorX.push_back(x);
+    tf.ColorX.push_back(fieldScale * x);
     tf.R.push_back(r);
     tf.G.push_back(g);
     tf.B.push_back(b);
@@ -275,7 +276,7 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
   if (tf.ColorX.empty())
   {
     // VTK's default: white.
-    tf.ColorX = { range[0] };
+    tf.ColorX = { range[0] }; // kernel units already
     tf.R = { 1.0 };
     tf.G = { 1.0 };
     tf.B = { 1.0 };

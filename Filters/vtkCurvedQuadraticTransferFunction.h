@@ -28,9 +28,12 @@ namespace vtkCurvedQuadraticTransferFunction
  * finite, a node position, value, midpoint or sharpness that is not finite, a
  * colour or gray value outside [0, 1] (VTK colours are fractions), nodes whose
  * distance overflows a double, or tables cq::TransferFunction::Finalize refuses.
+ * `range` is in the kernel's field units; the property's node positions are
+ * multiplied by `fieldScale` (the power of two of
+ * vtkCurvedQuadraticIntake::GetFieldScale) to match them.
  */
 CURVEDQUADRATICFILTERS_EXPORT bool Convert(vtkVolumeProperty* property, const double range[2],
-  double diagonal, cq::TransferFunction& tf, std::string& error);
+  double diagonal, cq::TransferFunction& tf, std::string& error, double fieldScale = 1.0);
 }
 
 #endif

@@ -30,8 +30,18 @@
 #include <cctype>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 vtkStandardNewMacro(vtkCurvedQuadraticVolumeMapper);
+
+// An error of Render() through ReportError, written as vtkErrorMacro is.
+#define CQ_MAPPER_ERROR(x)                                                                         \
+  do                                                                                               \
+  {                                                                                                \
+    std::ostringstream cqMessage;                                                                  \
+    cqMessage << x;                                                                                \
+    this->ReportError(cqMessage.str());                                                            \
+  } while (false)
 
 namespace
 {
@@ -42,6 +52,7 @@ enum : unsigned int
   WarnClipping = 1u << 2,
   WarnShading = 1u << 3,
   WarnDepth = 1u << 4,
+  WarnCamera = 1u << 5,
 };
 
 }
@@ -163,12 +174,25 @@ void vtkCurvedQuadraticVolumeMapper::RelayMessage(
   }
   if (event == vtkCommand::ErrorEvent)
   {
-    vtkErrorWithObjectMacro(self, "Ray caster: " << text);
+    self->ReportError("Ray caster: " + text);
   }
   else
   {
     vtkWarningWithObjectMacro(self, "Ray caster: " << text);
   }
+}
+
+//------------------------------------------------------------------------------
+void vtkCurvedQuadraticVolumeMapper::ReportError(const std::string& text)
+{
+  if (text == this->LastError &&
+    std::equal(this->RenderKey, this->RenderKey + 3, this->LastErrorKey))
+  {
+    return;
+  }
+  this->LastError = text;
+  std::copy(this->RenderKey, this->RenderKey + 3, this->LastErrorKey);
+  vtkErrorMacro(<< text);
 }
 
 //------------------------------------------------------------------------------
@@ -187,6 +211,14 @@ bool vtkCurvedQuadraticVolumeMapper::UpdateRayCamera(vtkRenderer* ren, vtkVolume
   // The matrices OpenGL draws the geometry with (vtkOpenGLCamera::GetKeyMatrices),
   // composed with the volume's: data -> eye -> clip.
   vtkCamera* camera = ren->GetActiveCamera();
+  std::string why;
+  if (!vtkCurvedQuadraticCamera::CheckCamera(camera, why))
+  {
+    // Named here: its matrices would only say "singular".
+    this->WarnOnce(
+      WarnCamera, "The renderer's active camera: " + why + ": the curved volume is not drawn");
+    return false;
+  }
   double dataToEye[16], proj[16], dataToClip[16];
   vtkMatrix4x4::Multiply4x4(
     camera->GetModelViewTransformMatrix()->GetData(), vol->GetMatrix()->GetData(), dataToEye);
@@ -274,8 +306,8 @@ bool vtkCurvedQuadraticVolumeMapper::ForwardScalarSelection(vtkUnstructuredGrid*
       {
         if (!this->ArrayName || !*this->ArrayName)
         {
-          vtkErrorMacro("ScalarMode " << this->GetScalarModeAsString()
-                                      << " needs an array: call SelectScalarArray");
+          CQ_MAPPER_ERROR("ScalarMode " << this->GetScalarModeAsString()
+                                        << " needs an array: call SelectScalarArray");
           return false;
         }
         name = this->ArrayName;
@@ -289,15 +321,16 @@ bool vtkCurvedQuadraticVolumeMapper::ForwardScalarSelection(vtkUnstructuredGrid*
         vtkAbstractArray* array = data->GetAbstractArray(this->ArrayId);
         if (!array)
         {
-          vtkErrorMacro("No " << (cells ? "cell" : "point") << " array with index " << this->ArrayId
-                              << " (the input has " << data->GetNumberOfArrays() << ")");
+          CQ_MAPPER_ERROR("No " << (cells ? "cell" : "point") << " array with index "
+                                << this->ArrayId << " (the input has " << data->GetNumberOfArrays()
+                                << ")");
           return false;
         }
         if (!array->GetName() || !*array->GetName())
         {
-          vtkErrorMacro("The " << (cells ? "cell" : "point") << " array with index "
-                               << this->ArrayId
-                               << " has no name; select it by name or make it the scalars");
+          CQ_MAPPER_ERROR("The " << (cells ? "cell" : "point") << " array with index "
+                                 << this->ArrayId
+                                 << " has no name; select it by name or make it the scalars");
           return false;
         }
         name = array->GetName();
@@ -305,8 +338,8 @@ bool vtkCurvedQuadraticVolumeMapper::ForwardScalarSelection(vtkUnstructuredGrid*
       break;
     }
     default:
-      vtkErrorMacro("ScalarMode " << this->GetScalarModeAsString()
-                                  << " is not supported: use point or cell data");
+      CQ_MAPPER_ERROR("ScalarMode " << this->GetScalarModeAsString()
+                                    << " is not supported: use point or cell data");
       return false;
   }
   // SetInputArrayToProcess always marks the ray caster modified: call it only
@@ -334,17 +367,21 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
 {
   if (!ren || !vol)
   {
-    vtkErrorMacro("Render needs a renderer and a volume");
+    CQ_MAPPER_ERROR("Render needs a renderer and a volume");
     return;
   }
   vtkRenderWindow* win = ren->GetRenderWindow();
   if (!win)
   {
-    vtkErrorMacro("The renderer has no render window");
+    CQ_MAPPER_ERROR("The renderer has no render window");
     return;
   }
   vtkNew<vtkTimerLog> timer;
   timer->StartTimer();
+  vtkDataObject* data = this->GetInputDataObject(0, 0);
+  this->RenderKey[0] = data ? data->GetMTime() : 0;
+  this->RenderKey[1] = this->GetMTime();
+  this->RenderKey[2] = vol->GetProperty() ? vol->GetProperty()->GetMTime() : 0;
 
   // The input, brought up to date (the ray caster would do it too, but the
   // scalar selection needs the arrays first).
@@ -352,7 +389,7 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
     this->GetNumberOfInputConnections(0) > 0 ? this->GetInputConnection(0, 0) : nullptr;
   if (!connection || !connection->GetProducer())
   {
-    vtkErrorMacro("No input: call SetInputConnection or SetInputData");
+    CQ_MAPPER_ERROR("No input: call SetInputConnection or SetInputData");
     return;
   }
   connection->GetProducer()->Update(connection->GetIndex());
@@ -360,8 +397,8 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
   vtkUnstructuredGrid* input = vtkUnstructuredGrid::SafeDownCast(base);
   if (!input)
   {
-    vtkErrorMacro("The input is " << (base ? base->GetClassName() : "missing")
-                                  << ", not a vtkUnstructuredGrid");
+    CQ_MAPPER_ERROR("The input is " << (base ? base->GetClassName() : "missing")
+                                    << ", not a vtkUnstructuredGrid");
     return;
   }
   if (input->GetNumberOfCells() == 0)
@@ -370,7 +407,7 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
   }
   if (this->BlendMode != vtkUnstructuredGridVolumeMapper::COMPOSITE_BLEND)
   {
-    vtkErrorMacro("BlendMode " << this->BlendMode << " is not supported: only COMPOSITE_BLEND");
+    CQ_MAPPER_ERROR("BlendMode " << this->BlendMode << " is not supported: only COMPOSITE_BLEND");
     return;
   }
   if (this->ClippingPlanes && this->ClippingPlanes->GetNumberOfItems() > 0)
@@ -447,7 +484,7 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
   if (win->GetRGBACharPixelData(x0, y0, x1, y1, 0, this->Pixels) != VTK_OK ||
     this->Pixels->GetNumberOfValues() != 4 * npix)
   {
-    vtkErrorMacro("The render window cannot read its colour buffer");
+    CQ_MAPPER_ERROR("The render window cannot read its colour buffer");
     return;
   }
   const float* src = rgba->GetPointer(0);
@@ -467,7 +504,11 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
   }
   if (win->SetRGBACharPixelData(x0, y0, x1, y1, dst, 0, 0, 0) != VTK_OK)
   {
-    vtkErrorMacro("The render window cannot write its colour buffer");
+    CQ_MAPPER_ERROR("The render window cannot write its colour buffer");
+  }
+  else
+  {
+    this->LastError.clear(); // drawn: the next failure is news
   }
   timer->StopTimer();
   this->TimeToDraw = timer->GetElapsedTime();
@@ -501,4 +542,10 @@ void vtkCurvedQuadraticVolumeMapper::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "ForwardedScalars: association " << this->ForwardedAssociation << ", attribute "
      << this->ForwardedAttribute << ", array '" << this->ForwardedArray << "'\n";
   os << indent << "WarningsGiven: 0x" << std::hex << this->WarningsGiven << std::dec << "\n";
+  os << indent << "LastError: '" << this->LastError << "' (input, mapper, property MTimes "
+     << this->LastErrorKey[0] << ", " << this->LastErrorKey[1] << ", " << this->LastErrorKey[2]
+     << "; at this render " << this->RenderKey[0] << ", " << this->RenderKey[1] << ", "
+     << this->RenderKey[2] << ")\n";
 }
+
+#undef CQ_MAPPER_ERROR

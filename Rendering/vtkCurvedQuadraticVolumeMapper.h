@@ -143,6 +143,10 @@ private:
   void UpdateRayLengths(int width, int height);
   bool ForwardScalarSelection(vtkUnstructuredGrid* input);
   void WarnOnce(unsigned int flag, const std::string& text);
+  /// vtkErrorMacro(text), unless it is the last error reported and neither
+  /// the input, the mapper nor the volume property changed since (a render
+  /// loop repeats a failure on every frame; it is said once).
+  void ReportError(const std::string& text);
   static void RelayMessage(vtkObject* caller, unsigned long event, void* self, void* text);
 
   // Shares the mapper's input, so it is in the pipeline's reference loop:
@@ -159,6 +163,11 @@ private:
   int ForwardedAssociation = -1;
   int ForwardedAttribute = -1;
   unsigned int WarningsGiven = 0; // bits of the warnings given once
+  // The MTimes of the input, the mapper and the property at this Render, and
+  // at the last error reported (with its text).
+  vtkMTimeType RenderKey[3] = { 0, 0, 0 };
+  vtkMTimeType LastErrorKey[3] = { 0, 0, 0 };
+  std::string LastError;
 };
 
 #endif

@@ -52,15 +52,31 @@ add_test(NAME FiltersLinkNoOpenGL
           -P "${CMAKE_CURRENT_SOURCE_DIR}/CheckNoOpenGL.cmake")
 set_tests_properties(FiltersLinkNoOpenGL PROPERTIES LABELS install)
 
-# A downstream project configured and built against the installed tree.
+# A C++-only downstream project configured, built and run against the
+# installed tree (moved after installing), with the README's C++ snippet; the
+# installed cqrender and the mapper's offscreen render run too (the latter
+# under xvfb-run when there is one).
+find_program(XVFB_RUN xvfb-run)
+set(cq_downstream_cqrender OFF)
+set(cq_downstream_rendering OFF)
+if (TARGET cqrender)
+  set(cq_downstream_cqrender ON)
+endif ()
+if (TARGET CurvedQuadratic::Rendering)
+  set(cq_downstream_rendering ON)
+endif ()
 add_test(NAME DownstreamFindPackage
   COMMAND "${CMAKE_COMMAND}"
     "-DBUILD_DIR=${CMAKE_BINARY_DIR}"
     "-DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/Downstream"
     "-DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/Downstream"
+    "-DREADME=${CurvedQuadratic_SOURCE_DIR}/README.md"
     "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}" "-DSANITIZE=${CQ_SANITIZE}"
+    "-DCQRENDER=${cq_downstream_cqrender}" "-DRENDERING=${cq_downstream_rendering}"
+    "-DXVFB_RUN=${XVFB_RUN}"
     -P "${CMAKE_CURRENT_SOURCE_DIR}/Downstream/RunDownstream.cmake")
-set_tests_properties(DownstreamFindPackage PROPERTIES LABELS install TIMEOUT 600)
+set_tests_properties(DownstreamFindPackage PROPERTIES LABELS install TIMEOUT 900
+  RESOURCE_LOCK xvfb)
 
 # The stability suite (label stability), the benchmark's independent image
 # reference (label benchmark) and the benchmark (built, smoke-tested).
@@ -114,7 +130,7 @@ if (TARGET cqrender)
   cq_cli_args_test(CliArgSizeJunk "^cqrender: error: --size needs a whole number" --size 64x64junk)
   cq_cli_args_test(CliArgSizeOverflow "--size needs a whole number in \\[1, 67108864\\]"
     --size 99999999999x2)
-  cq_cli_args_test(CliArgTessellationRange "--tessellation needs a whole number in \\[1, 1000\\]"
+  cq_cli_args_test(CliArgTessellationRange "--tessellation needs a whole number in \\[1, 64\\]"
     --tessellation 1e10)
   cq_cli_args_test(CliArgComponentFraction "--component needs a whole number" --component 2.7)
   cq_cli_args_test(CliArgComponentNegative "--component needs a whole number" --component -3)
@@ -137,6 +153,133 @@ if (TARGET cqrender)
       -P "${CMAKE_CURRENT_SOURCE_DIR}/RunCli.cmake")
   set_tests_properties(CliHugeHeader PROPERTIES LABELS cli
     ENVIRONMENT "ASAN_OPTIONS=allocator_may_return_null=1:detect_leaks=0")
+
+  # cqrender on FILE (a file of Data/, SHARED: of ${CQ_DATA_DIR}, NONE: the
+  # default scene), the other keywords as RunCli.cmake describes them.
+  function(cq_cli_check name)
+    cmake_parse_arguments(PARSE_ARGV 1 arg "SHARED;GENERATED"
+      "FILE;EXPECT;ARGS;MESSAGE;NOT_MESSAGE;STDERR;QUIET;MIN_COVERAGE;DEFAULT_OUTPUT" "ABSENT")
+    set(data "${CMAKE_CURRENT_SOURCE_DIR}/Data/${arg_FILE}")
+    set(labels cli)
+    if (arg_SHARED)
+      set(data "${CQ_DATA_DIR}/${arg_FILE}")
+      set(labels "cli;data")
+    elseif (arg_GENERATED)
+      # Written by TestReadMesh (the reader-files fixture).
+      set(data "${CMAKE_CURRENT_BINARY_DIR}/Examples/Temporary/${arg_FILE}")
+    elseif (arg_FILE STREQUAL "NONE")
+      set(data NONE)
+    endif ()
+    set(tmp "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
+    string(REPLACE ";" "|" absent "${arg_ABSENT}")
+    add_test(NAME ${name}
+      COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:cqrender>" "-DDATA=${data}"
+        "-DOUTPUT=${tmp}/${name}.png" "-DWORK_DIR=${tmp}/${name}" "-DEXPECT=${arg_EXPECT}"
+        "-DARGS=${arg_ARGS}" "-DMESSAGE=${arg_MESSAGE}" "-DNOT_MESSAGE=${arg_NOT_MESSAGE}"
+        "-DSTDERR=${arg_STDERR}" "-DQUIET=${arg_QUIET}" "-DMIN_COVERAGE=${arg_MIN_COVERAGE}"
+        "-DDEFAULT_OUTPUT=${arg_DEFAULT_OUTPUT}" "-DABSENT=${absent}"
+        -P "${CMAKE_CURRENT_SOURCE_DIR}/RunCli.cmake")
+    set_tests_properties(${name} PROPERTIES LABELS "${labels}" SKIP_REGULAR_EXPRESSION "CQ-SKIP")
+    if (arg_GENERATED)
+      set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED reader-files)
+    endif ()
+  endfunction()
+  set(tmp "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
+
+  # Messages name the flags to type, a failing run says one thing, and
+  # --quiet hides the progress bar only.
+  cq_cli_check(CliErrorNamesSkipUnsupported FILE far-hexahedron.vtu EXPECT error
+    MESSAGE "^cqrender: error: .*VTK_HEXAHEDRON.*pass --skip-unsupported to leave"
+    NOT_MESSAGE "SkipUnsupportedCells")
+  cq_cli_check(CliErrorOneLineDespiteWarnings FILE far-hexahedron.vtu EXPECT error QUIET OFF
+    MESSAGE "^cqrender: error: .*unsupported 3D cells")
+  cq_cli_check(CliErrorInvertedHint FILE inverted-tet.vtu EXPECT error
+    MESSAGE "^cqrender: error: .*inverted or folded.*cell ids 1.*gmsh's default -order 2 .*CAD.*-optimize_ho.*pass --skip-invalid"
+    NOT_MESSAGE "SkipInvalidCells")
+  cq_cli_check(CliQuietKeepsWarnings FILE inverted-tet.vtu EXPECT png ARGS "--skip-invalid --size 64x48"
+    STDERR "^cqrender: warning: .*skipped 1 inverted or folded tetrahedra")
+  cq_cli_check(CliNoProgressBarWithoutTerminal FILE NONE EXPECT png QUIET OFF
+    ARGS "--size 1000x900 --threads 1"
+    STDERR EMPTY)
+  cq_cli_args_test(CliArgFieldTolNamesFlag "^cqrender: error: --field-tol 0 must be >=" --field-tol 0)
+  cq_cli_check(CliArrayMisspelled FILE fields.vtu EXPECT error ARGS "--array g"
+    MESSAGE "no point array 'g' in the mesh. its arrays: 'f' \\(point, 1 component\\), 'U' \\(point, 3 components\\), 'material' \\(cell, 1 component\\)$")
+  cq_cli_check(CliArrayIsCellArray FILE fields.vtu EXPECT error ARGS "--array material"
+    MESSAGE "'material' is a cell array \\(1 component\\), not a point array: use --cell-array material$")
+  cq_cli_check(CliCellArrayIsPointArray FILE fields.vtu EXPECT error ARGS "--cell-array U"
+    MESSAGE "'U' is a point array \\(3 components\\), not a cell array: use --array U$")
+  cq_cli_check(CliRenderSummary FILE fields.vtu EXPECT png ARGS "--array U --size 64x48"
+    MESSAGE "point array 'U' \\(magnitude\\), cool-to-warm colour map over \\[0, 1\\], opacity ramp")
+  cq_cli_check(CliRenderDefaultOutput FILE fields.vtu EXPECT png ARGS "--size 64x48"
+    DEFAULT_OUTPUT out/fields.png)
+
+  # Cuts: planes fitted to the mesh, an error when they miss it, a name of their own.
+  cq_cli_check(CliSliceAxis FILE fields.vtu EXPECT png ARGS "--slice x=0.25" MIN_COVERAGE 20
+    MESSAGE "cut 512 x 512 by the plane x = 0.25, point array 'f', paper colour map over \\[0, 1\\]")
+  cq_cli_check(CliSliceNormal FILE fields.vtu EXPECT png MIN_COVERAGE 5
+    ARGS "--slice normal=1,1,1,origin=0.2,0.2,0.2 --cell-array material"
+    MESSAGE "by the plane through \\(0.2, 0.2, 0.2\\) normal to \\(1, 1, 1\\), cell array 'material'")
+  cq_cli_check(CliSliceMisses FILE fields.vtu EXPECT error
+    ARGS "--slice z=5 --vti ${tmp}/CliSliceMisses.vti" ABSENT "${tmp}/CliSliceMisses.vti"
+    MESSAGE "^cqrender: error: the plane z = 5 misses the mesh.*x \\[0, 1\\], y \\[0, 1\\], z \\[0, 1\\]$")
+  cq_cli_check(CliCutMisses FILE fields.vtu EXPECT error ARGS "--cut 5,5,5,6,5,5,5,6,5"
+    MESSAGE "^cqrender: error: the --cut rectangle misses the mesh")
+  cq_cli_check(CliSliceDefaultOutput FILE fields.vtu EXPECT png ARGS "--slice z=0.25"
+    DEFAULT_OUTPUT out/fields-cut.png ABSENT "${tmp}/CliSliceDefaultOutput/out/fields.png")
+  cq_cli_check(CliCutDefaultOutput FILE fields.vtu EXPECT png
+    ARGS "--cut 0,0,0.25,1,0,0.25,0,1,0.25 --resolution 64x64"
+    DEFAULT_OUTPUT out/fields-cut.png ABSENT "${tmp}/CliCutDefaultOutput/out/fields.png")
+  cq_cli_args_test(CliArgSliceForm "^cqrender: error: --slice needs x=V, y=V, z=V or normal="
+    --slice w=3)
+  cq_cli_args_test(CliArgSliceZeroNormal "--slice normal=0,0,0 is no direction"
+    --slice normal=0,0,0)
+  cq_cli_args_test(CliArgCutAndSlice "--cut and --slice both given"
+    --cut 0,0,0,1,0,0,0,1,0 --slice z=0)
+  cq_cli_check(CliBallSlice SHARED FILE ball.2.vtu EXPECT png ARGS "--slice y=0 --array U"
+    MIN_COVERAGE 1 MESSAGE "by the plane y = 0, point array 'U' \\(magnitude\\)")
+
+  # --info describes the mesh and renders nothing.
+  cq_cli_check(CliInfo FILE fields.vtu EXPECT info ARGS "--info"
+    MESSAGE "1 vtkQuadraticTetra \\(type 24\\): supported.*bounds +x \\[0, 1\\], y \\[0, 1\\], z \\[0, 1\\].*point 'f': 1 component, double, range \\[0, 1\\].*point 'U': 3 components.*cell 'material': 1 component, int, range \\[7, 7\\].*all valid.*render +as it is")
+  cq_cli_check(CliInfoInverted FILE inverted-tet.vtu EXPECT info ARGS "--info"
+    MESSAGE "validity +1 inverted or folded tetrahedra.*cell ids 1.*cell 1: centre \\(3.21, 0.25, 0.25\\).*render +needs --skip-invalid")
+  cq_cli_check(CliInfoLeftOutCells FILE far-hexahedron.vtu EXPECT info ARGS "--info"
+    MESSAGE "vtkTriangle \\(type 5\\): lower-dimensional, left out.*vtkHexahedron \\(type 12\\): unsupported.*bounds +x \\[0, 1\\], y \\[0, 1\\], z \\[0, 1\\].*render +needs --skip-unsupported")
+  cq_cli_args_test(CliArgInfoWithOutput "--info writes no image" --info)
+  cq_cli_check(CliInfoBall SHARED FILE ball.2.vtu EXPECT info ARGS "--info"
+    MESSAGE "2259 vtkQuadraticTetra.*point 'U': 3 components, float.*2259 tetrahedra, all valid")
+
+  # The view frames the cells drawn, not those --skip-unsupported leaves out.
+  cq_cli_check(CliFramingSkipsUnsupported FILE far-hexahedron.vtu EXPECT png MIN_COVERAGE 5
+    ARGS "--skip-unsupported --size 64x48")
+  # ... nor those --skip-invalid leaves out (framing both tetrahedra: ~3 %).
+  cq_cli_check(CliFramingSkipsInvalid FILE inverted-tet.vtu EXPECT png MIN_COVERAGE 8
+    ARGS "--skip-invalid --size 64x48")
+
+  # The files FE codes write (made by TestReadMesh from the paper's mesh).
+  cq_cli_check(CliReadsPvtu GENERATED FILE twisted.pvtu EXPECT png MIN_COVERAGE 5
+    ARGS "--size 64x48")
+  cq_cli_check(CliReadsVtm GENERATED FILE blocks.vtm EXPECT png MIN_COVERAGE 5
+    ARGS "--size 64x48")
+  cq_cli_check(CliReadsExodus GENERATED FILE twisted.exo EXPECT png MIN_COVERAGE 5
+    ARGS "--array f --size 64x48")
+  cq_cli_check(CliReadsPvdAtATime GENERATED FILE series.pvd EXPECT png MIN_COVERAGE 5
+    ARGS "--time 0.6 --size 64x48" MESSAGE "at time step 1 of 3 \\(t = 0.5\\)")
+  cq_cli_check(CliPvdTimeStepOutOfRange GENERATED FILE series.pvd EXPECT error
+    ARGS "--time-step 3" MESSAGE "has 3 time steps \\(0 to 2\\); --time-step 3 does not exist")
+  cq_cli_check(CliVtmSurfaceBlock GENERATED FILE mixed.vtm EXPECT error
+    MESSAGE "leaf 2 is a vtkPolyData, not a vtkUnstructuredGrid")
+  cq_cli_check(CliBrokenExodus GENERATED FILE broken.exo EXPECT error
+    MESSAGE "is not an Exodus II file" STDERR "^cqrender: error: [^\n]*$")
+  cq_cli_check(CliTimeStepWithoutSteps FILE fields.vtu EXPECT error ARGS "--time-step 1"
+    MESSAGE "has no time steps")
+  cq_cli_check(CliUnknownExtension FILE README.md EXPECT error
+    MESSAGE "is not a file cqrender reads")
+  cq_cli_args_test(CliArgTimeAndStep "--time and --time-step both given" --time 1 --time-step 0)
+endif ()
+
+if (CQ_BUILD_EXAMPLES)
+  add_subdirectory(Examples)
 endif ()
 
 # The paper's figures example writes all its images.
@@ -168,3 +311,47 @@ if (TARGET CutPipeline AND XVFB_RUN)
   set_tests_properties(ExampleCutPipeline PROPERTIES LABELS "examples;rendering"
     RESOURCE_LOCK xvfb)
 endif ()
+
+# The examples on bad input: one line on stderr and exit 1 (no crash), --help
+# a usage on stdout and exit 0; neither opens a window (no DISPLAY is set).
+# ARGS: the command line, @DATA@ (DATA, default a mesh of Data/ with one point
+# array "f"), @OUTPUT@ and @LEGACY@ (a legacy .vtk mesh written for the test).
+function(cq_example_check name program expect message)
+  cmake_parse_arguments(PARSE_ARGV 4 arg "" "DATA" "ARGS")
+  if (NOT TARGET ${program})
+    return ()
+  endif ()
+  if (NOT arg_DATA)
+    set(arg_DATA "${CMAKE_CURRENT_SOURCE_DIR}/Data/unused-far-point.vtu")
+  endif ()
+  set(tmp "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
+  add_test(NAME ${name}
+    COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:${program}>" "-DDATA=${arg_DATA}"
+      "-DOUTPUT=${tmp}/${name}.png" "-DLEGACY=${tmp}/${name}.vtk" "-DARGS=${arg_ARGS}"
+      "-DEXPECT=${expect}" "-DMESSAGE=${message}" -DNO_DISPLAY=ON
+      -P "${CMAKE_CURRENT_SOURCE_DIR}/RunExample.cmake")
+  set_tests_properties(${name} PROPERTIES LABELS examples)
+endfunction()
+cq_example_check(ExampleRenderPipelineUnknownArray RenderPipeline error
+  "^RenderPipeline: no point array 'Ux' in '.*unused-far-point.vtu': it has f$"
+  ARGS @DATA@ Ux @OUTPUT@)
+cq_example_check(ExampleRenderPipelineLegacyVtk RenderPipeline error
+  "^RenderPipeline: '.*[.]vtk' is not a [.]vtu \\(XML unstructured grid\\) file$"
+  ARGS @LEGACY@ U @OUTPUT@)
+cq_example_check(ExampleRenderPipelineMissingFile RenderPipeline error
+  "^RenderPipeline: cannot open '.*/no-such-mesh.vtu'$"
+  ARGS "${CMAKE_CURRENT_BINARY_DIR}/no-such-mesh.vtu" U @OUTPUT@)
+cq_example_check(ExampleRenderPipelineHelp RenderPipeline usage "^usage: RenderPipeline " ARGS --help)
+cq_example_check(ExampleCutPipelineHelp CutPipeline usage "^usage: CutPipeline " ARGS --help)
+cq_example_check(ExampleCutPipelineUnknownArray CutPipeline error
+  "^CutPipeline: cannot cut '.*unused-far-point.vtu' by point array 'Ux': "
+  ARGS @DATA@ Ux @OUTPUT@)
+cq_example_check(ExampleCutPipelineLegacyVtk CutPipeline error
+  "^CutPipeline: '.*[.]vtk' is not a [.]vtu" ARGS @LEGACY@ U @OUTPUT@)
+cq_example_check(ExampleViewerHelp Viewer usage "^usage: Viewer " ARGS --help)
+cq_example_check(ExampleViewerUnknownArray Viewer error
+  "^Viewer: no point array 'Ux' to show in '.*unused-far-point.vtu'$"
+  ARGS @DATA@ Ux --screenshot @OUTPUT@)
+cq_example_check(ExampleViewerLegacyVtk Viewer error "^Viewer: '.*[.]vtk' is not a [.]vtu"
+  ARGS @LEGACY@ --screenshot @OUTPUT@)
+cq_example_check(ExamplePaperFiguresHelp PaperFigures usage "^usage: PaperFigures " ARGS --help)

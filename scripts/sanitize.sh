@@ -1,12 +1,21 @@
 #!/usr/bin/env bash
 # The whole test suite built with AddressSanitizer + UndefinedBehaviorSanitizer
-# (our code instrumented; VTK is the system's) in ./build-sanitize, then run by
-# ctest. Any sanitizer report fails the run. Called by scripts/test.sh.
+# + float-cast-overflow (our code instrumented; VTK is the system's) in
+# ./build-sanitize, then run by ctest. Any sanitizer report fails the run.
+# Called by scripts/test.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=build-sanitize
-if [[ ! -f $dir/CMakeCache.txt ]]; then
-  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCQ_SANITIZE=address,undefined
+# float-cast-overflow (a double out of an integer type's range converted to it)
+# is not part of GCC's -fsanitize=undefined.
+sanitize=address,undefined,float-cast-overflow
+# Configured again when the cache names other sanitizers.
+cached=
+if [[ -f $dir/CMakeCache.txt ]]; then
+  cached=$(sed -n 's/^CQ_SANITIZE:[A-Z]*=//p' "$dir/CMakeCache.txt")
+fi
+if [[ ! -f $dir/CMakeCache.txt || $cached != "$sanitize" ]]; then
+  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCQ_SANITIZE="$sanitize"
 fi
 cmake --build "$dir" -j "$(nproc)"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"

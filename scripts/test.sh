@@ -2,7 +2,8 @@
 # Quick start, second command: builds (installing what is missing) and runs
 # every test: the ctest suite (labels kernel, filters, stability, rendering,
 # cli, examples, data, install), the same suite under ASan + UBSan
-# (scripts/sanitize.sh) and the kernel fuzzer for 60 s (scripts/fuzz.sh).
+# (scripts/sanitize.sh), the threaded paths under ThreadSanitizer
+# (scripts/tsan.sh) and the kernel fuzzer for 60 s (scripts/fuzz.sh).
 #   --quick   the ctest suite of ./build only
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,5 +16,7 @@ if ((quick)); then
 fi
 echo "test: the suite under AddressSanitizer + UndefinedBehaviorSanitizer"
 bash scripts/sanitize.sh
+echo "test: the threaded paths under ThreadSanitizer"
+bash scripts/tsan.sh
 echo "test: fuzzing the kernel"
 bash scripts/fuzz.sh 60 1 # fixed seed: the same mutations on every run

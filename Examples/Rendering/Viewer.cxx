@@ -4,6 +4,8 @@
 // trackball interaction. Rotating re-casts the rays with the same mesh tables.
 //   Viewer [mesh.vtu [ARRAY]] [--screenshot out.png]
 // --screenshot renders one frame offscreen, writes it and exits (for tests).
+// Bad input is one line on stderr and exit status 1, before any window opens.
+#include "cqExampleErrors.h"
 #include "vtkCurvedQuadraticPaperSource.h"
 #include "vtkCurvedQuadraticVolumeMapper.h"
 
@@ -28,17 +30,31 @@
 #include "vtkWindowToImageFilter.h"
 #include "vtkXMLUnstructuredGridReader.h"
 
+#include <iostream>
 #include <string>
 
 int main(int argc, char* argv[])
 {
+  const char* const usage = "usage: Viewer [mesh.vtu [ARRAY]] [--screenshot out.png]\n";
   std::string file, array, screenshot;
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
+    if (a == "--help" || a == "-h")
+    {
+      std::cout << usage
+                << "  shows point array ARRAY of mesh.vtu (default: its scalars, or the paper's\n"
+                   "  Figure 8 mesh without a file); --screenshot writes one offscreen frame\n";
+      return 0;
+    }
     if (a == "--screenshot" && i + 1 < argc)
     {
       screenshot = argv[++i];
+    }
+    else if (a.compare(0, 1, "-") == 0 || !array.empty())
+    {
+      std::cerr << usage;
+      return 1;
     }
     else if (file.empty())
     {
@@ -49,6 +65,8 @@ int main(int argc, char* argv[])
       array = a;
     }
   }
+  vtkNew<cqexample::FirstError> errors;
+  errors->Install("Viewer");
   vtkSmartPointer<vtkAlgorithm> source;
   vtkNew<vtkVolumeProperty> property;
   vtkNew<vtkCurvedQuadraticVolumeMapper> mapper;
@@ -61,20 +79,30 @@ int main(int argc, char* argv[])
   }
   else
   {
+    const std::string unreadable = cqexample::UnreadableVtu(file); // e.g. a legacy .vtk file
+    if (!unreadable.empty())
+    {
+      return cqexample::Fail("Viewer", unreadable);
+    }
     auto reader = vtkSmartPointer<vtkXMLUnstructuredGridReader>::New();
     reader->SetFileName(file.c_str());
     reader->Update();
     vtkUnstructuredGrid* grid = reader->GetOutput();
+    if (!errors->Message.empty() || grid->GetNumberOfPoints() == 0)
+    {
+      return cqexample::Fail("Viewer", "cannot read '" + file + "'", errors->Message);
+    }
     vtkDataArray* a = array.empty() ? grid->GetPointData()->GetScalars()
                                     : grid->GetPointData()->GetArray(array.c_str());
-    if (!a && grid->GetPointData()->GetNumberOfArrays() > 0)
+    if (!a && array.empty() && grid->GetPointData()->GetNumberOfArrays() > 0)
     {
       a = grid->GetPointData()->GetArray(0);
     }
     if (!a)
     {
-      std::cerr << "Viewer: no point array to show in " << file << "\n";
-      return 1;
+      return cqexample::Fail("Viewer",
+        (array.empty() ? std::string("no point array") : "no point array '" + array + "'") +
+          " to show in '" + file + "'");
     }
     double range[2];
     a->GetRange(range, -1);
@@ -103,6 +131,8 @@ int main(int argc, char* argv[])
   vtkNew<vtkActor> outlineActor;
   outlineActor->SetMapper(outlineMapper);
 
+  errors->PrintErrors = true; // from here on, a failing display is reported as it happens
+
   vtkNew<vtkRenderer> renderer;
   renderer->AddVolume(volume);
   renderer->AddActor(outlineActor);
@@ -122,6 +152,11 @@ int main(int argc, char* argv[])
     writer->SetInputConnection(grab->GetOutputPort());
     writer->SetFileName(screenshot.c_str());
     writer->Write();
+    if (!errors->Message.empty() || writer->GetErrorCode() != 0)
+    {
+      return cqexample::Fail(
+        "Viewer", "cannot save a frame to '" + screenshot + "'", errors->Message);
+    }
     return 0;
   }
   vtkNew<vtkRenderWindowInteractor> interactor;

@@ -9,6 +9,10 @@
 #include "cqSegments.h"
 #include "cqTraceRay.h"
 
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+
 namespace cq
 {
 
@@ -164,7 +168,9 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
 
 /// Interpolates an input point array at a sample: nodal shape functions for
 /// Lagrange cells, Bernstein for Bezier cells, barycentric for VTK_TETRA.
-/// values: numComponents per input point. out: numComponents.
+/// values: numComponents per input point, finite. out: numComponents, finite:
+/// values near the largest double interpolate without overflow, and a result
+/// beyond it (the interpolant overshoots its nodes) saturates at +-DBL_MAX.
 inline void InterpolatePointArray(
   const Mesh& m, int32_t e, const Vec3& uvw, const double* values, int numComponents, double* out)
 {
@@ -190,6 +196,27 @@ inline void InterpolatePointArray(
     for (int k = 0; k < count; ++k)
     {
       v += w[k] * values[nodes[k] * numComponents + c];
+    }
+    if (!std::isfinite(v))
+    {
+      // A partial sum overflowed: again relative to the largest node value's
+      // power of two (exact), so only a result beyond DBL_MAX is lost.
+      double m = 0;
+      for (int k = 0; k < count; ++k)
+      {
+        m = std::max(m, std::abs(values[nodes[k] * numComponents + c]));
+      }
+      const int e = std::ilogb(m);
+      v = 0;
+      for (int k = 0; k < count; ++k)
+      {
+        v += w[k] * std::ldexp(values[nodes[k] * numComponents + c], -e);
+      }
+      v = std::ldexp(v, e);
+      if (!std::isfinite(v))
+      {
+        v = std::copysign(DBL_MAX, v);
+      }
     }
     out[c] = v;
   }

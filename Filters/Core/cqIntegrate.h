@@ -213,7 +213,9 @@ inline SubResult GaussStep(const PieceContext& pc, double p, double q)
   EvalMany<M>(*pc.F, t, f);
   for (int i = 0; i < M; ++i)
   {
-    const double x = f[i] - I.XRef;
+    // Inside the piece's interval: a fitted field a rounding outside it would
+    // extrapolate the linear colour and opacity past their end values.
+    const double x = std::min(std::max(f[i], I.X0), I.X1) - I.XRef;
     sig[i] = Sigma(I.ARef + x * I.SA, pc.InvUnit);
     for (int k = 0; k < 3; ++k)
     {
@@ -229,11 +231,10 @@ inline SubResult GaussStep(const PieceContext& pc, double p, double q)
     {
       tauI += g.A[i][j] * sig[j];
     }
-    if (i == 0)
-    {
-      r.Stiff = h * tauI > kStiffDepth;
-    }
-    const double e = std::exp(-h * tauI) * g.W[i] * sig[i];
+    r.Stiff = r.Stiff || h * tauI > kStiffDepth;
+    // The collocation's depth can dip below 0 where sigma changes by orders
+    // of magnitude within the step (A has negative entries): e^+huge is inf.
+    const double e = std::exp(-h * std::max(tauI, 0.0)) * g.W[i] * sig[i];
     r.Tau += g.W[i] * sig[i];
     for (int k = 0; k < 3; ++k)
     {
@@ -438,7 +439,12 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
       for (int k = 0; k < 3; ++k)
       {
         fine.C[k] = l.C[k] + tl * r.C[k];
-        err = std::max(err, std::fabs(fine.C[k] - cur.Coarse.C[k]));
+        const double d = std::fabs(fine.C[k] - cur.Coarse.C[k]);
+        err = d <= err ? err : d; // a NaN difference is never accepted
+      }
+      if (std::isnan(err) || std::isnan(fine.Tau))
+      {
+        err = HUGE_VAL;
       }
       double localTol = tol * std::max((cur.Q - cur.P) * paramScale, kExactTolFloor);
       if (roundOff > 0)
@@ -451,7 +457,9 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
         bisections > kExactMaxBisections;
       if ((acc.T * err <= localTol && !cur.Coarse.Stiff) || last)
       {
-        if (last && fine.Stiff)
+        if (last &&
+          (fine.Stiff || fine.Tau > kStiffDepth ||
+            !std::isfinite(fine.C[0] + fine.C[1] + fine.C[2])))
         {
           // Extinction too stiff to resolve even at the finest step: the
           // step's light comes from its very front, C = c(front) (1 - e^-tau)
@@ -459,7 +467,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
           // |SC| times the field's change over 2^-50 of the piece at most).
           double c[3];
           I.Color(Eval(f, cur.P), c);
-          const double alpha = -std::expm1(-fine.Tau);
+          const double alpha = std::isnan(fine.Tau) ? 1.0 : -std::expm1(-fine.Tau);
           for (int k = 0; k < 3; ++k)
           {
             fine.C[k] = alpha * c[k];

@@ -475,8 +475,8 @@ static bool ConvertElements(const MeshInput& in, const MeshOptions& opt,
 /// Squeezes the invalid elements out of the tables and counts the kinds; the
 /// invalid ones are warned about or refused (returns false with rep.Error),
 /// as is a mesh with none left.
-static bool DropInvalid(
-  const MeshOptions& opt, const std::vector<uint8_t>& status, Mesh& mesh, MeshReport& rep)
+static bool DropInvalid(const MeshInput& in, const MeshOptions& opt,
+  const std::vector<uint8_t>& status, Mesh& mesh, MeshReport& rep)
 {
   const size_t n = status.size();
   std::vector<int64_t> invalidIds;
@@ -517,6 +517,16 @@ static bool DropInvalid(
       return false;
     }
     rep.Warnings.push_back("skipped " + what);
+    // What a default view frames: the elements kept.
+    mesh.NodeBounds = Box3();
+    for (int64_t id : mesh.NodeIds)
+    {
+      if (id >= 0)
+      {
+        const double* p = in.Points + 3 * id;
+        mesh.NodeBounds.Add(Vec3(p[0], p[1], p[2]));
+      }
+    }
   }
   rep.NumElements = mesh.NumElements();
   if (rep.NumElements == 0)
@@ -587,6 +597,22 @@ static bool BuildFaces(Mesh& mesh, BuildContext& run, MeshReport& rep)
   }
   std::vector<int64_t> overShared;
   int64_t numOverShared = 0;
+  // Two tetrahedra on one face lie on its two sides unless their fourth
+  // corners are the same point: then they are one element given twice, which
+  // would absorb twice (or, alone, hide each other's faces: an empty image).
+  std::vector<std::pair<int64_t, int64_t>> duplicates;
+  int64_t numDuplicates = 0;
+  auto oppositeCorner = [&mesh](const FaceSide& side)
+  {
+    const int* c = kTetFace[side.LocalFace];
+    return mesh.NodeIds[10 * static_cast<size_t>(side.Element) + (6 - c[0] - c[1] - c[2])];
+  };
+  auto sameElement = [&](int64_t e, int f, const FaceSide& side)
+  {
+    return side.Element >= 0 &&
+      oppositeCorner(FaceSide{ static_cast<int32_t>(e), static_cast<int8_t>(f) }) ==
+      oppositeCorner(side);
+  };
   for (int64_t e = 0; e < ne; ++e)
   {
     if ((e & 0xFFFF) == 0 && !run.Check(0.5 + 0.5 * static_cast<double>(e) / ne))
@@ -594,11 +620,32 @@ static bool BuildFaces(Mesh& mesh, BuildContext& run, MeshReport& rep)
       return Cancel(rep);
     }
     const int64_t* nodes = mesh.NodeIds.data() + 10 * e;
+    bool copy = false;
     for (int f = 0; f < 4; ++f)
     {
       int64_t k[3] = { nodes[kTetFace[f][0]], nodes[kTetFace[f][1]], nodes[kTetFace[f][2]] };
       std::sort(k, k + 3);
       FaceHash::Slot& slot = hash.Find(k[0], k[1], k[2]);
+      if (slot.Face >= 0 && !copy)
+      {
+        const FaceSide owner = mesh.FaceOwner[slot.Face], other = mesh.FaceOther[slot.Face];
+        const FaceSide* original = sameElement(e, f, owner) ? &owner
+          : sameElement(e, f, other)                        ? &other
+                                                            : nullptr;
+        if (original)
+        {
+          copy = true;
+          ++numDuplicates;
+          if (duplicates.size() < kListed)
+          {
+            duplicates.emplace_back(mesh.CellIds[e], mesh.CellIds[original->Element]);
+          }
+        }
+      }
+      if (copy)
+      {
+        continue; // reported below; its faces are not linked
+      }
       if (slot.Face >= 0 && mesh.FaceOther[slot.Face].Element < 0)
       {
         const int32_t face = slot.Face;
@@ -637,6 +684,24 @@ static bool BuildFaces(Mesh& mesh, BuildContext& run, MeshReport& rep)
       mesh.OtherCorner.insert(mesh.OtherCorner.end(), { -1, -1, -1 });
       mesh.ElementFaces[4 * e + f] = face;
     }
+  }
+  if (numDuplicates > 0)
+  {
+    std::string pairs;
+    for (size_t i = 0; i < duplicates.size(); ++i)
+    {
+      pairs += (i ? ", " : "") + std::to_string(duplicates[i].first) + " (a copy of " +
+        std::to_string(duplicates[i].second) + ")";
+    }
+    if (static_cast<size_t>(numDuplicates) > duplicates.size())
+    {
+      pairs += ", ...";
+    }
+    rep.Error = "the mesh has " + std::to_string(numDuplicates) +
+      " duplicated tetrahedra (the same four corner points as another cell, which would count "
+      "twice): cell ids " +
+      pairs + "; remove the copies";
+    return false;
   }
   if (numOverShared > 0)
   {
@@ -680,7 +745,7 @@ MeshReport BuildMesh(const MeshInput& in, const MeshOptions& opt, Mesh& mesh, Bu
   const bool built = SelectCells(in, opt, rep, accepted) && Checked(run, 0.05, rep) &&
     CheckPoints(in, accepted, mesh, rep) && Checked(run, 0.1, rep) &&
     ConvertElements(in, opt, accepted, mesh, status, run, rep) &&
-    DropInvalid(opt, status, mesh, rep) && BuildFaces(mesh, run, rep);
+    DropInvalid(in, opt, status, mesh, rep) && BuildFaces(mesh, run, rep);
   if (!built)
   {
     mesh = Mesh();

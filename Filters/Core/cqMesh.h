@@ -111,8 +111,9 @@ struct FaceSide
 struct Mesh
 {
   Vec3 Origin;
-  /// Box of the points the supported cells use (world coordinates; unused
-  /// points and lower-dimensional cells left out): what a default view frames.
+  /// Box of the points the elements use (world coordinates; unused points,
+  /// lower-dimensional cells and the cells left out as unsupported or invalid
+  /// do not count): what a default view frames.
   Box3 NodeBounds;
   int64_t NumInputPoints = 0;
   std::vector<int64_t> CellIds; ///< element -> input cell id

@@ -68,6 +68,10 @@ bool TransferFunction::Finalize(std::string* why)
   {
     error = "the unit distance (" + Num(UnitDistance) + ") is not positive and finite";
   }
+  else if (!std::isfinite(1.0 / UnitDistance))
+  {
+    error = "the unit distance (" + Num(UnitDistance) + ") is so small that its inverse overflows";
+  }
   else
   {
     const std::pair<const std::vector<double>*, const char*> arrays[] = { { &OpacityX,
@@ -170,12 +174,19 @@ bool TransferFunction::Finalize(std::string* why)
     const bool bounded = (e > 0 && e < n);
     const double w = bounded ? I.X1 - I.X0 : 1.0;
     I.ARef = (e == 0) ? I.A1 : I.A0;
-    I.SA = bounded ? (I.A1 - I.A0) / w : 0.0;
+    // An interval too narrow for its slope (a subnormal width) is constant:
+    // no double lies strictly inside it.
+    auto slope = [bounded, w](double y0, double y1)
+    {
+      const double s = bounded ? (y1 - y0) / w : 0.0;
+      return std::isfinite(s) ? s : 0.0;
+    };
+    I.SA = slope(I.A0, I.A1);
     I.Constant = (I.SA == 0);
     for (int k = 0; k < 3; ++k)
     {
       I.CRef[k] = (e == 0) ? c1[k] : c0[k];
-      I.SC[k] = bounded ? (c1[k] - c0[k]) / w : 0.0;
+      I.SC[k] = slope(c0[k], c1[k]);
       I.Constant = I.Constant && I.SC[k] == 0;
     }
     if (!bounded)

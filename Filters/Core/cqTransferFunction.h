@@ -45,7 +45,9 @@ inline double PwlEval(
   {
     return Y[i];
   }
-  return Y[i - 1] + (x - x0) * ((Y[i] - Y[i - 1]) / (x1 - x0));
+  // The fraction first: (Y[i] - Y[i - 1]) / (x1 - x0) overflows for nodes a
+  // denormal apart.
+  return Y[i - 1] + ((x - x0) / (x1 - x0)) * (Y[i] - Y[i - 1]);
 }
 } // namespace detail
 
@@ -62,14 +64,19 @@ struct TFInterval
   bool Opaque;           ///< a >= 1 on the whole interval
   bool Constant;         ///< a and c constant
 
-  double OpacityLinear(double x) const { return ARef + (x - XRef) * SA; }
+  /// At x clamped to [X0, X1]: never extrapolated past the end values.
+  double OpacityLinear(double x) const
+  {
+    return ARef + (std::min(std::max(x, X0), X1) - XRef) * SA;
+  }
   /// Unclamped opacity, exact at the interval's end points.
   double OpacityExactAt(double x) const { return x == X0 ? A0 : (x == X1 ? A1 : OpacityLinear(x)); }
   void Color(double x, double rgb[3]) const
   {
+    const double d = std::min(std::max(x, X0), X1) - XRef;
     for (int k = 0; k < 3; ++k)
     {
-      rgb[k] = CRef[k] + (x - XRef) * SC[k];
+      rgb[k] = CRef[k] + d * SC[k];
     }
   }
 };

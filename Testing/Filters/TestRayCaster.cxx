@@ -988,17 +988,24 @@ TEST(RayCaster, AbortExecuteStopsSoon)
   EXPECT_GT(MaxAlpha(img), 0.1);
 }
 
-// An abort is seen inside a pixel's work: pixels that take ~0.1 s each
-// (SAMPLED, a sample every 3e-6, ~3e4 samples per segment) in an
-// image that is one render chunk (the first chunk holds >= 4096 pixels), so
-// only the trace's own check can stop it. The abort comes from another thread
-// while Update runs; Update returns within a piece of a segment.
+// An abort is seen inside the render's work: the slowest pixels the settings'
+// ranges allow (both tolerances at their floor, no early termination, a faint
+// constant opacity, unit distance 1e300, that every segment is fitted and
+// integrated for; ~2 s for the image, which is one render chunk: the first
+// chunk holds >= 4096 pixels), so only the trace's own check, before every
+// piece of every segment, can stop it soon. The abort comes from another
+// thread while Update runs.
 TEST(RayCaster, AbortWithinASlowPixel)
 {
   auto g = Cubes(4, M_PI / 2);
-  auto rc = MakeCaster(g, TwistedCamera(), TwistedProperty(), 32, 32);
-  rc->SetMethodToSampled();
-  rc->SetSampleDistance(3e-6);
+  const double white[3] = { 1, 1, 1 };
+  cqtest::TFSpec faint = cqtest::ConstantTF(0.5, white);
+  faint.Unit = 1e300;
+  auto rc = MakeCaster(g, TwistedCamera(), cqtest::MakeProperty(faint), 64, 64);
+  rc->SetMethodToExact();
+  rc->SetFieldTolerance(vtkCurvedQuadraticRayCaster::kMinimumTolerance);
+  rc->SetIntegrationTolerance(vtkCurvedQuadraticRayCaster::kMinimumTolerance);
+  rc->SetTerminationTransmittance(0);
   vtkNew<cqtest::MessageObserver> msg;
   msg->Watch(rc);
   Clock::time_point requested;

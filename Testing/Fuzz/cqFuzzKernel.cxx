@@ -7,11 +7,15 @@
 // and the replay driver (cqFuzzReplay.cxx, a ctest test) fails on it.
 //
 // Input format (all of it optional: a short input reads zeros):
-//   byte 0      mode: 0 patch, 1 inversion, 2 polynomial roots, 3 mesh + ray
+//   byte 0      mode: 0 patch, 1 inversion, 2 polynomial roots, 3 mesh + ray,
+//               4 mesh + ray under random transfer functions and trace settings
 //   then        mode parameters, each read as a byte (a choice) or as two bytes
 //               mapped to [-1, 1] (Unit), so mutations move values smoothly;
 //               ray targets are picked among exact features (vertices, edge
-//               midpoints, face points) to reach the coincident cases.
+//               midpoints, face points) to reach the coincident cases. Reads
+//               are sequenced one by one (never two in one call's arguments,
+//               whose order differs between compilers), so an input means the
+//               same case to the clang fuzzer and to the replay built by GCC.
 // Seeds: Testing/Fuzz/corpus (make_seeds.py says how they were made).
 #include "cqBVH.h"
 #include "cqElement.h"
@@ -23,15 +27,23 @@
 #include "cqPolynomial.h"
 #include "cqRayTrace.h"
 #include "cqTessellation.h"
+#include "cqTraceOptions.h"
+#include "cqTraceRay.h"
+#include "cqTraceScene.h"
+#include "cqTransferFunction.h"
 #include "cqTwoTets.h"
 #include "cqTypes.h"
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
+#include <limits>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -50,7 +62,8 @@ struct Reader
   /// [-1, 1] from two bytes (65535 levels, 0 included exactly).
   double Unit()
   {
-    const int v = (this->Byte() << 8) | this->Byte();
+    const int hi = this->Byte();
+    const int v = (hi << 8) | this->Byte();
     return (v - 32768) / 32768.0;
   }
   /// [0, 1].
@@ -61,6 +74,39 @@ struct Reader
     const double y = this->Unit();
     return Vec3(x, y, this->Unit());
   }
+  Vec3 Fraction3()
+  {
+    const double x = this->Fraction();
+    const double y = this->Fraction();
+    return Vec3(x, y, this->Fraction());
+  }
+  /// 10^e, e uniform in [lo, hi] (lo for a zero input).
+  double Decades(double lo, double hi) { return std::pow(10.0, lo + (hi - lo) * this->Fraction()); }
+  /// A double of any class and magnitude: mostly Unit(); else a power of ten
+  /// from 1e-320 (denormal) to 1e308 with either sign, an extreme (+-DBL_MAX,
+  /// +-1e308, +-1e-300, the least denormal, -0), NaN or +-Inf.
+  double Wide()
+  {
+    const int kind = this->Byte();
+    if (kind < 160)
+    {
+      return this->Unit();
+    }
+    if (kind < 224)
+    {
+      const double m = this->Unit();
+      return m * std::pow(10.0, -320.0 + 628.0 * this->Fraction());
+    }
+    if (kind < 248)
+    {
+      static const double kExtremes[] = { DBL_MAX, -DBL_MAX, 1e308, -1e308, 1e-300, -1e-300,
+        std::numeric_limits<double>::denorm_min(), -0.0 };
+      return kExtremes[kind % 8];
+    }
+    static const double kNonFinite[] = { std::numeric_limits<double>::quiet_NaN(), HUGE_VAL,
+      -HUGE_VAL };
+    return kNonFinite[kind % 3];
+  }
   /// A scale among the extreme ones the filters promise to handle.
   double Scale()
   {
@@ -69,9 +115,29 @@ struct Reader
   }
 };
 
+/// What the current input drew, where its bytes alone say too little (mode 4's
+/// tables and settings), printed with a failure.
+std::string gCase;
+
+void PrintCase()
+{
+  if (!gCase.empty())
+  {
+    std::fprintf(stderr, "cqFuzzKernel: the input drew:\n%s", gCase.c_str());
+  }
+}
+
 [[noreturn]] void Fail(const char* what, double a = 0, double b = 0)
 {
   std::fprintf(stderr, "cqFuzzKernel: invariant violated: %s (%.17g, %.17g)\n", what, a, b);
+  PrintCase();
+  std::abort();
+}
+
+[[noreturn]] void Fail(const char* what, const std::string& detail)
+{
+  std::fprintf(stderr, "cqFuzzKernel: invariant violated: %s: %s\n", what, detail.c_str());
+  PrintCase();
   std::abort();
 }
 
@@ -203,7 +269,7 @@ void FuzzInversion(Reader& in)
     p = scale * p + Vec3(offset, -offset, offset);
   }
   // Parameters inside (often on a face, edge or corner) or outside the element.
-  Vec3 u(in.Fraction(), in.Fraction(), in.Fraction());
+  Vec3 u = in.Fraction3();
   switch (in.Byte() % 4)
   {
     case 0:
@@ -293,28 +359,74 @@ void FuzzRoots(Reader& in)
 }
 
 //------------------------------------------------------------------------------
-// Mode 3: a two-element quadratic mesh (a shared curved face) and one ray
+// Modes 3 and 4: a two-element quadratic mesh (a shared curved face) and one ray
 // through the whole path: intake, BVH, hits, segments, integration.
 //------------------------------------------------------------------------------
-void FuzzMeshRay(Reader& in)
+
+/// The two elements: their arrays (reference positions kept) and mesh.
+struct TwoTetCase
+{
+  double Scale = 1;
+  cqtest::TwoTetArrays Arrays;
+  Mesh M;
+};
+
+/// Reads the mesh's scale, offset and curved edges and builds it; false when
+/// the intake refused it (an invalid, folded element: correct), which it must
+/// explain.
+bool ReadTwoTets(Reader& in, TwoTetCase& tc)
 {
   const double amp = 0.25 * in.Fraction();
   const double scale = in.Scale();
   const double offset = (in.Byte() % 4 == 0) ? 1e6 : 0.0;
   const Vec3 shift(offset, -offset, offset);
-  const cqtest::TwoTetArrays arrays = cqtest::MakeTwoTets(
+  tc.Scale = scale;
+  tc.Arrays = cqtest::MakeTwoTets(
     [&](const Vec3& p) { return scale * p + shift; }, [&] { return amp * in.Unit3(); });
-  const std::vector<Vec3>& pts = arrays.Nodes;
-  const std::vector<double>& xyz = arrays.Xyz;
-  const MeshInput mi = arrays.Input();
-  Mesh mesh;
-  const MeshReport rep = BuildMesh(mi, MeshOptions(), mesh);
+  const MeshReport rep = BuildMesh(tc.Arrays.Input(), MeshOptions(), tc.M);
   if (!rep.Ok)
   {
     Require(!rep.Error.empty(), "mesh: refused without a message");
-    return; // an invalid (folded) element is refused: correct
+    return false;
   }
   Require(rep.NumElements == 2 && rep.NumFaces == 7, "mesh: counts", rep.NumElements, rep.NumFaces);
+  return true;
+}
+
+/// A ray (mesh-local coordinates) from a random origin at a node, the shared
+/// face's centre or a random point; false when its direction is zero.
+bool ReadRay(Reader& in, const TwoTetCase& tc, Ray& ray)
+{
+  const std::vector<Vec3>& pts = tc.Arrays.Nodes;
+  const std::vector<double>& xyz = tc.Arrays.Xyz;
+  const double scale = tc.Scale;
+  const Vec3 local0 = Vec3(xyz[0], xyz[1], xyz[2]) - tc.M.Origin;
+  const int pick = in.Byte() % static_cast<int>(pts.size() + 2);
+  Vec3 target = scale * in.Fraction3();
+  if (pick < static_cast<int>(pts.size()))
+  {
+    target = scale * pts[pick];
+  }
+  else if (pick == static_cast<int>(pts.size()))
+  {
+    target = scale * (1.0 / 3.0) * (pts[1] + pts[2] + pts[3]); // on the shared face
+  }
+  target += local0;
+  ray.Origin = target + scale * 3.0 * in.Unit3();
+  ray.Direction = target - ray.Origin;
+  return Norm(ray.Direction) > 0;
+}
+
+void FuzzMeshRay(Reader& in)
+{
+  TwoTetCase tc;
+  if (!ReadTwoTets(in, tc))
+  {
+    return;
+  }
+  const std::vector<Vec3>& pts = tc.Arrays.Nodes;
+  const Mesh& mesh = tc.M;
+  const double scale = tc.Scale;
   std::vector<double> values(pts.size());
   for (double& v : values)
   {
@@ -341,23 +453,8 @@ void FuzzMeshRay(Reader& in)
   tf.UnitDistance = scale * (0.05 + in.Fraction());
   Require(tf.Finalize(), "tf: refused");
 
-  // Ray from a random origin at a mesh feature (mesh-local coordinates).
-  const Vec3 local0 = Vec3(xyz[0], xyz[1], xyz[2]) - mesh.Origin;
-  const int pick = in.Byte() % static_cast<int>(pts.size() + 2);
-  Vec3 target = scale * Vec3(in.Fraction(), in.Fraction(), in.Fraction());
-  if (pick < static_cast<int>(pts.size()))
-  {
-    target = scale * pts[pick];
-  }
-  else if (pick == static_cast<int>(pts.size()))
-  {
-    target = scale * (1.0 / 3.0) * (pts[1] + pts[2] + pts[3]); // on the shared face
-  }
-  target += local0;
   Ray ray;
-  ray.Origin = target + scale * 3.0 * in.Unit3();
-  ray.Direction = target - ray.Origin;
-  if (!(Norm(ray.Direction) > 0))
+  if (!ReadRay(in, tc, ray))
   {
     return;
   }
@@ -461,25 +558,397 @@ void FuzzMeshRay(Reader& in)
     }
   }
 }
+
+//------------------------------------------------------------------------------
+// Mode 4: mode 3's mesh and ray under random transfer functions and trace
+// settings. The node tables have 0 to 8 entries of any class and magnitude
+// (NaN, +-Inf, +-1e308, denormals, repeated positions, a jump one ulp wide),
+// now and then out of order or of mismatched sizes, and a unit distance from
+// denormal to huge; Finalize must refuse, with a reason, every table its
+// contract names. The settings are drawn over the ranges the ray caster
+// accepts: every method, tolerances from its minimum up to 100, sample
+// distances from its smallest fraction of the diagonal up to 10 diagonals, any
+// termination in [0, 1); tessellation levels stay small so an input stays fast.
+// Every accepted function must give finite RGBA with alpha in [0, 1] and, for
+// colours in [0, 1] (the filters refuse others), each channel in [0, alpha]
+// and within the range of its node values times alpha; culling changes no bit.
+//------------------------------------------------------------------------------
+
+/// The ray caster's limits (vtkCurvedQuadraticRayCaster::kMinimumTolerance and
+/// kMinimumSampleFraction, in a header this VTK-free target cannot include).
+constexpr double kMinimumTolerance = 1e-13;
+constexpr double kMinimumSampleFraction = 1e-6;
+
+/// n node positions: drawn (Wide), or the one before repeated (a jump) or one
+/// ulp above it; sorted (NaN last) except in one input of eight.
+std::vector<double> ReadPositions(Reader& in, size_t n)
+{
+  std::vector<double> x;
+  for (size_t k = 0; k < n; ++k)
+  {
+    const int how = in.Byte() % 8;
+    if (k > 0 && how == 6)
+    {
+      x.push_back(x.back());
+    }
+    else if (k > 0 && how == 7)
+    {
+      x.push_back(std::nextafter(x.back(), HUGE_VAL));
+    }
+    else
+    {
+      x.push_back(in.Wide());
+    }
+  }
+  if (in.Byte() % 8 != 7)
+  {
+    // NaN after every number (a strict weak order, unlike operator<).
+    std::sort(x.begin(), x.end(),
+      [](double a, double b) { return a < b || (!std::isnan(a) && std::isnan(b)); });
+  }
+  return x;
+}
+
+/// An opacity or colour value: mostly in [0, 1] (0 or 1 exactly in a quarter
+/// of them), else of any class and magnitude (Wide).
+double ReadValue(Reader& in)
+{
+  switch (in.Byte() % 8)
+  {
+    case 1:
+      return 0.0;
+    case 2:
+      return 1.0;
+    case 7:
+      return in.Wide();
+    default:
+      return in.Fraction();
+  }
+}
+
+void Describe(const char* name, const std::vector<double>& v)
+{
+  gCase += std::string("  ") + name + " =";
+  char buf[32];
+  for (double x : v)
+  {
+    std::snprintf(buf, sizeof(buf), " %.17g", x);
+    gCase += buf;
+  }
+  gCase += "\n";
+}
+
+void Describe(const char* name, double x)
+{
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "  %s = %.17g\n", name, x);
+  gCase += buf;
+}
+
+bool AllFinite(const std::vector<double>& v)
+{
+  return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+}
+
+bool Ascending(const std::vector<double>& v)
+{
+  return std::is_sorted(v.begin(), v.end());
+}
+
+void FuzzTransferAndSettings(Reader& in)
+{
+  TwoTetCase tc;
+  if (!ReadTwoTets(in, tc))
+  {
+    return;
+  }
+  const Mesh& mesh = tc.M;
+  TraceScene scene;
+  BuildTraceScene(mesh, scene);
+  const double diagonal = scene.Size;
+
+  TransferFunction tf;
+  const size_t no = in.Byte() % 9;
+  tf.OpacityX = ReadPositions(in, no);
+  for (size_t k = 0; k < no; ++k)
+  {
+    tf.Opacity.push_back(ReadValue(in));
+  }
+  const size_t nc = in.Byte() % 9;
+  tf.ColorX = ReadPositions(in, nc);
+  for (size_t k = 0; k < nc; ++k)
+  {
+    tf.R.push_back(ReadValue(in));
+    tf.G.push_back(ReadValue(in));
+    tf.B.push_back(ReadValue(in));
+  }
+  // Now and then one table an entry short or long.
+  const int mismatch = in.Byte();
+  if (mismatch >= 244)
+  {
+    std::vector<double>* tables[] = { &tf.OpacityX, &tf.Opacity, &tf.ColorX, &tf.R, &tf.G, &tf.B };
+    std::vector<double>& t = *tables[mismatch % 6];
+    if (t.empty() || mismatch % 2)
+    {
+      t.push_back(0.5);
+    }
+    else
+    {
+      t.pop_back();
+    }
+  }
+  // Relative to the mesh, of any magnitude, an extreme, or one to refuse.
+  switch (in.Byte() % 8)
+  {
+    case 5:
+      tf.UnitDistance = in.Decades(-323, 308);
+      break;
+    case 6:
+    {
+      static const double kExtremes[] = { std::numeric_limits<double>::denorm_min(), DBL_MIN,
+        DBL_MAX };
+      tf.UnitDistance = kExtremes[in.Byte() % 3];
+      break;
+    }
+    case 7:
+    {
+      static const double kRefused[] = { 0.0, -1.0, std::numeric_limits<double>::quiet_NaN(),
+        HUGE_VAL };
+      tf.UnitDistance = kRefused[in.Byte() % 4];
+      break;
+    }
+    default:
+      tf.UnitDistance = tc.Scale * std::pow(10.0, 6.0 * in.Unit());
+      break;
+  }
+
+  // Finalize refuses mismatched sizes, non-finite or unsorted entries, a unit
+  // distance not positive and finite, and positions whose span overflows (it
+  // may refuse more: what it accepts must then trace soundly).
+  std::vector<double> all = tf.OpacityX;
+  all.insert(all.end(), tf.ColorX.begin(), tf.ColorX.end());
+  const bool sizes = tf.OpacityX.size() == tf.Opacity.size() && tf.ColorX.size() == tf.R.size() &&
+    tf.ColorX.size() == tf.G.size() && tf.ColorX.size() == tf.B.size();
+  const bool finite = AllFinite(all) && AllFinite(tf.Opacity) && AllFinite(tf.R) &&
+    AllFinite(tf.G) && AllFinite(tf.B);
+  const bool sorted = Ascending(tf.OpacityX) && Ascending(tf.ColorX);
+  const bool unit = tf.UnitDistance > 0 && std::isfinite(tf.UnitDistance);
+  bool span = true;
+  if (finite && !all.empty())
+  {
+    const auto mm = std::minmax_element(all.begin(), all.end());
+    span = std::isfinite(*mm.second - *mm.first);
+  }
+  Describe("OpacityX", tf.OpacityX);
+  Describe("Opacity", tf.Opacity);
+  Describe("ColorX", tf.ColorX);
+  Describe("R", tf.R);
+  Describe("G", tf.G);
+  Describe("B", tf.B);
+  Describe("UnitDistance", tf.UnitDistance);
+  std::string why;
+  const bool ok = tf.Finalize(&why);
+  Require(ok || !why.empty(), "tf: refused without a reason");
+  if (!ok)
+  {
+    return;
+  }
+  Require(sizes && finite && sorted && unit && span, "tf: accepted a table its contract refuses");
+  Require(tf.Intervals.size() == tf.SplitX.size() + 1 &&
+      tf.NonTransparentBefore.size() == tf.Intervals.size() + 1,
+    "tf: table sizes", static_cast<double>(tf.SplitX.size()),
+    static_cast<double>(tf.Intervals.size()));
+  for (size_t k = 1; k < tf.SplitX.size(); ++k)
+  {
+    Require(tf.SplitX[k - 1] < tf.SplitX[k], "tf: split points not ascending", tf.SplitX[k - 1],
+      tf.SplitX[k]);
+  }
+  // Each channel's range over the whole function (linear between nodes, clamped
+  // outside; no nodes: 0), and whether it is a fraction as the filters require.
+  double cmin[3] = { 0, 0, 0 }, cmax[3] = { 0, 0, 0 };
+  bool fractions = true;
+  const std::vector<double>* channels[3] = { &tf.R, &tf.G, &tf.B };
+  for (int k = 0; k < 3; ++k)
+  {
+    const std::vector<double>& c = *channels[k];
+    if (!c.empty())
+    {
+      cmin[k] = *std::min_element(c.begin(), c.end());
+      cmax[k] = *std::max_element(c.begin(), c.end());
+    }
+    fractions = fractions && cmin[k] >= 0 && cmax[k] <= 1;
+  }
+
+  TraceOptions opt;
+  static const TraceMethod kMethods[] = { TraceMethod::Exact, TraceMethod::Paper,
+    TraceMethod::Sampled };
+  opt.Method = kMethods[in.Byte() % 3];
+  opt.FieldTolerance = kMinimumTolerance * in.Decades(0, 15);
+  opt.IntegrationTolerance = kMinimumTolerance * in.Decades(0, 15);
+  switch (in.Byte() % 4)
+  {
+    case 1:
+      opt.TerminationTransmittance = 0; // never
+      break;
+    case 2:
+      opt.TerminationTransmittance = std::nextafter(1.0, 0.0) * in.Fraction();
+      break;
+    case 3:
+      opt.TerminationTransmittance = std::nextafter(1.0, 0.0);
+      break;
+    default:
+      break; // the default
+  }
+  opt.SampleDistance = in.Byte() % 4 == 0 ? diagonal / 500 // the ray caster's default
+                                          : kMinimumSampleFraction * diagonal * in.Decades(0, 7);
+  opt.TessellationLevel = 1 + in.Byte() % 12;
+
+  // Nodal values at one magnitude (the intake scales fields above 2^500, and
+  // the transfer functions with them, below it), a quarter of them exactly at
+  // a node position, where the integrator splits.
+  static const double kMagnitudes[] = { 1.0, 1e-6, 1e6, 1e-300, 1e150 };
+  const double magnitude = kMagnitudes[in.Byte() % 5];
+  std::vector<double> snap;
+  for (double x : all)
+  {
+    if (std::fabs(x) <= std::ldexp(1.0, 500))
+    {
+      snap.push_back(x);
+    }
+  }
+  std::vector<double> values(tc.Arrays.Nodes.size());
+  for (double& v : values)
+  {
+    if (in.Byte() % 4 == 3 && !snap.empty())
+    {
+      v = snap[in.Byte() % snap.size()];
+    }
+    else
+    {
+      v = magnitude * in.Unit();
+    }
+  }
+  std::vector<double> coeffs;
+  if (!BuildBezierField(mesh, values.data(), false, coeffs, why))
+  {
+    Fail("mesh: finite field refused", why);
+  }
+  FieldTables tables;
+  if (in.Byte() % 2)
+  {
+    Require(BuildFieldTables(mesh, coeffs, tables), "field tables: cancelled");
+  }
+  else
+  {
+    ElementFieldBounds(coeffs, tables.Bounds); // no derivative-bound skip
+  }
+  // The field's range as the ray caster passes it (FieldTolerance is relative to it).
+  const auto range = std::minmax_element(coeffs.begin(), coeffs.end());
+  const double fieldScale = *range.second > *range.first
+    ? *range.second - *range.first
+    : std::max(std::fabs(*range.first), std::numeric_limits<double>::min());
+
+  Ray ray;
+  if (!ReadRay(in, tc, ray))
+  {
+    return;
+  }
+  Describe("Method", static_cast<double>(opt.Method));
+  Describe("FieldTolerance", opt.FieldTolerance);
+  Describe("IntegrationTolerance", opt.IntegrationTolerance);
+  Describe("TerminationTransmittance", opt.TerminationTransmittance);
+  Describe("SampleDistance", opt.SampleDistance);
+  Describe("TessellationLevel", opt.TessellationLevel);
+  Describe("diagonal", diagonal);
+  Describe("field values", values);
+  Describe("derivative tables", tables.Derivatives.empty() ? 0.0 : 1.0);
+  Describe("ray origin", { ray.Origin.x, ray.Origin.y, ray.Origin.z });
+  Describe("ray direction", { ray.Direction.x, ray.Direction.y, ray.Direction.z });
+  if (opt.Method == TraceMethod::Paper)
+  {
+    PrepareTessellation(scene, opt.TessellationLevel);
+  }
+  TraceInputs tin;
+  tin.Scene = &scene;
+  tin.Field = coeffs.data();
+  tin.Tables = &tables;
+  tin.FieldScale = fieldScale;
+  tin.Transfer = &tf;
+  tin.Options = opt;
+  TraceScratch scratch;
+  TraceStats stats;
+  const RayResult result = TraceRay(tin, ray, scratch, stats, 4.0);
+  const double* rgba = result.RGBA;
+  Require(!result.Cancelled, "trace: cancelled without a Cancel callback");
+  for (int c = 0; c < 4; ++c)
+  {
+    Require(std::isfinite(rgba[c]), "trace: non-finite RGBA", c, rgba[c]);
+  }
+  Require(rgba[3] >= -1e-12 && rgba[3] <= 1.0 + 1e-12, "trace: alpha outside [0, 1]", rgba[3]);
+  if (fractions)
+  {
+    // RGB = integral of T c sigma, alpha = integral of T sigma: with c in
+    // [cmin, cmax], RGB is in [cmin alpha, cmax alpha] (so in [0, alpha]). The
+    // exact method may miss each by its tolerance; sampling meets them exactly.
+    const double slack =
+      1e-6 + (opt.Method == TraceMethod::Exact ? 2 * opt.IntegrationTolerance : 0.0);
+    for (int c = 0; c < 3; ++c)
+    {
+      Require(rgba[c] >= -1e-9 && rgba[c] <= rgba[3] + slack,
+        "trace: premultiplied colour outside [0, alpha]", rgba[c], rgba[3]);
+      Require(rgba[c] >= cmin[c] * rgba[3] - slack && rgba[c] <= cmax[c] * rgba[3] + slack,
+        "trace: premultiplied colour outside [cmin alpha, cmax alpha]", rgba[c], rgba[3]);
+    }
+  }
+  if (opt.Method != TraceMethod::Paper)
+  {
+    // Culling changes no bit (ComputeCulling), whatever the function.
+    const CullMasks culling = ComputeCulling(scene, tables.Bounds.data(), tf);
+    TraceInputs cin = tin;
+    cin.Culling = &culling;
+    TraceScratch s2;
+    TraceStats st2;
+    const RayResult r1 = TraceRay(cin, ray, s2, st2, 4.0);
+    for (int c = 0; c < 4; ++c)
+    {
+      Require(r1.RGBA[c] == rgba[c], "culling: RGBA changed", r1.RGBA[c], rgba[c]);
+    }
+  }
+}
 } // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size)
 {
   Reader in{ data, size };
-  switch (in.Byte() % 4)
+  gCase.clear();
+  try
   {
-    case 0:
-      FuzzPatch(in);
-      break;
-    case 1:
-      FuzzInversion(in);
-      break;
-    case 2:
-      FuzzRoots(in);
-      break;
-    default:
-      FuzzMeshRay(in);
-      break;
+    switch (in.Byte() % 5)
+    {
+      case 0:
+        FuzzPatch(in);
+        break;
+      case 1:
+        FuzzInversion(in);
+        break;
+      case 2:
+        FuzzRoots(in);
+        break;
+      case 3:
+        FuzzMeshRay(in);
+        break;
+      default:
+        FuzzTransferAndSettings(in);
+        break;
+    }
+  }
+  catch (const std::exception& e)
+  {
+    Fail("the kernel threw", e.what());
+  }
+  catch (...)
+  {
+    Fail("the kernel threw", "not a std::exception");
   }
   return 0;
 }

@@ -646,6 +646,32 @@ TEST(VolumeMapper, MatchesTheRayCaster)
 }
 
 //------------------------------------------------------------------------------
+// A camera whose focal point is set to its position (VTK moves it 1e-20 along
+// the old direction, which rounds back to the position, and its matrices turn
+// to NaN): one warning that names the camera and why, nothing drawn, no
+// repeat on the next frame, and a good camera draws again.
+TEST(VolumeMapper, CameraAtItsFocalPointIsNamed)
+{
+  Scene scene;
+  vtkNew<MessageCounter> messages;
+  messages->Watch(scene.Mapper);
+  double p[3], f[3];
+  scene.Camera()->GetPosition(p);
+  scene.Camera()->GetFocalPoint(f);
+  scene.Camera()->SetFocalPoint(p);
+  scene.Grab();
+  scene.Grab();
+  EXPECT_EQ(messages->Errors, 0) << messages->LastError;
+  EXPECT_EQ(messages->Warnings, 1);
+  EXPECT_NE(
+    messages->LastWarning.find("camera: the position equals the focal point"), std::string::npos)
+    << messages->LastWarning;
+  scene.Camera()->SetFocalPoint(f);
+  EXPECT_GT(CountLit(scene.Grab()), 2000);
+  EXPECT_EQ(messages->Warnings, 1);
+}
+
+//------------------------------------------------------------------------------
 // Off-centre, sheared and horizontal-angle projections: the mapper's rays come
 // from the renderer's matrices, so its image is the ray caster's of the same
 // camera (up to the colour buffer's rounding), with no warning.
@@ -883,6 +909,48 @@ TEST(VolumeMapper, ErrorsWithoutCrashing)
   scene.Mapper->Print(printed);
   EXPECT_NE(printed.str().find("IntermixIntersectingGeometry"), std::string::npos);
   EXPECT_NE(printed.str().find("RayCaster"), std::string::npos);
+}
+
+// A render loop repeats a failure on every frame: the mapper says it once
+// until the input, the mapper or the property changes (camera moves are not
+// changes), and again after a frame that drew.
+TEST(VolumeMapper, AnErrorIsReportedOnceUntilSomethingChanges)
+{
+  Scene scene;
+  vtkNew<MessageCounter> messages;
+  messages->Watch(scene.Mapper);
+  scene.Mapper->SetBlendModeToMaximumIntensity();
+  for (int k = 0; k < 3; ++k)
+  {
+    scene.Camera()->Azimuth(5);
+    scene.Grab();
+  }
+  EXPECT_EQ(messages->Errors, 1) << messages->LastError;
+  scene.Property->Modified();
+  scene.Grab();
+  EXPECT_EQ(messages->Errors, 2) << "a changed property tries again and says so";
+  scene.Mapper->SetBlendModeToComposite();
+  EXPECT_GT(CountLit(scene.Grab()), 2000);
+  scene.Mapper->SetBlendModeToMaximumIntensity();
+  scene.Grab();
+  EXPECT_EQ(messages->Errors, 3) << "after a good frame the same failure is news";
+
+  // The ray caster's errors (an inverted element), relayed once too.
+  Scene bad;
+  vtkNew<MessageCounter> relayed;
+  relayed->Watch(bad.Mapper);
+  bad.Source->Update();
+  vtkNew<vtkUnstructuredGrid> inverted;
+  inverted->DeepCopy(bad.Source->GetOutput());
+  cqtest::InvertCell(inverted, 7);
+  bad.Mapper->SetInputData(inverted);
+  for (int k = 0; k < 3; ++k)
+  {
+    bad.Camera()->Elevation(5);
+    bad.Grab();
+  }
+  EXPECT_EQ(relayed->Errors, 1) << relayed->LastError;
+  EXPECT_NE(relayed->LastError.find("inverted"), std::string::npos) << relayed->LastError;
 }
 
 // The accuracy settings forward to the mapper's ray caster, and the mapper's

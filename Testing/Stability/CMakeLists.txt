@@ -16,6 +16,11 @@ foreach (src IN LISTS cq_stability_tests)
   target_link_libraries(${name} PRIVATE
     CurvedQuadratic::Filters CurvedQuadratic::Kernel VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel
     VTK::FiltersCore VTK::IOXML VTK::IOLegacy VTK::RenderingCore GTest::gtest_main)
-  gtest_discover_tests(${name} PROPERTIES LABELS stability TIMEOUT 300 DISCOVERY_TIMEOUT 120)
+  set(cq_properties LABELS stability TIMEOUT 300)
+  if (name STREQUAL "TestTimeBound")
+    # Its cases are held to wall times: alone, not beside other tests.
+    list(APPEND cq_properties RUN_SERIAL TRUE)
+  endif ()
+  gtest_discover_tests(${name} PROPERTIES ${cq_properties} DISCOVERY_TIMEOUT 120)
 endforeach ()
 file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/Temporary")

@@ -328,6 +328,36 @@ void RunMeshCases(Fixture& fx, bool cutter, double weight)
   auto unknown = CopyOf(fx.Good);
   unknown->GetCellTypesArray()->SetValue(0, 200);
   fx.Expect(unknown, "an unknown cell type (200)", { "cell type 200" });
+  // An element given twice would absorb twice; alone, the pair hides its own
+  // faces (an empty picture). The copy is named with the cell it copies.
+  auto cellIds = [](vtkUnstructuredGrid* g, vtkIdType c)
+  {
+    vtkIdType n;
+    const vtkIdType* ids;
+    g->GetCellPoints(c, n, ids);
+    return std::vector<vtkIdType>(ids, ids + n);
+  };
+  auto twice = CopyOf(fx.Good);
+  const std::vector<vtkIdType> first = cellIds(twice, 0);
+  const vtkIdType copyId = twice->InsertNextCell(
+    twice->GetCellType(0), static_cast<vtkIdType>(first.size()), first.data());
+  for (int a = 0; a < twice->GetCellData()->GetNumberOfArrays(); ++a)
+  {
+    vtkDataArray* arr = twice->GetCellData()->GetArray(a);
+    arr->InsertNextTuple(arr->GetTuple(0));
+  }
+  fx.Expect(twice, "cell 0 given twice",
+    { "duplicated tetrahedra", std::to_string(copyId) + " (a copy of 0)" });
+  vtkNew<vtkUnstructuredGrid> pair;
+  pair->SetPoints(fx.Good->GetPoints());
+  pair->GetPointData()->ShallowCopy(fx.Good->GetPointData());
+  pair->Allocate(2);
+  for (int k = 0; k < 2; ++k)
+  {
+    pair->InsertNextCell(
+      fx.Good->GetCellType(0), static_cast<vtkIdType>(first.size()), first.data());
+  }
+  fx.Expect(pair, "one tetrahedron given twice, alone", { "1 duplicated", "1 (a copy of 0)" });
 }
 
 //------------------------------------------------------------------------------

@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Settings whose cost has no natural bound get a documented range, and a
 // value outside it is one clear error before any work: the paper method's
-// tessellation memory (TessellationLevel^2 per curved face), the SAMPLED and
-// PAPER sample distance (samples along the mesh), the EXACT tolerances (work
-// to meet a tolerance below double precision). Inside the range the filters
-// work and report the memory they hold.
+// TessellationLevel (a ray's work and the memory grow as its square per
+// curved face), the SAMPLED and PAPER sample distance (samples along the
+// mesh), the EXACT tolerances (work to meet a tolerance below double
+// precision). Inside the range the filters work and report the memory they
+// hold; TestTimeBound times the ends of the ranges.
 #include "cqRayCasterTestUtil.h"
 #include "cqTestUtil.h"
 #include "vtkCurvedQuadraticCutter.h"
@@ -29,15 +30,16 @@ namespace
 {
 using Clock = std::chrono::steady_clock;
 
-// The paper's 320 twisted tetrahedra, its property and camera.
+// The paper's twisted tetrahedra (320 at resolution 4), its property and camera.
 struct Twisted
 {
   vtkNew<vtkCurvedQuadraticPaperSource> Source;
   vtkNew<vtkVolumeProperty> Property;
   vtkNew<vtkCamera> Camera;
-  Twisted()
+  explicit Twisted(int resolution = 4)
   {
     this->Source->SetSceneToTwistedCubes();
+    this->Source->SetResolution(resolution);
     this->Source->Update();
     vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
       vtkCurvedQuadraticPaperSource::TWISTED_CUBES, this->Property);
@@ -75,32 +77,34 @@ Outcome UpdateOnce(vtkAlgorithm* alg)
 }
 } // namespace
 
-// TessellationLevel 1000, inside [1, 1000], would take ~8 GiB for 320 tets:
-// refused before any allocation, naming the memory and the limit; level 20
-// renders and its tessellation is in the reported memory.
-TEST(SettingsBounds, TessellationMemoryIsBounded)
+// TessellationLevel 65, above [1, 64], is refused at once by both filters
+// (a ray tests up to 65^2 triangles per curved face it meets); 64 renders and
+// its tessellation is in the reported memory.
+TEST(SettingsBounds, TessellationLevelIsBounded)
 {
   Twisted t;
   auto rc = t.Caster(16, 16);
   rc->SetMethodToPaper();
-  rc->SetTessellationLevel(1000);
+  rc->SetTessellationLevel(vtkCurvedQuadraticSceneCache::kMaximumTessellationLevel + 1);
   Outcome o = UpdateOnce(rc);
-  std::printf("[ bounds ] TessellationLevel 1000: %.3f s, error: %s\n", o.Seconds,
+  std::printf("[ bounds ] TessellationLevel 65: %.3f s, error: %s\n", o.Seconds,
     cqtest::MessageText(o.Error).c_str());
   EXPECT_EQ(o.Errors, 1);
-  EXPECT_TRUE(cqtest::Contains(o.Error, "TessellationLevel 1000 needs")) << o.Error;
-  EXPECT_TRUE(cqtest::Contains(o.Error, "2048 MiB limit")) << o.Error;
+  EXPECT_TRUE(cqtest::Contains(o.Error, "TessellationLevel 65 is outside [1, 64]")) << o.Error;
   EXPECT_EQ(rc->GetOutput()->GetNumberOfPoints(), 0);
-  EXPECT_LT(rc->GetAccelerationMemory(), size_t(64) << 20) << "nothing tessellated";
   EXPECT_LT(o.Seconds, 1.0 * CQ_TIME_GUARD_SCALE);
 
-  const size_t before = rc->GetAccelerationMemory();
   rc->SetTessellationLevel(20);
   o = UpdateOnce(rc);
   EXPECT_EQ(o.Errors, 0) << o.Error;
+  const size_t at20 = rc->GetAccelerationMemory();
+  rc->SetTessellationLevel(vtkCurvedQuadraticSceneCache::kMaximumTessellationLevel);
+  o = UpdateOnce(rc);
+  EXPECT_EQ(o.Errors, 0) << o.Error;
   EXPECT_GT(cqtest::MaxAlpha(cqtest::Grab(rc)), 0.05);
-  // 20: 231 vertices and 20 row boxes per curved face are now held.
-  EXPECT_GT(rc->GetAccelerationMemory(), before + 100 * (231 * 24 + 20 * 48));
+  // 64 instead of 20: 2145 instead of 231 vertices and 64 instead of 20 row
+  // boxes per curved face are now held (over 100 curved faces).
+  EXPECT_GT(rc->GetAccelerationMemory(), at20 + 100 * ((2145 - 231) * 24 + (64 - 20) * 48));
 
   vtkNew<vtkCurvedQuadraticCutter> cutter;
   cutter->SetInputConnection(t.Source->GetOutputPort());
@@ -109,35 +113,75 @@ TEST(SettingsBounds, TessellationMemoryIsBounded)
   cutter->SetResolution(16, 16);
   o = UpdateOnce(cutter);
   EXPECT_EQ(o.Errors, 1);
-  EXPECT_TRUE(cqtest::Contains(o.Error, "TessellationLevel 1000 needs")) << o.Error;
-  cutter->SetTessellationLevel(20);
+  EXPECT_TRUE(cqtest::Contains(o.Error, "TessellationLevel 1000 is outside [1, 64]")) << o.Error;
+  cutter->SetTessellationLevel(vtkCurvedQuadraticSceneCache::kMaximumTessellationLevel);
   o = UpdateOnce(cutter);
   EXPECT_EQ(o.Errors, 0) << o.Error;
 }
 
-// A sample every 1e-12 (1e12 samples along the mesh) is refused at once; the
-// smallest accepted distance, 1e-6 of the diagonal, renders in bounded time.
+// Level 64, inside [1, 64], would take ~2.4 GiB for the 29160 tetrahedra of
+// resolution 18: refused before any allocation, naming the memory and the
+// limit.
+TEST(SettingsBounds, TessellationMemoryIsBounded)
+{
+  Twisted t(18);
+  auto rc = t.Caster(4, 4);
+  Outcome o = UpdateOnce(rc);
+  EXPECT_EQ(o.Errors, 0) << o.Error;
+  const size_t before = rc->GetAccelerationMemory();
+  rc->SetMethodToPaper();
+  rc->SetTessellationLevel(vtkCurvedQuadraticSceneCache::kMaximumTessellationLevel);
+  o = UpdateOnce(rc);
+  std::printf("[ bounds ] TessellationLevel 64, 29160 tets: %.3f s, error: %s\n", o.Seconds,
+    cqtest::MessageText(o.Error).c_str());
+  EXPECT_EQ(o.Errors, 1);
+  EXPECT_TRUE(cqtest::Contains(o.Error, "TessellationLevel 64 needs")) << o.Error;
+  EXPECT_TRUE(cqtest::Contains(o.Error, "2048 MiB limit")) << o.Error;
+  EXPECT_EQ(rc->GetOutput()->GetNumberOfPoints(), 0);
+  EXPECT_EQ(rc->GetAccelerationMemory(), before) << "nothing tessellated";
+  EXPECT_LT(o.Seconds, 1.0 * CQ_TIME_GUARD_SCALE);
+
+  vtkNew<vtkCurvedQuadraticCutter> cutter;
+  cutter->SetInputConnection(t.Source->GetOutputPort());
+  cutter->SetMethod(vtkCurvedQuadraticCutter::PAPER);
+  cutter->SetTessellationLevel(vtkCurvedQuadraticSceneCache::kMaximumTessellationLevel);
+  cutter->SetResolution(4, 4);
+  o = UpdateOnce(cutter);
+  EXPECT_EQ(o.Errors, 1);
+  EXPECT_TRUE(cqtest::Contains(o.Error, "TessellationLevel 64 needs")) << o.Error;
+}
+
+// A sample every 1e-12 (1e12 samples along the mesh) is refused at once, and
+// so is one just below 2e-4 of the diagonal (5000 samples along it); 2e-4
+// itself renders (TestTimeBound: within ~0.3 s at 64 x 64).
 TEST(SettingsBounds, SampleDistanceIsBounded)
 {
   Twisted t;
-  auto rc = t.Caster(4, 4);
+  auto rc = t.Caster(16, 16);
   rc->SetMethodToSampled();
   rc->SetSampleDistance(1e-12);
   Outcome o = UpdateOnce(rc);
   std::printf("[ bounds ] SampleDistance 1e-12: %.3f s, error: %s\n", o.Seconds,
     cqtest::MessageText(o.Error).c_str());
   EXPECT_EQ(o.Errors, 1);
-  EXPECT_TRUE(cqtest::Contains(o.Error, "SampleDistance 1e-12 is below 1e-06 of the mesh"))
+  EXPECT_TRUE(cqtest::Contains(o.Error, "SampleDistance 1e-12 is below 0.0002 of the mesh"))
     << o.Error;
   EXPECT_TRUE(cqtest::Contains(o.Error, "use 0")) << o.Error;
   EXPECT_LT(o.Seconds, 1.0 * CQ_TIME_GUARD_SCALE);
 
   const double diagonal = std::sqrt(5.0); // of the twisted mesh's face boxes
-  rc->SetSampleDistance(1.01e-6 * diagonal);
+  const double fraction = vtkCurvedQuadraticRayCaster::kMinimumSampleFraction;
+  EXPECT_EQ(fraction, 2e-4);
+  rc->SetSampleDistance(0.99 * fraction * diagonal);
   o = UpdateOnce(rc);
-  std::printf("[ bounds ] SampleDistance 1e-6 of the diagonal, 4 x 4: %.3f s\n", o.Seconds);
+  EXPECT_EQ(o.Errors, 1);
+  EXPECT_TRUE(cqtest::Contains(o.Error, "is below 0.0002 of the mesh")) << o.Error;
+  rc->SetSampleDistance(1.01 * fraction * diagonal);
+  o = UpdateOnce(rc);
+  std::printf("[ bounds ] SampleDistance 2e-4 of the diagonal, 16 x 16: %.3f s\n", o.Seconds);
   EXPECT_EQ(o.Errors, 0) << o.Error;
-  EXPECT_LT(o.Seconds, 20.0 * CQ_TIME_GUARD_SCALE); // hang guard; ~0.3 s here
+  EXPECT_GT(cqtest::MaxAlpha(cqtest::Grab(rc)), 0.05);
+  EXPECT_LT(o.Seconds, 1.0 * CQ_TIME_GUARD_SCALE);
 }
 
 // Tolerances below 1e-13 cannot be met in double precision: refused; 1e-13

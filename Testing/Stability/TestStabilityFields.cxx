@@ -21,7 +21,10 @@
 #include "cqStabilityUtil.h"
 
 #include "vtkCellType.h"
+#include "vtkDoubleArray.h"
 #include "vtkFloatArray.h"
+#include "vtkImageData.h"
+#include "vtkPointData.h"
 #include "vtkPoints.h"
 
 #include <gtest/gtest.h>
@@ -91,15 +94,17 @@ TEST(StabilityFields, SteepTanhLayer)
 }
 
 //==============================================================================
-// Field ranges 1e-12 and 1e12: the field times k, the transfer-function nodes
-// times k: the same image in exact arithmetic. What differs is the rounding
-// of k f and k x (a relative 1e-16, i.e. ~1e-15 in opacity) and, possibly,
-// an adaptive decision taken the other way (each image is within its
-// accuracy of the integral): at the exact path 2 x 1e-9 + a float ulp
-// (1.2e-7) -> 2e-7; at the defaults 2 x kDefaults. Each scaled image is also
-// checked against the closed form at kFloat. On the curved cube (fitted field).
+// Field ranges from 1e-300 to 1.7e308 (near the largest double, where the
+// Bezier conversion 2 f_mid - (f_a + f_b) / 2 overflows unless scaled): the
+// field times k, the transfer-function nodes times k: the same image in exact
+// arithmetic. What differs is the rounding of k f and k x (a relative 1e-16,
+// i.e. ~1e-15 in opacity) and, possibly, an adaptive decision taken the other
+// way (each image is within its accuracy of the integral): at the exact path
+// 2 x 1e-9 + a float ulp (1.2e-7) -> 2e-7; at the defaults 2 x kDefaults.
+// Each scaled image is also checked against the closed form at kFloat. On the
+// curved cube (fitted field).
 //==============================================================================
-TEST(StabilityFields, FieldRangesOf1em12And1e12)
+TEST(StabilityFields, FieldRangesFrom1em300To1e308)
 {
   const CubeShape shape(0.5);
   const RefTF base = SmoothTF();
@@ -112,7 +117,7 @@ TEST(StabilityFields, FieldRangesOf1em12And1e12)
       a == 0 ? Accuracy::Reference : Accuracy::Defaults, 1e-9)
                 .Img;
   }
-  for (double k : { 1e-12, 1e12 })
+  for (double k : { 1e-300, 1e-12, 1e12, 1e300, 1e307, 1.7e308 })
   {
     const Field Fk = [k](const Vec3& X) { return k * QuadraticField(X); };
     auto g = MakeMesh(2, shape, Fk);
@@ -122,7 +127,7 @@ TEST(StabilityFields, FieldRangesOf1em12And1e12)
       n[0] *= k;
     }
     char name[64];
-    std::snprintf(name, sizeof(name), "range-%.0e", k);
+    std::snprintf(name, sizeof(name), "range-%.2g", k);
     const auto r =
       CheckRender(kSuite, name, g, cam, 32, 32, shape, Fk, tf, kFloat, kDefaults, 1e-9, kLimit);
     const double d0 = cqtest::Compare(r[0].Img, ref1[0]).Max;
@@ -131,6 +136,108 @@ TEST(StabilityFields, FieldRangesOf1em12And1e12)
     Record(
       kSuite, std::string(name) + "-vs-unscaled-defaults", d1, 2 * kDefaults, r[1].Seconds, kLimit);
   }
+}
+
+//==============================================================================
+// Vector magnitudes whose squares leave the doubles: components k f (0.6, 0,
+// 0.8) have the magnitude k f, and with the nodes times k the image is the
+// scalar field's. At k = 1e-200 the squares underflow to 0 and at 1e200 and
+// 1e308 they overflow, unless the sum is taken relative to the largest
+// component. Tolerances: 0.6^2 + 0.8^2 = 1 to a few ulps, so the exact path
+// is within 2e-7 of the unscaled scalar image, as in the ranges case.
+//==============================================================================
+TEST(StabilityFields, VectorMagnitudesFrom1em200To1e308)
+{
+  const CubeShape shape(0.5);
+  const RefTF base = SmoothTF();
+  auto cam = Oblique();
+  auto g = MakeMesh(2, shape, QuadraticField);
+  auto scalarCaster = Caster(g, cam, base, 32, 32);
+  cqtest::SetReferenceAccuracy(scalarCaster, 1e-9);
+  const Image scalar = cqtest::Render(scalarCaster);
+  vtkDataArray* f = g->GetPointData()->GetArray("f");
+  for (double k : { 1e-200, 1.0, 1e200, 1e308 })
+  {
+    vtkNew<vtkDoubleArray> v;
+    v->SetName("v");
+    v->SetNumberOfComponents(3);
+    v->SetNumberOfTuples(f->GetNumberOfTuples());
+    for (vtkIdType i = 0; i < f->GetNumberOfTuples(); ++i)
+    {
+      const double x = k * f->GetComponent(i, 0);
+      v->SetTuple3(i, 0.6 * x, 0.0, 0.8 * x);
+    }
+    g->GetPointData()->AddArray(v);
+    RefTF tf = base;
+    for (auto& n : tf.Opacity)
+    {
+      n[0] *= k;
+    }
+    auto rc = Caster(g, cam, tf, 32, 32);
+    rc->SetInputArrayToProcess(0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_POINTS, "v");
+    cqtest::SetReferenceAccuracy(rc, 1e-9);
+    vtkNew<cqtest::MessageObserver> messages;
+    messages->Watch(rc);
+    double seconds = 0;
+    const Image img = cqtest::Render(rc, &seconds);
+    EXPECT_EQ(messages->Errors, 0) << "k = " << k << ": " << messages->LastError;
+    EXPECT_EQ(NonFinite(img), 0);
+    char name[64];
+    std::snprintf(name, sizeof(name), "magnitude-%.2g-vs-scalar", k);
+    Record(kSuite, name, cqtest::Compare(img, scalar).Max, 2e-7, seconds, kLimit);
+  }
+}
+
+//==============================================================================
+// The cutter near the largest double: the field k F with k = 1.7e308 (the
+// nodes' interpolation sum overflows unless scaled) is resampled to kCut =
+// 1e-10 of its range (the cutter's inversion tolerance, as in the geometry
+// suite), with no Inf or NaN; an overshoot past DBL_MAX saturates at it.
+//==============================================================================
+TEST(StabilityFields, CutNearTheLargestDouble)
+{
+  const CubeShape shape(0.5);
+  for (double k : { 1.0, 1.7e308 })
+  {
+    const Field Fk = [k](const Vec3& X) { return k * QuadraticField(X); };
+    auto g = MakeMesh(2, shape, Fk);
+    double range[2];
+    g->GetPointData()->GetArray("f")->GetRange(range);
+    const CutCheck c = CheckCut(g, Vec3(-0.6, -0.6, 0.1), Vec3(0.6, -0.6, 0.1),
+      Vec3(-0.6, 0.6, 0.1), 41, 41, shape, Fk, range[1] - range[0], 1e-9);
+    EXPECT_EQ(c.NonFinite, 0) << k;
+    EXPECT_EQ(c.Wrong, 0) << k;
+    EXPECT_GT(c.Valid, 41 * 41 / 4) << k;
+    char name[64];
+    std::snprintf(name, sizeof(name), "cut-%.2g", k);
+    Record(kSuite, name, c.MaxError, 1e-10, c.Seconds, kLimit);
+  }
+  // Edge nodes at the largest double and corners at 0.9 of it: inside an
+  // element the quadratic overshoots past DBL_MAX (by 5% at the centroid) and
+  // saturates there.
+  auto g = MakeMesh(1, shape, [](const Vec3&) { return 0.9 * DBL_MAX; });
+  vtkDataArray* f = g->GetPointData()->GetArray("f");
+  for (vtkIdType c = 0; c < g->GetNumberOfCells(); ++c)
+  {
+    vtkIdType n;
+    const vtkIdType* ids;
+    g->GetCellPoints(c, n, ids);
+    for (vtkIdType k = 4; k < n; ++k)
+    {
+      f->SetComponent(ids[k], 0, DBL_MAX); // edge nodes; the corners stay at 0.9 of it
+    }
+  }
+  vtkSmartPointer<vtkImageData> img =
+    Cut(g, Vec3(-0.45, -0.45, 0.05), Vec3(0.45, -0.45, 0.05), Vec3(-0.45, 0.45, 0.05), 21, 21);
+  vtkDataArray* out = img->GetPointData()->GetArray("f");
+  ASSERT_NE(out, nullptr);
+  double hi = 0;
+  for (vtkIdType i = 0; i < out->GetNumberOfTuples(); ++i)
+  {
+    ASSERT_TRUE(std::isfinite(out->GetComponent(i, 0))) << i;
+    hi = std::max(hi, out->GetComponent(i, 0));
+  }
+  EXPECT_EQ(hi, DBL_MAX) << "no sample saturates";
 }
 
 //==============================================================================
@@ -302,8 +409,8 @@ vtkSmartPointer<vtkUnstructuredGrid> NoisyTet(const TetShape& t, const double f[
   vtkIdType ids[10];
   for (int k = 0; k < 10; ++k)
   {
-    const Vec3 x = k < 4 ? t.P[k]
-                         : 0.5 * (t.P[cq::kTetEdge[k - 4][0]] + t.P[cq::kTetEdge[k - 4][1]]);
+    const Vec3 x =
+      k < 4 ? t.P[k] : 0.5 * (t.P[cq::kTetEdge[k - 4][0]] + t.P[cq::kTetEdge[k - 4][1]]);
     ids[k] = pts->InsertNextPoint(x.x, x.y, x.z);
     arr->InsertNextValue(f[k]);
   }
@@ -368,10 +475,10 @@ TEST(StabilityFields, NearConstantFieldsFromSolverNoise)
           std::vector<Interval> iv;
           shape.Intervals(r, iv);
           double lower[4], upper[4];
-          ExactRay(r, shape, [&](const Vec3& x) { return TetInterpolant(off, x) - delta; }, ref,
-            lower);
-          ExactRay(r, shape, [&](const Vec3& x) { return TetInterpolant(off, x) + delta; }, ref,
-            upper);
+          ExactRay(
+            r, shape, [&](const Vec3& x) { return TetInterpolant(off, x) - delta; }, ref, lower);
+          ExactRay(
+            r, shape, [&](const Vec3& x) { return TetInterpolant(off, x) + delta; }, ref, upper);
           const double A = img.At(i, j, 3);
           worst = std::max({ worst, lower[3] - A, A - upper[3] });
           if (iv.empty() || iv[0][1] - iv[0][0] < 1e-3)
@@ -391,15 +498,16 @@ TEST(StabilityFields, NearConstantFieldsFromSolverNoise)
           {
             const double L = iv[0][1] - iv[0][0];
             const double a = img.At(i, j, 0) / A;
-            worstConsistency = std::max(
-              worstConsistency, std::fabs(A - (1 - std::pow(1 - a, L / ref.Unit))));
+            worstConsistency =
+              std::max(worstConsistency, std::fabs(A - (1 - std::pow(1 - a, L / ref.Unit))));
           }
         }
       }
       char name[96];
       std::snprintf(name, sizeof(name), "near-constant-%g+%gi-%s", c.Base, c.D,
         withProperty ? "ramp" : "no-property");
-      std::printf("  %s: %d covered pixels, max alpha %.3f\n", name, covered, cqtest::MaxAlpha(img));
+      std::printf(
+        "  %s: %d covered pixels, max alpha %.3f\n", name, covered, cqtest::MaxAlpha(img));
       EXPECT_GT(covered, c.N * c.N / 8) << name;
       EXPECT_GT(cqtest::MaxAlpha(img), 0.05) << name;
       // Outside the bracket by at most the float output (6e-8) + tol 1e-4.
@@ -449,8 +557,8 @@ TEST(StabilityFields, StiffExtinctionInAMicrometreElement)
   g->SetPoints(pts);
   g->InsertNextCell(VTK_QUADRATIC_TETRA, 10, ids);
   g->GetPointData()->SetScalars(arr);
-  auto cam = cqtest::MakeCamera(
-    Vec3(1.7, -1.1, 1.3) * size, Vec3(0.25, 0.25, 0.25) * size, { 0, 0, 1 }, 40);
+  auto cam =
+    cqtest::MakeCamera(Vec3(1.7, -1.1, 1.3) * size, Vec3(0.25, 0.25, 0.25) * size, { 0, 0, 1 }, 40);
   const int n = 16;
   // VTK's default unit distance 1; opacity and gray ramps over [0, 1024]
   // (VTK's default gray map; its default opacity, 1 everywhere here, would
