@@ -276,6 +276,28 @@ if (TARGET cqrender)
   cq_cli_check(CliUnknownExtension FILE README.md EXPECT error
     MESSAGE "is not a file cqrender reads")
   cq_cli_args_test(CliArgTimeAndStep "--time and --time-step both given" --time 1 --time-step 0)
+
+  # A CAD part meshed by gmsh as a new user would: its default -order 2 output
+  # at size 0.25 has 4 inverted elements, and the error says what to do;
+  # -optimize_ho, or --skip-invalid, renders.
+  find_program(GMSH gmsh)
+  if (GMSH)
+    foreach (case IN ITEMS "Order2Inverted;OFF;error;" "Order2SkipInvalid;OFF;png;--skip-invalid"
+        "OptimizeHo;ON;png;")
+      list(GET case 0 name)
+      list(GET case 1 optimize)
+      list(GET case 2 expect)
+      list(GET case 3 args)
+      add_test(NAME CliGmsh${name}
+        COMMAND "${CMAKE_COMMAND}" "-DGMSH=${GMSH}" "-DEXE=$<TARGET_FILE:cqrender>"
+          "-DGEO=${CMAKE_CURRENT_SOURCE_DIR}/Benchmark/cad.geo" -DH=0.25 "-DOPTIMIZE=${optimize}"
+          "-DWORK_DIR=${tmp}/CliGmsh${name}" "-DOUTPUT=${tmp}/CliGmsh${name}.png"
+          "-DEXPECT=${expect}" "-DARGS=${args}"
+          "-DMESSAGE=^cqrender: error: .*inverted.*-order 2.*-optimize_ho.*--skip-invalid"
+          -P "${CMAKE_CURRENT_SOURCE_DIR}/RunGmshCli.cmake")
+      set_tests_properties(CliGmsh${name} PROPERTIES LABELS cli TIMEOUT 300)
+    endforeach ()
+  endif ()
 endif ()
 
 if (CQ_BUILD_EXAMPLES)
