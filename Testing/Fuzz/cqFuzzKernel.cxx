@@ -574,8 +574,9 @@ void FuzzMeshRay(Reader& in)
 // and within the range of its node values times alpha; culling changes no bit.
 //------------------------------------------------------------------------------
 
-/// The ray caster's limits (vtkCurvedQuadraticRayCaster::kMinimumTolerance and
-/// kMinimumSampleFraction, in a header this VTK-free target cannot include).
+/// The ray caster's tolerance floor (vtkCurvedQuadraticRayCaster::kMinimumTolerance,
+/// in a header this VTK-free target cannot include) and a sample-distance
+/// floor below its own (2e-4 of the diagonal): the kernel takes finer ones.
 constexpr double kMinimumTolerance = 1e-13;
 constexpr double kMinimumSampleFraction = 1e-6;
 
