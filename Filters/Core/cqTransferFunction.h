@@ -125,7 +125,10 @@ struct TransferFunction
   /// Validate and build the integration tables. Returns false (and leaves the
   /// function unusable for the integrators, which then return "no effect") for
   /// mismatched array sizes, unsorted or non-finite values, or UnitDistance <= 0;
-  /// `why` (optional) then says which array and entry.
+  /// `why` (optional) then says which array and entry. The integrators' results
+  /// are finite for colours and opacities in [0, 1], what the filters pass
+  /// (vtkCurvedQuadraticTransferFunction refuses other colours and clamps the
+  /// opacity); colours near +-1e308 times a large extinction overflow.
   ///
   /// Split points: all breakpoints plus the points where the linear opacity
   /// crosses 0 or 1 (so clamping never happens inside an interval), minus those

@@ -570,7 +570,8 @@ void FuzzMeshRay(Reader& in)
 // distances from its smallest fraction of the diagonal up to 10 diagonals, any
 // termination in [0, 1); tessellation levels stay small so an input stays fast.
 // Every accepted function must give finite RGBA with alpha in [0, 1] and, for
-// colours in [0, 1] (the filters refuse others), each channel in [0, alpha]
+// colours and opacities in [0, 1] (what the filters hand the kernel: finite
+// RGBA, alpha in [0, 1]), each channel in [0, alpha]
 // and within the range of its node values times alpha; culling changes no bit.
 //------------------------------------------------------------------------------
 
@@ -779,6 +780,13 @@ void FuzzTransferAndSettings(Reader& in)
     }
     fractions = fractions && cmin[k] >= 0 && cmax[k] <= 1;
   }
+  // The integrators' results are held to their contract for the tables the
+  // filters can hand them: colours in [0, 1] (others refused) and opacity in
+  // [0, 1] (clamped with crossing nodes). Beyond it (colours near +-1e308 times
+  // a large extinction overflow) only the sanitizers' checks apply.
+  const bool opacityFractions =
+    std::all_of(tf.Opacity.begin(), tf.Opacity.end(), [](double a) { return a >= 0 && a <= 1; });
+  const bool inContract = fractions && opacityFractions;
 
   TraceOptions opt;
   static const TraceMethod kMethods[] = { TraceMethod::Exact, TraceMethod::Paper,
@@ -881,12 +889,13 @@ void FuzzTransferAndSettings(Reader& in)
   const RayResult result = TraceRay(tin, ray, scratch, stats, 4.0);
   const double* rgba = result.RGBA;
   Require(!result.Cancelled, "trace: cancelled without a Cancel callback");
-  for (int c = 0; c < 4; ++c)
+  for (int c = 0; c < 4 && inContract; ++c)
   {
     Require(std::isfinite(rgba[c]), "trace: non-finite RGBA", c, rgba[c]);
   }
-  Require(rgba[3] >= -1e-12 && rgba[3] <= 1.0 + 1e-12, "trace: alpha outside [0, 1]", rgba[3]);
-  if (fractions)
+  Require(!inContract || (rgba[3] >= -1e-12 && rgba[3] <= 1.0 + 1e-12),
+    "trace: alpha outside [0, 1]", rgba[3]);
+  if (inContract)
   {
     // RGB = integral of T c sigma, alpha = integral of T sigma: with c in
     // [cmin, cmax], RGB is in [cmin alpha, cmax alpha] (so in [0, alpha]). The
@@ -912,7 +921,8 @@ void FuzzTransferAndSettings(Reader& in)
     const RayResult r1 = TraceRay(cin, ray, s2, st2, 4.0);
     for (int c = 0; c < 4; ++c)
     {
-      Require(r1.RGBA[c] == rgba[c], "culling: RGBA changed", r1.RGBA[c], rgba[c]);
+      Require(r1.RGBA[c] == rgba[c] || (std::isnan(r1.RGBA[c]) && std::isnan(rgba[c])),
+        "culling: RGBA changed", r1.RGBA[c], rgba[c]);
     }
   }
 }
