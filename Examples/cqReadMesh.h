@@ -11,9 +11,8 @@
 #ifndef cqReadMesh_h
 #define cqReadMesh_h
 
-#include "vtkAppendFilter.h"
-#include "vtkCurvedQuadraticCompositeInput.h"
 #include "vtkCommand.h"
+#include "vtkCurvedQuadraticCompositeInput.h"
 #include "vtkExodusIIReader.h"
 #include "vtkInformation.h"
 #include "vtkMultiBlockDataSet.h"
@@ -215,9 +214,7 @@ inline MeshFile ReadPVD(const std::string& path, const TimeChoice& choice)
   }
   // Every part of the chosen step, relative to the collection's folder.
   const std::filesystem::path folder = std::filesystem::path(path).parent_path();
-  vtkNew<vtkAppendFilter> append;
-  append->MergePointsOff();
-  std::vector<vtkSmartPointer<vtkUnstructuredGrid>> parts;
+  vtkNew<vtkMultiBlockDataSet> parts;
   for (const Entry& e : entries)
   {
     if (e.Time != times[step])
@@ -238,18 +235,15 @@ inline MeshFile ReadPVD(const std::string& path, const TimeChoice& choice)
       res.Error = part.Error + " (listed in '" + path + "')";
       return res;
     }
-    parts.push_back(part.Grid);
-    append->AddInputData(part.Grid);
+    parts->SetBlock(parts->GetNumberOfBlocks(), part.Grid);
   }
-  if (parts.size() == 1)
+  // One part as it is, several appended as any composite is.
+  res.Grid = parts->GetNumberOfBlocks() == 1
+    ? vtkSmartPointer<vtkUnstructuredGrid>(vtkUnstructuredGrid::SafeDownCast(parts->GetBlock(0)))
+    : Flatten(parts, path, res.Error);
+  if (!res.Grid)
   {
-    res.Grid = parts.front();
-  }
-  else
-  {
-    append->Update();
-    res.Grid = vtkSmartPointer<vtkUnstructuredGrid>::New();
-    res.Grid->ShallowCopy(append->GetOutput());
+    return res;
   }
   res.NumberOfTimeSteps = static_cast<int>(times.size());
   res.TimeStep = step;
@@ -326,6 +320,15 @@ inline MeshFile ReadExodus(const std::string& path, const TimeChoice& choice)
   return res;
 }
 
+/// A reader of type R for `path`.
+template <class R>
+vtkSmartPointer<vtkAlgorithm> NamedReader(const std::string& path)
+{
+  auto r = vtkSmartPointer<R>::New();
+  r->SetFileName(path.c_str());
+  return r;
+}
+
 /// Reads `path` by its extension (case-insensitive); see the file comment.
 inline MeshFile Read(const std::string& path, const TimeChoice& choice)
 {
@@ -345,32 +348,13 @@ inline MeshFile Read(const std::string& path, const TimeChoice& choice)
     return ReadExodus(path, choice);
   }
   const bool steps = choice.TimeStep > 0 || std::isfinite(choice.Time);
-  vtkSmartPointer<vtkAlgorithm> reader;
-  if (EndsWith(p, ".vtu"))
-  {
-    auto r = vtkSmartPointer<vtkXMLUnstructuredGridReader>::New();
-    r->SetFileName(path.c_str());
-    reader = r;
-  }
-  else if (EndsWith(p, ".pvtu"))
-  {
-    auto r = vtkSmartPointer<vtkXMLPUnstructuredGridReader>::New();
-    r->SetFileName(path.c_str());
-    reader = r;
-  }
-  else if (EndsWith(p, ".vtm"))
-  {
-    auto r = vtkSmartPointer<vtkXMLMultiBlockDataReader>::New();
-    r->SetFileName(path.c_str());
-    reader = r;
-  }
-  else if (EndsWith(p, ".vtk"))
-  {
-    auto r = vtkSmartPointer<vtkUnstructuredGridReader>::New();
-    r->SetFileName(path.c_str());
-    reader = r;
-  }
-  else
+  vtkSmartPointer<vtkAlgorithm> reader = EndsWith(p, ".vtu")
+    ? NamedReader<vtkXMLUnstructuredGridReader>(path)
+    : EndsWith(p, ".pvtu") ? NamedReader<vtkXMLPUnstructuredGridReader>(path)
+    : EndsWith(p, ".vtm")  ? NamedReader<vtkXMLMultiBlockDataReader>(path)
+    : EndsWith(p, ".vtk")  ? NamedReader<vtkUnstructuredGridReader>(path)
+                           : nullptr;
+  if (!reader)
   {
     res.Error = "'" + path + "' is not a file cqrender reads (.vtu, .pvtu, .vtm, .pvd, .vtk, " +
       "Exodus .e/.exo/.ex2)";

@@ -911,6 +911,13 @@ void FramingBounds(vtkUnstructuredGrid* grid, double bounds[6], vtkIdType* suppo
   }
 }
 
+/// The length of the diagonal of VTK bounds.
+double Diagonal(const double b[6])
+{
+  return std::sqrt(
+    (b[1] - b[0]) * (b[1] - b[0]) + (b[3] - b[2]) * (b[3] - b[2]) + (b[5] - b[4]) * (b[5] - b[4]));
+}
+
 std::string Basename(const std::string& path)
 {
   std::string b = path.substr(path.find_last_of('/') + 1);
@@ -1285,9 +1292,7 @@ int Run(int argc, char** argv)
   }
   double bounds[6];
   FramingBounds(grid, bounds);
-  double diag = std::sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) +
-    (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
-    (bounds[5] - bounds[4]) * (bounds[5] - bounds[4]));
+  double diag = Diagonal(bounds);
 
   vtkNew<MessageCatcher> catcher;
   vtkNew<ProgressBar> bar;
@@ -1454,9 +1459,7 @@ int Run(int argc, char** argv)
     caster->Update();
     catcher->Report();
     caster->GetMeshBounds(bounds);
-    diag = std::sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) +
-      (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
-      (bounds[5] - bounds[4]) * (bounds[5] - bounds[4]));
+    diag = Diagonal(bounds);
   }
 
   // Transfer function.

@@ -288,12 +288,16 @@ if (TARGET cqrender)
       list(GET case 1 optimize)
       list(GET case 2 expect)
       list(GET case 3 args)
+      set(message)
+      if (expect STREQUAL "error")
+        set(message "^cqrender: error: .*inverted.*-order 2.*-optimize_ho.*--skip-invalid")
+      endif ()
       add_test(NAME CliGmsh${name}
         COMMAND "${CMAKE_COMMAND}" "-DGMSH=${GMSH}" "-DEXE=$<TARGET_FILE:cqrender>"
           "-DGEO=${CMAKE_CURRENT_SOURCE_DIR}/Benchmark/cad.geo" -DH=0.25 "-DOPTIMIZE=${optimize}"
           "-DWORK_DIR=${tmp}/CliGmsh${name}" "-DOUTPUT=${tmp}/CliGmsh${name}.png"
-          "-DEXPECT=${expect}" "-DARGS=${args}"
-          "-DMESSAGE=^cqrender: error: .*inverted.*-order 2.*-optimize_ho.*--skip-invalid"
+          "-DEXPECT=${expect}" "-DARGS=--size 64x48 ${args}" -DMIN_COVERAGE=5
+          "-DMESSAGE=${message}"
           -P "${CMAKE_CURRENT_SOURCE_DIR}/RunGmshCli.cmake")
       set_tests_properties(CliGmsh${name} PROPERTIES LABELS cli TIMEOUT 300)
     endforeach ()

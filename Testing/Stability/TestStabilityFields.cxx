@@ -402,23 +402,9 @@ double TetInterpolant(const double v[10], const Vec3& p)
 
 vtkSmartPointer<vtkUnstructuredGrid> NoisyTet(const TetShape& t, const double f[10])
 {
-  vtkNew<vtkPoints> pts;
-  pts->SetDataTypeToDouble();
-  vtkNew<vtkDoubleArray> arr;
-  arr->SetName("f");
-  vtkIdType ids[10];
-  for (int k = 0; k < 10; ++k)
-  {
-    const Vec3 x =
-      k < 4 ? t.P[k] : 0.5 * (t.P[cq::kTetEdge[k - 4][0]] + t.P[cq::kTetEdge[k - 4][1]]);
-    ids[k] = pts->InsertNextPoint(x.x, x.y, x.z);
-    arr->InsertNextValue(f[k]);
-  }
-  auto g = vtkSmartPointer<vtkUnstructuredGrid>::New();
-  g->SetPoints(pts);
-  g->InsertNextCell(VTK_QUADRATIC_TETRA, 10, ids);
-  g->GetPointData()->SetScalars(arr);
-  return g;
+  Vec3 x[10];
+  StraightTetNodes(t.P, x);
+  return QuadraticTetGrid(x, f);
 }
 } // namespace
 
@@ -536,27 +522,15 @@ TEST(StabilityFields, StiffExtinctionInAMicrometreElement)
 {
   const double size = 1e6;
   const Vec3 P[4] = { Vec3(0, 0, 0), Vec3(size, 0, 0), Vec3(0, size, 0), Vec3(0, 0, size) };
-  vtkNew<vtkPoints> pts;
-  pts->SetDataTypeToDouble();
-  vtkNew<vtkDoubleArray> arr;
-  arr->SetName("f");
   auto F = [&](const Vec3& x) { return 900 + 100 * x.x / size; };
-  vtkIdType ids[10];
-  for (int k = 0; k < 10; ++k)
+  Vec3 x[10];
+  StraightTetNodes(P, x);
+  for (int k = 4; k < 10; ++k)
   {
-    Vec3 x = k < 4 ? P[k] : 0.5 * (P[cq::kTetEdge[k - 4][0]] + P[cq::kTetEdge[k - 4][1]]);
-    if (k >= 4)
-    {
-      // Bulge the edge midpoints outwards (curved faces; a valid element).
-      x = x + 0.06 * size * cq::Normalized(x - Vec3(0.25, 0.25, 0.25) * size);
-    }
-    ids[k] = pts->InsertNextPoint(x.x, x.y, x.z);
-    arr->InsertNextValue(F(x));
+    // Bulge the edge midpoints outwards (curved faces; a valid element).
+    x[k] = x[k] + 0.06 * size * cq::Normalized(x[k] - Vec3(0.25, 0.25, 0.25) * size);
   }
-  auto g = vtkSmartPointer<vtkUnstructuredGrid>::New();
-  g->SetPoints(pts);
-  g->InsertNextCell(VTK_QUADRATIC_TETRA, 10, ids);
-  g->GetPointData()->SetScalars(arr);
+  auto g = QuadraticTetGrid(x, F);
   auto cam =
     cqtest::MakeCamera(Vec3(1.7, -1.1, 1.3) * size, Vec3(0.25, 0.25, 0.25) * size, { 0, 0, 1 }, 40);
   const int n = 16;

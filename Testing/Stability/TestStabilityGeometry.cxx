@@ -136,21 +136,7 @@ vtkSmartPointer<vtkUnstructuredGrid> QuarterPointTet(
     const double w = e == 0 ? 0.25 + delta : 0.5;
     x[4 + e] = a + w * (b - a);
   }
-  vtkNew<vtkPoints> pts;
-  pts->SetDataTypeToDouble();
-  vtkNew<vtkDoubleArray> f;
-  f->SetName("f");
-  vtkIdType ids[10];
-  for (int k = 0; k < 10; ++k)
-  {
-    ids[k] = pts->InsertNextPoint(x[k].x, x[k].y, x[k].z);
-    f->InsertNextValue(F(x[k]));
-  }
-  auto g = vtkSmartPointer<vtkUnstructuredGrid>::New();
-  g->SetPoints(pts);
-  g->InsertNextCell(VTK_QUADRATIC_TETRA, 10, ids);
-  g->GetPointData()->SetScalars(f);
-  return g;
+  return QuadraticTetGrid(x, F);
 }
 } // namespace
 

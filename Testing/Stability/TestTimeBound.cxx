@@ -29,6 +29,7 @@
 // every case (the measurement, ~2 min); by default every mesh, view and
 // transfer function at the defaults and the slowest case of each setting.
 #include "cqRayCasterTestUtil.h"
+#include "cqStabilityUtil.h"
 #include "cqTestUtil.h"
 #include "vtkCurvedQuadraticCutter.h"
 #include "vtkCurvedQuadraticIntake.h"
@@ -110,28 +111,16 @@ struct Mesh
 vtkSmartPointer<vtkUnstructuredGrid> Tet(
   const Vec3 p[4], double bulge, const std::function<double(const Vec3&)>& F)
 {
-  static const int kEdge[6][2] = { { 0, 1 }, { 1, 2 }, { 2, 0 }, { 0, 3 }, { 1, 3 }, { 2, 3 } };
   const Vec3 c = 0.25 * (p[0] + p[1] + p[2] + p[3]);
-  vtkNew<vtkPoints> pts;
-  pts->SetDataTypeToDouble();
-  vtkNew<vtkDoubleArray> f;
-  f->SetName("f");
-  vtkIdType ids[10];
-  for (int k = 0; k < 10; ++k)
+  Vec3 x[10];
+  cqstab::StraightTetNodes(p, x);
+  for (int e = 0; e < 6 && bulge != 0; ++e)
   {
-    Vec3 x = k < 4 ? p[k] : 0.5 * (p[kEdge[k - 4][0]] + p[kEdge[k - 4][1]]);
-    if (k >= 4 && bulge != 0)
-    {
-      x = x + bulge * cq::Norm(p[kEdge[k - 4][0]] - p[kEdge[k - 4][1]]) * cq::Normalized(x - c);
-    }
-    ids[k] = pts->InsertNextPoint(x.x, x.y, x.z);
-    f->InsertNextValue(F(x));
+    x[4 + e] = x[4 + e] +
+      bulge * cq::Norm(p[cq::kTetEdge[e][0]] - p[cq::kTetEdge[e][1]]) *
+        cq::Normalized(x[4 + e] - c);
   }
-  auto g = vtkSmartPointer<vtkUnstructuredGrid>::New();
-  g->SetPoints(pts);
-  g->InsertNextCell(VTK_QUADRATIC_TETRA, 10, ids);
-  g->GetPointData()->SetScalars(f);
-  return g;
+  return cqstab::QuadraticTetGrid(x, F);
 }
 
 vtkSmartPointer<vtkUnstructuredGrid> Twisted(double angle)

@@ -338,6 +338,50 @@ struct TetShape : Shape
 //------------------------------------------------------------------------------
 // Meshes
 //------------------------------------------------------------------------------
+/// One VTK_QUADRATIC_TETRA on the nodes x[10] (corners, then the edge nodes in
+/// cq::kTetEdge order), double points, point scalars "f" = values[k].
+inline vtkSmartPointer<vtkUnstructuredGrid> QuadraticTetGrid(
+  const Vec3 x[10], const double values[10])
+{
+  vtkNew<vtkPoints> pts;
+  pts->SetDataTypeToDouble();
+  vtkNew<vtkDoubleArray> f;
+  f->SetName("f");
+  vtkIdType ids[10];
+  for (int k = 0; k < 10; ++k)
+  {
+    ids[k] = pts->InsertNextPoint(x[k].x, x[k].y, x[k].z);
+    f->InsertNextValue(values[k]);
+  }
+  auto g = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  g->SetPoints(pts);
+  g->InsertNextCell(VTK_QUADRATIC_TETRA, 10, ids);
+  g->GetPointData()->SetScalars(f);
+  return g;
+}
+
+/// The same with "f" = F at the nodes.
+inline vtkSmartPointer<vtkUnstructuredGrid> QuadraticTetGrid(const Vec3 x[10], const Field& F)
+{
+  double values[10];
+  for (int k = 0; k < 10; ++k)
+  {
+    values[k] = F(x[k]);
+  }
+  return QuadraticTetGrid(x, values);
+}
+
+/// The nodes of the straight tetrahedron on corners p[4] (edge nodes at the
+/// edge midpoints), for QuadraticTetGrid.
+inline void StraightTetNodes(const Vec3 p[4], Vec3 x[10])
+{
+  for (int k = 0; k < 10; ++k)
+  {
+    x[k] = k < 4 ? p[k] : 0.5 * (p[cq::kTetEdge[k - 4][0]] + p[cq::kTetEdge[k - 4][1]]);
+  }
+}
+
+//------------------------------------------------------------------------------
 /// The straight cubes of the paper source (n^3 cubes of 5 tetrahedra over
 /// [-1/2, 1/2]^3, nodes at edge midpoints), point field "f" = F(X) at the
 /// parent positions, nodes moved by shape.Map.
