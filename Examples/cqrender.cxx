@@ -103,8 +103,12 @@ image and accuracy
   --method exact|paper|sampled   (default exact)
   --tessellation N       paper method: N x N triangles per face (default {tessellation})
   --step D               paper/sampled: sample distance (default diagonal/500)
-  --field-tol T          exact: field accuracy relative to the range ({field-tol})
-  --integration-tol T    exact: integral tolerance per ray ({integration-tol})
+  --max-error E          exact: bound on every pixel's RGBA error, in
+                         [1e-8, 0.1] ({max-error}; 1/255 is one 8-bit level)
+  --field-tol T          exact, expert: field accuracy relative to the range
+                         instead of the one --max-error derives
+  --integration-tol T    exact, expert: integral tolerance per ray instead of
+                         the one --max-error derives
   --threads N            worker threads (default: all cores)
 cut instead of render: a PNG of the array through the paper's colour map
 (--range), black outside the mesh; a plane that misses the mesh is an error;
@@ -148,7 +152,7 @@ struct Options
   int W = 766, H = 717, NX = 0, NY = 0; // NX = 0: the cut's default resolution
   std::string Method = "exact";
   int Tessellation, Threads = 0;
-  double Step = 0, FieldTol, IntegrationTol;
+  double Step = 0, MaxError, FieldTol, IntegrationTol;
   // A cut: Cut (nine numbers), or a plane (--slice): normal and, optionally, origin.
   std::vector<double> Cut, SliceNormal, SliceOrigin;
   int SliceAxis = -1; // --slice x=V (0), y=V (1), z=V (2): SliceOrigin[SliceAxis] = V
@@ -159,6 +163,7 @@ struct Options
     // The filter's own defaults, so the options and --help cannot drift from them.
     vtkNew<vtkCurvedQuadraticRayCaster> defaults;
     this->Tessellation = defaults->GetTessellationLevel();
+    this->MaxError = defaults->GetMaximumError();
     this->FieldTol = defaults->GetFieldTolerance();
     this->IntegrationTol = defaults->GetIntegrationTolerance();
   }
@@ -179,8 +184,7 @@ std::string Usage(const Options& o)
     }
   };
   fill("{tessellation}", o.Tessellation);
-  fill("{field-tol}", o.FieldTol);
-  fill("{integration-tol}", o.IntegrationTol);
+  fill("{max-error}", o.MaxError);
   fill("{cut-samples}", kCutSamples);
   return u;
 }
@@ -375,6 +379,8 @@ Options Parse(int argc, char** argv)
         value(), "--tessellation", 1, vtkCurvedQuadraticRayCaster::kMaximumTessellationLevel);
     else if (a == "--step")
       o.Step = ParseNumber(value(), "--step");
+    else if (a == "--max-error")
+      o.MaxError = ParseNumber(value(), "--max-error");
     else if (a == "--field-tol")
       o.FieldTol = ParseNumber(value(), "--field-tol");
     else if (a == "--integration-tol")
@@ -476,9 +482,10 @@ std::string ForTheCommandLine(std::string text, bool error)
   };
   static const char* const kSettings[][2] = { { "SkipInvalidCells", "--skip-invalid" },
     { "SkipUnsupportedCells", "--skip-unsupported" }, { "SampleDistance", "--step" },
-    { "FieldTolerance", "--field-tol" }, { "IntegrationTolerance", "--integration-tol" },
-    { "TessellationLevel", "--tessellation" }, { "ImageSize", "--size" },
-    { "VectorComponent", "--component" }, { "MaximumNumberOfPixels", "the ray caster's limit" },
+    { "MaximumError", "--max-error" }, { "FieldTolerance", "--field-tol" },
+    { "IntegrationTolerance", "--integration-tol" }, { "TessellationLevel", "--tessellation" },
+    { "ImageSize", "--size" }, { "VectorComponent", "--component" },
+    { "MaximumNumberOfPixels", "the ray caster's limit" },
     { "MaximumNumberOfSamples", "the cutter's limit" },
     { "leave it out with AddArrayName", "show another array (--array, --cell-array)" },
     { "SetInputArrayToProcess", "--array or --cell-array" } };
@@ -1447,6 +1454,7 @@ int Run(int argc, char** argv)
                                         : vtkCurvedQuadraticRayCaster::EXACT);
   caster->SetTessellationLevel(o.Tessellation);
   caster->SetSampleDistance(o.Step);
+  caster->SetMaximumError(o.MaxError);
   caster->SetFieldTolerance(o.FieldTol);
   caster->SetIntegrationTolerance(o.IntegrationTol);
   caster->SetSkipUnsupportedCells(o.SkipUnsupported);
@@ -1589,12 +1597,18 @@ int Run(int argc, char** argv)
   {
     covered += rgba->GetComponent(i, 3) > 1e-3 ? 1 : 0;
   }
-  std::printf("cqrender: %s, %s, %s colour map over %s, %s, %d x %d, %s method, %.3f s, %.1f%% "
+  std::string method = o.Method + " method";
+  if (o.Method == "exact")
+  {
+    char b[64];
+    std::snprintf(b, sizeof b, " (max error %g)", caster->GetMaximumError());
+    method += b;
+  }
+  std::printf("cqrender: %s, %s, %s colour map over %s, %s, %d x %d, %s, %.3f s, %.1f%% "
               "of pixels covered -> %s\n",
     what.c_str(), shown.c_str(), tf == "paper" ? "paper" : "cool-to-warm",
-    Interval(colourRange[0], colourRange[1]).c_str(), opacityText.c_str(), o.W, o.H,
-    o.Method.c_str(), dt, 100.0 * covered / std::max<vtkIdType>(1, rgba->GetNumberOfTuples()),
-    output.c_str());
+    Interval(colourRange[0], colourRange[1]).c_str(), opacityText.c_str(), o.W, o.H, method.c_str(),
+    dt, 100.0 * covered / std::max<vtkIdType>(1, rgba->GetNumberOfTuples()), output.c_str());
   return 0;
 }
 

@@ -5,6 +5,7 @@
 #include "vtkCellType.h"
 #include "vtkDataArray.h"
 #include "vtkDataArrayRange.h"
+#include "vtkDoubleArray.h"
 #include "vtkGenericCell.h"
 #include "vtkIdTypeArray.h"
 #include "vtkNew.h"
@@ -162,48 +163,67 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
 
   const vtkIdType numPoints = grid->GetNumberOfPoints();
   const vtkIdType numCells = grid->GetNumberOfCells();
-  std::vector<double> points(static_cast<size_t>(3 * numPoints));
+  // The grid's own arrays are read in place when they already have the
+  // kernel's types (double points, 64-bit ids: what VTK makes by default);
+  // other types are copied. Copying 1.3 M cells' ids took ~0.2 s, mostly
+  // first touching the copies' pages.
+  std::vector<double> pointsCopy;
+  const double* points = nullptr;
   if (numPoints > 0)
   {
     vtkDataArray* pd = grid->GetPoints()->GetData();
-    const auto range = vtk::DataArrayValueRange<3>(pd);
-    std::copy(range.begin(), range.end(), points.begin());
+    vtkDoubleArray* dp = vtkDoubleArray::SafeDownCast(pd);
+    if (dp && dp->GetNumberOfComponents() == 3)
+    {
+      points = dp->GetPointer(0);
+    }
+    else
+    {
+      pointsCopy.resize(static_cast<size_t>(3 * numPoints));
+      const auto range = vtk::DataArrayValueRange<3>(pd);
+      std::copy(range.begin(), range.end(), pointsCopy.begin());
+      points = pointsCopy.data();
+    }
   }
-  std::vector<unsigned char> types(static_cast<size_t>(numCells));
   std::vector<cq::CellKind> kinds(static_cast<size_t>(numCells));
-  std::vector<int64_t> offsets(static_cast<size_t>(numCells + 1), 0);
-  std::vector<int64_t> conn;
+  std::vector<int64_t> offsetsCopy, connCopy;
+  const int64_t* offsets = nullptr;
+  const int64_t* conn = nullptr;
+  vtkIdType numOffsets = 0, numConn = 0;
+  const unsigned char* types = nullptr;
   if (numCells > 0)
   {
     // VTK 9's cell array is already offsets + connectivity, stored as 32- or
-    // 64-bit ids: copied as they are (ExportLegacyFormat took 0.5 s for 1.3 M
-    // cells, a stretch with no chance to abort).
+    // 64-bit ids (ExportLegacyFormat took 0.5 s for 1.3 M cells, a stretch
+    // with no chance to abort).
     vtkCellArray* cells = grid->GetCells();
-    auto copyIds = [](vtkDataArray* a, std::vector<int64_t>& out)
+    auto ids = [](vtkDataArray* a, std::vector<int64_t>& copy, vtkIdType& n) -> const int64_t*
     {
-      const vtkIdType n = a ? a->GetNumberOfValues() : 0;
-      out.resize(static_cast<size_t>(n));
+      n = a ? a->GetNumberOfValues() : 0;
       if (auto* a64 = vtkTypeInt64Array::SafeDownCast(a))
       {
-        std::copy(a64->GetPointer(0), a64->GetPointer(0) + n, out.begin());
+        // vtkTypeInt64 is long long, int64_t long: the same 64-bit integers.
+        static_assert(sizeof(vtkTypeInt64) == sizeof(int64_t), "64-bit ids");
+        return reinterpret_cast<const int64_t*>(a64->GetPointer(0));
       }
-      else if (auto* a32 = vtkTypeInt32Array::SafeDownCast(a))
+      copy.resize(static_cast<size_t>(n));
+      if (auto* a32 = vtkTypeInt32Array::SafeDownCast(a))
       {
-        std::copy(a32->GetPointer(0), a32->GetPointer(0) + n, out.begin());
+        std::copy(a32->GetPointer(0), a32->GetPointer(0) + n, copy.begin());
       }
       else if (n > 0)
       {
         const auto range = vtk::DataArrayValueRange<1>(a);
-        std::copy(range.begin(), range.end(), out.begin());
+        std::copy(range.begin(), range.end(), copy.begin());
       }
+      return copy.data();
     };
-    copyIds(cells->GetOffsetsArray(), offsets);
-    copyIds(cells->GetConnectivityArray(), conn);
-    if (offsets.size() != static_cast<size_t>(numCells + 1) || offsets.front() != 0 ||
-      offsets.back() != static_cast<int64_t>(conn.size()))
+    offsets = ids(cells->GetOffsetsArray(), offsetsCopy, numOffsets);
+    conn = ids(cells->GetConnectivityArray(), connCopy, numConn);
+    if (numOffsets != numCells + 1 || offsets[0] != 0 || offsets[numCells] != numConn)
     {
-      error = "the grid's cell array is inconsistent (" + std::to_string(offsets.size()) +
-        " offsets for " + std::to_string(numCells) + " cells, " + std::to_string(conn.size()) +
+      error = "the grid's cell array is inconsistent (" + std::to_string(numOffsets) +
+        " offsets for " + std::to_string(numCells) + " cells, " + std::to_string(numConn) +
         " point ids)";
       this->Report = cq::MeshReport();
       this->Report.Error = error;
@@ -227,24 +247,25 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
       error = "cancelled";
       return false;
     }
-    int dimOf[256];
-    std::fill(dimOf, dimOf + 256, -1);
+    types = typesArray->GetPointer(0);
+    // The kind of each type code, probed once.
+    cq::CellKind kindOf[256];
+    bool probed[256] = {};
     vtkNew<vtkGenericCell> probe;
     for (vtkIdType c = 0; c < numCells; ++c)
     {
-      const unsigned char t = static_cast<unsigned char>(grid->GetCellType(c));
-      types[c] = t;
-      if (!KnownCellType(t))
+      const unsigned char t = types[c];
+      if (!probed[t])
       {
-        kinds[c] = cq::CellKind::Unsupported3D;
-        continue;
+        probed[t] = true;
+        kindOf[t] = cq::CellKind::Unsupported3D;
+        if (KnownCellType(t))
+        {
+          probe->SetCellType(t);
+          kindOf[t] = KindOf(t, static_cast<unsigned char>(probe->GetCellDimension()));
+        }
       }
-      if (dimOf[t] < 0)
-      {
-        probe->SetCellType(t);
-        dimOf[t] = probe->GetCellDimension();
-      }
-      kinds[c] = KindOf(t, static_cast<unsigned char>(dimOf[t]));
+      kinds[c] = kindOf[t];
     }
   }
   std::vector<double> weights;
@@ -266,16 +287,16 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
   }
 
   cq::MeshInput in;
-  in.Points = points.data();
+  in.Points = points;
   in.NumPoints = numPoints;
   in.CellKinds = kinds.data();
-  in.CellTypes = types.data();
+  in.CellTypes = types;
   in.CellTypeName = &CellTypeName;
   in.SupportedCellTypes = kSupportedCellTypes;
   in.NumCells = numCells;
-  in.Offsets = offsets.data();
-  in.Connectivity = conn.data();
-  in.ConnectivitySize = static_cast<int64_t>(conn.size());
+  in.Offsets = offsets;
+  in.Connectivity = conn;
+  in.ConnectivitySize = static_cast<int64_t>(numConn);
   in.RationalWeights = weights.empty() ? nullptr : weights.data();
   this->Report = cq::BuildMesh(in, options, this->Mesh, ctx);
   if (this->Report.Cancelled)

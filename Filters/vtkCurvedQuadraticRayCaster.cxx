@@ -179,6 +179,7 @@ struct TileRenderer
       t.SkippedSegments += st.SkippedSegments;
       t.FieldEvaluations += st.FieldEvaluations;
       t.FitFailures += st.FitFailures;
+      t.SeriesFits += st.SeriesFits;
     }
     return t;
   }
@@ -191,6 +192,7 @@ vtkCurvedQuadraticRayCaster::vtkCurvedQuadraticRayCaster()
 {
   const cq::TraceOptions defaults;
   this->TessellationLevel = defaults.TessellationLevel;
+  this->MaximumError = defaults.MaximumError;
   this->FieldTolerance = defaults.FieldTolerance;
   this->IntegrationTolerance = defaults.IntegrationTolerance;
   this->TerminationTransmittance = defaults.TerminationTransmittance;
@@ -351,17 +353,25 @@ bool vtkCurvedQuadraticRayCaster::CheckSettings()
     vtkErrorMacro("SampleDistance " << this->SampleDistance << " is negative");
     return false;
   }
-  // Below 1e-13 neither tolerance can be met in double precision (the field
-  // fit's floor is ~1e-10 of the range), and the work to try grows without end.
-  if (!(this->FieldTolerance >= kMinimumTolerance))
+  if (!(this->MaximumError >= kMinimumMaximumError && this->MaximumError <= kMaximumMaximumError))
   {
-    vtkErrorMacro("FieldTolerance " << this->FieldTolerance << " must be >= " << kMinimumTolerance);
+    vtkErrorMacro("MaximumError " << this->MaximumError << " is outside [" << kMinimumMaximumError
+                                  << ", " << kMaximumMaximumError << "]");
     return false;
   }
-  if (!(this->IntegrationTolerance >= kMinimumTolerance))
+  // Below 1e-13 neither tolerance can be met in double precision (the field
+  // fit's floor is ~1e-10 of the range), and the work to try grows without end.
+  if (!(this->FieldTolerance == 0 || this->FieldTolerance >= kMinimumTolerance))
   {
-    vtkErrorMacro(
-      "IntegrationTolerance " << this->IntegrationTolerance << " must be >= " << kMinimumTolerance);
+    vtkErrorMacro("FieldTolerance "
+      << this->FieldTolerance << " must be 0 (from MaximumError) or >= " << kMinimumTolerance);
+    return false;
+  }
+  if (!(this->IntegrationTolerance == 0 || this->IntegrationTolerance >= kMinimumTolerance))
+  {
+    vtkErrorMacro("IntegrationTolerance "
+      << this->IntegrationTolerance
+      << " must be 0 (from MaximumError) or >= " << kMinimumTolerance);
     return false;
   }
   if (!(this->TerminationTransmittance >= 0 && this->TerminationTransmittance < 1))
@@ -452,8 +462,16 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   // What every ray reads.
   cq::TransferFunction tf;
   std::string why;
-  if (!vtkCurvedQuadraticTransferFunction::Convert(
-        this->VolumeProperty, range, diagonal, tf, why, cache.GetFieldScale()))
+  // Resampled curves within their share of MaximumError, and within a tenth
+  // of an overriding integration tolerance: the integrator runs across the
+  // resampled points, whose corners must stay below what it resolves.
+  double resampleTolerance = cq::kResampleShare * this->MaximumError;
+  if (this->IntegrationTolerance > 0)
+  {
+    resampleTolerance = std::min(resampleTolerance, 0.1 * this->IntegrationTolerance);
+  }
+  if (!vtkCurvedQuadraticTransferFunction::Convert(this->VolumeProperty, range, diagonal, tf, why,
+        cache.GetFieldScale(), resampleTolerance))
   {
     vtkErrorMacro("VolumeProperty: " << why);
     return 0;
@@ -474,14 +492,20 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   trace.Options.Method = static_cast<cq::TraceMethod>(this->Method);
   trace.Options.TessellationLevel = this->TessellationLevel;
   trace.Options.SampleDistance = this->SampleDistance > 0 ? this->SampleDistance : diagonal / 500;
+  trace.Options.MaximumError = this->MaximumError;
   trace.Options.FieldTolerance = this->FieldTolerance;
   trace.Options.IntegrationTolerance = this->IntegrationTolerance;
-  // 0 still stops where the rest of the ray cannot matter (EXACT: below 1e-3 of
-  // its tolerance, where each segment stops too): past that point every
-  // segment would still be fitted to FieldTolerance, for nothing (seconds
-  // under a stiff extinction).
-  trace.Options.TerminationTransmittance = std::max(this->TerminationTransmittance,
-    this->Method == EXACT ? 1e-3 * this->IntegrationTolerance : std::numeric_limits<double>::min());
+  // EXACT: the light a ray leaves behind is at most its transmittance times
+  // the brightest colour, held to its share of MaximumError. 0 still stops
+  // where the rest of the ray cannot matter (below 1e-3 of its tolerance,
+  // where each segment stops too): past that point every segment would
+  // still be fitted, for nothing (seconds under a stiff extinction).
+  const double integrationTolerance = cq::IntegrationToleranceOf(trace.Options);
+  trace.Options.TerminationTransmittance = this->Method != EXACT
+    ? std::max(this->TerminationTransmittance, std::numeric_limits<double>::min())
+    : std::max(std::min(this->TerminationTransmittance,
+                 cq::kTerminationShare * this->MaximumError / tf.ColorScale),
+        1e-3 * integrationTolerance);
   if (trace.Options.Method == cq::TraceMethod::Paper &&
     !cache.PrepareTessellation(this, this->TessellationLevel))
   {
@@ -508,8 +532,9 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   // (solver noise on a constant, a range of a few ulps) is fitted to that, not
   // halved to the kernel's depth limit in every segment.
   const double magnitude = std::max(std::abs(range[0]), std::abs(range[1]));
-  trace.Options.FieldTolerance = std::max(this->FieldTolerance,
-    kFieldRoundOffUlps * std::numeric_limits<double>::epsilon() * magnitude / trace.FieldScale);
+  trace.FieldFloor = kFieldRoundOffUlps * std::numeric_limits<double>::epsilon() * magnitude;
+  trace.Sensitivity = cq::SensitivityToField(tf);
+  trace.HaveSensitivity = true;
   trace.Transfer = &tf;
   trace.Culling = culling.Active() ? &culling : nullptr;
   // An abort is seen within one piece of a segment, however slow a pixel is.
@@ -582,6 +607,7 @@ void vtkCurvedQuadraticRayCaster::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "Method: " << methods[this->Method] << "\n";
   os << indent << "TessellationLevel: " << this->TessellationLevel << "\n";
   os << indent << "SampleDistance: " << this->SampleDistance << "\n";
+  os << indent << "MaximumError: " << this->MaximumError << "\n";
   os << indent << "FieldTolerance: " << this->FieldTolerance << "\n";
   os << indent << "IntegrationTolerance: " << this->IntegrationTolerance << "\n";
   os << indent << "TerminationTransmittance: " << this->TerminationTransmittance << "\n";

@@ -29,10 +29,11 @@
  *
  * Methods (SetMethod):
  * - EXACT (default): ray/face intersections refined to round-off on the true
- *   quadratic patches, the exact field along each segment (a polynomial fit to
- *   FieldTolerance x range through exact inversions), and the integral split
- *   at every transfer-function node and integrated to IntegrationTolerance, so
- *   narrow peaks are never missed. Defaults give RGBA error well below 1e-3.
+ *   quadratic patches, the exact field along each segment (the Taylor series
+ *   of the segment's curve in parameter space, or a polynomial fit through
+ *   exact inversions where the series converges too slowly), and the
+ *   integral split at every opacity node and colour corner, so narrow peaks
+ *   are never missed; every pixel's RGBA error is within MaximumError.
  * - PAPER: Wiley et al. 2004: curved faces tessellated into
  *   TessellationLevel^2 triangles, the parameter curve from ray tangents, the
  *   quadratic functional fit (eq. 13), uniform samples every SampleDistance.
@@ -46,8 +47,7 @@
  * the true elements, and leaving some out could then move a segment);
  * segments whose fitted field stays where the opacity is 0 are skipped without
  * integration; a ray stops once its
- * transmittance is below TerminationTransmittance (so alpha is at most that
- * much too small; at 0, 1e-3 x IntegrationTolerance with EXACT); Depth and SegmentCount cost
+ * transmittance is below TerminationTransmittance (see there); Depth and SegmentCount cost
  * nothing unless asked for; the mesh tables and the face BVH are rebuilt only when the mesh
  * changes.
  *
@@ -55,7 +55,8 @@
  * (GetRGBTransferFunction) or gray, and the scalar opacity. Nodes with a
  * midpoint other than 0.5 or a sharpness other than 0, and colour spaces
  * other than RGB, are not piecewise linear: they are resampled at 64 points
- * per node interval. Shading and gradient opacity are not applied.
+ * per node interval, refined until linear interpolation is within 0.05 x
+ * MaximumError of VTK's curve. Shading and gradient opacity are not applied.
  *
  * Errors (vtkErrorMacro, the filter returns 0 and the output is empty):
  * bad mesh (see vtkCurvedQuadraticIntake), a missing, non-numeric or empty
@@ -97,8 +98,11 @@ public:
     COMPONENT = 1,
   };
 
-  /// The smallest FieldTolerance and IntegrationTolerance accepted.
+  /// The smallest FieldTolerance and IntegrationTolerance overrides accepted.
   static constexpr double kMinimumTolerance = 1e-13;
+  /// The range of MaximumError.
+  static constexpr double kMinimumMaximumError = 1e-8;
+  static constexpr double kMaximumMaximumError = 1e-1;
   /// The smallest SampleDistance accepted (PAPER, SAMPLED), as a fraction of
   /// the mesh's diagonal: at most 5000 samples along it (10x the default's),
   /// so a 64 x 64 image takes at most ~0.3 s (2 threads).
@@ -168,10 +172,26 @@ public:
   ///@}
 
   ///@{
-  /// EXACT: accuracy of the field along a segment, relative to the field's
-  /// range (default 1e-7), and absolute tolerance of each ray's RGBA integral
-  /// (default 1e-4; the delivered error is 20-40x smaller), shared out among
-  /// the ray's segments by length. Both must be >= kMinimumTolerance (1e-13;
+  /// EXACT: the bound on every pixel's premultiplied RGBA error against the
+  /// exact emission-absorption integral (docs/design.md, "The accuracy
+  /// contract"), in [1e-8, 1e-1] (else the render is an error); default
+  /// 1e-3, a quarter of an 8-bit level. The work falls as it loosens: it is
+  /// shared out into the integration's tolerance (half), the field fit's
+  /// (0.4, through the transfer function's slopes and each ray's length in
+  /// the mesh), the resampling of transfer functions that are not piecewise
+  /// linear and the light left behind where a ray stops early. PAPER and
+  /// SAMPLED have no error bound (their accuracy is set by TessellationLevel
+  /// and SampleDistance).
+  vtkSetMacro(MaximumError, double);
+  vtkGetMacro(MaximumError, double);
+  ///@}
+
+  ///@{
+  /// EXACT, expert overrides of what MaximumError derives (0, the default:
+  /// derived; the bound then no longer holds as stated): the accuracy of the
+  /// field along a segment relative to the field's range, and the absolute
+  /// tolerance of each ray's RGBA integral, shared out among the ray's
+  /// segments by length. Non-zero values must be >= kMinimumTolerance (1e-13;
   /// else the render is an error): below it neither can be met in double
   /// precision and the work to try grows without end. The field is fitted no
   /// closer than its own rounding, 64 ulps of its largest magnitude (a field
@@ -183,10 +203,12 @@ public:
   ///@}
 
   ///@{
-  /// Rays stop once their transmittance is below this (default 1e-6); outside
-  /// [0, 1) the render is an error. 0 stops only where the rest of the ray
-  /// cannot matter: below 1e-3 x IntegrationTolerance (EXACT, as each segment
-  /// already stops) or where the transmittance underflows (PAPER, SAMPLED).
+  /// Rays stop once their transmittance is below this (default 1e-6) and,
+  /// with EXACT, below 0.05 x MaximumError / the brightest colour (so the
+  /// light left behind stays within its share); outside [0, 1) the render is
+  /// an error. 0 stops only where the rest of the ray cannot matter: below
+  /// 1e-3 x the integration tolerance (EXACT, as each segment already stops)
+  /// or where the transmittance underflows (PAPER, SAMPLED).
   vtkSetMacro(TerminationTransmittance, double);
   vtkGetMacro(TerminationTransmittance, double);
   ///@}
@@ -273,6 +295,7 @@ protected:
   // The kernel's defaults (cq::TraceOptions), set by the constructor.
   int TessellationLevel;
   double SampleDistance = 0;
+  double MaximumError;
   double FieldTolerance;
   double IntegrationTolerance;
   double TerminationTransmittance;

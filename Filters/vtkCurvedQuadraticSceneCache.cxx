@@ -201,5 +201,5 @@ void vtkCurvedQuadraticSceneCache::GetBounds(double bounds[6]) const
 size_t vtkCurvedQuadraticSceneCache::GetMemoryBytes() const
 {
   return this->Intake.GetMesh().MemoryBytes() + this->Scene.MemoryBytes() +
-    this->Tables.MemoryBytes();
+    this->Intake.GetField().capacity() * sizeof(double) + this->Tables.MemoryBytes();
 }

@@ -98,7 +98,8 @@ public:
   /// Where the filter's progress goes on after this update's builds.
   double GetProgressAfterBuild() const { return this->ProgressAfterBuild; }
   vtkIdType GetNumberOfMeshBuilds() const { return this->MeshBuilds; }
-  /// Bytes held by the mesh tables, the scene and the field tables.
+  /// Bytes held by the mesh tables, the scene, the field's coefficients and
+  /// its tables.
   size_t GetMemoryBytes() const;
 
 private:

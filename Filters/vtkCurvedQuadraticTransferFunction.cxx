@@ -6,6 +6,8 @@
 #include "vtkVolumeProperty.h"
 
 #include <algorithm>
+#include <array>
+#include <cfloat>
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -19,6 +21,81 @@ namespace
 // Appends (x, y) to a piecewise table, resampling a node interval that is not
 // linear (midpoint != 0.5 or sharpness != 0) at 64 points through `eval`.
 constexpr int kResample = 64;
+/// Each of those pieces is halved, at most this many times, while its
+/// midpoint misses the chord by more than the resampling tolerance (deep:
+/// VTK's diverging maps turn sharply within 1e-5 of their end nodes).
+constexpr int kResampleDepth = 20;
+
+/// The points strictly inside (x0, x1) where `eval(x, v)` (nv values) is
+/// sampled so that linear interpolation between them is within `tol` of it:
+/// kResample equal pieces, each halved while its midpoint misses the chord,
+/// and a sample at `kink` (VTK's midpoint: with sharpness 0 the curve is two
+/// lines meeting there, a corner no halving would land on). Appended to `xs`
+/// ascending, with their values.
+template <typename Eval>
+void Resample(double x0, double x1, double kink, int nv, double tol, Eval eval,
+  std::vector<double>& xs, std::vector<std::array<double, 3>>& values)
+{
+  struct Sample
+  {
+    double X;
+    std::array<double, 3> V;
+  };
+  auto at = [&](double x)
+  {
+    Sample s{ x, { 0, 0, 0 } };
+    eval(x, s.V.data());
+    return s;
+  };
+  // Depth-first, left half first, so the output ascends.
+  auto refine = [&](const Sample& a, const Sample& b, int depth, auto& self) -> void
+  {
+    const Sample m = at(0.5 * (a.X + b.X));
+    bool fine = depth >= kResampleDepth || !(m.X > a.X && m.X < b.X);
+    if (!fine)
+    {
+      fine = true;
+      for (int c = 0; c < nv; ++c)
+      {
+        fine = fine && std::fabs(m.V[c] - 0.5 * (a.V[c] + b.V[c])) <= tol;
+      }
+    }
+    if (fine)
+    {
+      return;
+    }
+    self(a, m, depth + 1, self);
+    xs.push_back(m.X);
+    values.push_back(m.V);
+    self(m, b, depth + 1, self);
+  };
+  std::vector<double> grid;
+  for (int q = 1; q < kResample; ++q)
+  {
+    grid.push_back(x0 + (x1 - x0) * q / kResample);
+  }
+  if (kink > x0 && kink < x1)
+  {
+    grid.insert(std::upper_bound(grid.begin(), grid.end(), kink), kink);
+  }
+  grid.push_back(x1);
+  Sample prev = at(x0);
+  for (size_t q = 0; q < grid.size(); ++q)
+  {
+    const Sample next = at(grid[q]);
+    if (!(next.X > prev.X))
+    {
+      continue;
+    }
+    refine(prev, next, 0, refine);
+    if (q + 1 < grid.size())
+    {
+      xs.push_back(next.X);
+      values.push_back(next.V);
+    }
+    prev = next;
+  }
+}
 
 std::string Num(double v)
 {
@@ -117,7 +194,7 @@ void ClampOpacity(std::vector<double>& X, std::vector<double>& A)
 } // namespace
 
 bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal,
-  cq::TransferFunction& tf, std::string& error, double fieldScale)
+  cq::TransferFunction& tf, std::string& error, double fieldScale, double resampleTolerance)
 {
   tf = cq::TransferFunction();
   std::string why;
@@ -152,6 +229,11 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
       "the scalar opacity unit distance (" + Num(tf.UnitDistance) + ") is not positive and finite";
     return false;
   }
+  // Colours are fractions: their error is the image's. An opacity error da
+  // moves sigma by da / u (more near a = 1), over lengths up to the diagonal.
+  const double colorTolerance = resampleTolerance;
+  const double opacityTolerance =
+    resampleTolerance * std::min(1.0, tf.UnitDistance / std::max(diagonal, DBL_MIN));
   const bool gray = property->GetColorChannels(0) == 1;
   vtkPiecewiseFunction* grayFunction = gray ? property->GetGrayTransferFunction(0) : nullptr;
   vtkColorTransferFunction* color = gray ? nullptr : property->GetRGBTransferFunction(0);
@@ -221,11 +303,15 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
     {
       double w[4];
       opacity->GetNodeValue(k + 1, w);
-      for (int q = 1; q < kResample; ++q)
+      std::vector<double> xs;
+      std::vector<std::array<double, 3>> values;
+      Resample(
+        v[0], w[0], v[0] + v[2] * (w[0] - v[0]), 1, opacityTolerance,
+        [opacity](double x, double* out) { out[0] = opacity->GetValue(x); }, xs, values);
+      for (size_t q = 0; q < xs.size(); ++q)
       {
-        const double x = v[0] + (w[0] - v[0]) * q / kResample;
-        tf.OpacityX.push_back(fieldScale * x);
-        tf.Opacity.push_back(opacity->GetValue(x));
+        tf.OpacityX.push_back(fieldScale * xs[q]);
+        tf.Opacity.push_back(values[q][0]);
       }
     }
   }
@@ -241,12 +327,13 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
   }
   ClampOpacity(tf.OpacityX, tf.Opacity);
   // Colour nodes (RGB, or gray for one-channel properties).
-  auto addColor = [&tf, fieldScale](double x, double r, double g, double b)
+  auto addColor = [&tf, fieldScale](double x, double r, double g, double b, bool smooth = false)
   {
     tf.ColorX.push_back(fieldScale * x);
     tf.R.push_back(r);
     tf.G.push_back(g);
     tf.B.push_back(b);
+    tf.ColorSmooth.push_back(smooth ? 1 : 0);
   };
   for (int k = 0; k < ng; ++k)
   {
@@ -259,17 +346,48 @@ bool Convert(vtkVolumeProperty* property, const double range[2], double diagonal
   {
     double v[6];
     color->GetNodeValue(k, v);
-    addColor(v[0], v[1], v[2], v[3]);
+    if (linearSpace)
+    {
+      addColor(v[0], v[1], v[2], v[3]);
+    }
+    else
+    {
+      // Through the colour space's conversions VTK's curve misses its own
+      // nodes (a diverging map's end node G 0.016 comes out 0.0161): what it
+      // gives there is what its mappers show.
+      // Past its end nodes it clamps to their stored colours, though: a jump
+      // at the node (a field overshooting the map's range gets those).
+      double rgb[3];
+      color->GetColor(v[0], rgb);
+      const bool jump = rgb[0] != v[1] || rgb[1] != v[2] || rgb[2] != v[3];
+      // One ulp outside the node, so that at the node itself the table
+      // gives what VTK's curve gives.
+      if (k == 0 && jump)
+      {
+        addColor(std::nextafter(v[0], -HUGE_VAL), v[1], v[2], v[3]);
+      }
+      addColor(v[0], rgb[0], rgb[1], rgb[2]);
+      if (k + 1 == nc && k > 0 && jump)
+      {
+        addColor(std::nextafter(v[0], HUGE_VAL), v[1], v[2], v[3]);
+      }
+    }
     if (k + 1 < nc && (!linearSpace || v[4] != 0.5 || v[5] != 0.0))
     {
       double w[6];
       color->GetNodeValue(k + 1, w);
-      for (int q = 1; q < kResample; ++q)
+      std::vector<double> xs;
+      std::vector<std::array<double, 3>> values;
+      const double kink = v[0] + v[4] * (w[0] - v[0]);
+      Resample(
+        v[0], w[0], kink, 3, colorTolerance,
+        [color](double x, double* out) { color->GetColor(x, out); }, xs, values);
+      for (size_t q = 0; q < xs.size(); ++q)
       {
-        const double x = v[0] + (w[0] - v[0]) * q / kResample;
-        double rgb[3];
-        color->GetColor(x, rgb);
-        addColor(x, rgb[0], rgb[1], rgb[2]);
+        // Between two nodes VTK's curve is smooth but at the midpoint (where
+        // a diverging map turns through white): the integrator may run
+        // across the other points (cq::TransferFunction::ColorSmooth).
+        addColor(xs[q], values[q][0], values[q][1], values[q][2], xs[q] != kink);
       }
     }
   }

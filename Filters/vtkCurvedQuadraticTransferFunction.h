@@ -19,7 +19,12 @@ namespace vtkCurvedQuadraticTransferFunction
 /**
  * Component 0 of `property` as piecewise-linear tables: node intervals that
  * are not linear (midpoint other than 0.5, sharpness other than 0, a colour
- * space other than RGB) resampled at 64 points each. Without a property: a
+ * space other than RGB) resampled at 64 points each, and each of those 64
+ * pieces halved (up to 2^10 times) while its midpoint misses VTK's curve by
+ * more than `resampleTolerance` (colours; opacities: that times
+ * min(1, unit distance / diagonal), as an opacity error acts over the ray's
+ * length in unit distances). Colour points from resampling are marked smooth
+ * (cq::TransferFunction::ColorSmooth). Without a property: a
  * gray ramp over `range`, opacity 0 to 1, unit distance diagonal / 10.
  * Opacities outside [0, 1] are clamped (with a node where a piece crosses 0
  * or 1, so the function is the clamped one). False with `error` naming the
@@ -33,7 +38,8 @@ namespace vtkCurvedQuadraticTransferFunction
  * vtkCurvedQuadraticIntake::GetFieldScale) to match them.
  */
 CURVEDQUADRATICFILTERS_EXPORT bool Convert(vtkVolumeProperty* property, const double range[2],
-  double diagonal, cq::TransferFunction& tf, std::string& error, double fieldScale = 1.0);
+  double diagonal, cq::TransferFunction& tf, std::string& error, double fieldScale = 1.0,
+  double resampleTolerance = 1e-6);
 }
 
 #endif

@@ -20,6 +20,7 @@
 #include "vtkPointData.h"
 #include "vtkRenderWindow.h"
 #include "vtkRenderer.h"
+#include "vtkSMPTools.h"
 #include "vtkTimerLog.h"
 #include "vtkUnsignedCharArray.h"
 #include "vtkUnstructuredGrid.h"
@@ -125,6 +126,7 @@ vtkCurvedQuadraticRayCaster* vtkCurvedQuadraticVolumeMapper::GetRayCaster()
 vtkCQForwardMacro(Method, int);
 vtkCQForwardMacro(TessellationLevel, int);
 vtkCQForwardMacro(SampleDistance, double);
+vtkCQForwardMacro(MaximumError, double);
 vtkCQForwardMacro(FieldTolerance, double);
 vtkCQForwardMacro(IntegrationTolerance, double);
 vtkCQForwardMacro(TerminationTransmittance, double);
@@ -225,6 +227,26 @@ bool vtkCurvedQuadraticVolumeMapper::UpdateRayCamera(vtkRenderer* ren, vtkVolume
   std::copy_n(
     camera->GetProjectionTransformMatrix(ren->GetTiledAspectRatio(), -1, 1)->GetData(), 16, proj);
   vtkMatrix4x4::Multiply4x4(proj, dataToEye, dataToClip);
+  // The cast image's NDC x' maps to the viewport's x = scale x' + shift, so
+  // that its pixel centres are the sample grid's positions: the projection
+  // the ray caster sees is S proj, S = the inverse of that map on clip
+  // coordinates. One ray per pixel is the identity, skipped to keep the
+  // full-resolution rays bit for bit.
+  double scale[2], shift[2];
+  for (int a = 0; a < 2; ++a)
+  {
+    const double n = this->GridSize[a], size = this->ViewportSize[a];
+    scale[a] = n * this->GridStep / size;
+    shift[a] = scale[a] - 1 + (2 * this->GridOrigin + 1 - this->GridStep) / size;
+  }
+  if (scale[0] != 1 || scale[1] != 1 || shift[0] != 0 || shift[1] != 0)
+  {
+    double grid[16] = { 1 / scale[0], 0, 0, -shift[0] / scale[0], 0, 1 / scale[1], 0,
+      -shift[1] / scale[1], 0, 0, 1, 0, 0, 0, 0, 1 };
+    double viewport[16];
+    std::copy_n(proj, 16, viewport);
+    vtkMatrix4x4::Multiply4x4(grid, viewport, proj);
+  }
   const double det = vtkMatrix4x4::Determinant(dataToClip);
   if (!(std::abs(det) > 0) || !std::isfinite(det))
   {
@@ -259,20 +281,113 @@ bool vtkCurvedQuadraticVolumeMapper::UpdateRayCamera(vtkRenderer* ren, vtkVolume
 }
 
 //------------------------------------------------------------------------------
+void vtkCurvedQuadraticVolumeMapper::UpdateSampleGrid(int width, int height)
+{
+  const double d = this->ImageSampleDistance;
+  const int size[2] = { width, height };
+  // d >= 1: rays through viewport pixel centres 0, d, 2d ... (the last one
+  // inside the last pixel centre); d < 1: rays centred in the pixels,
+  // (i + 1/2) d - 1/2. The slack absorbs the rounding of d (a float).
+  this->GridStep = d;
+  this->GridOrigin = d < 1 ? 0.5 * (d - 1) : 0.0;
+  for (int a = 0; a < 2; ++a)
+  {
+    const double cells = d < 1 ? size[a] / d : (size[a] - 1) / d + 1;
+    const int n = std::max(1, static_cast<int>(std::floor(cells * (1 + 1e-6) + 1e-9)));
+    this->GridSize[a] = n;
+    this->ViewportSize[a] = size[a];
+    // Taps of viewport pixel k: bilinear between the two rays around it
+    // (d >= 1), or the mean of the rays inside it (d < 1).
+    std::vector<int>& start = this->TapStart[a];
+    std::vector<int>& index = this->TapIndex[a];
+    std::vector<float>& weight = this->TapWeight[a];
+    start.assign(1, 0);
+    index.clear();
+    weight.clear();
+    for (int k = 0; k < size[a]; ++k)
+    {
+      if (d >= 1)
+      {
+        const double u = (k - this->GridOrigin) / d;
+        const int i0 = static_cast<int>(std::floor(u));
+        const double f = u - i0;
+        if (i0 >= n - 1)
+        {
+          index.push_back(n - 1);
+          weight.push_back(1);
+        }
+        else
+        {
+          index.push_back(i0);
+          weight.push_back(static_cast<float>(1 - f));
+          if (f > 0)
+          {
+            index.push_back(i0 + 1);
+            weight.push_back(static_cast<float>(f));
+          }
+        }
+      }
+      else
+      {
+        int first = static_cast<int>(std::ceil((k - 0.5 - this->GridOrigin) / d));
+        int last = static_cast<int>(std::ceil((k + 0.5 - this->GridOrigin) / d)) - 1;
+        first = std::max(first, 0);
+        last = std::min(last, n - 1);
+        if (last < first) // no ray inside: the nearest one
+        {
+          first = last =
+            std::min(n - 1, std::max(0, static_cast<int>(std::lround((k - this->GridOrigin) / d))));
+        }
+        for (int i = first; i <= last; ++i)
+        {
+          index.push_back(i);
+          weight.push_back(1.0f / static_cast<float>(last - first + 1));
+        }
+      }
+      start.push_back(static_cast<int>(index.size()));
+    }
+  }
+}
+
+//------------------------------------------------------------------------------
 void vtkCurvedQuadraticVolumeMapper::UpdateRayLengths(int width, int height)
 {
+  // The depth at each ray's own position: the viewport pixel it passes
+  // through (the nearest one for a distance that is not a whole number).
+  const int w = this->GridSize[0], h = this->GridSize[1];
+  const float* depth = this->DepthBuffer.data();
+  if (w != width || h != height || this->GridStep != 1)
+  {
+    std::vector<int> column(w);
+    for (int i = 0; i < w; ++i)
+    {
+      const long x = std::lround(this->GridOrigin + i * this->GridStep);
+      column[i] = static_cast<int>(std::min<long>(width - 1, std::max<long>(0, x)));
+    }
+    this->GridDepth.resize(static_cast<size_t>(w) * h);
+    for (int j = 0; j < h; ++j)
+    {
+      const long y = std::lround(this->GridOrigin + j * this->GridStep);
+      const float* row =
+        depth + static_cast<size_t>(std::min<long>(height - 1, std::max<long>(0, y))) * width;
+      for (int i = 0; i < w; ++i)
+      {
+        this->GridDepth[static_cast<size_t>(j) * w + i] = row[column[i]];
+      }
+    }
+    depth = this->GridDepth.data();
+  }
   std::vector<float> lengths;
   std::string error;
-  if (!vtkCurvedQuadraticCamera::RayLengthsFromDepth(
-        this->RayCamera, width, height, this->DepthBuffer.data(), lengths, error))
+  if (!vtkCurvedQuadraticCamera::RayLengthsFromDepth(this->RayCamera, w, h, depth, lengths, error))
   {
-    lengths.assign(static_cast<size_t>(width) * height, vtkCurvedQuadraticCamera::kNoGeometry);
+    lengths.assign(static_cast<size_t>(w) * h, vtkCurvedQuadraticCamera::kNoGeometry);
   }
   // Same lengths: leave the ray caster up to date, so an unchanged view is not cast again.
   if (!this->RayLengthsSet || lengths != this->RayLengths)
   {
     this->RayLengths.swap(lengths);
-    this->RayCaster->SetRayLengths(this->RayLengths.data(), width, height);
+    this->RayCaster->SetRayLengths(this->RayLengths.data(), w, h);
     this->RayLengthsSet = true;
   }
 }
@@ -376,8 +491,6 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
     CQ_MAPPER_ERROR("The renderer has no render window");
     return;
   }
-  vtkNew<vtkTimerLog> timer;
-  timer->StartTimer();
   vtkDataObject* data = this->GetInputDataObject(0, 0);
   this->RenderKey[0] = data ? data->GetMTime() : 0;
   this->RenderKey[1] = this->GetMTime();
@@ -393,6 +506,10 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
     return;
   }
   connection->GetProducer()->Update(connection->GetIndex());
+  // Timed from here, as vtkUnstructuredGridVolumeRayCastMapper: the time the
+  // sample distance is adapted to is the mapper's own, not the pipeline's.
+  vtkNew<vtkTimerLog> timer;
+  timer->StartTimer();
   vtkUnstructuredGridBase* base = this->GetInput();
   vtkUnstructuredGrid* input = vtkUnstructuredGrid::SafeDownCast(base);
   if (!input)
@@ -426,6 +543,26 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
   {
     return;
   }
+  // The distance from the previous render's time and the time allocated to
+  // this one (vtkUnstructuredGridVolumeRayCastMapper's rule: the number of
+  // rays goes as 1 / d^2). A first render (no time yet) or a still render
+  // (an allocated time of thousands of seconds) gets the minimum.
+  if (this->AutoAdjustSampleDistances)
+  {
+    const double oldTime = this->RetrieveRenderTime(ren, vol);
+    const double newTime = vol->GetAllocatedRenderTime();
+    double ratio = newTime > 0 ? oldTime / newTime : (oldTime > 0 ? VTK_DOUBLE_MAX : 0.0);
+    if (!(ratio >= 0)) // NaN
+    {
+      ratio = 0;
+    }
+    double d = this->ImageSampleDistance * std::sqrt(std::min(ratio, VTK_DOUBLE_MAX));
+    d = std::min(d, static_cast<double>(this->MaximumImageSampleDistance));
+    d = std::max(d, static_cast<double>(this->MinimumImageSampleDistance));
+    // The distance used, not a setting: no Modified().
+    this->ImageSampleDistance = static_cast<float>(d);
+  }
+  this->UpdateSampleGrid(width, height);
   if (!this->UpdateRayCamera(ren, vol))
   {
     return;
@@ -461,18 +598,20 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
   this->RayCaster->SetInputConnection(connection);
   this->RayCaster->SetVolumeProperty(property);
   this->RayCaster->SetCamera(this->RayCamera);
-  this->RayCaster->SetImageSize(width, height);
+  this->RayCaster->SetImageSize(this->GridSize[0], this->GridSize[1]);
   vtkImageData* image = this->RayCaster->GetOutput();
   const vtkMTimeType before = image->GetMTime();
   this->RayCaster->Update();
   image = this->RayCaster->GetOutput();
   vtkFloatArray* rgba = vtkArrayDownCast<vtkFloatArray>(image->GetPointData()->GetArray("RGBA"));
   const vtkIdType npix = static_cast<vtkIdType>(width) * height;
-  if (!rgba || rgba->GetNumberOfComponents() != 4 || rgba->GetNumberOfTuples() != npix)
+  const vtkIdType nrays = static_cast<vtkIdType>(this->GridSize[0]) * this->GridSize[1];
+  if (!rgba || rgba->GetNumberOfComponents() != 4 || rgba->GetNumberOfTuples() != nrays)
   {
     return; // the ray caster's error was relayed
   }
-  if (image->GetMTime() != before)
+  const bool cast = image->GetMTime() != before;
+  if (cast)
   {
     ++this->NumberOfRayCasts;
   }
@@ -487,31 +626,134 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
     CQ_MAPPER_ERROR("The render window cannot read its colour buffer");
     return;
   }
-  const float* src = rgba->GetPointer(0);
   unsigned char* dst = this->Pixels->GetPointer(0);
-  for (vtkIdType k = 0; k < npix; ++k)
-  {
-    const float a = std::min(1.0f, std::max(0.0f, src[4 * k + 3]));
-    const float t = (1.0f - a) / 255.0f;
-    for (int c = 0; c < 3; ++c)
-    {
-      const float v = src[4 * k + c] + t * dst[4 * k + c];
-      dst[4 * k + c] =
-        static_cast<unsigned char>(std::min(1.0f, std::max(0.0f, v)) * 255.0f + 0.5f);
-    }
-    const float alpha = std::min(1.0f, a + t * dst[4 * k + 3]);
-    dst[4 * k + 3] = static_cast<unsigned char>(alpha * 255.0f + 0.5f);
-  }
+  this->CompositeImage(rgba->GetPointer(0), dst, width, height);
   if (win->SetRGBACharPixelData(x0, y0, x1, y1, dst, 0, 0, 0) != VTK_OK)
   {
     CQ_MAPPER_ERROR("The render window cannot write its colour buffer");
+    return;
   }
-  else
-  {
-    this->LastError.clear(); // drawn: the next failure is news
-  }
+  this->LastError.clear(); // drawn: the next failure is news
   timer->StopTimer();
   this->TimeToDraw = timer->GetElapsedTime();
+  // A reused image measured only the composite: the cast's time stays, so
+  // the next distance is still chosen from what a cast costs.
+  if (cast)
+  {
+    this->StoreRenderTime(ren, vol, this->TimeToDraw);
+  }
+}
+
+//------------------------------------------------------------------------------
+void vtkCurvedQuadraticVolumeMapper::CompositeImage(
+  const float* rgba, unsigned char* dst, int width, int height)
+{
+  const int w = this->GridSize[0], h = this->GridSize[1];
+  const bool direct = w == width && h == height && this->GridStep == 1;
+  // Separable resampling of the premultiplied image: every cast row once to
+  // the viewport's width (the rows of d viewport rows share them), then the
+  // viewport rows from those.
+  const float* rows = rgba;
+  if (!direct)
+  {
+    this->WideRows.resize(4 * static_cast<size_t>(width) * h);
+    vtkSMPTools::For(0, h,
+      [&](vtkIdType rowBegin, vtkIdType rowEnd)
+      {
+        for (vtkIdType r = rowBegin; r < rowEnd; ++r)
+        {
+          const float* line = rgba + 4 * static_cast<size_t>(r) * w;
+          float* out = this->WideRows.data() + 4 * static_cast<size_t>(r) * width;
+          for (int k = 0; k < width; ++k, out += 4)
+          {
+            float acc[4] = { 0, 0, 0, 0 };
+            for (int c = this->TapStart[0][k]; c < this->TapStart[0][k + 1]; ++c)
+            {
+              const float wt = this->TapWeight[0][c];
+              const float* in = line + 4 * this->TapIndex[0][c];
+              acc[0] += wt * in[0];
+              acc[1] += wt * in[1];
+              acc[2] += wt * in[2];
+              acc[3] += wt * in[3];
+            }
+            std::copy_n(acc, 4, out);
+          }
+        }
+      });
+    rows = this->WideRows.data();
+  }
+  vtkSMPTools::For(0, height,
+    [&](vtkIdType rowBegin, vtkIdType rowEnd)
+    {
+      std::vector<float> row(direct ? 0 : 4 * static_cast<size_t>(width));
+      for (vtkIdType j = rowBegin; j < rowEnd; ++j)
+      {
+        const float* src = rows + 4 * static_cast<size_t>(j) * width;
+        if (!direct)
+        {
+          std::fill(row.begin(), row.end(), 0.0f);
+          for (int r = this->TapStart[1][j]; r < this->TapStart[1][j + 1]; ++r)
+          {
+            const float wr = this->TapWeight[1][r];
+            const float* line = rows + 4 * static_cast<size_t>(this->TapIndex[1][r]) * width;
+            for (int k = 0; k < 4 * width; ++k)
+            {
+              row[k] += wr * line[k];
+            }
+          }
+          src = row.data();
+        }
+        // Premultiplied "over" onto what the renderer drew so far; where
+        // nothing was hit the pixel would come back unchanged.
+        unsigned char* pix = dst + 4 * static_cast<size_t>(j) * width;
+        for (int k = 0; k < width; ++k)
+        {
+          const float* in = src + 4 * k;
+          if (in[0] == 0 && in[1] == 0 && in[2] == 0 && in[3] == 0)
+          {
+            continue;
+          }
+          const float a = std::min(1.0f, std::max(0.0f, in[3]));
+          const float t = (1.0f - a) / 255.0f;
+          for (int c = 0; c < 3; ++c)
+          {
+            const float v = in[c] + t * pix[4 * k + c];
+            pix[4 * k + c] =
+              static_cast<unsigned char>(std::min(1.0f, std::max(0.0f, v)) * 255.0f + 0.5f);
+          }
+          const float alpha = std::min(1.0f, a + t * pix[4 * k + 3]);
+          pix[4 * k + 3] = static_cast<unsigned char>(alpha * 255.0f + 0.5f);
+        }
+      }
+    });
+}
+
+//------------------------------------------------------------------------------
+double vtkCurvedQuadraticVolumeMapper::RetrieveRenderTime(vtkRenderer* ren, vtkVolume* vol) const
+{
+  for (const RenderTime& entry : this->RenderTimes)
+  {
+    if (entry.Renderer == ren && entry.Volume == vol)
+    {
+      return entry.Seconds;
+    }
+  }
+  return 0.0;
+}
+
+//------------------------------------------------------------------------------
+void vtkCurvedQuadraticVolumeMapper::StoreRenderTime(
+  vtkRenderer* ren, vtkVolume* vol, double seconds)
+{
+  for (RenderTime& entry : this->RenderTimes)
+  {
+    if (entry.Renderer == ren && entry.Volume == vol)
+    {
+      entry.Seconds = seconds;
+      return;
+    }
+  }
+  this->RenderTimes.push_back({ ren, vol, seconds });
 }
 
 //------------------------------------------------------------------------------
@@ -519,6 +761,10 @@ void vtkCurvedQuadraticVolumeMapper::PrintSelf(ostream& os, vtkIndent indent)
 {
   this->Superclass::PrintSelf(os, indent);
   os << indent << "IntermixIntersectingGeometry: " << this->IntermixIntersectingGeometry << "\n";
+  os << indent << "ImageSampleDistance: " << this->ImageSampleDistance << "\n";
+  os << indent << "MinimumImageSampleDistance: " << this->MinimumImageSampleDistance << "\n";
+  os << indent << "MaximumImageSampleDistance: " << this->MaximumImageSampleDistance << "\n";
+  os << indent << "AutoAdjustSampleDistances: " << this->AutoAdjustSampleDistances << "\n";
   os << indent << "NumberOfRayCasts: " << this->NumberOfRayCasts << "\n";
   os << indent << "RayCaster:";
   if (this->RayCaster)
@@ -538,6 +784,15 @@ void vtkCurvedQuadraticVolumeMapper::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "RayLengths: "
      << (this->RayLengthsSet ? std::to_string(this->RayLengths.size()) + " set" : "none") << "\n";
   os << indent << "DepthBuffer: " << this->DepthBuffer.size() << " values\n";
+  os << indent << "SampleGrid: " << this->GridSize[0] << " x " << this->GridSize[1] << " rays over "
+     << this->ViewportSize[0] << " x " << this->ViewportSize[1] << " pixels, origin "
+     << this->GridOrigin << ", step " << this->GridStep << "\n";
+  os << indent << "RenderTimes:";
+  for (const RenderTime& entry : this->RenderTimes)
+  {
+    os << " " << entry.Seconds << " s";
+  }
+  os << (this->RenderTimes.empty() ? " none\n" : "\n");
   os << indent << "Pixels: " << this->Pixels->GetNumberOfValues() << " values\n";
   os << indent << "ForwardedScalars: association " << this->ForwardedAssociation << ", attribute "
      << this->ForwardedAttribute << ", array '" << this->ForwardedArray << "'\n";

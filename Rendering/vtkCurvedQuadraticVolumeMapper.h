@@ -31,10 +31,43 @@
  * out = rgba + (1 - alpha) * framebuffer. Translucent geometry is not sorted
  * with the volume (it is already in the colour buffer and is seen behind it).
  *
+ * Interaction: as vtkUnstructuredGridVolumeRayCastMapper, rays are cast every
+ * ImageSampleDistance viewport pixels, and with AutoAdjustSampleDistances
+ * (default on) that distance follows the volume's allocated render time,
+ * which the render window derives from its DesiredUpdateRate: while the
+ * interactor drives the camera (DesiredUpdateRate 15 by default) fewer rays
+ * are cast; a still render (StillUpdateRate, 0.0001 by default: 10000 s) is
+ * cast at MinimumImageSampleDistance, one ray per pixel by default. Each ray
+ * is still exact and follows the ray contract: the cast image is a w x h
+ * image whose pixel (i, j) is the ray through viewport position (i d, j d) in
+ * pixel-centre units (pixel (0, 0) is the centre of the bottom-left viewport
+ * pixel, d = ImageSampleDistance), w = floor((W - 1) / d) + 1 (ceil(W / d)
+ * for an integer d), likewise h. For an integer d the cast rays are the
+ * full-resolution rays of every d-th viewport pixel, so those pixels are
+ * exactly the full-resolution ones. The premultiplied image is resampled
+ * bilinearly to the viewport (clamped at the top and right, where up to
+ * d - 1 pixels lie beyond the last ray) before it is composited. Below
+ * d = 1 the rays sit inside the pixels (position (i + 1/2) d - 1/2) and each
+ * pixel is the mean of the rays in it: supersampling.
+ *
+ * With IntermixIntersectingGeometry, each cast ray's length comes from the
+ * depth buffer at its own position (the nearest viewport pixel: the ray's own
+ * pixel for an integer d), so opaque geometry cuts every ray. Geometry itself
+ * is drawn at full resolution; only the volume's contribution is resampled.
+ * Within d pixels of the silhouette of opaque geometry a pixel blends rays
+ * that stopped at the geometry with rays that went past it: the volume
+ * beside the geometry bleeds up to d - 1 pixels onto it, and just beside the
+ * edge the volume is lighter by the same blend. Pixels more than d pixels
+ * inside the silhouette show only the volume in front of the geometry, as at
+ * full resolution. A still render has none of this.
+ *
  * The ray casting is skipped when nothing it depends on changed (camera,
- * viewport, depth buffer, property, input, settings): the previous image is
- * composited again. A mapper shared by several renderers casts once per
- * renderer and frame; the mesh tables are still built once.
+ * viewport, depth buffer, property, input, settings, the image sample
+ * distance): the previous image is composited again. While the distance is
+ * auto-adjusted it changes with every measured render time, so each
+ * interactive frame casts; still renders stay at the minimum and reuse their
+ * image. A mapper shared by several renderers casts once per renderer and
+ * frame; the mesh tables are still built once.
  *
  * Scalars: ScalarMode and SelectScalarArray are honoured
  * (Default: point scalars, else cell scalars; UsePointData, UseCellData;
@@ -88,7 +121,8 @@ public:
   /**
    * The ray caster doing the work (never null): its accuracy settings,
    * vector mode, skip options and statistics (GetNumberOfMeshBuilds,
-   * GetLastNumberOfHits ...). Its output is the last ray-cast image. Do not
+   * GetLastNumberOfHits ...). Its output is the last ray-cast image, one
+   * pixel per ray of the sample grid (ImageSampleDistance). Do not
    * change its input, camera, volume property, image size, ray lengths or
    * input array: Render() sets them.
    */
@@ -105,6 +139,8 @@ public:
   int GetTessellationLevel();
   void SetSampleDistance(double distance);
   double GetSampleDistance();
+  void SetMaximumError(double error);
+  double GetMaximumError();
   void SetFieldTolerance(double tolerance);
   double GetFieldTolerance();
   void SetIntegrationTolerance(double tolerance);
@@ -121,6 +157,54 @@ public:
   vtkBooleanMacro(IntermixIntersectingGeometry, bool);
   ///@}
 
+  ///@{
+  /**
+   * Sampling distance in the XY image dimensions, in viewport pixels. Default
+   * value of 1 meaning 1 ray cast per pixel. If set to 0.5, 4 rays will be cast
+   * per pixel (averaged). If set to 2.0, 1 ray will be cast for every 4 (2 by 2)
+   * pixels and the image is interpolated in between. With
+   * AutoAdjustSampleDistances on, Render() replaces it with the distance it
+   * chooses; read it back after a render for the distance used.
+   */
+  vtkSetClampMacro(ImageSampleDistance, float, 0.1f, 100.0f);
+  vtkGetMacro(ImageSampleDistance, float);
+  ///@}
+
+  ///@{
+  /**
+   * This is the minimum image sample distance allowed when the image sample
+   * distance is being automatically adjusted (default 1: still renders are
+   * full resolution).
+   */
+  vtkSetClampMacro(MinimumImageSampleDistance, float, 0.1f, 100.0f);
+  vtkGetMacro(MinimumImageSampleDistance, float);
+  ///@}
+
+  ///@{
+  /**
+   * This is the maximum image sample distance allowed when the image sample
+   * distance is being automatically adjusted (default 10).
+   */
+  vtkSetClampMacro(MaximumImageSampleDistance, float, 0.1f, 100.0f);
+  vtkGetMacro(MaximumImageSampleDistance, float);
+  ///@}
+
+  ///@{
+  /**
+   * If AutoAdjustSampleDistances is on (default), the ImageSampleDistance
+   * will be varied to achieve the allocated render time of this prop
+   * (controlled by the desired update rate and any culling in use): each
+   * Render() scales the distance of the previous render of this renderer and
+   * volume by sqrt(its render time / vol->GetAllocatedRenderTime()), clamped
+   * to [MinimumImageSampleDistance, MaximumImageSampleDistance]; the first
+   * render uses the minimum. A render that reuses the previous image
+   * measures nothing and keeps the time of the cast.
+   */
+  vtkSetClampMacro(AutoAdjustSampleDistances, vtkTypeBool, 0, 1);
+  vtkGetMacro(AutoAdjustSampleDistances, vtkTypeBool);
+  vtkBooleanMacro(AutoAdjustSampleDistances, vtkTypeBool);
+  ///@}
+
   /// Number of ray casts done by Render() (a re-composited image is not one).
   vtkGetMacro(NumberOfRayCasts, vtkIdType);
 
@@ -131,16 +215,29 @@ protected:
   void ReportReferences(vtkGarbageCollector* collector) override;
 
   bool IntermixIntersectingGeometry = true;
+  float ImageSampleDistance = 1.0f;
+  float MinimumImageSampleDistance = 1.0f;
+  float MaximumImageSampleDistance = 10.0f;
+  vtkTypeBool AutoAdjustSampleDistances = 1;
   vtkIdType NumberOfRayCasts = 0;
 
 private:
   vtkCurvedQuadraticVolumeMapper(const vtkCurvedQuadraticVolumeMapper&) = delete;
   void operator=(const vtkCurvedQuadraticVolumeMapper&) = delete;
 
-  /// The ray caster's camera: the renderer's data-to-clip matrix for this volume.
+  /// The ray caster's camera: the renderer's data-to-clip matrix for this
+  /// volume, mapped so the cast image's pixel centres are the sample grid's.
   bool UpdateRayCamera(vtkRenderer* ren, vtkVolume* vol);
+  /// The sample grid of a width x height viewport at ImageSampleDistance.
+  void UpdateSampleGrid(int width, int height);
   /// The rays' lengths to the depth buffer's geometry, handed to the ray caster.
   void UpdateRayLengths(int width, int height);
+  /// Upsamples (or averages) the cast image to the viewport and composites
+  /// it over `dst`, the viewport's colour buffer (RGBA bytes).
+  void CompositeImage(const float* rgba, unsigned char* dst, int width, int height);
+  /// The render time of the last cast of (ren, vol); 0 if none.
+  double RetrieveRenderTime(vtkRenderer* ren, vtkVolume* vol) const;
+  void StoreRenderTime(vtkRenderer* ren, vtkVolume* vol, double seconds);
   bool ForwardScalarSelection(vtkUnstructuredGrid* input);
   void WarnOnce(unsigned int flag, const std::string& text);
   /// vtkErrorMacro(text), unless it is the last error reported and neither
@@ -159,6 +256,28 @@ private:
   std::vector<float> RayLengths;           // last lengths given to the ray caster
   vtkNew<vtkUnsignedCharArray> Pixels;     // colour buffer, RGBA
   bool RayLengthsSet = false;
+  // The sample grid: ray (i, j) at viewport position (Origin + i Step, ...)
+  // in pixel-centre units, GridSize rays; ViewportSize is what it covers.
+  int GridSize[2] = { 0, 0 };
+  int ViewportSize[2] = { 0, 0 };
+  double GridOrigin = 0;
+  double GridStep = 1;
+  // Resampling taps of every viewport column and row: the cast columns (rows)
+  // and weights of viewport column k are those in [TapStart[k], TapStart[k + 1]).
+  std::vector<int> TapStart[2];
+  std::vector<int> TapIndex[2];
+  std::vector<float> TapWeight[2];
+  std::vector<float> GridDepth; // the depth buffer at the rays' positions
+  std::vector<float> WideRows;  // the cast rows resampled to the viewport's width
+  // Render times of the last cast per renderer and volume (compared, never
+  // dereferenced).
+  struct RenderTime
+  {
+    const vtkRenderer* Renderer;
+    const vtkVolume* Volume;
+    double Seconds;
+  };
+  std::vector<RenderTime> RenderTimes;
   std::string ForwardedArray; // scalar selection last forwarded
   int ForwardedAssociation = -1;
   int ForwardedAttribute = -1;

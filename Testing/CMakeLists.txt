@@ -44,6 +44,9 @@ foreach (src IN LISTS cq_filter_tests)
     VTK::IOImage VTK::ImagingCore VTK::RenderingCore GTest::gtest_main)
   gtest_discover_tests(${name} PROPERTIES LABELS filters DISCOVERY_TIMEOUT 120)
 endforeach ()
+# The accuracy contract is measured against the independent reference.
+target_include_directories(TestMaximumError PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Reference")
+target_link_libraries(TestMaximumError PRIVATE cqMarchReference)
 file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
 
 # The filters library must not pull in OpenGL or windowing libraries.
@@ -201,7 +204,8 @@ if (TARGET cqrender)
   cq_cli_check(CliNoProgressBarWithoutTerminal FILE NONE EXPECT png QUIET OFF
     ARGS "--size 1000x900 --threads 1"
     STDERR EMPTY)
-  cq_cli_args_test(CliArgFieldTolNamesFlag "^cqrender: error: --field-tol 0 must be >=" --field-tol 0)
+  cq_cli_args_test(CliArgFieldTolNamesFlag "^cqrender: error: --field-tol -1 must be 0 \\(from --max-error\\) or >=" --field-tol -1)
+  cq_cli_args_test(CliArgMaxErrorNamesFlag "^cqrender: error: --max-error 0.5 is outside \\[1e-08, 0.1\\]" --max-error 0.5)
   cq_cli_check(CliArrayMisspelled FILE fields.vtu EXPECT error ARGS "--array g"
     MESSAGE "no point array 'g' in the mesh. its arrays: 'f' \\(point, 1 component\\), 'U' \\(point, 3 components\\), 'material' \\(cell, 1 component\\)$")
   cq_cli_check(CliArrayIsCellArray FILE fields.vtu EXPECT error ARGS "--array material"

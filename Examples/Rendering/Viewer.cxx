@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // An interactive viewer: a .vtu file (or, without one, the paper's Figure 8
 // mesh) drawn by vtkCurvedQuadraticVolumeMapper beside an outline, with
-// trackball interaction. Rotating re-casts the rays with the same mesh tables.
+// trackball interaction. Rotating re-casts the rays with the same mesh tables:
+// while the mouse drags, the mapper casts fewer rays (AutoAdjustSampleDistances)
+// to keep up with the interactor's DesiredUpdateRate, and the still frame
+// drawn when the button is released is full resolution.
 //   Viewer [mesh.vtu [ARRAY]] [--screenshot out.png]
 // --screenshot renders one frame offscreen, writes it and exits (for tests).
 // Bad input is one line on stderr and exit status 1, before any window opens.
@@ -70,6 +73,9 @@ int main(int argc, char* argv[])
   vtkSmartPointer<vtkAlgorithm> source;
   vtkNew<vtkVolumeProperty> property;
   vtkNew<vtkCurvedQuadraticVolumeMapper> mapper;
+  // The ray spacing follows the render time allowed, between one ray per
+  // pixel (still frames) and one per 10 x 10 pixels (the defaults).
+  mapper->AutoAdjustSampleDistancesOn();
   if (file.empty())
   {
     auto paper = vtkSmartPointer<vtkCurvedQuadraticPaperSource>::New();
@@ -145,6 +151,7 @@ int main(int argc, char* argv[])
   if (!screenshot.empty())
   {
     window->SetOffScreenRendering(1);
+    window->SetDesiredUpdateRate(0.0001); // a still frame: full resolution
     window->Render();
     vtkNew<vtkWindowToImageFilter> grab;
     grab->SetInput(window);
@@ -162,6 +169,11 @@ int main(int argc, char* argv[])
   vtkNew<vtkRenderWindowInteractor> interactor;
   vtkNew<vtkInteractorStyleTrackballCamera> style;
   interactor->SetInteractorStyle(style);
+  // VTK's defaults, said here because the mapper lives by them: 15 frames per
+  // second while dragging, and 0.0001 (10000 s per frame, so full
+  // resolution) when the interaction ends.
+  interactor->SetDesiredUpdateRate(15.0);
+  interactor->SetStillUpdateRate(0.0001);
   interactor->SetRenderWindow(window);
   window->Render();
   interactor->Start();

@@ -2,8 +2,13 @@
 // The BVH's build (binned SAH, see cqBVH.h) and node marking: once per mesh or per render.
 #include "cqBVH.h"
 
+#include "cqMesh.h" // ReserveTable
+
 #include <algorithm>
 #include <cmath>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <limits>
 #include <stdexcept>
 #include <utility>
@@ -57,6 +62,105 @@ static int BinOf(double c2, double cMin, double scale, int nBins)
   return t > 0 ? (t < nBins ? static_cast<int>(t) : nBins - 1) : 0;
 }
 
+/// Running union of float boxes. With SSE, min/max of four lanes at once:
+/// _mm_min_ps(c, b) is (c < b ? c : b) lane by lane, Grow's very expression,
+/// so the result is the same bits (NaN and signed zeros included).
+struct BoxAcc
+{
+#if defined(__SSE2__)
+  __m128 Min, Max; // set by Reset
+  CQ_ALWAYS_INLINE void Reset()
+  {
+    this->Min = _mm_set1_ps(std::numeric_limits<float>::infinity());
+    this->Max = _mm_set1_ps(-std::numeric_limits<float>::infinity());
+  }
+  CQ_ALWAYS_INLINE void Add(const BVHBox& b)
+  {
+    // Min[0..2], and Max[0..2] from the 4 floats at Min[2] (all inside b).
+    const __m128 lo = _mm_loadu_ps(b.Min);
+    const __m128 hi4 = _mm_loadu_ps(b.Min + 2);
+    const __m128 hi = _mm_shuffle_ps(hi4, hi4, _MM_SHUFFLE(3, 3, 2, 1));
+    this->Min = _mm_min_ps(lo, this->Min);
+    this->Max = _mm_max_ps(hi, this->Max);
+  }
+  CQ_ALWAYS_INLINE void Add(const BoxAcc& o)
+  {
+    this->Min = _mm_min_ps(o.Min, this->Min);
+    this->Max = _mm_max_ps(o.Max, this->Max);
+  }
+  BVHBox Get() const
+  {
+    float lo[4], hi[4];
+    _mm_storeu_ps(lo, this->Min);
+    _mm_storeu_ps(hi, this->Max);
+    return BVHBox{ { lo[0], lo[1], lo[2] }, { hi[0], hi[1], hi[2] } };
+  }
+#else
+  BVHBox B;
+  void Reset()
+  {
+    this->B = EmptyBox();
+  }
+  void Add(const BVHBox& b)
+  {
+    Grow(this->B, b);
+  }
+  void Add(const BoxAcc& o)
+  {
+    Grow(this->B, o.B);
+  }
+  BVHBox Get() const
+  {
+    return this->B;
+  }
+#endif
+};
+
+/// Running min and max of centroids (Bounds::Add's expressions, two lanes at a time with SSE).
+struct CentroidAcc
+{
+#if defined(__SSE2__)
+  __m128d MinXY = _mm_set1_pd(std::numeric_limits<double>::infinity());
+  __m128d MinZ = MinXY;
+  __m128d MaxXY = _mm_set1_pd(-std::numeric_limits<double>::infinity());
+  __m128d MaxZ = MaxXY;
+  CQ_ALWAYS_INLINE void Add(const double c[3])
+  {
+    const __m128d xy = _mm_loadu_pd(c);
+    const __m128d z = _mm_load_sd(c + 2);
+    this->MinXY = _mm_min_pd(xy, this->MinXY);
+    this->MaxXY = _mm_max_pd(xy, this->MaxXY);
+    this->MinZ = _mm_min_sd(z, this->MinZ);
+    this->MaxZ = _mm_max_sd(z, this->MaxZ);
+  }
+  void Get(double cMin[3], double cMax[3]) const
+  {
+    _mm_storeu_pd(cMin, this->MinXY);
+    _mm_store_sd(cMin + 2, this->MinZ);
+    _mm_storeu_pd(cMax, this->MaxXY);
+    _mm_store_sd(cMax + 2, this->MaxZ);
+  }
+#else
+  double Lo[3] = { std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+    std::numeric_limits<double>::infinity() };
+  double Hi[3] = { -std::numeric_limits<double>::infinity(),
+    -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity() };
+  void Add(const double c[3])
+  {
+    for (int a = 0; a < 3; ++a)
+    {
+      this->Lo[a] = c[a] < this->Lo[a] ? c[a] : this->Lo[a];
+      this->Hi[a] = c[a] > this->Hi[a] ? c[a] : this->Hi[a];
+    }
+  }
+  void Get(double cMin[3], double cMax[3]) const
+  {
+    std::copy(this->Lo, this->Lo + 3, cMin);
+    std::copy(this->Hi, this->Hi + 3, cMax);
+  }
+#endif
+};
+
 // ---------------------------------------------------------------------------------------------
 // The build's working types
 
@@ -64,7 +168,13 @@ struct BVH::PrimRef
 {
   BVHBox Box;
   uint32_t Id;
+  double C[3]; // Centroid2 per axis, computed once (every level reads them)
 };
+
+static BVH::PrimRef MakeRef(const BVHBox& b, uint32_t id)
+{
+  return BVH::PrimRef{ b, id, { Centroid2(b, 0), Centroid2(b, 1), Centroid2(b, 2) } };
+}
 
 namespace
 {
@@ -93,6 +203,12 @@ struct BVH::Bounds
   double CMax[3] = { -std::numeric_limits<double>::infinity(),
     -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity() };
 
+  /// The union of bd and the accumulated boxes and centroids.
+  void Set(const BoxAcc& box, const CentroidAcc& c)
+  {
+    this->Box = box.Get();
+    c.Get(this->CMin, this->CMax);
+  }
   void Add(const BVHBox& b, const double c[3])
   {
     Grow(this->Box, b);
@@ -120,22 +236,22 @@ static constexpr uint32_t kCheckPrimitives = 16384;
 // ---------------------------------------------------------------------------------------------
 // The build
 
-void BVH::Build(
-  const std::vector<Box3>& primBoxes, int maxLeafSize, BuildContext* ctx, double lo, double hi)
+namespace
 {
-  this->Clear();
+/// The references of the boxes that are not empty (a box with Min > Max, or
+/// NaN, holds nothing), in index order; toFloat maps a box to the BVH's.
+template <typename Box, typename ToFloat>
+std::vector<BVH::PrimRef> ValidRefs(const std::vector<Box>& primBoxes, ToFloat toFloat)
+{
   if (primBoxes.size() >= 0xFFFFFFFFu)
   {
     throw std::length_error("cq::BVH: too many primitives");
   }
-  this->MaxLeaf = static_cast<uint32_t>(std::min(255, std::max(1, maxLeafSize)));
-  this->MinLeaf = this->MaxLeaf >= 3 ? 2 : 1;
-
-  std::vector<PrimRef> refs;
-  refs.reserve(primBoxes.size());
+  std::vector<BVH::PrimRef> refs;
+  ReserveTable(refs, primBoxes.size());
   for (size_t i = 0; i < primBoxes.size(); ++i)
   {
-    const Box3& b = primBoxes[i];
+    const Box& b = primBoxes[i];
     bool valid = true;
     for (int a = 0; a < 3; ++a)
     {
@@ -143,9 +259,35 @@ void BVH::Build(
     }
     if (valid)
     {
-      refs.push_back({ ToFloatBox(b), static_cast<uint32_t>(i) });
+      refs.push_back(MakeRef(toFloat(b), static_cast<uint32_t>(i)));
     }
   }
+  return refs;
+}
+} // namespace
+
+void BVH::Build(
+  const std::vector<Box3>& primBoxes, int maxLeafSize, BuildContext* ctx, double lo, double hi)
+{
+  this->Clear();
+  std::vector<BVH::PrimRef> refs =
+    ValidRefs(primBoxes, [](const Box3& b) { return ToFloatBox(b); });
+  this->BuildRefs(refs, maxLeafSize, ctx, lo, hi);
+}
+
+void BVH::BuildFromFloatBoxes(
+  const std::vector<BVHBox>& primBoxes, int maxLeafSize, BuildContext* ctx, double lo, double hi)
+{
+  this->Clear();
+  std::vector<BVH::PrimRef> refs = ValidRefs(primBoxes, [](const BVHBox& b) { return b; });
+  this->BuildRefs(refs, maxLeafSize, ctx, lo, hi);
+}
+
+void BVH::BuildRefs(
+  std::vector<PrimRef>& refs, int maxLeafSize, BuildContext* ctx, double lo, double hi)
+{
+  this->MaxLeaf = static_cast<uint32_t>(std::min(255, std::max(1, maxLeafSize)));
+  this->MinLeaf = this->MaxLeaf >= 3 ? 2 : 1;
   const size_t n = refs.size();
   const uint32_t n32 = static_cast<uint32_t>(n);
   if (n == 0)
@@ -154,7 +296,7 @@ void BVH::Build(
   }
   // Exact node bound (leaves hold >= MinLeaf primitives): no reallocation.
   const size_t maxLeaves = std::max<size_t>(1, n / this->MinLeaf);
-  this->Nodes.reserve(2 * maxLeaves - 1);
+  ReserveTable(this->Nodes, 2 * maxLeaves - 1);
   this->Nodes.push_back(BVHNode{});
   BuildMonitor mon{ ctx, lo, hi, 0, n32 };
   this->BuildNode(refs, mon, 0, 0, n32, 0, ComputeBounds(refs, 0, n32));
@@ -163,26 +305,35 @@ void BVH::Build(
     this->Clear();
     return;
   }
-  this->Nodes.shrink_to_fit();
-
-  this->Boxes.resize(n);
-  this->Order.resize(n);
+  if (this->Nodes.size() < this->Nodes.capacity())
+  {
+    std::vector<BVHNode> nodes;
+    ReserveTable(nodes, this->Nodes.size());
+    nodes.assign(this->Nodes.begin(), this->Nodes.end());
+    this->Nodes.swap(nodes);
+  }
+  // Written once each (no zero-fill first).
+  ReserveTable(this->Boxes, n);
+  ReserveTable(this->Order, n);
   for (size_t i = 0; i < n; ++i)
   {
-    this->Boxes[i] = refs[i].Box;
-    this->Order[i] = refs[i].Id;
+    this->Boxes.push_back(refs[i].Box);
+    this->Order.push_back(refs[i].Id);
   }
 }
 
 BVH::Bounds BVH::ComputeBounds(const std::vector<PrimRef>& refs, uint32_t begin, uint32_t end)
 {
-  Bounds bd;
+  BoxAcc box;
+  box.Reset();
+  CentroidAcc c;
   for (uint32_t i = begin; i < end; ++i)
   {
-    const double c[3] = { Centroid2(refs[i].Box, 0), Centroid2(refs[i].Box, 1),
-      Centroid2(refs[i].Box, 2) };
-    bd.Add(refs[i].Box, c);
+    box.Add(refs[i].Box);
+    c.Add(refs[i].C);
   }
+  Bounds bd;
+  bd.Set(box, c);
   return bd;
 }
 
@@ -260,26 +411,68 @@ BVH::Split BVH::FindSahSplit(
     const double ext = bd.CMax[a] - bd.CMin[a];
     scale[a] = ext > 0 ? nBins / ext : 0;
     usable[a] = ext > 0 && std::isfinite(scale[a]);
-    for (int k = 0; k < nBins; ++k)
-    {
-      bins[a][k] = Bin{ EmptyBox(), 0 };
-    }
   }
   if (!usable[0] && !usable[1] && !usable[2])
   {
     return Split{};
   }
-  for (uint32_t i = begin; i < end; ++i)
+  // Two sets of accumulators, for even and odd primitives: neighbours often
+  // fall in the same bin, and one set would make each wait for the last.
+  // Min and max do not depend on the order, so the bins are the same.
+  BoxAcc acc[2][3][kBins];
+  uint32_t count[3][kBins];
+  // Small nodes (most nodes) use one set: its setup would cost more.
+  const int sets = end - begin >= 64 ? 2 : 1;
+  for (int h = 0; h < sets; ++h)
   {
-    const BVHBox& b = refs[i].Box;
+    for (int a = 0; a < 3; ++a)
+    {
+      for (int k = 0; k < nBins; ++k)
+      {
+        acc[h][a][k].Reset();
+        count[a][k] = 0;
+      }
+    }
+  }
+  uint32_t i = begin;
+  for (; sets == 2 && i + 1 < end; i += 2)
+  {
+    for (int h = 0; h < 2; ++h)
+    {
+      const PrimRef& r = refs[i + h];
+      for (int a = 0; a < 3; ++a)
+      {
+        if (usable[a])
+        {
+          const int k = BinOf(r.C[a], bd.CMin[a], scale[a], nBins);
+          acc[h][a][k].Add(r.Box);
+          ++count[a][k];
+        }
+      }
+    }
+  }
+  for (; i < end; ++i)
+  {
+    const PrimRef& r = refs[i];
     for (int a = 0; a < 3; ++a)
     {
       if (usable[a])
       {
-        Bin& bin = bins[a][BinOf(Centroid2(b, a), bd.CMin[a], scale[a], nBins)];
-        Grow(bin.Box, b);
-        ++bin.Count;
+        const int k = BinOf(r.C[a], bd.CMin[a], scale[a], nBins);
+        acc[0][a][k].Add(r.Box);
+        ++count[a][k];
       }
+    }
+  }
+  for (int a = 0; a < 3; ++a)
+  {
+    for (int k = 0; k < nBins; ++k)
+    {
+      if (sets == 2)
+      {
+        acc[0][a][k].Add(acc[1][a][k]);
+      }
+      bins[a][k] = Bin{ count[a][k] ? acc[0][a][k].Get() : EmptyBox(), count[a][k] };
     }
   }
   const bool perimeter = Metric(bd.Box, false) <= 0;
@@ -329,11 +522,15 @@ BVH::Split BVH::FindSahSplit(
 uint32_t BVH::Partition(std::vector<PrimRef>& refs, uint32_t begin, uint32_t end,
   const Split& split, double cMin, Bounds& left, Bounds& right)
 {
+  BoxAcc boxL, boxR;
+  boxL.Reset();
+  boxR.Reset();
+  CentroidAcc cL, cR;
   auto isLeft = [&](const PrimRef& r)
   {
-    const double c[3] = { Centroid2(r.Box, 0), Centroid2(r.Box, 1), Centroid2(r.Box, 2) };
-    const bool l = BinOf(c[split.Axis], cMin, split.Scale, split.NumBins) < split.Bin;
-    (l ? left : right).Add(r.Box, c);
+    const bool l = BinOf(r.C[split.Axis], cMin, split.Scale, split.NumBins) < split.Bin;
+    (l ? boxL : boxR).Add(r.Box);
+    (l ? cL : cR).Add(r.C);
     return l;
   };
   uint32_t i = begin, j = end;
@@ -355,6 +552,8 @@ uint32_t BVH::Partition(std::vector<PrimRef>& refs, uint32_t begin, uint32_t end
     ++i;
     --j;
   }
+  left.Set(boxL, cL);
+  right.Set(boxR, cR);
   return i;
 }
 
@@ -374,8 +573,8 @@ uint32_t BVH::MedianSplit(
     std::sort(refs.begin() + begin, refs.begin() + end,
       [axis](const PrimRef& p, const PrimRef& q)
       {
-        const double cp = Centroid2(p.Box, axis);
-        const double cq = Centroid2(q.Box, axis);
+        const double cp = p.C[axis];
+        const double cq = q.C[axis];
         return cp < cq || (cp == cq && p.Id < q.Id);
       });
   }

@@ -7,8 +7,8 @@
 // Build (cqBVH.cxx, once per mesh): binned SAH over box centroids (16 bins, or
 // one per primitive in smaller nodes; all three axes), O(n log n), single-threaded
 // and free of library-unspecified ordering, so the same input gives the same arrays bit
-// for bit (~3 s for 2.6M face boxes on one core). Degenerate sets (identical centroids, no
-// usable bin split) and nodes deeper than kSahDepthLimit fall back to an
+// for bit (~1.3 s for 2.6M face boxes on one core; SSE min/max where available). Degenerate sets
+// (identical centroids, no usable bin split) and nodes deeper than kSahDepthLimit fall back to an
 // object-median split, which halves the count: depth <= kSahDepthLimit + 32.
 //
 // Storage (all flat arrays, float boxes rounded OUTWARD with nextafter, so a
@@ -207,6 +207,11 @@ public:
   /// ms); cancelled: the tree is left empty. The tree does not depend on ctx.
   void Build(const std::vector<Box3>& primBoxes, int maxLeafSize = 4, BuildContext* ctx = nullptr,
     double lo = 0, double hi = 1);
+  /// The same from boxes already rounded outward to float (ToFloatBox of the
+  /// double boxes gives the same tree); a box with Min > Max or NaN on some
+  /// axis is left out.
+  void BuildFromFloatBoxes(const std::vector<BVHBox>& primBoxes, int maxLeafSize = 4,
+    BuildContext* ctx = nullptr, double lo = 0, double hi = 1);
 
   void Clear()
   {
@@ -350,13 +355,16 @@ public:
   /// primitives), bottom-up: children are stored after their parent.
   void MarkNodes(const uint8_t* primFlag, std::vector<uint8_t>& nodeMask) const;
 
+  struct PrimRef; // the build's reference to a primitive (cqBVH.cxx)
+
 private:
   // The build's working types and steps (cqBVH.cxx).
-  struct PrimRef;
   struct Split;
   struct Bounds;
   struct BuildMonitor;
 
+  void BuildRefs(
+    std::vector<PrimRef>& refs, int maxLeafSize, BuildContext* ctx, double lo, double hi);
   static Bounds ComputeBounds(const std::vector<PrimRef>& refs, uint32_t begin, uint32_t end);
   void BuildNode(std::vector<PrimRef>& refs, BuildMonitor& mon, uint32_t nodeIdx, uint32_t begin,
     uint32_t end, int depth, const Bounds& bd);

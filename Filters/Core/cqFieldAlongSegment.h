@@ -6,6 +6,7 @@
 #define cqFieldAlongSegment_h
 
 #include "cqElement.h"
+#include "cqFieldSeries.h"
 #include "cqIntegrate.h"
 #include "cqMesh.h"
 #include "cqParameterCurve.h"
@@ -30,8 +31,13 @@ enum class FieldFit
 
 /// The field of element e along a segment as a polynomial in t in [0, 1].
 /// Linear-edge elements: exact quadratic. Paper method: eq. 13's quadratic.
-/// Exact method: a polynomial fit to absTol through exact inversions
-/// warm-started on the cubic Hermite parameter curve (HermiteCurve). First,
+/// Exact and sampled methods: the Taylor series of the segment's curve in
+/// parameter space (FieldSeries). Where it does not converge within the
+/// degree cap but reaches the segment's middle, and splitAt is given, the
+/// segment is to be halved there (NotConverged, *splitAt the parameters of
+/// its midpoint to refine). Otherwise a polynomial fit to absTol through
+/// exact inversions warm-started on the cubic Hermite parameter curve
+/// (HermiteCurve). First,
 /// one inversion at t = 1/2 and the end slopes give a quartic and an error
 /// estimate (how far the ends' cubic Hermite misses the sample); when the
 /// quartic, widened by twice that estimate, stays where the opacity is 0, the
@@ -39,14 +45,14 @@ enum class FieldFit
 /// that get here; TraceRay's derivative bounds skip 45 % of all before).
 inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ray& ray,
   const RaySegment& seg, TraceMethod method, double absTol, const TransferFunction* tf,
-  BernsteinPoly& poly, TraceStats& stats)
+  BernsteinPoly& poly, TraceStats& stats, Vec3* splitAt = nullptr)
 {
   const int32_t e = seg.Element;
   const double* c = fieldCoeffs + 10 * static_cast<int64_t>(e);
-  const double f0 = EvalScalar(c, seg.Uvw0);
-  const double f1 = EvalScalar(c, seg.Uvw1);
   if (m.IsLinearEdge(e))
   {
+    const double f0 = EvalScalar(c, seg.Uvw0);
+    const double f1 = EvalScalar(c, seg.Uvw1);
     // Affine map: parameters are linear in t, the field is exactly quadratic.
     const double fm = EvalScalar(c, 0.5 * (seg.Uvw0 + seg.Uvw1));
     poly = FromQuadratic(f0, 2 * fm - 0.5 * (f0 + f1), f1);
@@ -54,6 +60,41 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
     return FieldFit::Fitted;
   }
   const BezierTet tet = m.Element(e);
+  const LocalTet local = MakeLocalTet(tet);
+  const Vec3 x0 = ray.Origin + seg.S0 * ray.Direction;
+  const Vec3 dx = (seg.S1 - seg.S0) * ray.Direction;
+  if (method != TraceMethod::Paper)
+  {
+    const FieldSeriesResult sr =
+      FieldSeries(local, c, seg.Uvw0, seg.Uvw1, x0, dx, absTol, poly, tf);
+    stats.FieldEvaluations += 2;
+    if (sr.Transparent)
+    {
+      return FieldFit::Transparent;
+    }
+    if (!sr.Converged && sr.HaveMidpoint && splitAt)
+    {
+      // Each half is within the series' reach: cheaper than the fit.
+      *splitAt = sr.Midpoint;
+      return FieldFit::NotConverged;
+    }
+    if (sr.Converged)
+    {
+      ++stats.SeriesFits;
+      if (tf && !tf->NowhereTransparent)
+      {
+        double lo, hi;
+        CoefficientBounds(poly, lo, hi);
+        if (tf->IsTransparentOver(lo - absTol, hi + absTol))
+        {
+          return FieldFit::Transparent;
+        }
+      }
+      return FieldFit::Fitted;
+    }
+  }
+  const double f0 = EvalScalar(c, seg.Uvw0);
+  const double f1 = EvalScalar(c, seg.Uvw1);
   Vec3 w0, w1;
   const bool haveTangents = ParameterTangents(tet, ray.Direction, seg.Uvw0, seg.Uvw1, w0, w1);
   if (method == TraceMethod::Paper)
@@ -77,9 +118,6 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
     stats.FieldEvaluations += 3;
     return FieldFit::Fitted;
   }
-  const LocalTet local = MakeLocalTet(tet);
-  const Vec3 x0 = ray.Origin + seg.S0 * ray.Direction;
-  const Vec3 dx = (seg.S1 - seg.S0) * ray.Direction;
   InverseOptions io;
   io.OutsideBox = 0.5;
   const double ds = seg.S1 - seg.S0;

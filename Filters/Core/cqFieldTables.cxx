@@ -9,6 +9,7 @@ namespace cq
 void ElementFieldBounds(const std::vector<double>& coeffs, std::vector<double>& bounds)
 {
   const size_t ne = coeffs.size() / 10;
+  ReserveTable(bounds, 2 * ne);
   bounds.resize(2 * ne);
   for (size_t e = 0; e < ne; ++e)
   {
@@ -24,6 +25,7 @@ bool BuildFieldTables(
   BuildContext serial;
   BuildContext& run = ctx ? *ctx : serial;
   ElementFieldBounds(coeffs, tables.Bounds);
+  ReserveTable(tables.Derivatives, static_cast<size_t>(m.NumElements()));
   tables.Derivatives.resize(static_cast<size_t>(m.NumElements()));
   const bool done = run.Run(
     m.NumElements(),

@@ -192,7 +192,8 @@ constexpr double kStiffDepth = 8;
 struct PieceContext
 {
   const BernsteinPoly* F;
-  const TFInterval* I;
+  const TFPiece* I;
+  const TransferFunction* TF;
   double Length;
   double InvUnit;
   int* Evaluations;
@@ -202,7 +203,7 @@ template <int M>
 inline SubResult GaussStep(const PieceContext& pc, double p, double q)
 {
   const GaussTable<M>& g = GetGaussTable<M>();
-  const TFInterval& I = *pc.I;
+  const TFPiece& I = *pc.I;
   const double dt = q - p;
   const double h = pc.Length * dt;
   double sig[M], col[M][3], t[M], f[M];
@@ -215,11 +216,19 @@ inline SubResult GaussStep(const PieceContext& pc, double p, double q)
   {
     // Inside the piece's interval: a fitted field a rounding outside it would
     // extrapolate the linear colour and opacity past their end values.
-    const double x = std::min(std::max(f[i], I.X0), I.X1) - I.XRef;
+    const double xc = std::min(std::max(f[i], I.X0), I.X1);
+    const double x = xc - I.XRef;
     sig[i] = Sigma(I.ARef + x * I.SA, pc.InvUnit);
-    for (int k = 0; k < 3; ++k)
+    if (I.Fine0 == I.Fine1)
     {
-      col[i][k] = I.CRef[k] + x * I.SC[k];
+      for (int k = 0; k < 3; ++k)
+      {
+        col[i][k] = I.CRef[k] + x * I.SC[k];
+      }
+    }
+    else
+    {
+      pc.TF->PieceColor(I, xc, col[i]);
     }
   }
   *pc.Evaluations += M;
@@ -269,6 +278,19 @@ constexpr double kExactTolFloor = 1e-3;
 /// Split points kept per segment before it is halved instead (no heap).
 constexpr int kExactMaxSplits = 256;
 constexpr int kExactMaxHalvings = 20;
+/// From this tolerance of a segment up, its pieces run across all the smooth
+/// colour points of TransferFunction::Pieces: a resampled curve's corners are
+/// then far below what the step halving resolves. Below it they need
+/// resolving, a few bisections each, and a piece can hold thousands (past
+/// kExactQuietBisections: measured 1e-7 off at 5e-10): the pieces are cut
+/// at every kSplitStride-th of them too (PieceXDense).
+constexpr double kMergedPieceTol = 1e-8;
+/// Pieces integrated with the 3-point rule (order 6) instead of 5: from this
+/// tolerance up, where the opacity changes by at most kGauss3Spread over the
+/// piece (a gentle ramp: 13 % less time on the twisted mesh), not across a
+/// narrow peak's flank (8 % more time there).
+constexpr double kGauss3Tol = 1e-5;
+constexpr double kGauss3Spread = 0.25;
 
 /// Work per piece. A smooth piece needs a few bisections (a log-singular end
 /// ~2 per level, <= 100); so does a stiff front (2 per halving of the optical
@@ -311,12 +333,12 @@ inline double RoundOffOf(const BernsteinPoly& f)
 /// where a is near 1: the caller passes the opacity of the step's mean sigma),
 /// tau by h dsig, C by h (dsig |c| + sigma dc) directly and by h dsig C through
 /// the attenuation.
-inline double NoiseRate(const TFInterval& I, double a, double dx, double invUnit, double colorScale)
+inline double NoiseRate(const TFPiece& I, double a, double dx, double invUnit, double colorScale)
 {
   const double da = std::fabs(I.SA) * dx;
   const double sHi = Sigma(std::min(a + da, kMaxOpacity), invUnit);
   const double dsig = sHi - Sigma(std::max(a - da, 0.0), invUnit);
-  const double dc = std::max({ std::fabs(I.SC[0]), std::fabs(I.SC[1]), std::fabs(I.SC[2]) }) * dx;
+  const double dc = I.MaxColorSlope * dx;
   return 2 * (2 * dsig * colorScale + sHi * dc);
 }
 
@@ -331,13 +353,13 @@ inline void AccumulateSub(ExactAccumulator& acc, const SubResult& s)
 
 /// The closed form of a piece [ta, tb] over which opacity and colour are those
 /// of the field value x: a constant extinction over its length.
-inline void AddConstantPiece(ExactAccumulator& acc, const TFInterval& I, const TransferFunction& tf,
+inline void AddConstantPiece(ExactAccumulator& acc, const TFPiece& I, const TransferFunction& tf,
   double x, double length, double ta, double tb)
 {
   const double tau = Sigma(I.OpacityLinear(x), tf.InvUnit) * length * (tb - ta);
   const double alpha = -std::expm1(-tau);
   double c[3];
-  I.Color(x, c);
+  tf.PieceColor(I, x, c);
   for (int k = 0; k < 3; ++k)
   {
     acc.C[k] += acc.T * alpha * c[k];
@@ -345,10 +367,10 @@ inline void AddConstantPiece(ExactAccumulator& acc, const TFInterval& I, const T
   acc.T *= std::exp(-tau);
 }
 
-inline void Wall(ExactAccumulator& acc, const TFInterval& I, double x)
+inline void Wall(ExactAccumulator& acc, const TFPiece& I, const TransferFunction& tf, double x)
 {
   double c[3];
-  I.Color(x, c);
+  tf.PieceColor(I, x, c);
   for (int k = 0; k < 3; ++k)
   {
     acc.C[k] += acc.T * c[k];
@@ -361,7 +383,7 @@ inline void Wall(ExactAccumulator& acc, const TFInterval& I, double x)
 /// xa, xb are the exact field values at its ends.
 template <int M>
 inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double length,
-  const TransferFunction& tf, const TFInterval& I, double ta, double tb, double xa, double xb,
+  const TransferFunction& tf, const TFPiece& I, double ta, double tb, double xa, double xb,
   bool fConstant, double tol, double paramScale, double tEarly)
 {
   if (I.Transparent)
@@ -370,7 +392,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
   }
   if (I.Opaque || I.OpacityExactAt(xa) >= 1)
   {
-    Wall(acc, I, xa);
+    Wall(acc, I, tf, xa);
     return;
   }
   ++acc.Pieces;
@@ -388,7 +410,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
     };
     Pending stack[kExactMaxDepth + 2];
     int top = 0;
-    const PieceContext pc{ &f, &I, length, tf.InvUnit, &acc.Evaluations };
+    const PieceContext pc{ &f, &I, &tf, length, tf.InvUnit, &acc.Evaluations };
     const SubResult coarse = GaussStep<M>(pc, ta, tb);
     // Faint piece: a stays within [A0, A1] here, so its whole contribution is
     // at most T tauMax max(1, |c|); when that is below the local tolerance any
@@ -466,7 +488,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
           // (the limit for sigma -> inf; the colour varies over the step by
           // |SC| times the field's change over 2^-50 of the piece at most).
           double c[3];
-          I.Color(Eval(f, cur.P), c);
+          tf.PieceColor(I, Eval(f, cur.P), c);
           const double alpha = std::isnan(fine.Tau) ? 1.0 : -std::expm1(-fine.Tau);
           for (int k = 0; k < 3; ++k)
           {
@@ -494,7 +516,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
   }
   if (I.OpacityExactAt(xb) >= 1)
   {
-    Wall(acc, I, xb); // a reaches 1 at the end of the piece
+    Wall(acc, I, tf, xb); // a reaches 1 at the end of the piece
   }
 }
 
@@ -509,6 +531,7 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
     return;
   }
   const bool fConstant = (fmin == fmax);
+  const bool merged = tol >= kMergedPieceTol;
   struct SplitPoint
   {
     double T;
@@ -518,8 +541,9 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
   int ns = 0;
   if (!fConstant)
   {
-    const auto first = std::lower_bound(tf.SplitX.begin(), tf.SplitX.end(), fmin);
-    const auto last = std::upper_bound(tf.SplitX.begin(), tf.SplitX.end(), fmax);
+    const std::vector<double>& levels = merged ? tf.PieceX : tf.PieceXDense;
+    const auto first = std::lower_bound(levels.begin(), levels.end(), fmin);
+    const auto last = std::upper_bound(levels.begin(), levels.end(), fmax);
     LevelCrossing cross[kExactMaxSplits];
     const int nc = first == last
       ? 0
@@ -556,8 +580,17 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
     if (tb > ta)
     {
       const double xm = fConstant ? fmin : Eval(f, 0.5 * (ta + tb));
-      const TFInterval& I = tf.Intervals[static_cast<size_t>(tf.IntervalIndex(xm))];
-      IntegratePiece<M>(acc, f, length, tf, I, ta, tb, xa, xb, fConstant, tol, paramScale, tEarly);
+      const TFPiece& I = tf.Pieces[static_cast<size_t>(tf.PieceIndex(xm))];
+      if (M == 5 && tol >= kGauss3Tol && std::fabs(I.SA * (xb - xa)) <= kGauss3Spread)
+      {
+        IntegratePiece<3>(
+          acc, f, length, tf, I, ta, tb, xa, xb, fConstant, tol, paramScale, tEarly);
+      }
+      else
+      {
+        IntegratePiece<M>(
+          acc, f, length, tf, I, ta, tb, xa, xb, fConstant, tol, paramScale, tEarly);
+      }
     }
     ta = tb;
     xa = xb;

@@ -157,29 +157,56 @@ inline LocalTet MakeLocalTet(const BezierTet& b)
 /// all relative to P0 so far-off meshes keep their precision.
 constexpr int kNearIterations = 8;
 
-inline bool InvertNear(const LocalTet& t, const Vec3& x, const Vec3& guess, Vec3& uvw)
+/// Position (relative to P0) and Jacobian columns of a local tet at uvw, from
+/// the homogeneous form (see InvertNear).
+struct LocalJet
+{
+  Vec3 X;
+  Vec3 Col[3];
+};
+
+inline LocalJet EvalLocalJet(const LocalTet& t, const Vec3& uvw)
 {
   const Vec3* d = t.D;
+  const double l0 = 1.0 - uvw.x - uvw.y - uvw.z, l1 = uvw.x, l2 = uvw.y, l3 = uvw.z;
+  // G_k / 2 = l_k P_k + sum over edges (k, j) of l_j P_kj (P_0 = 0 locally).
+  const Vec3 g0 = l1 * d[4] + l2 * d[6] + l3 * d[7];
+  const Vec3 g1 = l1 * d[1] + l0 * d[4] + l2 * d[5] + l3 * d[8];
+  const Vec3 g2 = l2 * d[2] + l1 * d[5] + l0 * d[6] + l3 * d[9];
+  const Vec3 g3 = l3 * d[3] + l0 * d[7] + l1 * d[8] + l2 * d[9];
+  return { l0 * g0 + l1 * g1 + l2 * g2 + l3 * g3,
+    { 2.0 * (g1 - g0), 2.0 * (g2 - g0), 2.0 * (g3 - g0) } };
+}
+
+/// The Newton step at uvw towards the local point xl (x - P0), by Cramer's
+/// rule: uvw - step is the next iterate. False when J(uvw) is singular.
+inline bool LocalNewtonStep(const LocalTet& t, const Vec3& xl, const Vec3& uvw, Vec3& step)
+{
+  const LocalJet jet = EvalLocalJet(t, uvw);
+  const Vec3 r = jet.X - xl; // X - x
+  const Vec3 &c0 = jet.Col[0], &c1 = jet.Col[1], &c2 = jet.Col[2];
+  const double det = Det3(c0, c1, c2);
+  if (!(std::fabs(det) > 0.0))
+  {
+    return false;
+  }
+  const double inv = 1.0 / det;
+  step = Vec3(Det3(r, c1, c2) * inv, Det3(c0, r, c2) * inv, Det3(c0, c1, r) * inv);
+  return true;
+}
+
+inline bool InvertNear(const LocalTet& t, const Vec3& x, const Vec3& guess, Vec3& uvw)
+{
   const Vec3 xl = x - t.P0;
   uvw = guess;
   double prev = 0; // the previous step's size
   for (int it = 0; it < kNearIterations; ++it)
   {
-    const double l0 = 1.0 - uvw.x - uvw.y - uvw.z, l1 = uvw.x, l2 = uvw.y, l3 = uvw.z;
-    // G_k / 2 = l_k P_k + sum over edges (k, j) of l_j P_kj (P_0 = 0 locally).
-    const Vec3 g0 = l1 * d[4] + l2 * d[6] + l3 * d[7];
-    const Vec3 g1 = l1 * d[1] + l0 * d[4] + l2 * d[5] + l3 * d[8];
-    const Vec3 g2 = l2 * d[2] + l1 * d[5] + l0 * d[6] + l3 * d[9];
-    const Vec3 g3 = l3 * d[3] + l0 * d[7] + l1 * d[8] + l2 * d[9];
-    const Vec3 r = l0 * g0 + l1 * g1 + l2 * g2 + l3 * g3 - xl; // X - x
-    const Vec3 c0 = 2.0 * (g1 - g0), c1 = 2.0 * (g2 - g0), c2 = 2.0 * (g3 - g0);
-    const double det = Det3(c0, c1, c2);
-    if (!(std::fabs(det) > 0.0))
+    Vec3 step;
+    if (!LocalNewtonStep(t, xl, uvw, step))
     {
       return false;
     }
-    const double inv = 1.0 / det;
-    const Vec3 step(Det3(r, c1, c2) * inv, Det3(c0, r, c2) * inv, Det3(c0, c1, r) * inv);
     uvw -= step;
     const double sn = std::max(std::fabs(step.x), std::max(std::fabs(step.y), std::fabs(step.z)));
     if (!(sn < 1.0))

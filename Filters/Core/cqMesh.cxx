@@ -4,14 +4,38 @@
 #include "cqMesh.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 namespace cq
 {
+
+void AdviseHugePages(void* p, size_t bytes)
+{
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  // Below a few huge pages the table lives in the heap or gains nothing.
+  constexpr uintptr_t kHuge = uintptr_t(2) << 20;
+  if (p && bytes >= 4 * kHuge)
+  {
+    // Whole 4 KB pages inside the block only: its neighbours are not ours.
+    const uintptr_t lo = (reinterpret_cast<uintptr_t>(p) + 4095) & ~uintptr_t(4095);
+    const uintptr_t hi = (reinterpret_cast<uintptr_t>(p) + bytes) & ~uintptr_t(4095);
+    madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+  }
+#else
+  (void)p;
+  (void)bytes;
+#endif
+}
 
 // ---------------------------------------------------------------------------------------------
 // Helpers
@@ -321,22 +345,38 @@ static bool SelectCells(
 // Step 2: the points
 
 /// Point ids in range and finite coordinates (else false with rep.Error); the
-/// local frame's origin and the node bounds.
-static bool CheckPoints(
-  const MeshInput& in, const std::vector<int64_t>& accepted, Mesh& mesh, MeshReport& rep)
+/// local frame's origin and the node bounds. writer[p]: the first slot
+/// (10 i + k for node k of accepted[i]) that uses point p, all ones for none; each
+/// point is checked and added to the bounds at its first use only, which is
+/// the same box as adding it at every use.
+template <class W>
+static bool CheckPoints(const MeshInput& in, const std::vector<int64_t>& accepted, Mesh& mesh,
+  MeshReport& rep, std::vector<W>& writer)
 {
+  constexpr W kNone = ~W(0);
+  ReserveTable(writer, static_cast<size_t>(in.NumPoints));
+  writer.assign(static_cast<size_t>(in.NumPoints), kNone);
   Box3 box;
-  for (int64_t c : accepted)
+  for (size_t i = 0; i < accepted.size(); ++i)
   {
-    for (int64_t k = in.Offsets[c]; k < in.Offsets[c + 1]; ++k)
+    const int64_t c = accepted[i];
+    const int64_t* ids = in.Connectivity + in.Offsets[c];
+    const int64_t n = in.Offsets[c + 1] - in.Offsets[c];
+    for (int64_t k = 0; k < n; ++k)
     {
-      const int64_t id = in.Connectivity[k];
+      const int64_t id = ids[k];
       if (id < 0 || id >= in.NumPoints)
       {
         rep.Error = "cell " + std::to_string(c) + " refers to point " + std::to_string(id) +
           ", outside the " + std::to_string(in.NumPoints) + " points of the mesh";
         return false;
       }
+      W& w = writer[static_cast<size_t>(id)];
+      if (w != kNone)
+      {
+        continue;
+      }
+      w = static_cast<W>(10 * i + k);
       const double* p = in.Points + 3 * id;
       if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
       {
@@ -435,41 +475,99 @@ static ElementStatus ProveAndClassify(const BezierTet& tet, double linearTol, ui
   return shape.LinearEdge ? kLinearEdge : kCurved;
 }
 
+/// Bitwise equality: a node's control point is shared only where every
+/// element computes the very same doubles.
+static bool SameBits(const Vec3& a, const Vec3& b)
+{
+  return std::memcmp(&a, &b, sizeof(Vec3)) == 0;
+}
+
 /// Every accepted cell to its own slot of the tables (~0.4 us per element of
 /// arithmetic: run through run.Run, possibly in parallel), status[i] saying
 /// what it is; the invalid ones are squeezed out after (DropInvalid), so the
-/// result does not depend on how the loop was split. False when cancelled.
+/// result does not depend on how the loop was split. Each node's control
+/// point is written by its writer (CheckPoints), the first slot that uses it;
+/// a second pass flags the elements whose own conversion gives other bits
+/// for one of their nodes (kFlagOwnControl: their points are kept apart by
+/// KeepOwnControl). False when cancelled.
+template <class W>
 static bool ConvertElements(const MeshInput& in, const MeshOptions& opt,
-  const std::vector<int64_t>& accepted, Mesh& mesh, std::vector<uint8_t>& status, BuildContext& run,
-  MeshReport& rep)
+  const std::vector<int64_t>& accepted, const std::vector<W>& writer, Mesh& mesh,
+  std::vector<uint8_t>& status, BuildContext& run, MeshReport& rep)
 {
   const size_t n = accepted.size();
+  ReserveTable(mesh.CellIds, n);
+  ReserveTable(mesh.NodeIds, 10 * n);
+  ReserveTable(mesh.NodeControl, static_cast<size_t>(in.NumPoints));
   mesh.CellIds.resize(n);
   mesh.Flags.resize(n);
   status.assign(n, kInvalid);
-  if (!GrowInSteps(mesh.Control, 10 * n, run, 0.1, 0.15) ||
-    !GrowInSteps(mesh.NodeIds, 10 * n, run, 0.15, 0.2))
-  {
-    return Cancel(rep);
-  }
+  mesh.NodeIds.resize(10 * n);
+  mesh.NodeControl.resize(static_cast<size_t>(in.NumPoints));
   auto convert = [&](int64_t begin, int64_t end)
   {
     for (int64_t i = begin; i < end; ++i)
     {
       const int64_t c = accepted[static_cast<size_t>(i)];
       uint16_t flags = 0;
-      const BezierTet tet = ToBezier(in, mesh.Origin, c, mesh.NodeIds.data() + 10 * i, flags);
+      int64_t* nodes = mesh.NodeIds.data() + 10 * i;
+      const BezierTet tet = ToBezier(in, mesh.Origin, c, nodes, flags);
       mesh.CellIds[static_cast<size_t>(i)] = c;
-      std::copy(tet.P, tet.P + 10, mesh.Control.data() + 10 * i);
+      for (int k = 0; k < 10; ++k)
+      {
+        if (nodes[k] >= 0 && writer[static_cast<size_t>(nodes[k])] == static_cast<W>(10 * i + k))
+        {
+          mesh.NodeControl[static_cast<size_t>(nodes[k])] = tet.P[k];
+        }
+      }
       status[static_cast<size_t>(i)] = ProveAndClassify(tet, opt.LinearTolerance, flags);
       mesh.Flags[static_cast<size_t>(i)] = flags;
     }
   };
-  if (!run.Run(static_cast<int64_t>(n), convert, 0.2, 0.4))
+  auto compare = [&](int64_t begin, int64_t end)
+  {
+    for (int64_t i = begin; i < end; ++i)
+    {
+      uint16_t flags = 0;
+      int64_t nodes[10];
+      const BezierTet tet =
+        ToBezier(in, mesh.Origin, accepted[static_cast<size_t>(i)], nodes, flags);
+      bool same = true;
+      for (int k = 0; k < 10 && same; ++k)
+      {
+        same = nodes[k] < 0 || SameBits(tet.P[k], mesh.NodeControl[static_cast<size_t>(nodes[k])]);
+      }
+      if (!same)
+      {
+        mesh.Flags[static_cast<size_t>(i)] |= kFlagOwnControl;
+      }
+    }
+  };
+  if (!run.Run(static_cast<int64_t>(n), convert, 0.2, 0.35) ||
+    !run.Run(static_cast<int64_t>(n), compare, 0.35, 0.4))
   {
     return Cancel(rep);
   }
   return true;
+}
+
+/// The control points of the kFlagOwnControl elements, converted again from
+/// their cells (the same arithmetic as ConvertElements).
+static void KeepOwnControl(const MeshInput& in, Mesh& mesh)
+{
+  for (int64_t e = 0; e < mesh.NumElements(); ++e)
+  {
+    if (mesh.Flags[e] & kFlagOwnControl)
+    {
+      uint16_t flags = 0;
+      int64_t nodes[10];
+      const BezierTet tet = ToBezier(in, mesh.Origin, mesh.CellIds[e], nodes, flags);
+      mesh.OwnElements.push_back(e);
+      mesh.OwnControl.insert(mesh.OwnControl.end(), tet.P, tet.P + 10);
+    }
+  }
+  mesh.OwnElements.shrink_to_fit();
+  mesh.OwnControl.shrink_to_fit();
 }
 
 /// Squeezes the invalid elements out of the tables and counts the kinds; the
@@ -497,15 +595,20 @@ static bool DropInvalid(const MeshInput& in, const MeshOptions& opt,
     {
       mesh.CellIds[kept] = mesh.CellIds[i];
       mesh.Flags[kept] = mesh.Flags[i];
-      std::copy_n(mesh.Control.begin() + 10 * i, 10, mesh.Control.begin() + 10 * kept);
       std::copy_n(mesh.NodeIds.begin() + 10 * i, 10, mesh.NodeIds.begin() + 10 * kept);
     }
     ++kept;
   }
-  mesh.CellIds.resize(kept);
-  mesh.Flags.resize(kept);
-  mesh.Control.resize(10 * kept);
-  mesh.NodeIds.resize(10 * kept);
+  if (kept != n)
+  {
+    mesh.CellIds.resize(kept);
+    mesh.Flags.resize(kept);
+    mesh.NodeIds.resize(10 * kept);
+    mesh.CellIds.shrink_to_fit();
+    mesh.Flags.shrink_to_fit();
+    mesh.NodeIds.shrink_to_fit();
+  }
+  KeepOwnControl(in, mesh);
   if (rep.NumInvalid > 0)
   {
     const std::string what = std::to_string(rep.NumInvalid) +
@@ -541,13 +644,12 @@ static bool DropInvalid(const MeshInput& in, const MeshOptions& opt,
 // ---------------------------------------------------------------------------------------------
 // Step 4: the faces
 
-/// Does local face f of element e carry the same patch as the stored face
+/// Does local face f of element e carry the same patch as the owner side
 /// (bit for bit, corners matched)? corner[a]: e's local face corner at the
-/// stored patch's corner a.
-static bool SameFacePatch(const Mesh& mesh, int32_t face, int64_t e, int f, int8_t corner[3])
+/// owner patch's corner a.
+static bool SameFacePatch(const Mesh& mesh, FaceSide owner, int64_t e, int f, int8_t corner[3])
 {
-  const FaceSide owner = mesh.FaceOwner[face];
-  const BezierTri ownerPatch = mesh.FacePatch(face);
+  const BezierTri ownerPatch = FaceOf(mesh.Element(owner.Element), owner.LocalFace);
   const int64_t* nodes = mesh.NodeIds.data() + 10 * e;
   const int64_t* onodes = mesh.NodeIds.data() + 10 * static_cast<int64_t>(owner.Element);
   for (int a = 0; a < 3; ++a)
@@ -562,17 +664,245 @@ static bool SameFacePatch(const Mesh& mesh, int32_t face, int64_t e, int f, int8
       }
     }
   }
-  const Vec3* p = mesh.Control.data() + 10 * e;
+  const BezierTet tet = mesh.Element(e);
   bool same = true;
   for (int a = 0; a < 3 && same; ++a)
   {
     const int ca = kTetFace[f][corner[a]];
     const int cb = kTetFace[f][corner[(a + 1) % 3]];
-    const Vec3 q = p[kTetPairSlot[ca][cb]];
+    const Vec3 q = tet.P[kTetPairSlot[ca][cb]];
     const Vec3& r = ownerPatch.P[3 + a];
     same = q.x == r.x && q.y == r.y && q.z == r.z;
   }
   return same;
+}
+
+/// SameFacePatch's quick yes: both elements read their points from their
+/// nodes and the face's edge nodes are the same nodes, so the points are the
+/// same doubles. False: ask SameFacePatch. corner[] as there.
+static bool SharedNodes(const Mesh& mesh, FaceSide owner, int64_t e, int f, int8_t corner[3])
+{
+  const uint16_t kinds = mesh.Flags[owner.Element] | mesh.Flags[e];
+  if (kinds & (kFlagOwnControl | kFlagLinearCell))
+  {
+    return false;
+  }
+  const int64_t* nodes = mesh.NodeIds.data() + 10 * e;
+  const int64_t* onodes = mesh.NodeIds.data() + 10 * static_cast<int64_t>(owner.Element);
+  const int* oc = kTetFace[owner.LocalFace];
+  for (int a = 0; a < 3; ++a)
+  {
+    corner[a] = -1;
+    for (int b = 0; b < 3; ++b)
+    {
+      if (nodes[kTetFace[f][b]] == onodes[oc[a]])
+      {
+        corner[a] = static_cast<int8_t>(b);
+      }
+    }
+    if (corner[a] < 0)
+    {
+      return false;
+    }
+  }
+  for (int a = 0; a < 3; ++a)
+  {
+    const int ca = kTetFace[f][corner[a]];
+    const int cb = kTetFace[f][corner[(a + 1) % 3]];
+    if (nodes[kTetPairSlot[ca][cb]] != onodes[kTetPairSlot[oc[a]][oc[(a + 1) % 3]]])
+    {
+      return false;
+    }
+  }
+  return true;
+}
+
+/// The sorted corner ids of local face f of an element with point ids `nodes`.
+static void FaceKey(const int64_t* nodes, int f, int64_t k[3])
+{
+  k[0] = nodes[kTetFace[f][0]];
+  k[1] = nodes[kTetFace[f][1]];
+  k[2] = nodes[kTetFace[f][2]];
+  if (k[0] > k[1])
+  {
+    std::swap(k[0], k[1]);
+  }
+  if (k[1] > k[2])
+  {
+    std::swap(k[1], k[2]);
+  }
+  if (k[0] > k[1])
+  {
+    std::swap(k[0], k[1]);
+  }
+}
+
+/// BuildFaces for the usual mesh, without a hash table: the element sides
+/// (4 e + f) are bucketed by their smallest corner id (a counting sort, so
+/// each bucket lists its sides in ascending order) and matched within their
+/// bucket, buckets in parallel. When every corner triple occurs once or
+/// twice, the two sides of a pair are distinct elements and agree on their
+/// edge control points, the serial loop of BuildFaces would create a face at
+/// each triple's first side, in side order, and link the second: so the faces
+/// are numbered by their first sides and the tables come out identical. Any
+/// other mesh (duplicates, non-conforming or over-shared faces) returns
+/// false with the mesh's face tables untouched, and BuildFaces names the
+/// problem. Cancelled: false with rep.Cancelled.
+static bool BuildFacesBucketed(Mesh& mesh, BuildContext& run, MeshReport& rep)
+{
+  const int64_t ne = rep.NumElements;
+  const int64_t np = mesh.NumInputPoints;
+  const uint64_t nsides = 4 * static_cast<uint64_t>(ne);
+  if (nsides >= 0xFFFFFFFFu)
+  {
+    return false;
+  }
+  const int64_t* ids = mesh.NodeIds.data();
+  // Bucket offsets by smallest corner, then the sides in ascending order.
+  std::vector<uint32_t> start(static_cast<size_t>(np) + 1, 0);
+  for (uint64_t s = 0; s < nsides; ++s)
+  {
+    int64_t k[3];
+    FaceKey(ids + 10 * (s >> 2), static_cast<int>(s & 3), k);
+    ++start[static_cast<size_t>(k[0]) + 1];
+  }
+  for (int64_t p = 0; p < np; ++p)
+  {
+    start[p + 1] += start[p];
+  }
+  std::vector<uint32_t> sides;
+  ReserveTable(sides, static_cast<size_t>(nsides));
+  sides.resize(static_cast<size_t>(nsides));
+  {
+    std::vector<uint32_t> next(start.begin(), start.end() - 1);
+    for (uint64_t s = 0; s < nsides; ++s)
+    {
+      int64_t k[3];
+      FaceKey(ids + 10 * (s >> 2), static_cast<int>(s & 3), k);
+      sides[next[static_cast<size_t>(k[0])]++] = static_cast<uint32_t>(s);
+    }
+  }
+  if (!Checked(run, 0.6, rep))
+  {
+    return false;
+  }
+  // partner[s]: the other side of s's face (kNone: boundary); corner[s] for
+  // the second side of a pair: its local corners at the first's, 2 bits each.
+  constexpr uint32_t kNone = 0xFFFFFFFFu;
+  std::vector<uint32_t> partner;
+  std::vector<uint8_t> corners;
+  ReserveTable(partner, static_cast<size_t>(nsides));
+  ReserveTable(corners, static_cast<size_t>(nsides));
+  partner.resize(static_cast<size_t>(nsides));
+  corners.resize(static_cast<size_t>(nsides));
+  std::atomic<bool> irregular(false);
+  auto match = [&](int64_t p0, int64_t p1)
+  {
+    struct Entry
+    {
+      int64_t B, C;
+      uint32_t Side;
+    };
+    std::vector<Entry> bucket;
+    for (int64_t p = p0; p < p1 && !irregular.load(std::memory_order_relaxed); ++p)
+    {
+      bucket.clear();
+      for (uint32_t i = start[p]; i < start[p + 1]; ++i)
+      {
+        int64_t k[3];
+        FaceKey(ids + 10 * (sides[i] >> 2), static_cast<int>(sides[i] & 3), k);
+        bucket.push_back({ k[1], k[2], sides[i] });
+      }
+      // Stable: equal triples keep their side order.
+      std::stable_sort(bucket.begin(), bucket.end(),
+        [](const Entry& x, const Entry& y) { return x.B < y.B || (x.B == y.B && x.C < y.C); });
+      for (size_t i = 0; i < bucket.size();)
+      {
+        size_t j = i + 1;
+        while (j < bucket.size() && bucket[j].B == bucket[i].B && bucket[j].C == bucket[i].C)
+        {
+          ++j;
+        }
+        if (j - i == 1)
+        {
+          partner[bucket[i].Side] = kNone;
+        }
+        else if (j - i == 2)
+        {
+          const uint32_t s0 = bucket[i].Side, s1 = bucket[i + 1].Side;
+          const FaceSide first{ static_cast<int32_t>(s0 >> 2), static_cast<int8_t>(s0 & 3) };
+          const int64_t e1 = s1 >> 2;
+          const int f1 = static_cast<int>(s1 & 3);
+          const int* c0 = kTetFace[first.LocalFace];
+          const int* c1 = kTetFace[f1];
+          const bool sameElement =
+            ids[10 * static_cast<int64_t>(first.Element) + (6 - c0[0] - c0[1] - c0[2])] ==
+            ids[10 * e1 + (6 - c1[0] - c1[1] - c1[2])];
+          int8_t corner[3];
+          if (sameElement ||
+            (!SharedNodes(mesh, first, e1, f1, corner) &&
+              !SameFacePatch(mesh, first, e1, f1, corner)))
+          {
+            irregular.store(true, std::memory_order_relaxed);
+            return;
+          }
+          partner[s0] = s1;
+          partner[s1] = s0;
+          corners[s1] = static_cast<uint8_t>(corner[0] | (corner[1] << 2) | (corner[2] << 4));
+        }
+        else
+        {
+          irregular.store(true, std::memory_order_relaxed);
+          return;
+        }
+        i = j;
+      }
+    }
+  };
+  if (!run.Run(np, match, 0.6, 0.9))
+  {
+    return Cancel(rep);
+  }
+  if (irregular.load())
+  {
+    return false;
+  }
+  size_t nf = 0;
+  for (uint64_t s = 0; s < nsides; ++s)
+  {
+    nf += partner[s] == kNone || partner[s] > s ? 1 : 0;
+  }
+  ReserveTable(mesh.FaceOwner, nf);
+  ReserveTable(mesh.FaceOther, nf);
+  ReserveTable(mesh.OtherCorner, 3 * nf);
+  mesh.FaceOwner.resize(nf);
+  mesh.FaceOther.resize(nf);
+  mesh.OtherCorner.resize(3 * nf);
+  size_t face = 0;
+  for (uint64_t s = 0; s < nsides; ++s)
+  {
+    const uint32_t t = partner[s];
+    if (t != kNone && t < s)
+    {
+      continue;
+    }
+    mesh.FaceOwner[face] = FaceSide{ static_cast<int32_t>(s >> 2), static_cast<int8_t>(s & 3) };
+    int8_t* oc = mesh.OtherCorner.data() + 3 * face;
+    if (t == kNone)
+    {
+      oc[0] = oc[1] = oc[2] = -1;
+    }
+    else
+    {
+      mesh.FaceOther[face] = FaceSide{ static_cast<int32_t>(t >> 2), static_cast<int8_t>(t & 3) };
+      for (int a = 0; a < 3; ++a)
+      {
+        oc[a] = static_cast<int8_t>((corners[t] >> (2 * a)) & 3);
+      }
+    }
+    ++face;
+  }
+  return true;
 }
 
 /// Face adjacency by sorted corner ids. A face is shared only when the two
@@ -582,8 +912,11 @@ static bool SameFacePatch(const Mesh& mesh, int32_t face, int64_t e, int f, int8
 /// when cancelled.
 static bool BuildFaces(Mesh& mesh, BuildContext& run, MeshReport& rep)
 {
+  if (BuildFacesBucketed(mesh, run, rep) || rep.Cancelled)
+  {
+    return !rep.Cancelled;
+  }
   const int64_t ne = rep.NumElements;
-  mesh.ElementFaces.assign(static_cast<size_t>(4 * ne), -1);
   mesh.FaceOwner.reserve(static_cast<size_t>(2 * ne + 8));
   mesh.FaceOther.reserve(static_cast<size_t>(2 * ne + 8));
   mesh.OtherCorner.reserve(static_cast<size_t>(6 * ne + 24));
@@ -650,14 +983,13 @@ static bool BuildFaces(Mesh& mesh, BuildContext& run, MeshReport& rep)
       {
         const int32_t face = slot.Face;
         int8_t corner[3];
-        if (SameFacePatch(mesh, face, e, f, corner))
+        if (SameFacePatch(mesh, mesh.FaceOwner[face], e, f, corner))
         {
           mesh.FaceOther[face] = FaceSide{ static_cast<int32_t>(e), static_cast<int8_t>(f) };
           for (int a = 0; a < 3; ++a)
           {
             mesh.OtherCorner[3 * face + a] = corner[a];
           }
-          mesh.ElementFaces[4 * e + f] = face;
           continue;
         }
         ++rep.NumNonConformingFaces;
@@ -682,9 +1014,11 @@ static bool BuildFaces(Mesh& mesh, BuildContext& run, MeshReport& rep)
       mesh.FaceOwner.push_back(FaceSide{ static_cast<int32_t>(e), static_cast<int8_t>(f) });
       mesh.FaceOther.push_back(FaceSide{});
       mesh.OtherCorner.insert(mesh.OtherCorner.end(), { -1, -1, -1 });
-      mesh.ElementFaces[4 * e + f] = face;
     }
   }
+  mesh.FaceOwner.shrink_to_fit();
+  mesh.FaceOther.shrink_to_fit();
+  mesh.OtherCorner.shrink_to_fit();
   if (numDuplicates > 0)
   {
     std::string pairs;
@@ -742,9 +1076,18 @@ MeshReport BuildMesh(const MeshInput& in, const MeshOptions& opt, Mesh& mesh, Bu
   mesh = Mesh();
   std::vector<int64_t> accepted;
   std::vector<uint8_t> status;
+  // Points and conversion, with the writers' slots in 32 bits where they fit
+  // (half the bytes of a randomly accessed table).
+  auto pointsAndElements = [&](auto& writer)
+  {
+    return CheckPoints(in, accepted, mesh, rep, writer) && Checked(run, 0.1, rep) &&
+      ConvertElements(in, opt, accepted, writer, mesh, status, run, rep);
+  };
+  std::vector<uint32_t> writer32;
+  std::vector<uint64_t> writer64;
   const bool built = SelectCells(in, opt, rep, accepted) && Checked(run, 0.05, rep) &&
-    CheckPoints(in, accepted, mesh, rep) && Checked(run, 0.1, rep) &&
-    ConvertElements(in, opt, accepted, mesh, status, run, rep) &&
+    (10 * accepted.size() < 0xFFFFFFFFu ? pointsAndElements(writer32)
+                                        : pointsAndElements(writer64)) &&
     DropInvalid(in, opt, status, mesh, rep) && BuildFaces(mesh, run, rep);
   if (!built)
   {
@@ -763,6 +1106,7 @@ bool BuildBezierField(const Mesh& mesh, const double* values, bool cellData,
   std::vector<double>& coeffs, std::string& error)
 {
   const int64_t ne = mesh.NumElements();
+  ReserveTable(coeffs, static_cast<size_t>(10 * ne));
   coeffs.resize(static_cast<size_t>(10 * ne));
   for (int64_t e = 0; e < ne; ++e)
   {

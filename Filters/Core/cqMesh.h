@@ -5,8 +5,10 @@
 // over raw arrays, the kind of each cell (CellKind) and the names of its cell
 // types; every message is built here so both filters say the same.
 //
-// Cost: one pass over the cells plus one open-addressing hash of the 4 faces
-// of every tetrahedron, so time and memory are linear in the mesh.
+// Cost: a few passes over the cells; faces are matched by a counting sort of
+// the element sides on their smallest corner id (an open-addressing hash for
+// meshes with duplicated, over-shared or non-conforming faces), so time and
+// memory are linear in the mesh. Control points are held once per node.
 #ifndef cqMesh_h
 #define cqMesh_h
 
@@ -14,12 +16,32 @@
 #include "cqTypes.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace cq
 {
+
+/// Asks the OS to back [p, p + bytes) with huge pages where it can (Linux
+/// transparent huge pages in "madvise" mode; elsewhere nothing). For fresh
+/// tables of many MB: first touching 4 KB pages costs more than the build's
+/// arithmetic on virtual machines (~3 ms per MB measured, ~0.4 ms with huge pages).
+void AdviseHugePages(void* p, size_t bytes);
+
+/// v.reserve(n), with huge pages advised for a large table before it is first written.
+template <class T>
+void ReserveTable(std::vector<T>& v, size_t n)
+{
+  const bool fresh = v.capacity() < n;
+  v.reserve(n);
+  if (fresh)
+  {
+    AdviseHugePages(v.data(), n * sizeof(T));
+  }
+}
 
 /// What a cell is to the kernel. The caller maps its own cell types to these
 /// (the VTK intake: VTK's type codes and dimensions).
@@ -95,6 +117,10 @@ enum ElementFlag : uint16_t
   kFlagFaceAffine0 = 1u << 1, ///< bits 1..4: face f is a flat triangle
   kFlagLinearCell = 1u << 5,  ///< input was a LinearTet (linear field)
   kFlagBezierCell = 1u << 6,  ///< input was a BezierTet (values are control values)
+  /// The element's control points are not those of its nodes (a node that is
+  /// a corner here and an edge node elsewhere, non-conforming edges): they are
+  /// kept with the element, in Mesh::OwnControl.
+  kFlagOwnControl = 1u << 7,
 };
 
 /// One side of a face: element index and local face index (kTetFace order).
@@ -104,11 +130,58 @@ struct FaceSide
   int8_t LocalFace = -1;
 };
 
-/// The element table. Geometry is in a local frame: world = Origin + local.
-/// Faces are stored once; Owner sees the face patch FaceOf(owner, local)
-/// oriented outward, Other (if any) sees the identical patch oriented inward,
-/// so both neighbours intersect bit-for-bit the same surface.
-struct Mesh
+struct Mesh;
+
+/// The elements' control points read as one flat array, 10 per element:
+/// Control[10 e + k] is control point k of element e (cqTypes.h order). They
+/// are stored once per node (Mesh::NodeControl) and gathered on reading, so a
+/// point shared by n elements is held once, not n times (240 B per element
+/// become ~35 B for a conforming quadratic mesh, ~1.4 nodes per element).
+class ControlPoints
+{
+public:
+  class Iterator
+  {
+  public:
+    Iterator(const ControlPoints* c, size_t i)
+      : C(c)
+      , I(i)
+    {
+    }
+    Vec3 operator*() const { return (*this->C)[this->I]; }
+    Iterator& operator++()
+    {
+      ++this->I;
+      return *this;
+    }
+    bool operator==(const Iterator& o) const { return this->I == o.I; }
+    bool operator!=(const Iterator& o) const { return this->I != o.I; }
+
+  private:
+    const ControlPoints* C;
+    size_t I;
+  };
+
+  explicit ControlPoints(const Mesh* m)
+    : M(m)
+  {
+  }
+  // Bound to its mesh for life: Mesh copies and moves its tables, not this.
+  ControlPoints(const ControlPoints&) = delete;
+  ControlPoints& operator=(const ControlPoints&) = delete;
+
+  inline Vec3 operator[](size_t i) const;
+  inline size_t size() const;
+  bool empty() const { return this->size() == 0; }
+  Iterator begin() const { return Iterator(this, 0); }
+  Iterator end() const { return Iterator(this, this->size()); }
+
+private:
+  const Mesh* M;
+};
+
+/// The element table's storage (Mesh adds the accessors).
+struct MeshTables
 {
   Vec3 Origin;
   /// Box of the points the elements use (world coordinates; unused points,
@@ -117,61 +190,146 @@ struct Mesh
   Box3 NodeBounds;
   int64_t NumInputPoints = 0;
   std::vector<int64_t> CellIds; ///< element -> input cell id
-  std::vector<Vec3> Control;    ///< 10 Bezier control points per element
   std::vector<int64_t> NodeIds; ///< 10 input point ids per element (-1: none, linear tet edges)
-  std::vector<uint16_t> Flags;  ///< ElementFlag bits per element
-  std::vector<int32_t> ElementFaces; ///< 4 face ids per element
-  std::vector<FaceSide> FaceOwner;   ///< per face
-  std::vector<FaceSide> FaceOther;   ///< per face; Element == -1 on the boundary
+  /// Per input point: the Bezier control point its node is, in the local
+  /// frame (a corner's position; an edge node's 2 x_ij - (x_i + x_j) / 2 for
+  /// Lagrange cells; the point itself for Bezier cells). Linear tets' edge
+  /// control points are their edges' midpoints, computed on reading.
+  std::vector<Vec3> NodeControl;
+  std::vector<int64_t> OwnElements; ///< the kFlagOwnControl elements, ascending
+  std::vector<Vec3> OwnControl;     ///< their 10 control points each, in that order
+  std::vector<uint16_t> Flags;      ///< ElementFlag bits per element
+  std::vector<FaceSide> FaceOwner;  ///< per face
+  std::vector<FaceSide> FaceOther;  ///< per face; Element == -1 on the boundary
   /// Per face: OtherCorner[3 * f + k] is the Other element's local face corner
   /// (0..2 in kTetFace order) that coincides with the owner patch's corner k.
   std::vector<int8_t> OtherCorner;
+};
 
-  int64_t NumElements() const { return static_cast<int64_t>(CellIds.size()); }
-  int64_t NumFaces() const { return static_cast<int64_t>(FaceOwner.size()); }
+/// The element table. Geometry is in a local frame: world = Origin + local.
+/// Faces are stored once; Owner sees the face patch FaceOf(owner, local)
+/// oriented outward, Other (if any) sees the identical patch oriented inward,
+/// so both neighbours intersect bit-for-bit the same surface.
+struct Mesh : MeshTables
+{
+  ControlPoints Control{ this };
+
+  Mesh() = default;
+  Mesh(const Mesh& o)
+    : MeshTables(o)
+  {
+  }
+  Mesh(Mesh&& o) noexcept
+    : MeshTables(std::move(o))
+  {
+  }
+  Mesh& operator=(const Mesh& o)
+  {
+    MeshTables::operator=(o);
+    return *this;
+  }
+  Mesh& operator=(Mesh&& o) noexcept
+  {
+    MeshTables::operator=(std::move(o));
+    return *this;
+  }
+
+  int64_t NumElements() const { return static_cast<int64_t>(this->CellIds.size()); }
+  int64_t NumFaces() const { return static_cast<int64_t>(this->FaceOwner.size()); }
+  /// The control points of an element kept with it (kFlagOwnControl).
+  const Vec3* OwnControlOf(int64_t e) const
+  {
+    const auto it = std::lower_bound(this->OwnElements.begin(), this->OwnElements.end(), e);
+    return this->OwnControl.data() + 10 * (it - this->OwnElements.begin());
+  }
   BezierTet Element(int64_t e) const
   {
     BezierTet t;
-    std::copy(Control.begin() + 10 * e, Control.begin() + 10 * e + 10, t.P);
+    const uint16_t flags = this->Flags[e];
+    if (flags & kFlagOwnControl)
+    {
+      std::copy(this->OwnControlOf(e), this->OwnControlOf(e) + 10, t.P);
+      return t;
+    }
+    const int64_t* n = this->NodeIds.data() + 10 * e;
+    const Vec3* c = this->NodeControl.data();
+    if (flags & kFlagLinearCell)
+    {
+      const Vec3 corners[4] = { c[n[0]], c[n[1]], c[n[2]], c[n[3]] };
+      return LinearTetToBezier(corners);
+    }
+    for (int k = 0; k < 10; ++k)
+    {
+      t.P[k] = c[n[k]];
+    }
     return t;
   }
-  bool IsLinearEdge(int64_t e) const { return (Flags[e] & kFlagLinearEdge) != 0; }
-  bool IsFaceAffine(int64_t e, int f) const { return (Flags[e] & (kFlagFaceAffine0 << f)) != 0; }
+  /// Control point k of element e (Control[10 e + k]).
+  Vec3 ControlPoint(int64_t e, int k) const
+  {
+    const uint16_t flags = this->Flags[e];
+    if ((flags & kFlagOwnControl) || (k >= 4 && (flags & kFlagLinearCell)))
+    {
+      return this->Element(e).P[k];
+    }
+    return this->NodeControl[this->NodeIds[10 * e + k]];
+  }
+  bool IsLinearEdge(int64_t e) const { return (this->Flags[e] & kFlagLinearEdge) != 0; }
+  bool IsFaceAffine(int64_t e, int f) const
+  {
+    return (this->Flags[e] & (kFlagFaceAffine0 << f)) != 0;
+  }
   /// The face patch in the owner's outward orientation.
   BezierTri FacePatch(int64_t face) const
   {
-    const FaceSide& o = FaceOwner[face];
-    const Vec3* p = Control.data() + 10 * static_cast<int64_t>(o.Element);
-    BezierTri tri;
+    const FaceSide& o = this->FaceOwner[face];
     const int* c = kTetFace[o.LocalFace];
-    for (int k = 0; k < 3; ++k)
+    const int slot[6] = { c[0], c[1], c[2], kTetPairSlot[c[0]][c[1]], kTetPairSlot[c[1]][c[2]],
+      kTetPairSlot[c[2]][c[0]] };
+    BezierTri tri;
+    const int64_t e = o.Element;
+    if (this->Flags[e] & (kFlagOwnControl | kFlagLinearCell))
     {
-      tri.P[k] = p[c[k]];
+      const BezierTet t = this->Element(e);
+      for (int k = 0; k < 6; ++k)
+      {
+        tri.P[k] = t.P[slot[k]];
+      }
+      return tri;
     }
-    for (int k = 0; k < 3; ++k)
+    const int64_t* n = this->NodeIds.data() + 10 * e;
+    for (int k = 0; k < 6; ++k)
     {
-      tri.P[3 + k] = p[kTetPairSlot[c[k]][c[(k + 1) % 3]]];
+      tri.P[k] = this->NodeControl[n[slot[k]]];
     }
     return tri;
   }
   /// Bytes held by the tables above (for the memory budget).
   size_t MemoryBytes() const
   {
-    return CellIds.capacity() * sizeof(int64_t) + Control.capacity() * sizeof(Vec3) +
-      NodeIds.capacity() * sizeof(int64_t) + Flags.capacity() * sizeof(uint16_t) +
-      ElementFaces.capacity() * sizeof(int32_t) +
-      (FaceOwner.capacity() + FaceOther.capacity()) * sizeof(FaceSide) + OtherCorner.capacity();
+    return this->CellIds.capacity() * sizeof(int64_t) + this->NodeIds.capacity() * sizeof(int64_t) +
+      this->NodeControl.capacity() * sizeof(Vec3) + this->OwnElements.capacity() * sizeof(int64_t) +
+      this->OwnControl.capacity() * sizeof(Vec3) + this->Flags.capacity() * sizeof(uint16_t) +
+      (this->FaceOwner.capacity() + this->FaceOther.capacity()) * sizeof(FaceSide) +
+      this->OtherCorner.capacity();
   }
 };
 
+inline Vec3 ControlPoints::operator[](size_t i) const
+{
+  return this->M->ControlPoint(static_cast<int64_t>(i / 10), static_cast<int>(i % 10));
+}
+
+inline size_t ControlPoints::size() const
+{
+  return 10 * this->M->CellIds.size();
+}
+
 /// Builds the element table and face adjacency. Returns the report; on failure
 /// `mesh` is left empty. ctx (optional): checked after the cell and point
-/// passes; the per-element conversion and validity proof run through ctx->Run;
-/// the tables grow in steps of ~16 MB with a check after each, and the face
-/// pass checks ctx every 65536 elements (fractions by wall time for 1.31 M
-/// twisted tets, where allocating and first touching the ~0.6 GB of tables
-/// weighs as much as the arithmetic). Cancelled: report.Cancelled. The result
-/// does not depend on ctx.
+/// passes; the per-element conversion, validity proof and face matching run
+/// through ctx->Run (the hash fallback checks ctx every 65536 elements).
+/// Cancelled: report.Cancelled. The result does not depend on ctx.
 MeshReport BuildMesh(
   const MeshInput& in, const MeshOptions& opt, Mesh& mesh, BuildContext* ctx = nullptr);
 

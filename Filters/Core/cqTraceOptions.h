@@ -14,6 +14,20 @@ namespace cq
 constexpr int kMinTessellationLevel = 1;
 constexpr int kMaxTessellationLevel = 1000;
 
+/// The range of TraceOptions::MaximumError: below 1e-8 the field's and the
+/// integrals' double round-off takes a visible share; above 0.1 a pixel could
+/// be anything.
+constexpr double kMinMaximumError = 1e-8;
+constexpr double kMaxMaximumError = 1e-1;
+/// How MaximumError is shared out: the integration's tolerance, the field
+/// fits' error (through the transfer function's sensitivity, per ray), the
+/// resampling of transfer functions that are not piecewise linear, and the
+/// light left behind when a ray stops early. They add up to 1.
+constexpr double kIntegrationShare = 0.5;
+constexpr double kFieldShare = 0.4;
+constexpr double kResampleShare = 0.05;
+constexpr double kTerminationShare = 0.05;
+
 /// How segments are found and integrated.
 enum class TraceMethod : int
 {
@@ -37,21 +51,32 @@ struct TraceOptions
   int TessellationLevel = 20;
   /// Paper / Sampled: distance between samples along the ray (world units, > 0).
   double SampleDistance = 0.01;
-  /// Exact: absolute accuracy of the field fit along a segment, as a fraction of
-  /// the field's range. 1e-7 of the range moves the integral by far less than
-  /// 1e-3 even for peaks 1e-3 of the range wide with opacity slopes of 1e3.
-  double FieldTolerance = 1e-7;
-  /// Exact: absolute tolerance of a ray's RGB and alpha integral, shared out
-  /// among its segments by length (so it bounds the whole ray, however many
-  /// elements it crosses). 1e-4: the integrator's error control is
-  /// conservative (measured errors 20-40x below the request on the paper's
-  /// scenes), so 1e-4 delivers a few 1e-6, below the field fit's share on
-  /// the paper's scenes; 1e-5 cost 7-13 % more time for no measured change.
-  double IntegrationTolerance = 1e-4;
+  /// Exact: the bound on every pixel's premultiplied RGBA error against the
+  /// compositing contract's integral, in [kMinMaximumError, kMaxMaximumError].
+  /// It is shared out (kIntegrationShare, kFieldShare, kResampleShare,
+  /// kTerminationShare) into the tolerances below when they are 0. 1e-3 is a
+  /// quarter of an 8-bit level.
+  double MaximumError = 1e-3;
+  /// Exact, expert override (0, the default: derived from MaximumError per
+  /// ray, see FieldToleranceForRay): absolute accuracy of the field fit
+  /// along a segment, as a fraction of the field's range.
+  double FieldTolerance = 0;
+  /// Exact, expert override (0, the default: kIntegrationShare x
+  /// MaximumError): absolute tolerance of a ray's RGB and alpha integral,
+  /// shared out among its segments by length (so it bounds the whole ray,
+  /// however many elements it crosses).
+  double IntegrationTolerance = 0;
   /// A ray stops once its transmittance drops below this (its remaining
   /// contribution is then below it too).
   double TerminationTransmittance = 1e-6;
 };
+
+/// The integration tolerance a trace uses: the override, or its share of
+/// MaximumError.
+inline double IntegrationToleranceOf(const TraceOptions& o)
+{
+  return o.IntegrationTolerance > 0 ? o.IntegrationTolerance : kIntegrationShare * o.MaximumError;
+}
 
 /// Statistics of one ray (summed by the caller for diagnostics).
 struct TraceStats
@@ -61,6 +86,7 @@ struct TraceStats
   int64_t SkippedSegments = 0; ///< zero opacity over the element's field range
   int64_t FieldEvaluations = 0;
   int64_t FitFailures = 0; ///< fits that needed subdivision
+  int64_t SeriesFits = 0;  ///< segments whose field came from the Taylor series
 };
 
 } // namespace cq

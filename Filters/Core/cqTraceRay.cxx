@@ -9,6 +9,20 @@
 namespace cq
 {
 
+double FieldToleranceForRay(const TraceInputs& in, const FieldSensitivity& s, double totalLength)
+{
+  const TraceOptions& opt = in.Options;
+  if (opt.FieldTolerance > 0)
+  {
+    return std::max(in.FieldFloor, opt.FieldTolerance * in.FieldScale);
+  }
+  const double sensitivity = s.Color + s.PerLength * totalLength;
+  // A field nothing depends on (constant colour and opacity) still gets a
+  // fit: to its whole range.
+  const double tol = sensitivity > 0 ? kFieldShare * opt.MaximumError / sensitivity : in.FieldScale;
+  return std::max(in.FieldFloor, std::min(tol, in.FieldScale));
+}
+
 RayResult TraceRay(
   const TraceInputs& in, const Ray& ray, TraceScratch& scratch, TraceStats& stats, double sMax)
 {
@@ -33,7 +47,6 @@ RayResult TraceRay(
     in.Culling && in.Culling->Active() ? in.Culling->Element.data() : nullptr;
   BuildSegments(m, ray, scratch.Hits, 1e-10 * scene.Size / dirLen, scratch.Segments, sMax, visible);
   double T = 1.0;
-  const double absTol = opt.FieldTolerance * in.FieldScale;
   // The integration budget per unit length (world units): each segment gets
   // its share, so the tolerances of all segments add up to the ray's.
   // Segments of elements that are transparent throughout take no share, so
@@ -52,7 +65,9 @@ RayResult TraceRay(
       totalLength += (seg.S1 - seg.S0) * dirLen;
     }
   }
-  const double tolPerLength = totalLength > 0 ? opt.IntegrationTolerance / totalLength : 0.0;
+  const double tolPerLength = totalLength > 0 ? IntegrationToleranceOf(opt) / totalLength : 0.0;
+  const double absTol = FieldToleranceForRay(
+    in, in.HaveSensitivity ? in.Sensitivity : SensitivityToField(tf), totalLength);
   SegmentPiece* stack = scratch.Pieces;
   auto cancelled = [&in, &result]()
   {
@@ -72,7 +87,8 @@ RayResult TraceRay(
       ++stats.SkippedSegments;
       continue;
     }
-    if (!in.Tables->Derivatives.empty() && opt.Method != TraceMethod::Paper)
+    if (!in.Tables->Derivatives.empty() && opt.Method != TraceMethod::Paper &&
+      !tf.NowhereTransparent)
     {
       // Nothing to do when the opacity is 0 wherever f can be (no inversion
       // needed): |f'| <= G along the segment keeps f within (f0 + f1 -+ G len)
@@ -103,25 +119,39 @@ RayResult TraceRay(
       }
       const SegmentPiece p = stack[--top];
       BernsteinPoly poly;
-      const FieldFit fit =
-        FieldAlongSegment(m, fieldCoeffs, ray, p.Seg, opt.Method, absTol, &tf, poly, stats);
+      const bool maySplit = p.Depth < kMaxSplitDepth && top + 2 <= kSplitStack;
+      Vec3 seriesMid(NAN, NAN, NAN); // set by the series when it asks for the split
+      const FieldFit fit = FieldAlongSegment(m, fieldCoeffs, ray, p.Seg, opt.Method, absTol, &tf,
+        poly, stats, maySplit ? &seriesMid : nullptr);
+      const bool haveSeriesMid = !std::isnan(seriesMid.x);
       if (fit == FieldFit::Transparent)
       {
         ++stats.SkippedSegments;
         continue;
       }
-      if (fit == FieldFit::NotConverged && p.Depth < 12 && top + 2 <= 32)
+      if (fit == FieldFit::NotConverged && maySplit)
       {
         ++stats.FitFailures;
-        // Halve in s; the middle parameters by inversion from the curve guess.
+        // Halve in s; the middle parameters by inversion from the series'
+        // guess, else the curve's.
         RaySegment a = p.Seg, b = p.Seg;
         const double sm = 0.5 * (p.Seg.S0 + p.Seg.S1);
         const BezierTet tet = m.Element(p.Seg.Element);
-        Vec3 ctl;
-        ParameterCurve(tet, ray.Direction, p.Seg.Uvw0, p.Seg.Uvw1, ctl);
-        const Vec3 guess = QuadraticCurve(p.Seg.Uvw0, ctl, p.Seg.Uvw1, 0.5);
-        const InverseResult r = LocateInElement(tet, ray.Origin + sm * ray.Direction, &guess);
-        const Vec3 um = r.Status == InverseStatus::Failed ? guess : r.Uvw;
+        Vec3 guess = seriesMid;
+        if (!haveSeriesMid)
+        {
+          Vec3 ctl;
+          ParameterCurve(tet, ray.Direction, p.Seg.Uvw0, p.Seg.Uvw1, ctl);
+          guess = QuadraticCurve(p.Seg.Uvw0, ctl, p.Seg.Uvw1, 0.5);
+        }
+        const Vec3 xm = ray.Origin + sm * ray.Direction;
+        Vec3 um;
+        if (!(haveSeriesMid && InvertNear(MakeLocalTet(tet), xm, guess, um) &&
+              MinWeight(um) >= -1e-9))
+        {
+          const InverseResult r = LocateInElement(tet, xm, &guess);
+          um = r.Status == InverseStatus::Failed ? guess : r.Uvw;
+        }
         a.S1 = sm;
         a.Uvw1 = um;
         b.S0 = sm;

@@ -18,8 +18,12 @@
 namespace cq
 {
 
-/// A piece of a segment waiting on TraceRay's split stack (segments whose
-/// field does not fit one polynomial are halved, at most 12 times).
+/// How often TraceRay may halve a segment whose field does not fit one
+/// polynomial, and the depth of its stack of pieces.
+constexpr int kMaxSplitDepth = 12;
+constexpr int kSplitStack = 32;
+
+/// A piece of a segment waiting on TraceRay's split stack.
 struct SegmentPiece
 {
   RaySegment Seg;
@@ -31,7 +35,7 @@ struct TraceScratch
 {
   std::vector<RayHit> Hits;
   std::vector<RaySegment> Segments;
-  SegmentPiece Pieces[32]; // here, not on TraceRay's stack: its Vec3s zero on construction
+  SegmentPiece Pieces[kSplitStack]; // here, not on TraceRay's stack: its Vec3s zero on construction
 };
 
 /// What a trace reads: the scene, the field and its tables, the transfer
@@ -43,6 +47,13 @@ struct TraceInputs
   const double* Field = nullptr;       ///< 10 Bezier coefficients per element
   const FieldTables* Tables = nullptr; ///< Bounds required, Derivatives optional
   double FieldScale = 1;               ///< the field's range: FieldTolerance is relative to it
+  /// The smallest field tolerance worth asking for (field units): the
+  /// rounding of the field's own values.
+  double FieldFloor = 0;
+  /// The transfer function's SensitivityToField; computed by TraceRay when
+  /// HaveSensitivity is false (callers tracing many rays set it once).
+  FieldSensitivity Sensitivity;
+  bool HaveSensitivity = false;
   const TransferFunction* Transfer = nullptr;
   const CullMasks* Culling = nullptr; ///< optional: elements left out as empty space
   TraceOptions Options;
@@ -61,6 +72,12 @@ struct RayResult
   double FirstHit = -1;            ///< distance from the origin to the first segment, -1: none
   bool Cancelled = false;          ///< TraceInputs::Cancel stopped the ray: RGBA is incomplete
 };
+
+/// The field tolerance (field units) of a ray whose visible segments add up
+/// to totalLength: the FieldTolerance override times FieldScale, or the
+/// field's share of MaximumError through the transfer function's
+/// sensitivity; never below FieldFloor.
+double FieldToleranceForRay(const TraceInputs& in, const FieldSensitivity& s, double totalLength);
 
 /// Integrates one ray front to back, up to the ray parameter sMax. Segments
 /// of elements whose field bounds map to zero opacity are skipped, and with

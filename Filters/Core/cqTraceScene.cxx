@@ -2,6 +2,8 @@
 #include "cqTraceScene.h"
 
 #include <algorithm>
+#include <limits>
+#include <mutex>
 
 namespace cq
 {
@@ -12,29 +14,56 @@ bool BuildTraceScene(const Mesh& m, TraceScene& scene, BuildContext* ctx)
   scene = TraceScene();
   scene.M = &m;
   const int64_t nf = m.NumFaces();
-  std::vector<Box3> boxes(static_cast<size_t>(nf));
+  // The BVH's float boxes straight away (half the bytes of the double ones);
+  // the union of the double boxes for the size, merged per chunk (min and max
+  // do not depend on the order).
+  std::vector<BVHBox> boxes;
+  ReserveTable(boxes, static_cast<size_t>(nf));
+  boxes.resize(static_cast<size_t>(nf));
   scene.FaceAffine.resize(static_cast<size_t>(nf));
+  Box3 all;
+  std::mutex allMutex;
   const bool done = run.Run(
     nf,
     [&](int64_t begin, int64_t end)
     {
+      Box3 part;
       for (int64_t f = begin; f < end; ++f)
       {
         const FaceSide o = m.FaceOwner[f];
         scene.FaceAffine[f] = m.IsFaceAffine(o.Element, o.LocalFace) ? 1 : 0;
-        boxes[f] = PatchBounds(m.FacePatch(f));
+        const Box3 b = PatchBounds(m.FacePatch(f));
+        part.Add(b);
+        bool valid = true;
+        for (int a = 0; a < 3; ++a)
+        {
+          valid = valid && b.Min[a] <= b.Max[a]; // false for NaN too
+        }
+        if (valid)
+        {
+          boxes[f] = ToFloatBox(b);
+        }
+        else
+        {
+          const float nan = std::numeric_limits<float>::quiet_NaN();
+          boxes[f] = BVHBox{ { nan, nan, nan }, { nan, nan, nan } };
+        }
+      }
+      if (begin < end)
+      {
+        const std::lock_guard<std::mutex> lock(allMutex);
+        for (int a = 0; a < 3; ++a)
+        {
+          all.Min[a] = part.Min[a] < all.Min[a] ? part.Min[a] : all.Min[a];
+          all.Max[a] = part.Max[a] > all.Max[a] ? part.Max[a] : all.Max[a];
+        }
       }
     },
     0.0, 0.1);
   if (done)
   {
-    Box3 all;
-    for (const Box3& b : boxes)
-    {
-      all.Add(b);
-    }
     scene.Size = all.Empty() ? 1.0 : std::max(Norm(all.Max - all.Min), 1e-300);
-    scene.Faces.Build(boxes, 4, &run, 0.1, 1.0);
+    scene.Faces.BuildFromFloatBoxes(boxes, 4, &run, 0.1, 1.0);
   }
   if (run.Cancelled)
   {

@@ -52,17 +52,19 @@ std::string CheckArray(const std::vector<double>& v, const char* name, bool sort
 bool TransferFunction::Finalize(std::string* why)
 {
   Finalized = false;
+  NowhereTransparent = false;
   SplitX.clear();
   Intervals.clear();
   NonTransparentBefore.clear();
   std::string error;
   if (OpacityX.size() != Opacity.size() || ColorX.size() != R.size() || ColorX.size() != G.size() ||
-    ColorX.size() != B.size())
+    ColorX.size() != B.size() || (!ColorSmooth.empty() && ColorSmooth.size() != ColorX.size()))
   {
     error = "mismatched table sizes (" + std::to_string(OpacityX.size()) + " opacity positions, " +
       std::to_string(Opacity.size()) + " opacities, " + std::to_string(ColorX.size()) +
       " colour positions, " + std::to_string(R.size()) + "/" + std::to_string(G.size()) + "/" +
-      std::to_string(B.size()) + " R/G/B values)";
+      std::to_string(B.size()) + " R/G/B values, " + std::to_string(ColorSmooth.size()) +
+      " smoothness marks)";
   }
   else if (!(UnitDistance > 0) || !std::isfinite(UnitDistance))
   {
@@ -215,8 +217,111 @@ bool TransferFunction::Finalize(std::string* why)
   {
     NonTransparentBefore[k + 1] = NonTransparentBefore[k] + (Intervals[k].Transparent ? 0 : 1);
   }
+  NowhereTransparent = NonTransparentBefore.back() == static_cast<int>(Intervals.size());
+  BuildPieces();
   Finalized = true;
   return true;
+}
+
+void TransferFunction::BuildPieces()
+{
+  PieceX.clear();
+  PieceXDense.clear();
+  Pieces.clear();
+  FinePieces.clear();
+  const size_t ni = Intervals.size();
+  auto fine = [this](size_t k)
+  {
+    TFPiece p;
+    static_cast<TFInterval&>(p) = Intervals[k];
+    p.Fine0 = p.Fine1 = static_cast<int>(k);
+    p.MaxColorSlope = std::max({ std::fabs(p.SC[0]), std::fabs(p.SC[1]), std::fabs(p.SC[2]) });
+    return p;
+  };
+  for (size_t k = 0; k < ni; ++k)
+  {
+    FinePieces.push_back(fine(k));
+  }
+  // A split point is dropped only at a smooth colour point inside a linear,
+  // neither transparent nor opaque opacity: the integrand is smooth there.
+  auto mergeable = [this](size_t k) // split point SplitX[k], intervals k and k + 1
+  {
+    const TFInterval& a = Intervals[k];
+    const TFInterval& b = Intervals[k + 1];
+    const double x = SplitX[k];
+    if (ColorSmooth.empty() || a.Transparent || b.Transparent || a.Opaque || b.Opaque || k == 0 ||
+      k + 2 == Intervals.size() || std::binary_search(OpacityX.begin(), OpacityX.end(), x) ||
+      a.A1 <= 0 || a.A1 >= 1)
+    {
+      return false;
+    }
+    const auto lo = std::lower_bound(ColorX.begin(), ColorX.end(), x);
+    const auto hi = std::upper_bound(lo, ColorX.end(), x);
+    return hi - lo == 1 && ColorSmooth[static_cast<size_t>(lo - ColorX.begin())] != 0;
+  };
+  size_t first = 0;
+  for (size_t k = 0; k < ni; ++k)
+  {
+    if (k + 1 < ni && mergeable(k))
+    {
+      if ((k + 1 - first) % kSplitStride == 0)
+      {
+        PieceXDense.push_back(SplitX[k]);
+      }
+      continue;
+    }
+    if (k + 1 < ni)
+    {
+      PieceXDense.push_back(SplitX[k]);
+    }
+    // Intervals first..k make one piece.
+    TFPiece p = fine(first);
+    if (k > first)
+    {
+      const TFInterval& last = Intervals[k];
+      p.X1 = last.X1;
+      p.A1 = last.A1;
+      p.Fine1 = static_cast<int>(k);
+      p.XRef = p.X0;
+      p.ARef = p.A0;
+      const double s = (p.A1 - p.A0) / (p.X1 - p.X0);
+      p.SA = std::isfinite(s) ? s : 0.0;
+      p.Constant = p.SA == 0;
+      for (size_t q = first; q <= k; ++q)
+      {
+        const TFInterval& I = Intervals[q];
+        p.MaxColorSlope =
+          std::max({ p.MaxColorSlope, std::fabs(I.SC[0]), std::fabs(I.SC[1]), std::fabs(I.SC[2]) });
+      }
+      p.Constant = p.Constant && p.MaxColorSlope == 0;
+      p.Transparent = false;
+      p.Opaque = false;
+    }
+    if (k + 1 < ni)
+    {
+      PieceX.push_back(SplitX[k]);
+    }
+    Pieces.push_back(p);
+    first = k + 1;
+  }
+}
+
+FieldSensitivity SensitivityToField(const TransferFunction& tf)
+{
+  FieldSensitivity fs;
+  double sigmaSlope = 0;
+  for (const TFInterval& I : tf.Intervals)
+  {
+    if (I.Transparent || I.Opaque)
+    {
+      continue;
+    }
+    fs.Color = std::max({ fs.Color, std::fabs(I.SC[0]), std::fabs(I.SC[1]), std::fabs(I.SC[2]) });
+    const double a = std::min(std::max({ I.A0, I.A1, 0.0 }), kSensitivityMaxOpacity);
+    sigmaSlope = std::max(sigmaSlope, std::fabs(I.SA) / (1 - a));
+  }
+  fs.PerLength = 2 * tf.ColorScale * sigmaSlope * tf.InvUnit;
+  return fs;
 }
 
 } // namespace cq

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -81,6 +82,18 @@ struct TFInterval
   }
 };
 
+/// A piece of the exact integrator: consecutive TFIntervals (Fine0..Fine1)
+/// over which the opacity is one linear function and the colour continuous,
+/// so the integrand is smooth but for kinks of the colour at the nodes
+/// inside. The TFInterval members describe the opacity over the piece; its
+/// colour is TransferFunction::PieceColor (CRef and SC hold only when
+/// Fine0 == Fine1).
+struct TFPiece : TFInterval
+{
+  int Fine0 = 0, Fine1 = 0;
+  double MaxColorSlope = 0; ///< the largest |SC| of the covered intervals
+};
+
 /// VTK's transfer functions copied into plain arrays: scalar opacity nodes
 /// (OpacityX[k], Opacity[k]) and RGB colour nodes (ColorX[k], R/G/B[k]), X sorted
 /// ascending, linear in between, clamped to the end values outside. Call
@@ -91,14 +104,37 @@ struct TransferFunction
 {
   std::vector<double> OpacityX, Opacity;
   std::vector<double> ColorX, R, G, B;
+  /// Optional, one per colour node: 1 where the colour is smooth through the
+  /// node (a point resampled from a smooth curve, not a node of its own), so
+  /// the exact integrator need not split there. Empty: no node is. The
+  /// integrator then treats the table's corner there as the curve's smooth
+  /// turn: its result holds to the tolerance asked for plus about the size of
+  /// those corners (the table's own distance from the curve), so flag only
+  /// points whose corners are below the tolerances used (the filters resample
+  /// to a tenth of them).
+  std::vector<uint8_t> ColorSmooth;
   double UnitDistance = 1;
 
   // Filled by Finalize().
   std::vector<double> SplitX;            ///< split points used by the exact integrator
   std::vector<TFInterval> Intervals;     ///< SplitX.size() + 1 intervals
   std::vector<int> NonTransparentBefore; ///< # non-transparent intervals before index k
-  double InvUnit = 1;                    ///< 1 / UnitDistance
-  double ColorScale = 1;                 ///< max(1, max |colour|), for early termination
+  /// The exact integrator's pieces: Intervals merged across the smooth
+  /// colour points inside a linear opacity (PieceX: the split points left),
+  /// and one piece per interval (FinePieces, split at SplitX).
+  std::vector<double> PieceX;
+  std::vector<TFPiece> Pieces;     ///< PieceX.size() + 1
+  std::vector<TFPiece> FinePieces; ///< Intervals.size()
+  /// PieceX and every kSplitStride-th smooth point: where a tight tolerance
+  /// cuts the merged pieces, so that none holds more corners than its step
+  /// halving can resolve.
+  std::vector<double> PieceXDense;
+  static constexpr int kSplitStride = 256;
+  double InvUnit = 1;    ///< 1 / UnitDistance
+  double ColorScale = 1; ///< max(1, max |colour|), for early termination
+  /// No interval is transparent: nothing can be skipped, so no test is worth
+  /// its cost (an opacity ramp with a floor).
+  bool NowhereTransparent = false;
   bool Finalized = false;
 
   double OpacityAt(double f) const { return detail::PwlEval(OpacityX, Opacity, f); }
@@ -120,6 +156,26 @@ struct TransferFunction
   int IntervalIndex(double x) const
   {
     return static_cast<int>(std::upper_bound(SplitX.begin(), SplitX.end(), x) - SplitX.begin());
+  }
+
+  /// Index into Pieces of the piece containing x (as IntervalIndex).
+  int PieceIndex(double x) const
+  {
+    return static_cast<int>(std::upper_bound(PieceX.begin(), PieceX.end(), x) - PieceX.begin());
+  }
+
+  /// The colour at x (clamped to the piece) of one of Pieces or FinePieces.
+  void PieceColor(const TFPiece& p, double x, double rgb[3]) const
+  {
+    if (p.Fine0 == p.Fine1)
+    {
+      p.Color(x, rgb);
+      return;
+    }
+    x = std::min(std::max(x, p.X0), p.X1);
+    const double* s = SplitX.data();
+    const size_t k = static_cast<size_t>(std::upper_bound(s + p.Fine0, s + p.Fine1, x) - s);
+    Intervals[k].Color(x, rgb);
   }
 
   /// Validate and build the integration tables. Returns false (and leaves the
@@ -151,6 +207,10 @@ struct TransferFunction
     }
     if (Finalized)
     {
+      if (NowhereTransparent)
+      {
+        return false;
+      }
       // Intervals lo..hi overlap [fmin, fmax]. Interval lo may only touch fmin
       // with its upper end (outside the range: skip it); interval hi may only
       // touch fmax with its lower end (only its value there counts).
@@ -182,7 +242,30 @@ struct TransferFunction
     }
     return amax <= 0;
   }
+
+private:
+  void BuildPieces();
 };
+
+/// How much a field error can move a pixel, to first order: a field off by
+/// at most e along a ray whose visible length is L changes its premultiplied
+/// RGB by at most e (Color + PerLength L) and its alpha by e PerLength L / 2.
+/// With Lc the largest colour slope, Ls the largest extinction slope
+/// |d sigma / d f| = |a'| / ((1 - a) u) and C = ColorScale: C' sigma + C
+/// sigma' in the emission gives Lc (1 - T) + C Ls L, the attenuation of what
+/// follows another C Ls L: Color = Lc, PerLength = 2 C Ls. The extinction
+/// slope is taken with a capped at kSensitivityMaxOpacity: near a = 1 the
+/// linear bound diverges while the light behind is already gone (a field
+/// error there moves an opaque wall, whose colour it barely changes).
+struct FieldSensitivity
+{
+  double Color = 0;
+  double PerLength = 0;
+};
+constexpr double kSensitivityMaxOpacity = 0.999;
+
+/// Over the non-transparent intervals of a finalized transfer function.
+FieldSensitivity SensitivityToField(const TransferFunction& tf);
 
 } // namespace cq
 

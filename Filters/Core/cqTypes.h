@@ -47,11 +47,26 @@ struct Vec3
   double operator[](int i) const { return i == 0 ? x : (i == 1 ? y : z); }
 };
 
-inline Vec3 operator+(const Vec3& a, const Vec3& b) { return { a.x + b.x, a.y + b.y, a.z + b.z }; }
-inline Vec3 operator-(const Vec3& a, const Vec3& b) { return { a.x - b.x, a.y - b.y, a.z - b.z }; }
-inline Vec3 operator-(const Vec3& a) { return { -a.x, -a.y, -a.z }; }
-inline Vec3 operator*(double s, const Vec3& a) { return { s * a.x, s * a.y, s * a.z }; }
-inline Vec3 operator*(const Vec3& a, double s) { return { s * a.x, s * a.y, s * a.z }; }
+inline Vec3 operator+(const Vec3& a, const Vec3& b)
+{
+  return { a.x + b.x, a.y + b.y, a.z + b.z };
+}
+inline Vec3 operator-(const Vec3& a, const Vec3& b)
+{
+  return { a.x - b.x, a.y - b.y, a.z - b.z };
+}
+inline Vec3 operator-(const Vec3& a)
+{
+  return { -a.x, -a.y, -a.z };
+}
+inline Vec3 operator*(double s, const Vec3& a)
+{
+  return { s * a.x, s * a.y, s * a.z };
+}
+inline Vec3 operator*(const Vec3& a, double s)
+{
+  return { s * a.x, s * a.y, s * a.z };
+}
 inline Vec3& operator+=(Vec3& a, const Vec3& b)
 {
   a.x += b.x;
@@ -66,19 +81,28 @@ inline Vec3& operator-=(Vec3& a, const Vec3& b)
   a.z -= b.z;
   return a;
 }
-inline double Dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline double Dot(const Vec3& a, const Vec3& b)
+{
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
 inline Vec3 Cross(const Vec3& a, const Vec3& b)
 {
   return { a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x };
 }
-inline double Norm(const Vec3& a) { return std::sqrt(Dot(a, a)); }
+inline double Norm(const Vec3& a)
+{
+  return std::sqrt(Dot(a, a));
+}
 inline Vec3 Normalized(const Vec3& a)
 {
   const double n = Norm(a);
   return n > 0 ? (1.0 / n) * a : a;
 }
 /// det[a b c] with a, b, c as columns.
-inline double Det3(const Vec3& a, const Vec3& b, const Vec3& c) { return Dot(a, Cross(b, c)); }
+inline double Det3(const Vec3& a, const Vec3& b, const Vec3& c)
+{
+  return Dot(a, Cross(b, c));
+}
 
 /// A ray origin + s * direction, s >= 0. The direction need not be unit length;
 /// ray parameters s are in units of |direction|.

@@ -7,14 +7,14 @@ if (NOT CQ_BUILD_RENDERING)
   return ()
 endif ()
 
-add_executable(cqbench cqbench.cxx)
+add_executable(cqbench cqbench.cxx cqMapperFrameRate.cxx)
 target_compile_options(cqbench PRIVATE ${CQ_WARNING_FLAGS})
 target_include_directories(cqbench PRIVATE
   "${CurvedQuadratic_SOURCE_DIR}/Filters" "${CMAKE_CURRENT_SOURCE_DIR}/../Filters")
 target_compile_definitions(cqbench PRIVATE "CQ_DATA_DIR=\"${CQ_DATA_DIR}\""
   "CQ_SOURCE_DIR=\"${CurvedQuadratic_SOURCE_DIR}\"")
 target_link_libraries(cqbench PRIVATE
-  CurvedQuadratic::Filters CurvedQuadratic::Kernel cqMarchReference VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel
+  CurvedQuadratic::Filters CurvedQuadratic::Rendering CurvedQuadratic::Kernel cqMarchReference VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel
   VTK::CommonMisc VTK::CommonSystem VTK::FiltersCore VTK::FiltersGeneral VTK::IOXML VTK::IOLegacy VTK::IOImage
   VTK::ImagingCore VTK::RenderingCore VTK::RenderingOpenGL2 VTK::RenderingVolume
   VTK::RenderingVolumeOpenGL2 VTK::RenderingFreeType VTK::ChartsCore VTK::RenderingContext2D

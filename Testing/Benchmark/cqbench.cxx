@@ -16,7 +16,8 @@
 // the folder holding the gmsh meshes cad-*.vtk that scripts/benchmark.sh
 // makes from Testing/Benchmark/cad.geo (without it those scenes are left
 // out, and the report says so). Groups for --only: twisted-cut, figure12,
-// figure7, figure8, twisted-ramp, cad, scale, cad-scale, pixels, ball, kiefer.
+// figure7, figure8, twisted-ramp, twisted-stiff, cad, scale, cad-scale,
+// pixels, ball, kiefer, mapper.
 // The mapper peers and the plots need an X display: run under xvfb-run.
 // --smoke (tiny sizes, one timed run per row, every code path) exits 1 when
 // an error figure is NaN or one of our rows fails.
@@ -25,6 +26,7 @@
 // took over 2 s, 1 over 20 s. A peer whose time, predicted from its previous
 // setting or the previous mesh of a series, exceeds --peer-budget (seconds,
 // default 90) is a "skipped" row; after --time-budget every further row is.
+#include "cqMapperFrameRate.h"
 #include "vtkCurvedQuadraticCutter.h"
 #include "vtkCurvedQuadraticPaperSource.h"
 #include "vtkCurvedQuadraticRayCaster.h"
@@ -368,22 +370,26 @@ Scene PaperScene(const std::string& name, int scene, int resolution, int w, int 
   return s;
 }
 
-/// cqrender's default transfer function for a file: the paper's colour map and
-/// an opacity ramp from 0 to 0.5 over the range, unit distance diagonal / 20.
-/// Nothing is transparent, so nothing can be culled.
-void RampProperty(Scene& s)
+/// cqrender's default transfer function for a file (its --tf ramp): the
+/// cool-to-warm map in VTK's diverging colour space and an opacity ramp from
+/// `low` to `high` over the range, unit distance diagonal / `unitDivisor`.
+/// Nothing is transparent, so nothing can be culled. The stiff scene raises
+/// the opacity to 0.999 over a unit distance of diagonal / 2000.
+void RampProperty(Scene& s, double low = 0.2, double high = 0.8, double unitDivisor = 20)
 {
   double range[2];
   s.Scalars()->GetRange(range);
   vtkNew<vtkColorTransferFunction> ctf;
-  vtkCurvedQuadraticPaperSource::ConfigurePaperColorMap(ctf, range[0], range[1]);
+  ctf->SetColorSpaceToDiverging();
+  ctf->AddRGBPoint(range[0], 0.231, 0.299, 0.754);
+  ctf->AddRGBPoint(range[1], 0.706, 0.016, 0.150);
   vtkNew<vtkPiecewiseFunction> pwf;
-  pwf->AddPoint(range[0], 0.0);
-  pwf->AddPoint(range[1], 0.5);
+  pwf->AddPoint(range[0], low);
+  pwf->AddPoint(range[1], high);
   s.Property = vtkSmartPointer<vtkVolumeProperty>::New();
   s.Property->SetColor(ctf);
   s.Property->SetScalarOpacity(pwf);
-  s.Property->SetScalarOpacityUnitDistance(s.Diagonal() / 20);
+  s.Property->SetScalarOpacityUnitDistance(s.Diagonal() / unitDivisor);
 }
 
 /// An oblique 30 degree camera that frames the bounds.
@@ -571,10 +577,8 @@ void SaveImage(const Options& opt, const Image& img, const std::string& name)
 //------------------------------------------------------------------------------
 // The reference: the independent marcher on a seeded subset of the pixels
 //------------------------------------------------------------------------------
-/// Our own tight setting (FieldTolerance = IntegrationTolerance), the
-/// second error column: 1e-8, as 1e-11 costs up to 80 times the default on
-/// the ramp scenes (166 s for twisted-ramp) for a column the independent
-/// reference makes secondary.
+/// Our own tight setting (MaximumError, no early termination), the second
+/// error column: the contract's tightest, 1e-8.
 constexpr double kTight = 1e-8;
 
 struct Reference
@@ -729,12 +733,13 @@ void Score(const Image& img, const Reference& ref, Row& r)
 struct FilterDefaults
 {
   int N;
-  double Step, FieldTol, IntTol, Termination;
+  double Step, MaxError, FieldTol, IntTol, Termination;
   FilterDefaults()
   {
     vtkNew<vtkCurvedQuadraticRayCaster> c;
     this->N = c->GetTessellationLevel();
     this->Step = c->GetSampleDistance();
+    this->MaxError = c->GetMaximumError();
     this->FieldTol = c->GetFieldTolerance();
     this->IntTol = c->GetIntegrationTolerance();
     this->Termination = c->GetTerminationTransmittance();
@@ -752,6 +757,7 @@ struct CasterSettings
   int Method = vtkCurvedQuadraticRayCaster::EXACT;
   int N = Defaults().N;
   double Step = Defaults().Step; // world units, 0: diagonal / 500
+  double MaxError = Defaults().MaxError;
   double FieldTol = Defaults().FieldTol, IntTol = Defaults().IntTol;
   double Termination = Defaults().Termination;
 };
@@ -782,12 +788,17 @@ std::string ShortSci(double v)
   return digits == "0" ? m : m + "e" + (negative ? "-" : "") + digits;
 }
 
-/// The row label of our EXACT default (FieldTolerance, IntegrationTolerance).
+/// The row label of our EXACT default (its MaximumError).
 const std::string& DefaultSetting()
 {
-  static const std::string label =
-    "default (" + ShortSci(Defaults().FieldTol) + ", " + ShortSci(Defaults().IntTol) + ")";
+  static const std::string label = "default (max error " + ShortSci(Defaults().MaxError) + ")";
   return label;
+}
+
+/// The row label of a MaximumError sweep row, and its E back from a label.
+std::string MaxErrorSetting(double e)
+{
+  return "max error " + ShortSci(e);
 }
 
 vtkSmartPointer<vtkCurvedQuadraticRayCaster> MakeCaster(
@@ -802,6 +813,7 @@ vtkSmartPointer<vtkCurvedQuadraticRayCaster> MakeCaster(
   rc->SetMethod(cs.Method);
   rc->SetTessellationLevel(cs.N);
   rc->SetSampleDistance(cs.Step);
+  rc->SetMaximumError(cs.MaxError);
   rc->SetFieldTolerance(cs.FieldTol);
   rc->SetIntegrationTolerance(cs.IntTol);
   rc->SetTerminationTransmittance(cs.Termination);
@@ -830,7 +842,7 @@ Reference MakeReference(const Options& opt, const Scene& s)
   ref.H = s.EH;
   vtkSMPTools::Initialize(2);
   CasterSettings tight;
-  tight.FieldTol = tight.IntTol = kTight;
+  tight.MaxError = kTight;
   tight.Termination = 0;
   auto t0 = Clock::now();
   Image ours;
@@ -1755,6 +1767,44 @@ void RunCut(const Options& opt, const CutScene& c)
 }
 
 //------------------------------------------------------------------------------
+// The volume mapper in a render window while the camera moves
+//------------------------------------------------------------------------------
+/// The twisted mesh with the ramp in an offscreen window, as a user drags it
+/// (cqMapperFrameRate.h): the row's median is the interactive frame's time.
+void RunMapperFrameRate(const Options& opt)
+{
+  const bool sm = opt.Smoke;
+  const int w = sm ? 64 : 766, h = sm ? 60 : 717;
+  Scene s = PaperScene("mapper", vtkCurvedQuadraticPaperSource::TWISTED_CUBES, 4, w, h, w, h);
+  RampProperty(s);
+  Row r = ImageRow(s, "ours mapper, interacting", "DesiredUpdateRate 15", false, 2);
+  r.Kind = "mapper";
+  if (OutOfTime(opt, r))
+  {
+    return;
+  }
+  vtkSMPTools::Initialize(2);
+  const MapperFrameRate m = MeasureMapperFrameRate(s.Grid, s.Property, w, h, sm ? 4 : 40, s.Camera);
+  if (m.Frames == 0)
+  {
+    r.Failed = true;
+    r.Note = "the render window failed";
+    AddRow(r);
+    return;
+  }
+  r.First = m.StillSeconds;
+  r.Median = m.InteractiveMedianSeconds;
+  r.Runs = m.Frames;
+  r.RaysPerSecondPerCore = w * h / (m.MedianImageSampleDistance * m.MedianImageSampleDistance) /
+    m.InteractiveMedianSeconds / 2;
+  r.Note = "AutoAdjustSampleDistances: median ImageSampleDistance " +
+    Fmt(m.MedianImageSampleDistance) + ", " + Fmt(m.InteractiveFps) + " frames/s; first = one " +
+    "still render at full resolution; the still render after them at distance " +
+    Fmt(m.FinalStillImageSampleDistance);
+  AddRow(r);
+}
+
+//------------------------------------------------------------------------------
 // Image scenes: our settings and the peers
 //------------------------------------------------------------------------------
 /// What runs on a scene. Ours: the default, then each sweep (a curve each);
@@ -1762,12 +1812,11 @@ void RunCut(const Options& opt, const CutScene& c)
 struct Sweep
 {
   bool OneThread = false;
-  std::vector<double> Tolerances;    // FieldTolerance = IntegrationTolerance
-  std::vector<double> IntTolerances; // IntegrationTolerance alone, the default FieldTolerance
-  std::vector<int> Tessellations;    // PAPER at the default step
-  std::vector<double> PaperSteps;    // PAPER N=20, multipliers of diagonal / 500
-  std::vector<double> SampledSteps;  // SAMPLED, multipliers of diagonal / 500
-  std::vector<double> ProbeSteps;    // the probe march, multipliers of diagonal / 500
+  std::vector<double> MaxErrors;    // MaximumError, the contract's sweep
+  std::vector<int> Tessellations;   // PAPER at the default step
+  std::vector<double> PaperSteps;   // PAPER N=20, multipliers of diagonal / 500
+  std::vector<double> SampledSteps; // SAMPLED, multipliers of diagonal / 500
+  std::vector<double> ProbeSteps;   // the probe march, multipliers of diagonal / 500
   std::vector<PeerSetting> Tessellator;
   bool Triangle = true;
   std::vector<int> Resample; // FixedPoint and SmartVolume
@@ -1819,18 +1868,11 @@ void RunImageScene(
   {
     OursImage(opt, s, ref, "ours EXACT", DefaultSetting(), CasterSettings(), 1);
   }
-  for (double tol : sweep.Tolerances)
+  for (double e : sweep.MaxErrors)
   {
     CasterSettings cs;
-    cs.FieldTol = cs.IntTol = tol;
-    OursImage(opt, s, ref, "ours EXACT", "tolerance " + ShortSci(tol), cs, 2);
-  }
-  for (double tol : sweep.IntTolerances)
-  {
-    CasterSettings cs;
-    cs.IntTol = tol;
-    OursImage(opt, s, ref, "ours EXACT, IntegrationTolerance",
-      "integration " + ShortSci(tol) + ", field " + ShortSci(cs.FieldTol), cs, 2);
+    cs.MaxError = e;
+    OursImage(opt, s, ref, "ours EXACT", MaxErrorSetting(e), cs, 2);
   }
   for (int n : sweep.Tessellations)
   {
@@ -1911,6 +1953,36 @@ bool Usable(const Row& r)
 bool StartsWith(const std::string& s, const std::string& prefix)
 {
   return s.compare(0, prefix.size(), prefix) == 0;
+}
+
+/// The MaximumError a row of ours ran at (the default's or a sweep's), NaN
+/// for any other row.
+double RowMaxError(const Row& r)
+{
+  if (r.Method != "ours EXACT" || r.Peer)
+  {
+    return NaN;
+  }
+  if (r.Setting == DefaultSetting())
+  {
+    return Defaults().MaxError;
+  }
+  const std::string prefix = MaxErrorSetting(1).substr(0, MaxErrorSetting(1).size() - 1);
+  return StartsWith(r.Setting, prefix) ? std::atof(r.Setting.c_str() + prefix.size()) : NaN;
+}
+
+/// The row of a scene, method, setting and thread count, if any.
+const Row* FindRow(
+  const std::string& scene, const std::string& method, const std::string& setting, int threads)
+{
+  for (const Row& r : Rows)
+  {
+    if (r.Scene == scene && r.Method == method && r.Setting == setting && r.Threads == threads)
+    {
+      return &r;
+    }
+  }
+  return nullptr;
 }
 
 /// The rows of one curve of a series: (x, seconds) for the scenes starting with
@@ -2286,8 +2358,52 @@ void WriteTargets(std::ostream& f)
     }
   }
   f << "| the default's max RGBA error <= 1e-3 on every scene | " << Fmt(worst)
-    << (where.empty() ? "" : " (" + where + ")") << " | " << Verdict(worst, 1e-3) << " |\n"
-    << "| the mapper while interacting >= 10 frames/s | not measured by this benchmark | - |\n";
+    << (where.empty() ? "" : " (" + where + ")") << " | " << Verdict(worst, 1e-3) << " |\n";
+  // The contract: every row of ours at a MaximumError E (the default's
+  // included) has max error <= E, and E = 1e-2 costs at most a third of 1e-6.
+  int rows = 0, broken = 0;
+  double worstRatio = NaN, worstCost = NaN;
+  std::string worstAt, costAt;
+  for (const Row& r : Rows)
+  {
+    const double e = RowMaxError(r);
+    if (r.Kind != "image" || std::isnan(e) || !Usable(r) || std::isnan(r.ErrMax))
+    {
+      continue;
+    }
+    ++rows;
+    broken += r.ErrMax > e ? 1 : 0;
+    if (std::isnan(worstRatio) || r.ErrMax / e > worstRatio)
+    {
+      worstRatio = r.ErrMax / e;
+      worstAt = r.Scene + " at " + ShortSci(e);
+    }
+    if (r.Setting == MaxErrorSetting(1e-2))
+    {
+      const Row* tight = FindRow(r.Scene, "ours EXACT", MaxErrorSetting(1e-6), 2);
+      if (tight && Usable(*tight) && tight->Median > 0)
+      {
+        const double ratio = r.Median / tight->Median;
+        if (std::isnan(worstCost) || ratio > worstCost)
+        {
+          worstCost = ratio;
+          costAt = r.Scene;
+        }
+      }
+    }
+  }
+  f << "| MaximumError E holds: max error <= E on every row of ours at an E (1e-1 .. 1e-8, "
+       "every image scene) | "
+    << rows - broken << " of " << rows << " rows; worst error / E " << Fmt(worstRatio, "%.2f")
+    << (worstAt.empty() ? "" : " (" + worstAt + ")") << " | "
+    << (rows == 0 ? "-" : (broken == 0 ? "met" : "NOT met")) << " |\n"
+    << "| cost falls as E loosens: median at 1e-2 <= 1/3 of 1e-6 on every scene | worst "
+    << Fmt(worstCost, "%.2f") << (costAt.empty() ? "" : " (" + costAt + ")") << " | "
+    << Verdict(worstCost, 1.0 / 3) << " |\n";
+  const Row* m = FindRow("mapper", "ours mapper, interacting", "DesiredUpdateRate 15", 2);
+  f << "| the mapper while interacting >= 10 frames/s (twisted mesh, ramp"
+    << (m ? ", " + Size(m->W, m->H) : "") << ") | " << (m && Usable(*m) ? Fmt(1 / m->Median, "%.3g") + " frames/s" : "not run") << " | "
+    << (m && Usable(*m) ? (1 / m->Median >= 10 ? "met" : "NOT met") : "-") << " |\n";
 }
 
 void WriteSummary(std::ostream& f, const RunInfo& info)
@@ -2303,7 +2419,8 @@ void WriteSummary(std::ostream& f, const RunInfo& info)
        "(cuts: samples) | most accurate peer: median s, max error | fastest peer: median s, max "
        "error |\n"
     << "|---|---|---|---|---|---|---|---|---|\n";
-  std::vector<std::string> scenes = { "figure7", "figure8", "twisted-ramp", "cad-4k" };
+  std::vector<std::string> scenes = { "figure7", "figure8", "twisted-ramp", "twisted-stiff",
+    "cad-4k" };
   for (const std::string& big : { Largest("scale-"), Largest("cad-scale-") })
   {
     if (!big.empty())
@@ -2559,8 +2676,8 @@ std::vector<Curve> CostCurves(const std::string& prefix, bool byPixels)
 std::vector<std::pair<std::string, std::string>> DrawPlots(const std::string& dir)
 {
   std::vector<std::pair<std::string, std::string>> plots;
-  for (const char* scene : { "figure8", "twisted-ramp", "cad-4k", "figure7", "twisted-cut",
-         "figure12a", "ball", "kiefer" })
+  for (const char* scene : { "figure8", "twisted-ramp", "twisted-stiff", "cad-4k", "figure7",
+         "twisted-cut", "figure12a", "ball", "kiefer" })
   {
     for (bool rms : { false, true })
     {
@@ -2694,7 +2811,8 @@ int Usage(const char* msg)
 {
   std::fprintf(stderr,
     "cqbench: %s\nusage: cqbench (--full | --smoke) [--out DIR] [--meshes DIR] [--only "
-    "twisted-cut,figure12,figure7,figure8,twisted-ramp,cad,scale,cad-scale,pixels,ball,kiefer] "
+    "twisted-cut,figure12,figure7,figure8,twisted-ramp,twisted-stiff,cad,scale,cad-scale,pixels,"
+    "ball,kiefer,mapper] "
     "[--peer-budget SECONDS] [--time-budget MINUTES] [--images DIR]\n"
     "       cqbench --replot DIR/results.csv --out DIR\n",
     msg);
@@ -2811,8 +2929,7 @@ int main(int argc, char** argv)
   if (sm)
   {
     full7.OneThread = true;
-    full7.Tolerances = { 1e-3 };
-    full7.IntTolerances = { 1e-3 };
+    full7.MaxErrors = { 1e-2 };
     full7.Tessellations = { 2, 20 };
     full7.PaperSteps = { 2 };
     full7.SampledSteps = { 1 };
@@ -2824,8 +2941,7 @@ int main(int argc, char** argv)
   else
   {
     full7.OneThread = true;
-    full7.Tolerances = { 1e-2, 1e-3, 1e-5, 1e-9 };
-    full7.IntTolerances = { 1e-2, 1e-6 };
+    full7.MaxErrors = { 1e-1, 1e-2, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8 };
     full7.Tessellations = { 2, 4, 8, 20, 40 };
     full7.PaperSteps = { 4, 2, 0.5 };
     full7.SampledSteps = { 4, 2, 1, 0.5 };
@@ -2833,15 +2949,16 @@ int main(int argc, char** argv)
     full7.Tessellator = tess;
     full7.Resample = { 64, 128, 256 };
     medium = full7;
-    medium.Tolerances = { 1e-3, 1e-5, 1e-9 };
-    medium.IntTolerances = { 1e-2 };
+    medium.MaxErrors = { 1e-1, 1e-2, 1e-4, 1e-6, 1e-8 };
     medium.Tessellations = { 2, 8, 20 };
     medium.PaperSteps = { 2 };
     medium.SampledSteps = { 4, 1 };
+    series.MaxErrors = { 1e-2, 1e-6, 1e-8 };
     series.ProbeSteps = { 1 };
     series.Tessellator = { tess[1] };
     series.Resample = { 128 };
     shortSweep = series;
+    shortSweep.MaxErrors = medium.MaxErrors;
     shortSweep.ProbeSteps = { 2, 1 };
     shortSweep.Tessellator = tess;
     shortSweep.Resample = { 64, 128, 256 };
@@ -2882,6 +2999,18 @@ int main(int argc, char** argv)
     RampProperty(s);
     RunImageScene(opt, s, medium, "");
   }
+  if (opt.Want("twisted-stiff"))
+  {
+    // Stiff extinction: optical depths of thousands across the mesh. Ours
+    // only: the contract's sweep, no peers.
+    const int w = sm ? 40 : 766, h = sm ? 37 : 717;
+    Scene s = PaperScene("twisted-stiff", PS::TWISTED_CUBES, 4, w, h, w, h);
+    RampProperty(s, 0.5, 0.999, 2000);
+    Sweep stiff;
+    stiff.MaxErrors = sm ? std::vector<double>{ 1e-2 } : medium.MaxErrors;
+    stiff.Triangle = false;
+    RunImageScene(opt, s, stiff, "");
+  }
   Scene cad;
   const int cw = sm ? 40 : 766, ch = sm ? 37 : 717;
   if (opt.Want("cad") && CadScene(opt, "4k", cw, ch, cw, ch, cad))
@@ -2916,6 +3045,10 @@ int main(int argc, char** argv)
   {
     RunPixelSeries(opt);
   }
+  if (opt.Want("mapper"))
+  {
+    RunMapperFrameRate(opt);
+  }
   const std::string data = CQ_DATA_DIR;
   if (opt.Want("ball"))
   {
@@ -2946,7 +3079,9 @@ int main(int argc, char** argv)
     {
       continue;
     }
-    if (r.Failed || std::isnan(r.ErrMax) || std::isnan(r.ErrRms) || std::isnan(r.Median))
+    const bool scored = r.Kind != "mapper"; // a frame rate, no image to score
+    if (r.Failed || (scored && (std::isnan(r.ErrMax) || std::isnan(r.ErrRms))) ||
+      std::isnan(r.Median))
     {
       std::fprintf(stderr, "cqbench: FAILED: %s %s %s\n", r.Scene.c_str(), r.Method.c_str(),
         r.Setting.c_str());

@@ -8,10 +8,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <functional>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -908,6 +910,44 @@ TEST(BVH, Determinism)
   b.Build(boxes);
   EXPECT_EQ(
     std::memcmp(a.NodeArray().data(), b.NodeArray().data(), a.NumNodes() * sizeof(cq::BVHNode)), 0);
+}
+
+// Float boxes (ToFloatBox of the double ones; NaN for the left-out ones) build
+// the very tree the double boxes do, for every kind of box set and leaf size.
+TEST(BVH, FloatBoxesBuildTheSameTree)
+{
+  Rng rng(17);
+  for (Kind kind : { Kind::Uniform, Kind::Clustered, Kind::Slivers, Kind::Flat, Kind::Mixed })
+  {
+    std::vector<Box3> boxes = RandomBoxes(rng, kind, 20000);
+    boxes[7].Min.x = std::nan("");
+    std::swap(boxes[11].Min.y, boxes[11].Max.y);
+    boxes[11].Min.y += 1; // empty
+    std::vector<BVHBox> fboxes(boxes.size());
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    for (size_t i = 0; i < boxes.size(); ++i)
+    {
+      const Box3& b = boxes[i];
+      const bool valid = b.Min.x <= b.Max.x && b.Min.y <= b.Max.y && b.Min.z <= b.Max.z;
+      fboxes[i] = valid ? cq::ToFloatBox(b) : BVHBox{ { nan, nan, nan }, { nan, nan, nan } };
+    }
+    for (int leaf : { 1, 4, 8 })
+    {
+      BVH a, b;
+      a.Build(boxes, leaf);
+      b.BuildFromFloatBoxes(fboxes, leaf);
+      ASSERT_EQ(a.NumNodes(), b.NumNodes());
+      EXPECT_EQ(
+        std::memcmp(a.NodeArray().data(), b.NodeArray().data(), a.NumNodes() * sizeof(cq::BVHNode)),
+        0);
+      EXPECT_EQ(a.PrimitiveOrder(), b.PrimitiveOrder());
+      EXPECT_EQ(a.NumPrimitives(), boxes.size() - 2);
+      EXPECT_EQ(std::memcmp(a.PrimitiveBoxes().data(), b.PrimitiveBoxes().data(),
+                  a.NumPrimitives() * sizeof(BVHBox)),
+        0);
+      EXPECT_EQ(a.MemoryBytes(), b.MemoryBytes());
+    }
+  }
 }
 
 // Build with a BuildContext: the same tree as without one; progress reported

@@ -76,18 +76,20 @@ TEST(Intake, TwistedCubesCountsAndAdjacency)
 
   // Both sides of an interior face see the same surface: the other element's
   // own face patch, corner-matched, equals the owner's patch bit for bit.
+  // Every element side lies on exactly one face.
+  std::vector<int> sideUses(static_cast<size_t>(4 * m.NumElements()), 0);
   int shared = 0;
   for (int64_t f = 0; f < m.NumFaces(); ++f)
   {
     const cq::FaceSide o = m.FaceOwner[f];
     const cq::FaceSide t = m.FaceOther[f];
-    EXPECT_EQ(m.ElementFaces[4 * o.Element + o.LocalFace], f);
+    ++sideUses[4 * o.Element + o.LocalFace];
     if (t.Element < 0)
     {
       continue;
     }
     ++shared;
-    EXPECT_EQ(m.ElementFaces[4 * t.Element + t.LocalFace], f);
+    ++sideUses[4 * t.Element + t.LocalFace];
     const cq::BezierTri a = m.FacePatch(f);
     const cq::BezierTri b = cq::FaceOf(m.Element(t.Element), t.LocalFace);
     for (int k = 0; k < 3; ++k)
@@ -111,6 +113,113 @@ TEST(Intake, TwistedCubesCountsAndAdjacency)
     EXPECT_LT(cq::Dot(na, nb), 0);
   }
   EXPECT_EQ(shared, (4 * 320 - 192) / 2);
+  EXPECT_EQ(std::count(sideUses.begin(), sideUses.end(), 1), 4 * 320);
+}
+
+namespace
+{
+/// Element e's control points converted from the grid's own points, cell by
+/// cell, as the intake did before it shared them between elements.
+cq::BezierTet ConvertedFromGrid(vtkUnstructuredGrid* g, const cq::Mesh& m, int64_t e)
+{
+  vtkCell* cell = g->GetCell(m.CellIds[e]);
+  const int np = static_cast<int>(cell->GetNumberOfPoints());
+  cq::Vec3 p[10];
+  for (int k = 0; k < np; ++k)
+  {
+    double x[3];
+    g->GetPoint(cell->GetPointId(k), x);
+    p[k] = cq::Vec3(x[0] - m.Origin.x, x[1] - m.Origin.y, x[2] - m.Origin.z);
+  }
+  if (np == 4)
+  {
+    return cq::LinearTetToBezier(p);
+  }
+  if (cell->GetCellType() == VTK_BEZIER_TETRAHEDRON)
+  {
+    cq::BezierTet t;
+    std::copy(p, p + 10, t.P);
+    return t;
+  }
+  return cq::LagrangeToBezier(p);
+}
+
+void ExpectControlAsConverted(vtkUnstructuredGrid* g, const cq::Mesh& m)
+{
+  for (int64_t e = 0; e < m.NumElements(); ++e)
+  {
+    const cq::BezierTet want = ConvertedFromGrid(g, m, e);
+    const cq::BezierTet got = m.Element(e);
+    ASSERT_EQ(std::memcmp(want.P, got.P, sizeof(want.P)), 0) << "element " << e;
+    for (int k = 0; k < 10; ++k)
+    {
+      const cq::Vec3 c = m.Control[10 * e + k];
+      ASSERT_EQ(std::memcmp(&c, &want.P[k], sizeof(c)), 0) << "element " << e << " point " << k;
+    }
+  }
+  size_t n = 0;
+  for (const cq::Vec3& c : m.Control)
+  {
+    (void)c;
+    ++n;
+  }
+  EXPECT_EQ(n, 10 * static_cast<size_t>(m.NumElements()));
+}
+} // namespace
+
+TEST(Intake, SharedControlPointsAreEachElementsOwn)
+{
+  // Conforming quadratic, Lagrange and Bezier meshes share every node's point.
+  for (int type : { VTK_QUADRATIC_TETRA, VTK_LAGRANGE_TETRAHEDRON, VTK_BEZIER_TETRAHEDRON })
+  {
+    auto g = PaperMesh(vtkCurvedQuadraticPaperSource::TWISTED_CUBES, type);
+    vtkCurvedQuadraticIntake intake;
+    ASSERT_TRUE(Load(intake, g).Ok);
+    ExpectControlAsConverted(g, intake.GetMesh());
+    EXPECT_TRUE(intake.GetMesh().OwnElements.empty());
+    EXPECT_LE(intake.GetMesh().MemoryBytes(), 350u * 320);
+  }
+  // A node that is a corner of one element and an edge node of another, and
+  // a linear tet on a curved one's face (non-conforming): cell 0 again, far
+  // away, and a linear tet on its face (0, 1, 2) whose fourth corner is its
+  // edge node (2, 3). That node's point is the linear tet's (written first);
+  // the quadratic cell keeps its own.
+  auto g = PaperMesh(vtkCurvedQuadraticPaperSource::TWISTED_CUBES);
+  vtkNew<vtkUnstructuredGrid> mixed;
+  vtkNew<vtkPoints> pts;
+  pts->DeepCopy(g->GetPoints());
+  vtkCell* first = g->GetCell(0);
+  const vtkIdType base = pts->GetNumberOfPoints();
+  for (int k = 0; k < 10; ++k)
+  {
+    double x[3];
+    g->GetPoint(first->GetPointId(k), x);
+    pts->InsertNextPoint(x[0] + 10, x[1], x[2]);
+  }
+  mixed->SetPoints(pts);
+  mixed->Allocate(g->GetNumberOfCells() + 2);
+  for (vtkIdType c = 0; c < g->GetNumberOfCells(); ++c)
+  {
+    vtkCell* cell = g->GetCell(c);
+    mixed->InsertNextCell(cell->GetCellType(), cell->GetPointIds());
+  }
+  vtkIdType linear[4] = { base, base + 1, base + 2, base + 9 };
+  mixed->InsertNextCell(VTK_TETRA, 4, linear);
+  vtkIdType quad[10];
+  for (int k = 0; k < 10; ++k)
+  {
+    quad[k] = base + k;
+  }
+  mixed->InsertNextCell(VTK_QUADRATIC_TETRA, 10, quad);
+  vtkCurvedQuadraticIntake intake;
+  const Loaded l = Load(intake, mixed);
+  ASSERT_TRUE(l.Ok) << l.Error;
+  EXPECT_EQ(l.Report.NumElements, 322);
+  EXPECT_EQ(l.Report.NumNonConformingFaces, 1);
+  const cq::Mesh& m = intake.GetMesh();
+  ASSERT_EQ(m.OwnElements.size(), 1u);
+  EXPECT_EQ(m.OwnElements[0], 321);
+  ExpectControlAsConverted(mixed, m);
 }
 
 TEST(Intake, Figure7IsOneCurvedElement)
@@ -232,7 +341,8 @@ TEST(Intake, BuildContextChunksAndCancel)
   bool rebuilt = false;
   ASSERT_TRUE(chunked.UpdateMesh(g, opt, err, warn, &rebuilt, &ctx)) << err;
   EXPECT_TRUE(rebuilt);
-  EXPECT_EQ(loops, 1);
+  // Conversion, the check of the shared control points, face matching.
+  EXPECT_EQ(loops, 3);
   EXPECT_GE(reports, 3);
   const cq::Mesh& a = serial.GetMesh();
   const cq::Mesh& b = chunked.GetMesh();
@@ -240,10 +350,24 @@ TEST(Intake, BuildContextChunksAndCancel)
   EXPECT_EQ(a.CellIds, b.CellIds);
   EXPECT_EQ(a.Flags, b.Flags);
   EXPECT_EQ(a.NodeIds, b.NodeIds);
-  EXPECT_EQ(a.ElementFaces, b.ElementFaces);
-  ASSERT_EQ(a.Control.size(), b.Control.size());
+  EXPECT_EQ(a.OwnElements, b.OwnElements);
+  ASSERT_EQ(a.NumFaces(), b.NumFaces());
+  for (int64_t f = 0; f < a.NumFaces(); ++f)
+  {
+    EXPECT_EQ(a.FaceOwner[f].Element, b.FaceOwner[f].Element);
+    EXPECT_EQ(a.FaceOwner[f].LocalFace, b.FaceOwner[f].LocalFace);
+    EXPECT_EQ(a.FaceOther[f].Element, b.FaceOther[f].Element);
+    EXPECT_EQ(a.FaceOther[f].LocalFace, b.FaceOther[f].LocalFace);
+  }
+  EXPECT_EQ(a.OtherCorner, b.OtherCorner);
+  ASSERT_EQ(a.NodeControl.size(), b.NodeControl.size());
+  EXPECT_EQ(std::memcmp(
+              a.NodeControl.data(), b.NodeControl.data(), a.NodeControl.size() * sizeof(cq::Vec3)),
+    0);
+  ASSERT_EQ(a.OwnControl.size(), b.OwnControl.size());
   EXPECT_EQ(
-    std::memcmp(a.Control.data(), b.Control.data(), a.Control.size() * sizeof(cq::Vec3)), 0);
+    std::memcmp(a.OwnControl.data(), b.OwnControl.data(), a.OwnControl.size() * sizeof(cq::Vec3)),
+    0);
 
   for (int at : { 1, 4, 1000 })
   {

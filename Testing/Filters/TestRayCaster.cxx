@@ -323,11 +323,10 @@ Image CellConstantReference(vtkUnstructuredGrid* g, const std::vector<double>& v
 //
 // Why 1e-6 holds: on linear-edge elements the field along a segment is the
 // exact quadratic (no fit error), faces are planes (hits to round-off), and
-// each ray is integrated to IntegrationTolerance 1e-4 (the default) with an
-// error estimate that is conservative by orders of magnitude on these smooth
-// integrands (max 4e-8 measured, float output included). The output is
-// float (relative rounding 6e-8 on values <= 1). The reference is computed
-// without the mesh at all (slab chord + the global polynomial 3/4 |x|^2).
+// each ray is integrated to MaximumError 1e-6, the bound this test holds it
+// to (2.3e-6 measured at the default 1e-3; float output, relative rounding
+// 6e-8 on values <= 1). The reference is computed without the mesh at all
+// (slab chord + the global polynomial 3/4 |x|^2).
 //==============================================================================
 TEST(RayCaster, LinearEdgeQuadraticFieldIsExact)
 {
@@ -346,6 +345,7 @@ TEST(RayCaster, LinearEdgeQuadraticFieldIsExact)
   for (const View& v : views)
   {
     auto rc = MakeCaster(g, v.Camera, prop, v.W, v.H);
+    rc->SetMaximumError(1e-6);
     const auto t0 = Clock::now();
     const Image img = Render(rc);
     const double t = Seconds(t0);
@@ -988,44 +988,56 @@ TEST(RayCaster, AbortExecuteStopsSoon)
   EXPECT_GT(MaxAlpha(img), 0.1);
 }
 
-// An abort is seen inside the render's work: the slowest pixels the settings'
-// ranges allow (both tolerances at their floor, no early termination, a faint
-// constant opacity, unit distance 1e300, that every segment is fitted and
-// integrated for; ~2 s for the image, which is one render chunk: the first
-// chunk holds >= 4096 pixels), so only the trace's own check, before every
-// piece of every segment, can stop it soon. The abort comes from another
-// thread while Update runs.
+// An abort is seen inside the render's work: slow pixels (SAMPLED at the
+// smallest sample distance the settings allow, a faint constant opacity that
+// never terminates a ray, 8^3 twisted cubes) in a 64 x 64 image, which is one
+// render chunk (the first chunk holds >= 4096 pixels), so only the trace's own
+// check, before every piece of every segment, can stop it before the chunk
+// ends. The abort comes from another thread a quarter of the way into the
+// render, timed from an unaborted render on the same machine.
 TEST(RayCaster, AbortWithinASlowPixel)
 {
-  auto g = Cubes(4, M_PI / 2);
+  auto g = Cubes(8, M_PI / 2);
   const double white[3] = { 1, 1, 1 };
   cqtest::TFSpec faint = cqtest::ConstantTF(0.5, white);
   faint.Unit = 1e300;
   auto rc = MakeCaster(g, TwistedCamera(), cqtest::MakeProperty(faint), 64, 64);
-  rc->SetMethodToExact();
-  rc->SetFieldTolerance(vtkCurvedQuadraticRayCaster::kMinimumTolerance);
-  rc->SetIntegrationTolerance(vtkCurvedQuadraticRayCaster::kMinimumTolerance);
+  rc->SetMethodToSampled();
+  double b[6];
+  g->GetBounds(b);
+  const double diagonal = std::sqrt(
+    (b[1] - b[0]) * (b[1] - b[0]) + (b[3] - b[2]) * (b[3] - b[2]) + (b[5] - b[4]) * (b[5] - b[4]));
+  rc->SetSampleDistance(1.01 * vtkCurvedQuadraticRayCaster::kMinimumSampleFraction * diagonal);
   rc->SetTerminationTransmittance(0);
   vtkNew<cqtest::MessageObserver> msg;
   msg->Watch(rc);
+  rc->Update(); // the tables: built once, outside the timings
+  rc->Modified();
+  auto t0 = Clock::now();
+  rc->Update();
+  const double full = Seconds(t0);
+  ASSERT_GT(full, 0.05) << "the render is too fast to abort inside it";
+  rc->Modified();
   Clock::time_point requested;
   std::thread aborter(
     [&]()
     {
-      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      std::this_thread::sleep_for(std::chrono::duration<double>(0.25 * full));
       requested = Clock::now();
       rc->SetAbortExecute(1);
     });
-  const auto t0 = Clock::now();
+  t0 = Clock::now();
   rc->Update();
   const auto t1 = Clock::now();
   aborter.join();
   const double latency = std::chrono::duration<double>(t1 - requested).count();
-  std::printf("[ abort in a pixel ] Update returned %.4f s after the request (%.3f s in all)\n",
-    latency, std::chrono::duration<double>(t1 - t0).count());
+  std::printf("[ abort in a pixel ] Update returned %.4f s after the request (%.3f s in all; "
+              "%.3f s unaborted)\n",
+    latency, std::chrono::duration<double>(t1 - t0).count(), full);
   EXPECT_EQ(msg->Errors, 0) << msg->LastError;
-  EXPECT_GT(std::chrono::duration<double>(t1 - t0).count(), 0.25) << "returned before the abort";
-  EXPECT_LT(latency, 0.1 * CQ_TIME_GUARD_SCALE);
+  EXPECT_GT(t1, requested) << "returned before the abort";
+  // Without the trace's check the chunk would run for another ~0.75 full.
+  EXPECT_LT(latency, 0.25 * full);
 }
 
 // An abort during the mesh and BVH build (the first update of a large mesh:

@@ -1667,7 +1667,11 @@ bool MarchReference::Build(vtkUnstructuredGrid* grid, vtkDataArray* field, bool 
       double nv[6];
       M.Master.Color->GetNodeValue(i, nv);
       M.Breaks.push_back({ nv[0], M.Master.Opacity->GetValue(nv[0]) >= 1 });
-      if (i + 1 < n && (nv[4] != 0.5 || nv[5] != 0))
+      // VTK's diverging space passes through white halfway (in the position
+      // the midpoint remaps) between two saturated nodes of distant hues: a
+      // corner of the curve, at the midpoint.
+      const bool diverging = M.Master.Color->GetColorSpace() == VTK_CTF_DIVERGING;
+      if (i + 1 < n && (nv[4] != 0.5 || nv[5] != 0 || diverging))
       {
         double next[6];
         M.Master.Color->GetNodeValue(i + 1, next);

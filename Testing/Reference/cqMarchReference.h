@@ -33,8 +33,9 @@
  * 3. Integration: per interval, the field along the ray by inversion. f' is
  *    scanned for extrema (4 + the interval's share of Samples points), and on
  *    each monotone stretch the crossings of every transfer-function
- *    breakpoint (nodes, midpoint/sharpness kinks, where the clamped opacity
- *    reaches 0 or 1) are found by safeguarded Newton, so the integrand is
+ *    breakpoint (nodes, midpoint/sharpness kinks, the white point of a
+ *    diverging colour map, where the clamped opacity reaches 0 or 1) are
+ *    found by safeguarded Newton, so the integrand is
  *    smooth on every piece between them. Each piece is integrated by
  *    composite 4-stage Gauss-Legendre collocation (order 8) of tau' = sigma,
  *    RGB' = exp(-tau) c sigma on base panels of optical depth <= 1/2 (so no
@@ -80,9 +81,13 @@ namespace cqref
 
 struct Options
 {
-  int Samples = 512;        ///< location samples along a ray (the check uses 2x), >= 1
-  double Tolerance = 1e-11; ///< absolute RGBA change per smooth piece, > 0
-  int MaxDoublings = 16;    ///< panel doublings per piece before giving up, >= 2
+  int Samples = 512; ///< location samples along a ray (the check uses 2x), >= 1
+  /// Absolute RGBA change per smooth piece, > 0. 1e-13: at 1e-11 two
+  /// successive doublings can agree by accident while a ray's sum is still
+  /// 1e-7 off (the twisted mesh under a diverging map, seen against our
+  /// filters at MaximumError 1e-8 and the reference at 1e-13).
+  double Tolerance = 1e-13;
+  int MaxDoublings = 16; ///< panel doublings per piece before giving up, >= 2
 };
 
 /// One element's stretch of a ray: distances from the ray origin.

@@ -538,7 +538,10 @@ TEST(BadInput, RayCasterSettings)
         rc->SetSampleDistance(-1);
       },
       { "SampleDistance -1" } },
-    { "a zero field tolerance", [&] { rc->SetFieldTolerance(0); }, { "FieldTolerance 0" } },
+    { "a field tolerance below 1e-13", [&] { rc->SetFieldTolerance(1e-14); },
+      { "FieldTolerance 1e-14" } },
+    { "a maximum error above 0.1", [&] { rc->SetMaximumError(0.5); },
+      { "MaximumError 0.5", "outside [1e-08, 0.1]" } },
     { "a negative integration tolerance", [&] { rc->SetIntegrationTolerance(-1e-4); },
       { "IntegrationTolerance -0.0001" } },
     { "a termination transmittance of 1", [&] { rc->SetTerminationTransmittance(1); },
@@ -573,8 +576,9 @@ TEST(BadInput, RayCasterSettings)
         rc->SetMethodToExact();
         rc->SetTessellationLevel(20);
         rc->SetSampleDistance(0);
-        rc->SetFieldTolerance(1e-7);
-        rc->SetIntegrationTolerance(1e-4);
+        rc->SetMaximumError(1e-3);
+        rc->SetFieldTolerance(0);
+        rc->SetIntegrationTolerance(0);
         rc->SetTerminationTransmittance(1e-6);
         rc->SetRayLengths(nullptr, 0, 0);
       },

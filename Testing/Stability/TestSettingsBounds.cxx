@@ -184,21 +184,43 @@ TEST(SettingsBounds, SampleDistanceIsBounded)
   EXPECT_LT(o.Seconds, 1.0 * CQ_TIME_GUARD_SCALE);
 }
 
-// Tolerances below 1e-13 cannot be met in double precision: refused; 1e-13
-// itself renders.
+// Tolerance overrides below 1e-13 cannot be met in double precision: refused;
+// 1e-13 itself renders. MaximumError outside [1e-8, 0.1] is refused; its
+// ends render.
 TEST(SettingsBounds, TolerancesAreBounded)
 {
   Twisted t;
   auto rc = t.Caster(8, 8);
+  for (double e : { 1e-9, 0.2 })
+  {
+    rc->SetMaximumError(e);
+    const Outcome bad = UpdateOnce(rc);
+    EXPECT_EQ(bad.Errors, 1);
+    EXPECT_TRUE(cqtest::Contains(bad.Error, "MaximumError")) << bad.Error;
+  }
+  for (double e : { vtkCurvedQuadraticRayCaster::kMinimumMaximumError,
+         vtkCurvedQuadraticRayCaster::kMaximumMaximumError })
+  {
+    rc->SetMaximumError(e);
+    const Outcome good = UpdateOnce(rc);
+    std::printf("[ bounds ] MaximumError %g, 8 x 8: %.3f s\n", e, good.Seconds);
+    EXPECT_EQ(good.Errors, 0) << good.Error;
+    EXPECT_GT(cqtest::MaxAlpha(cqtest::Grab(rc)), 0.05);
+  }
+  rc->SetMaximumError(1e-3);
   rc->SetFieldTolerance(1e-300);
   Outcome o = UpdateOnce(rc);
   EXPECT_EQ(o.Errors, 1);
-  EXPECT_TRUE(cqtest::Contains(o.Error, "FieldTolerance 1e-300 must be >= 1e-13")) << o.Error;
+  EXPECT_TRUE(
+    cqtest::Contains(o.Error, "FieldTolerance 1e-300 must be 0 (from MaximumError) or >= 1e-13"))
+    << o.Error;
   rc->SetFieldTolerance(1e-7);
   rc->SetIntegrationTolerance(1e-20);
   o = UpdateOnce(rc);
   EXPECT_EQ(o.Errors, 1);
-  EXPECT_TRUE(cqtest::Contains(o.Error, "IntegrationTolerance 1e-20 must be >= 1e-13")) << o.Error;
+  EXPECT_TRUE(cqtest::Contains(
+    o.Error, "IntegrationTolerance 1e-20 must be 0 (from MaximumError) or >= 1e-13"))
+    << o.Error;
   rc->SetFieldTolerance(vtkCurvedQuadraticRayCaster::kMinimumTolerance);
   rc->SetIntegrationTolerance(vtkCurvedQuadraticRayCaster::kMinimumTolerance);
   o = UpdateOnce(rc);

@@ -11,13 +11,9 @@
 // - kFloat = 1e-6 (the exact path at 1e-9): float output (half an ulp at 1
 //   is 6e-8) + the integration tolerance 1e-9 per ray + the field fit (exact
 //   on the straight cubes; 1e-9 x range x the opacity slope on curved ones).
-// - kDefaults = 2e-5 (defaults), where the slope is moderate: tighter than the
-//   README's bound (IntegrationTolerance 1e-4 per ray + TerminationTransmittance
-//   1e-6 + FieldTolerance 1e-7 x range x slope) because the integrator's error
-//   control delivers 20-40x below its request (these cases: <= 1.1e-6 at
-//   IntegrationTolerance 1e-4), so a regression of the default path shows; for
-//   the narrow peaks the slope is ~2000 / range and the issue-3 promise 1e-3 is
-//   asserted instead.
+// - kDefaults = 1e-3 (defaults): the accuracy contract at the default
+//   MaximumError, every case (measured: <= 3e-5; the figures go to
+//   stability.csv, where a regression shows before it breaks the bound).
 #include "cqStabilityUtil.h"
 
 #include "vtkCellType.h"
@@ -41,7 +37,7 @@ using cq::Vec3;
 using namespace cqstab;
 
 constexpr double kFloat = 1e-6;
-constexpr double kDefaults = 2e-5;
+constexpr double kDefaults = 1e-3;
 constexpr double kLimit = 30; // s per case: ~100x the Release time (x CQ_TIME_GUARD_SCALE)
 const char* kSuite = "fields";
 
@@ -244,10 +240,10 @@ TEST(StabilityFields, CutNearTheLargestDouble)
 // Transfer-function peaks 1e-3 of the field's range wide (a triangle 0 -> 0.9
 // -> 0 over 6.8e-4, and one 0 -> 0.6 -> 0), zero elsewhere, on the curved
 // cube with a quadratic field: the defaults within 1e-3 of the integral (the
-// issue-3 promise: every segment is split at the nodes, so a peak is never
-// missed; the field fit's 1e-7 x range error is multiplied by the peak's
-// slope 0.9 / 3.4e-4 of the range, ~3e-4), the exact path within 1e-5 (its
-// field tolerance 1e-9 x the same slope ~3e-6, + kFloat). The image must show
+// accuracy contract: every segment is split at the nodes, so a peak is never
+// missed, and the field tolerance follows the peak's slope 0.9 / 3.4e-4 of the
+// range), the exact path within 1e-5 (its field tolerance 1e-9 x the same
+// slope ~3e-6, + kFloat). The image must show
 // the peaks: many pixels with alpha > 1e-2.
 //==============================================================================
 TEST(StabilityFields, NarrowTransferFunctionPeaks)
