@@ -2402,7 +2402,8 @@ void WriteTargets(std::ostream& f)
     << Verdict(worstCost, 1.0 / 3) << " |\n";
   const Row* m = FindRow("mapper", "ours mapper, interacting", "DesiredUpdateRate 15", 2);
   f << "| the mapper while interacting >= 10 frames/s (twisted mesh, ramp"
-    << (m ? ", " + Size(m->W, m->H) : "") << ") | " << (m && Usable(*m) ? Fmt(1 / m->Median, "%.3g") + " frames/s" : "not run") << " | "
+    << (m ? ", " + Size(m->W, m->H) : "") << ") | "
+    << (m && Usable(*m) ? Fmt(1 / m->Median, "%.3g") + " frames/s" : "not run") << " | "
     << (m && Usable(*m) ? (1 / m->Median >= 10 ? "met" : "NOT met") : "-") << " |\n";
 }
 
@@ -2953,7 +2954,9 @@ int main(int argc, char** argv)
     medium.Tessellations = { 2, 8, 20 };
     medium.PaperSteps = { 2 };
     medium.SampledSteps = { 4, 1 };
-    series.MaxErrors = { 1e-2, 1e-6, 1e-8 };
+    // The scale series: 1e-8 at a million elements would take most of the
+    // run's budget by itself.
+    series.MaxErrors = { 1e-2, 1e-6 };
     series.ProbeSteps = { 1 };
     series.Tessellator = { tess[1] };
     series.Resample = { 128 };
@@ -3011,6 +3014,10 @@ int main(int argc, char** argv)
     stiff.Triangle = false;
     RunImageScene(opt, s, stiff, "");
   }
+  if (opt.Want("mapper"))
+  {
+    RunMapperFrameRate(opt);
+  }
   Scene cad;
   const int cw = sm ? 40 : 766, ch = sm ? 37 : 717;
   if (opt.Want("cad") && CadScene(opt, "4k", cw, ch, cw, ch, cad))
@@ -3045,10 +3052,7 @@ int main(int argc, char** argv)
   {
     RunPixelSeries(opt);
   }
-  if (opt.Want("mapper"))
-  {
-    RunMapperFrameRate(opt);
-  }
+
   const std::string data = CQ_DATA_DIR;
   if (opt.Want("ball"))
   {

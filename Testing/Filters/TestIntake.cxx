@@ -360,14 +360,14 @@ TEST(Intake, BuildContextChunksAndCancel)
     EXPECT_EQ(a.FaceOther[f].LocalFace, b.FaceOther[f].LocalFace);
   }
   EXPECT_EQ(a.OtherCorner, b.OtherCorner);
-  ASSERT_EQ(a.NodeControl.size(), b.NodeControl.size());
-  EXPECT_EQ(std::memcmp(
-              a.NodeControl.data(), b.NodeControl.data(), a.NodeControl.size() * sizeof(cq::Vec3)),
-    0);
-  ASSERT_EQ(a.OwnControl.size(), b.OwnControl.size());
-  EXPECT_EQ(
-    std::memcmp(a.OwnControl.data(), b.OwnControl.data(), a.OwnControl.size() * sizeof(cq::Vec3)),
-    0);
+  // Bit for bit (memcmp is undefined for the null data() of an empty table).
+  auto sameBits = [](const std::vector<cq::Vec3>& x, const std::vector<cq::Vec3>& y)
+  {
+    return x.size() == y.size() &&
+      (x.empty() || std::memcmp(x.data(), y.data(), x.size() * sizeof(cq::Vec3)) == 0);
+  };
+  EXPECT_TRUE(sameBits(a.NodeControl, b.NodeControl));
+  EXPECT_TRUE(sameBits(a.OwnControl, b.OwnControl));
 
   for (int at : { 1, 4, 1000 })
   {
