@@ -2372,10 +2372,13 @@ void WriteTargets(std::ostream& f)
       continue;
     }
     ++rows;
-    broken += r.ErrMax > e ? 1 : 0;
-    if (std::isnan(worstRatio) || r.ErrMax / e > worstRatio)
+    // The bound is on the computed value; the float RGBA output adds its
+    // rounding, at most 2^-24 for values up to 1 (the larger term at 1e-8).
+    const double allowed = e + std::ldexp(1.0, -24);
+    broken += r.ErrMax > allowed ? 1 : 0;
+    if (std::isnan(worstRatio) || r.ErrMax / allowed > worstRatio)
     {
-      worstRatio = r.ErrMax / e;
+      worstRatio = r.ErrMax / allowed;
       worstAt = r.Scene + " at " + ShortSci(e);
     }
     if (r.Setting == MaxErrorSetting(1e-2))
@@ -2392,10 +2395,10 @@ void WriteTargets(std::ostream& f)
       }
     }
   }
-  f << "| MaximumError E holds: max error <= E on every row of ours at an E (1e-1 .. 1e-8, "
-       "every image scene) | "
-    << rows - broken << " of " << rows << " rows; worst error / E " << Fmt(worstRatio, "%.2f")
-    << (worstAt.empty() ? "" : " (" + worstAt + ")") << " | "
+  f << "| MaximumError E holds: max error <= E + 2^-24 (the float output's rounding) on every "
+       "row of ours at an E (1e-1 .. 1e-8, every image scene) | "
+    << rows - broken << " of " << rows << " rows; worst error / (E + 2^-24) "
+    << Fmt(worstRatio, "%.2f") << (worstAt.empty() ? "" : " (" + worstAt + ")") << " | "
     << (rows == 0 ? "-" : (broken == 0 ? "met" : "NOT met")) << " |\n"
     << "| cost falls as E loosens: median at 1e-2 <= 1/3 of 1e-6 on every scene | worst "
     << Fmt(worstCost, "%.2f") << (costAt.empty() ? "" : " (" + costAt + ")") << " | "
