@@ -179,7 +179,6 @@ struct TileRenderer
       t.SkippedSegments += st.SkippedSegments;
       t.FieldEvaluations += st.FieldEvaluations;
       t.FitFailures += st.FitFailures;
-      t.SeriesFits += st.SeriesFits;
     }
     return t;
   }

@@ -80,7 +80,6 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
     }
     if (sr.Converged)
     {
-      ++stats.SeriesFits;
       if (tf && !tf->NowhereTransparent)
       {
         double lo, hi;

@@ -86,7 +86,6 @@ struct TraceStats
   int64_t SkippedSegments = 0; ///< zero opacity over the element's field range
   int64_t FieldEvaluations = 0;
   int64_t FitFailures = 0; ///< fits that needed subdivision
-  int64_t SeriesFits = 0;  ///< segments whose field came from the Taylor series
 };
 
 } // namespace cq

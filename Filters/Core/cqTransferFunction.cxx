@@ -228,7 +228,6 @@ void TransferFunction::BuildPieces()
   PieceX.clear();
   PieceXDense.clear();
   Pieces.clear();
-  FinePieces.clear();
   const size_t ni = Intervals.size();
   auto fine = [this](size_t k)
   {
@@ -238,10 +237,6 @@ void TransferFunction::BuildPieces()
     p.MaxColorSlope = std::max({ std::fabs(p.SC[0]), std::fabs(p.SC[1]), std::fabs(p.SC[2]) });
     return p;
   };
-  for (size_t k = 0; k < ni; ++k)
-  {
-    FinePieces.push_back(fine(k));
-  }
   // A split point is dropped only at a smooth colour point inside a linear,
   // neither transparent nor opaque opacity: the integrand is smooth there.
   auto mergeable = [this](size_t k) // split point SplitX[k], intervals k and k + 1
@@ -270,10 +265,6 @@ void TransferFunction::BuildPieces()
       }
       continue;
     }
-    if (k + 1 < ni)
-    {
-      PieceXDense.push_back(SplitX[k]);
-    }
     // Intervals first..k make one piece.
     TFPiece p = fine(first);
     if (k > first)
@@ -300,6 +291,7 @@ void TransferFunction::BuildPieces()
     if (k + 1 < ni)
     {
       PieceX.push_back(SplitX[k]);
+      PieceXDense.push_back(SplitX[k]);
     }
     Pieces.push_back(p);
     first = k + 1;

@@ -120,11 +120,9 @@ struct TransferFunction
   std::vector<TFInterval> Intervals;     ///< SplitX.size() + 1 intervals
   std::vector<int> NonTransparentBefore; ///< # non-transparent intervals before index k
   /// The exact integrator's pieces: Intervals merged across the smooth
-  /// colour points inside a linear opacity (PieceX: the split points left),
-  /// and one piece per interval (FinePieces, split at SplitX).
+  /// colour points inside a linear opacity (PieceX: the split points left).
   std::vector<double> PieceX;
-  std::vector<TFPiece> Pieces;     ///< PieceX.size() + 1
-  std::vector<TFPiece> FinePieces; ///< Intervals.size()
+  std::vector<TFPiece> Pieces; ///< PieceX.size() + 1
   /// PieceX and every kSplitStride-th smooth point: where a tight tolerance
   /// cuts the merged pieces, so that none holds more corners than its step
   /// halving can resolve.
@@ -164,7 +162,7 @@ struct TransferFunction
     return static_cast<int>(std::upper_bound(PieceX.begin(), PieceX.end(), x) - PieceX.begin());
   }
 
-  /// The colour at x (clamped to the piece) of one of Pieces or FinePieces.
+  /// The colour at x (clamped to the piece) of one of Pieces.
   void PieceColor(const TFPiece& p, double x, double rgb[3]) const
   {
     if (p.Fine0 == p.Fine1)
