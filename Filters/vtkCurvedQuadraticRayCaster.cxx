@@ -6,9 +6,11 @@
 #include "vtkCurvedQuadraticTransferFunction.h"
 
 #include "cqCameraRays.h"
+#include "cqSurfaceView.h"
 #include "cqTraceRay.h"
 
 #include "vtkCamera.h"
+#include "vtkContourValues.h"
 #include "vtkFloatArray.h"
 #include "vtkImageData.h"
 #include "vtkInformation.h"
@@ -16,6 +18,7 @@
 #include "vtkIntArray.h"
 #include "vtkNew.h"
 #include "vtkObjectFactory.h"
+#include "vtkPiecewiseFunction.h"
 #include "vtkPointData.h"
 #include "vtkSMPThreadLocal.h"
 #include "vtkSMPTools.h"
@@ -41,6 +44,13 @@ struct vtkCurvedQuadraticRayCaster::vtkInternals
   cq::TraceStats Last;
   std::vector<float> RayLengths;
   int RayLengthSize[2] = { 0, 0 };
+  // SURFACE: the boundary faces of the mesh of build MaskBuild.
+  cq::BoundaryMasks Boundary;
+  vtkIdType MaskBuild = -1;
+  // ISOSURFACE_BLEND: the property's values, ascending and distinct.
+  std::vector<double> IsoValues;
+  // Lit volumes: the property's gradient opacity, when it has one.
+  cq::GradientOpacityFunction GradientOpacity;
   // AbortExecute: set from any thread while the workers poll it.
   std::atomic<bool> Abort{ false };
 };
@@ -109,10 +119,68 @@ static_assert(vtkCurvedQuadraticRayCaster::kMaximumTessellationLevel ==
 // is not asked for: the evaluations through exact inversions carry ~10.
 constexpr double kFieldRoundOffUlps = 64;
 
+// The property's gradient opacity (component 0) when it has one and it is not
+// disabled: its nodes, or where it has midpoints or sharpness other than the
+// linear ones, 1024 samples of VTK's curve over its range (clamped beyond).
+void ConvertGradientOpacity(vtkVolumeProperty* property, cq::GradientOpacityFunction& out)
+{
+  out.X.clear();
+  out.Y.clear();
+  if (!property || !property->HasGradientOpacity(0) || property->GetDisableGradientOpacity(0))
+  {
+    return;
+  }
+  vtkPiecewiseFunction* g = property->GetStoredGradientOpacity(0);
+  const int n = g ? g->GetSize() : 0;
+  if (n == 0)
+  {
+    return;
+  }
+  bool linear = true;
+  for (int i = 0; i < n; ++i)
+  {
+    double node[4];
+    g->GetNodeValue(i, node);
+    linear = linear && node[2] == 0.5 && node[3] == 0;
+    out.X.push_back(node[0]);
+    out.Y.push_back(node[1]);
+  }
+  if (!linear && n > 1)
+  {
+    const double lo = out.X.front(), hi = out.X.back();
+    out.X.clear();
+    out.Y.clear();
+    constexpr int kSamples = 1024;
+    for (int i = 0; i <= kSamples; ++i)
+    {
+      const double x = lo + (hi - lo) * i / kSamples;
+      out.X.push_back(x);
+      out.Y.push_back(g->GetValue(x));
+    }
+  }
+}
+
+// The headlight of iso surfaces and the surface representation: along the
+// view direction (the central ray's), with the property's material.
+cq::Lighting MakeLighting(vtkVolumeProperty* property, const cq::CameraRays& camera)
+{
+  cq::Lighting light;
+  if (property)
+  {
+    light.Ambient = property->GetAmbient(0);
+    light.Diffuse = property->GetDiffuse(0);
+    light.Specular = property->GetSpecular(0);
+    light.SpecularPower = property->GetSpecularPower(0);
+  }
+  light.ToLight = -1.0 * cq::Normalized(camera.Dir0);
+  return light;
+}
+
 // Renders the pixels of tile-order indices [q0, q1): vtkSMPTools' functor.
 struct TileRenderer
 {
   const cq::TraceInputs& Trace;
+  const cq::SurfaceInputs* Surface; // SURFACE: these pixels instead of Trace's
   const cq::CameraRays& Camera;
   const float* RayLengths; // nullptr: no limit
   double Background[3];
@@ -142,7 +210,18 @@ struct TileRenderer
       const cq::Ray ray = this->Camera.PixelRay(i, j);
       const int64_t segBefore = st.Segments;
       const double sMax = this->RayLengths ? this->RayLengths[p] / cq::Norm(ray.Direction) : 1e300;
-      const cq::RayResult r = cq::TraceRay(this->Trace, ray, s, st, sMax);
+      cq::RayResult r;
+      if (this->Surface)
+      {
+        // The neighbours' rays give the edges' width in pixels.
+        r = cq::TraceSurface(*this->Surface, ray, this->Camera.PixelRay(i + 1, j),
+          this->Camera.PixelRay(i, j + 1), sMax);
+        st.Segments += r.FirstHit >= 0 ? 1 : 0;
+      }
+      else
+      {
+        r = cq::TraceRay(this->Trace, ray, s, st, sMax);
+      }
       if (r.Cancelled)
       {
         return; // an abort: this pixel and the rest of the range stay empty
@@ -373,6 +452,35 @@ bool vtkCurvedQuadraticRayCaster::CheckSettings()
       << " must be 0 (from MaximumError) or >= " << kMinimumTolerance);
     return false;
   }
+  const int blend = this->BlendMode;
+  if (blend != COMPOSITE_BLEND && blend != MAXIMUM_INTENSITY_BLEND &&
+    blend != MINIMUM_INTENSITY_BLEND && blend != AVERAGE_INTENSITY_BLEND &&
+    blend != ISOSURFACE_BLEND)
+  {
+    vtkErrorMacro(
+      "BlendMode " << blend
+                   << " is not supported: use COMPOSITE_BLEND, MAXIMUM_INTENSITY_BLEND, "
+                      "MINIMUM_INTENSITY_BLEND, AVERAGE_INTENSITY_BLEND or "
+                      "ISOSURFACE_BLEND (vtkVolumeMapper's values 0, 1, 2, 3, 5)");
+    return false;
+  }
+  if (this->Representation == VOLUME && blend != COMPOSITE_BLEND && this->Method != EXACT)
+  {
+    vtkErrorMacro("BlendMode " << blend << " needs Method EXACT");
+    return false;
+  }
+  const bool shade = this->VolumeProperty && this->VolumeProperty->GetShade(0);
+  if (this->Representation == VOLUME && blend == COMPOSITE_BLEND && shade && this->Method != EXACT)
+  {
+    vtkErrorMacro("VolumeProperty ShadeOn (lit volumes) needs Method EXACT");
+    return false;
+  }
+  if (this->Representation == SURFACE && this->EdgeVisibility &&
+    !(this->EdgeWidth > 0 && this->EdgeWidth <= 1000))
+  {
+    vtkErrorMacro("EdgeWidth " << this->EdgeWidth << " must be in (0, 1000] pixels");
+    return false;
+  }
   if (!(this->TerminationTransmittance >= 0 && this->TerminationTransmittance < 1))
   {
     vtkErrorMacro(
@@ -412,6 +520,40 @@ bool vtkCurvedQuadraticRayCaster::CheckRayLengths()
 }
 
 //------------------------------------------------------------------------------
+bool vtkCurvedQuadraticRayCaster::GatherIsoValues(const double range[2])
+{
+  std::vector<double>& values = this->Internals->IsoValues;
+  values.clear();
+  vtkContourValues* iso =
+    this->VolumeProperty ? this->VolumeProperty->GetIsoSurfaceValues() : nullptr;
+  const int n = iso ? iso->GetNumberOfContours() : 0;
+  if (n == 0)
+  {
+    vtkErrorMacro("ISOSURFACE_BLEND needs iso values: set them with "
+                  "GetVolumeProperty()->GetIsoSurfaceValues()->SetValue(i, value)");
+    return false;
+  }
+  for (int i = 0; i < n; ++i)
+  {
+    const double v = iso->GetValue(i);
+    if (!std::isfinite(v))
+    {
+      vtkErrorMacro("Iso value " << i << " is " << v << ", not a number");
+      return false;
+    }
+    if (v < range[0] || v > range[1])
+    {
+      vtkWarningMacro("Iso value " << v << " is outside the field's range [" << range[0] << ", "
+                                   << range[1] << "]: no surface has it");
+    }
+    values.push_back(v);
+  }
+  std::sort(values.begin(), values.end());
+  values.erase(std::unique(values.begin(), values.end()), values.end());
+  return true;
+}
+
+//------------------------------------------------------------------------------
 int vtkCurvedQuadraticRayCaster::RequestData(
   vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {
@@ -441,12 +583,25 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   }
   int association = vtkDataObject::FIELD_ASSOCIATION_POINTS;
   vtkAbstractArray* scalars = this->GetInputAbstractArrayToProcess(0, input, association);
-  if (!cache.UpdateField(this, scalars, association, this->VectorMode, this->VectorComponent, true))
+  // The surface of a mesh without data is drawn in one colour; an array asked
+  // for by name must still be there.
+  vtkInformation* arrayInfo = this->GetInputArrayInformation(0);
+  const bool surface = this->Representation == SURFACE;
+  const bool haveField =
+    scalars || !surface || (arrayInfo && arrayInfo->Has(vtkDataObject::FIELD_NAME()));
+  if (haveField &&
+    !cache.UpdateField(this, scalars, association, this->VectorMode, this->VectorComponent, true))
   {
     return this->GetAbortExecute() ? 1 : 0;
   }
   const cq::Mesh& mesh = cache.GetMesh();
-  const double* range = cache.GetFieldRange();
+  const double unitRange[2] = { 0, 1 };
+  const double* range = haveField ? cache.GetFieldRange() : unitRange;
+  const bool iso = !surface && this->BlendMode == ISOSURFACE_BLEND;
+  if (iso && !this->GatherIsoValues(range))
+  {
+    return 0;
+  }
   const double diagonal = cache.GetScene().Size;
   if (this->Method != EXACT && this->SampleDistance > 0 &&
     !(this->SampleDistance >= kMinimumSampleFraction * diagonal))
@@ -469,8 +624,9 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   {
     resampleTolerance = std::min(resampleTolerance, 0.1 * this->IntegrationTolerance);
   }
-  if (!vtkCurvedQuadraticTransferFunction::Convert(this->VolumeProperty, range, diagonal, tf, why,
-        cache.GetFieldScale(), resampleTolerance))
+  if (haveField &&
+    !vtkCurvedQuadraticTransferFunction::Convert(
+      this->VolumeProperty, range, diagonal, tf, why, cache.GetFieldScale(), resampleTolerance))
   {
     vtkErrorMacro("VolumeProperty: " << why);
     return 0;
@@ -500,10 +656,20 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   // where each segment stops too): past that point every segment would
   // still be fitted, for nothing (seconds under a stiff extinction).
   const double integrationTolerance = cq::IntegrationToleranceOf(trace.Options);
+  // Lit volumes: the light of a point, c D + S, is at most this bright.
+  trace.Light = MakeLighting(this->VolumeProperty, camera);
+  const bool lit = !surface && this->BlendMode == COMPOSITE_BLEND && this->Method == EXACT;
+  trace.Shade = lit && this->VolumeProperty && this->VolumeProperty->GetShade(0);
+  ConvertGradientOpacity(lit ? this->VolumeProperty : nullptr, in.GradientOpacity);
+  trace.GradientOpacity = in.GradientOpacity.Active() ? &in.GradientOpacity : nullptr;
+  const double brightest = trace.Shade
+    ? tf.ColorScale * std::max(1.0, trace.Light.Ambient + trace.Light.Diffuse) +
+      trace.Light.Specular
+    : tf.ColorScale;
   trace.Options.TerminationTransmittance = this->Method != EXACT
     ? std::max(this->TerminationTransmittance, std::numeric_limits<double>::min())
     : std::max(std::min(this->TerminationTransmittance,
-                 cq::kTerminationShare * this->MaximumError / tf.ColorScale),
+                 cq::kTerminationShare * this->MaximumError / brightest),
         1e-3 * integrationTolerance);
   if (trace.Options.Method == cq::TraceMethod::Paper &&
     !cache.PrepareTessellation(this, this->TessellationLevel))
@@ -517,13 +683,17 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   // see, and there leaving elements out could change which one a ray is in.
   cq::CullMasks culling;
   if (!this->ComputeDepth && !this->ComputeSegmentCounts &&
-    trace.Options.Method != cq::TraceMethod::Paper)
+    trace.Options.Method != cq::TraceMethod::Paper && !surface &&
+    this->BlendMode == COMPOSITE_BLEND)
   {
     culling = cq::ComputeCulling(cache.GetScene(), cache.GetFieldTables().Bounds.data(), tf);
   }
+  trace.Options.Blend = static_cast<cq::BlendMode>(this->BlendMode);
   trace.Scene = &cache.GetScene();
-  trace.Field = cache.GetField().data();
+  trace.Field = haveField ? cache.GetField().data() : nullptr;
   trace.Tables = &cache.GetFieldTables();
+  trace.IsoValues = in.IsoValues.data();
+  trace.NumberOfIsoValues = iso ? static_cast<int>(in.IsoValues.size()) : 0;
   trace.FieldScale = range[1] > range[0]
     ? range[1] - range[0]
     : std::max(std::abs(range[0]), std::numeric_limits<double>::min());
@@ -532,8 +702,12 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   // halved to the kernel's depth limit in every segment.
   const double magnitude = std::max(std::abs(range[0]), std::abs(range[1]));
   trace.FieldFloor = kFieldRoundOffUlps * std::numeric_limits<double>::epsilon() * magnitude;
-  trace.Sensitivity = cq::SensitivityToField(tf);
-  trace.HaveSensitivity = true;
+  if (haveField)
+  {
+    trace.Sensitivity = cq::SensitivityToField(tf);
+    trace.ProjectionSlope = cq::ProjectionSensitivity(tf);
+    trace.HaveSensitivity = true;
+  }
   trace.Transfer = &tf;
   trace.Culling = culling.Active() ? &culling : nullptr;
   // An abort is seen within one piece of a segment, however slow a pixel is.
@@ -547,7 +721,26 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   output->SetSpacing(1, 1, 1);
   output->SetOrigin(0, 0, 0);
   Outputs out(npix, this->ComputeDepth, this->ComputeSegmentCounts);
-  TileRenderer tiles{ trace, camera, in.RayLengths.empty() ? nullptr : in.RayLengths.data(),
+  cq::SurfaceInputs surfaceIn;
+  if (surface)
+  {
+    if (in.MaskBuild != cache.GetNumberOfMeshBuilds())
+    {
+      in.Boundary = cq::MakeBoundaryMasks(cache.GetScene());
+      in.MaskBuild = cache.GetNumberOfMeshBuilds();
+    }
+    surfaceIn.Scene = &cache.GetScene();
+    surfaceIn.Boundary = &in.Boundary;
+    surfaceIn.Field = trace.Field;
+    surfaceIn.Transfer = haveField ? &tf : nullptr;
+    std::copy(this->SurfaceColor, this->SurfaceColor + 3, surfaceIn.Color);
+    surfaceIn.Light = trace.Light;
+    surfaceIn.Edges = this->EdgeVisibility;
+    surfaceIn.EdgeWidth = this->EdgeWidth;
+    std::copy(this->EdgeColor, this->EdgeColor + 3, surfaceIn.EdgeColor);
+  }
+  TileRenderer tiles{ trace, surface ? &surfaceIn : nullptr, camera,
+    in.RayLengths.empty() ? nullptr : in.RayLengths.data(),
     { this->Background[0], this->Background[1], this->Background[2] }, out.RGBA->GetPointer(0),
     out.Colors->GetPointer(0), out.Depth ? out.Depth->GetPointer(0) : nullptr,
     out.Counts ? out.Counts->GetPointer(0) : nullptr, (W + kTile - 1) / kTile, {}, {} };
@@ -617,5 +810,18 @@ void vtkCurvedQuadraticRayCaster::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "SkipInvalidCells: " << this->SkipInvalidCells << "\n";
   os << indent << "ComputeDepth: " << this->ComputeDepth << "\n";
   os << indent << "ComputeSegmentCounts: " << this->ComputeSegmentCounts << "\n";
+  const char* blends[] = { "COMPOSITE_BLEND", "MAXIMUM_INTENSITY_BLEND", "MINIMUM_INTENSITY_BLEND",
+    "AVERAGE_INTENSITY_BLEND", "ADDITIVE_BLEND", "ISOSURFACE_BLEND", "SLICE_BLEND" };
+  os << indent << "BlendMode: "
+     << (this->BlendMode >= 0 && this->BlendMode <= 6 ? blends[this->BlendMode] : "(unknown)")
+     << " (" << this->BlendMode << ")\n";
+  os << indent << "Representation: " << (this->Representation == SURFACE ? "SURFACE" : "VOLUME")
+     << "\n";
+  os << indent << "SurfaceColor: " << this->SurfaceColor[0] << ", " << this->SurfaceColor[1] << ", "
+     << this->SurfaceColor[2] << "\n";
+  os << indent << "EdgeVisibility: " << this->EdgeVisibility << "\n";
+  os << indent << "EdgeWidth: " << this->EdgeWidth << "\n";
+  os << indent << "EdgeColor: " << this->EdgeColor[0] << ", " << this->EdgeColor[1] << ", "
+     << this->EdgeColor[2] << "\n";
   os << indent << "RayLengths: " << (this->Internals->RayLengths.empty() ? "none" : "set") << "\n";
 }

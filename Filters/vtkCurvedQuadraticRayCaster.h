@@ -12,8 +12,9 @@
  * - "RGBA" (float, 4 components): the premultiplied emission-absorption
  *   integral along each pixel's ray, unclamped, alpha = 1 - transmittance;
  * - "Colors" (unsigned char, 4 components): RGBA over Background, for PNG;
- * - "Depth" (float, distance from the ray origin to the first mesh hit, -1 on
- *   a miss) when ComputeDepth is on; "SegmentCount" (int, element segments
+ * - "Depth" (float, distance from the ray origin to the first mesh hit, the
+ *   first iso crossing with ISOSURFACE_BLEND or the surface with SURFACE,
+ *   -1 on a miss) when ComputeDepth is on; "SegmentCount" (int, element segments
  *   along the ray) when ComputeSegmentCounts is on.
  *
  * Rays and compositing follow docs/design.md exactly: pixel (i, j) has NDC
@@ -56,7 +57,21 @@
  * midpoint other than 0.5 or a sharpness other than 0, and colour spaces
  * other than RGB, are not piecewise linear: they are resampled at 64 points
  * per node interval, refined until linear interpolation is within 0.05 x
- * MaximumError of VTK's curve. Shading and gradient opacity are not applied.
+ * MaximumError of VTK's curve.
+ *
+ * Light: iso surfaces and the surface representation are always lit, and
+ * COMPOSITE_BLEND volumes when the property's Shade is on (EXACT only; with
+ * PAPER or SAMPLED ShadeOn is an error): one headlight (a directional light
+ * along the view direction, the central pixel's ray), two-sided Blinn-Phong
+ * with the property's Ambient, Diffuse, Specular and SpecularPower
+ * (vtkVolumeProperty's defaults 0.1, 0.7, 0.2 and 10 without one) and the
+ * exact normal: the patch's for surfaces, grad f = J^-T grad_xi f for iso
+ * surfaces and volumes. A lit volume emits c(f) D + S instead of c(f), with
+ * D = Ambient + Diffuse max(0, n.l) and S = Specular max(0, n.h)^power (white),
+ * within MaximumError: the gradient along each segment piece is fitted
+ * through exact inversions, and the shading evaluated from it at every
+ * quadrature node. The gradient opacity (when the property has one and it is
+ * not disabled) multiplies the opacity by its value at |grad f|, lit or not.
  *
  * Errors (vtkErrorMacro, the filter returns 0 and the output is empty):
  * bad mesh (see vtkCurvedQuadraticIntake), a missing, non-numeric or empty
@@ -96,6 +111,21 @@ public:
   {
     MAGNITUDE = 0,
     COMPONENT = 1,
+  };
+  /// vtkVolumeMapper's BlendModes values (the ones this filter supports).
+  enum BlendModes
+  {
+    COMPOSITE_BLEND = 0,
+    MAXIMUM_INTENSITY_BLEND = 1,
+    MINIMUM_INTENSITY_BLEND = 2,
+    AVERAGE_INTENSITY_BLEND = 3,
+    ISOSURFACE_BLEND = 5,
+  };
+  /// What is drawn: the volume (BlendMode says how) or the mesh's surface.
+  enum Representations
+  {
+    VOLUME = 0,
+    SURFACE = 1,
   };
 
   /// The smallest FieldTolerance and IntegrationTolerance overrides accepted.
@@ -214,6 +244,66 @@ public:
   ///@}
 
   ///@{
+  /// How a ray becomes a pixel, vtkVolumeMapper's values (default
+  /// COMPOSITE_BLEND). Other values (ADDITIVE_BLEND, SLICE_BLEND) make the
+  /// render an error; all but COMPOSITE_BLEND need Method EXACT.
+  /// - COMPOSITE_BLEND: the emission-absorption integral.
+  /// - MAXIMUM_INTENSITY_BLEND, MINIMUM_INTENSITY_BLEND,
+  ///   AVERAGE_INTENSITY_BLEND: the exact largest, smallest or mean (by
+  ///   length) field value f* along the ray's path through the mesh, through
+  ///   the transfer functions: premultiplied RGBA = (a c(f*), a) with a the
+  ///   scalar opacity at f* (not per unit distance). Within MaximumError.
+  /// - ISOSURFACE_BLEND: the values of the volume property's
+  ///   GetIsoSurfaceValues() (none is an error; one outside the field's range
+  ///   a warning). Every crossing of the exact field through a value c is a
+  ///   layer of opacity a(c) and colour c(c), lit with the exact gradient
+  ///   normal; layers are composited front to back, so with a(c) = 1 the
+  ///   first is opaque and the ray stops there, with less nested shells show
+  ///   through one another. Crossings are polished on the exact field to
+  ///   1e-12 of the mesh's diagonal; "Depth" is the first one's distance.
+  vtkSetMacro(BlendMode, int);
+  vtkGetMacro(BlendMode, int);
+  void SetBlendModeToComposite() { this->SetBlendMode(COMPOSITE_BLEND); }
+  void SetBlendModeToMaximumIntensity() { this->SetBlendMode(MAXIMUM_INTENSITY_BLEND); }
+  void SetBlendModeToMinimumIntensity() { this->SetBlendMode(MINIMUM_INTENSITY_BLEND); }
+  void SetBlendModeToAverageIntensity() { this->SetBlendMode(AVERAGE_INTENSITY_BLEND); }
+  void SetBlendModeToIsoSurface() { this->SetBlendMode(ISOSURFACE_BLEND); }
+  ///@}
+
+  ///@{
+  /// VOLUME (default) or SURFACE: the exact curved boundary of the mesh (the
+  /// faces used by one element), first hit per pixel, opaque, lit with the
+  /// patch's exact normal; coloured by the scalar field through the colour
+  /// transfer function, or in SurfaceColor when there is no scalar array (a
+  /// mesh without data renders this way). BlendMode is then not used.
+  vtkSetClampMacro(Representation, int, VOLUME, SURFACE);
+  vtkGetMacro(Representation, int);
+  void SetRepresentationToVolume() { this->SetRepresentation(VOLUME); }
+  void SetRepresentationToSurface() { this->SetRepresentation(SURFACE); }
+  ///@}
+
+  ///@{
+  /// SURFACE: the colour without a scalar array (default white).
+  vtkSetVector3Macro(SurfaceColor, double);
+  vtkGetVector3Macro(SurfaceColor, double);
+  ///@}
+
+  ///@{
+  /// SURFACE: draw the element edges on the surface (the quadratic edge
+  /// curves of its faces, default off), EdgeWidth pixels wide (default 1;
+  /// <= 0 with EdgeVisibility on is an error), anti-aliased over one pixel
+  /// from the distance to the edge in the face's own parameters, in
+  /// EdgeColor (default black).
+  vtkSetMacro(EdgeVisibility, bool);
+  vtkGetMacro(EdgeVisibility, bool);
+  vtkBooleanMacro(EdgeVisibility, bool);
+  vtkSetMacro(EdgeWidth, double);
+  vtkGetMacro(EdgeWidth, double);
+  vtkSetVector3Macro(EdgeColor, double);
+  vtkGetVector3Macro(EdgeColor, double);
+  ///@}
+
+  ///@{
   /// Vector arrays: MAGNITUDE (default) or COMPONENT VectorComponent (default
   /// 0; a component the array does not have is an error).
   vtkSetClampMacro(VectorMode, int, MAGNITUDE, COMPONENT);
@@ -305,12 +395,19 @@ protected:
   bool SkipInvalidCells = false;
   bool ComputeDepth = false;
   bool ComputeSegmentCounts = false;
+  int BlendMode = COMPOSITE_BLEND;
+  int Representation = VOLUME;
+  double SurfaceColor[3] = { 1, 1, 1 };
+  bool EdgeVisibility = false;
+  double EdgeWidth = 1;
+  double EdgeColor[3] = { 0, 0, 0 };
 
 private:
   vtkCurvedQuadraticRayCaster(const vtkCurvedQuadraticRayCaster&) = delete;
   // RequestData's steps.
   bool CheckSettings();
   bool CheckRayLengths();
+  bool GatherIsoValues(const double range[2]);
   template <typename Functor>
   void RenderTiles(Functor& tiles, vtkIdType tilesY, double progress0);
 

@@ -44,9 +44,15 @@ foreach (src IN LISTS cq_filter_tests)
     VTK::IOImage VTK::ImagingCore VTK::RenderingCore GTest::gtest_main)
   gtest_discover_tests(${name} PROPERTIES LABELS filters DISCOVERY_TIMEOUT 120)
 endforeach ()
-# The accuracy contract is measured against the independent reference.
-target_include_directories(TestMaximumError PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Reference")
-target_link_libraries(TestMaximumError PRIVATE cqMarchReference)
+# The accuracy contract, the blend modes, the surface view and lit volumes are measured
+# against the independent reference.
+foreach (name IN ITEMS TestMaximumError TestIsoSurface TestIntensityProjection TestSurfaceView
+    TestLitVolume)
+  if (TARGET ${name})
+    target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Reference")
+    target_link_libraries(${name} PRIVATE cqMarchReference)
+  endif ()
+endforeach ()
 file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
 
 # The filters library must not pull in OpenGL or windowing libraries.
@@ -107,10 +113,11 @@ if (TARGET cqrender)
         "-DARGS=${args}" "-DMESSAGE=${message}" -P "${CMAKE_CURRENT_SOURCE_DIR}/RunCli.cmake")
     set_tests_properties(${name} PROPERTIES LABELS "cli;data" SKIP_REGULAR_EXPRESSION "CQ-SKIP")
   endfunction()
-  cq_cli_test(CliBallDisplacement ball.2.vtu png "--array U --size 160x120" "")
+  # The volume of each (a file's default look is its surface, tested below).
+  cq_cli_test(CliBallDisplacement ball.2.vtu png "--volume --array U --size 160x120" "")
   cq_cli_test(CliKieferCellStress fea_kiefer_dataset.vtu png
-    "--cell-array Equivalent\\ (von-Mises)\\ Stress\\ (psi) --size 160x120" "")
-  cq_cli_test(CliEscher escher-p2.vtk png "--size 160x120 --azimuth 30 --elevation 20" "")
+    "--volume --cell-array Equivalent\\ (von-Mises)\\ Stress\\ (psi) --size 160x120" "")
+  cq_cli_test(CliEscher escher-p2.vtk png "--volume --size 160x120 --azimuth 30 --elevation 20" "")
   cq_cli_test(CliRefusesHexahedra notch_disp.vtu error ""
     "^cqrender: error: .*VTK_QUADRATIC_HEXAHEDRON")
 
@@ -119,7 +126,7 @@ if (TARGET cqrender)
     COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:cqrender>"
       "-DDATA=${CMAKE_CURRENT_SOURCE_DIR}/Data/unused-far-point.vtu"
       "-DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/Temporary/CliIgnoresUnusedPoints.png" "-DEXPECT=png"
-      "-DARGS=--size 64x48" "-DMESSAGE=" -P "${CMAKE_CURRENT_SOURCE_DIR}/RunCli.cmake")
+      "-DARGS=--volume --size 64x48" "-DMESSAGE=" -P "${CMAKE_CURRENT_SOURCE_DIR}/RunCli.cmake")
   set_tests_properties(CliIgnoresUnusedPoints PROPERTIES LABELS cli)
 
   # Arguments are parsed strictly: one line naming the flag and its range, exit 1.
@@ -159,8 +166,10 @@ if (TARGET cqrender)
 
   # cqrender on FILE (a file of Data/, SHARED: of ${CQ_DATA_DIR}, NONE: the
   # default scene), the other keywords as RunCli.cmake describes them.
+  # STRIP_ARRAYS: on FILE's geometry alone (RunCliNoArrays.cmake; FILE
+  # UNIT_TET: a tetrahedron written by the test).
   function(cq_cli_check name)
-    cmake_parse_arguments(PARSE_ARGV 1 arg "SHARED;GENERATED"
+    cmake_parse_arguments(PARSE_ARGV 1 arg "SHARED;GENERATED;STRIP_ARRAYS"
       "FILE;EXPECT;ARGS;MESSAGE;NOT_MESSAGE;STDERR;QUIET;MIN_COVERAGE;DEFAULT_OUTPUT" "ABSENT")
     set(data "${CMAKE_CURRENT_SOURCE_DIR}/Data/${arg_FILE}")
     set(labels cli)
@@ -170,18 +179,25 @@ if (TARGET cqrender)
     elseif (arg_GENERATED)
       # Written by TestReadMesh (the reader-files fixture).
       set(data "${CMAKE_CURRENT_BINARY_DIR}/Examples/Temporary/${arg_FILE}")
-    elseif (arg_FILE STREQUAL "NONE")
-      set(data NONE)
+    elseif (arg_FILE STREQUAL "NONE" OR arg_FILE STREQUAL "UNIT_TET")
+      set(data ${arg_FILE})
     endif ()
     set(tmp "${CMAKE_CURRENT_BINARY_DIR}/Temporary")
+    set(script RunCli.cmake)
+    set(source)
+    if (arg_STRIP_ARRAYS)
+      set(script RunCliNoArrays.cmake)
+      set(source "-DSOURCE=${data}" "-DMESH=${tmp}/${name}-geometry.vtk")
+      set(data)
+    endif ()
     string(REPLACE ";" "|" absent "${arg_ABSENT}")
     add_test(NAME ${name}
-      COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:cqrender>" "-DDATA=${data}"
+      COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:cqrender>" "-DDATA=${data}" ${source}
         "-DOUTPUT=${tmp}/${name}.png" "-DWORK_DIR=${tmp}/${name}" "-DEXPECT=${arg_EXPECT}"
         "-DARGS=${arg_ARGS}" "-DMESSAGE=${arg_MESSAGE}" "-DNOT_MESSAGE=${arg_NOT_MESSAGE}"
         "-DSTDERR=${arg_STDERR}" "-DQUIET=${arg_QUIET}" "-DMIN_COVERAGE=${arg_MIN_COVERAGE}"
         "-DDEFAULT_OUTPUT=${arg_DEFAULT_OUTPUT}" "-DABSENT=${absent}"
-        -P "${CMAKE_CURRENT_SOURCE_DIR}/RunCli.cmake")
+        -P "${CMAKE_CURRENT_SOURCE_DIR}/${script}")
     set_tests_properties(${name} PROPERTIES LABELS "${labels}" SKIP_REGULAR_EXPRESSION "CQ-SKIP")
     if (arg_GENERATED)
       set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED reader-files)
@@ -199,7 +215,8 @@ if (TARGET cqrender)
   cq_cli_check(CliErrorInvertedHint FILE inverted-tet.vtu EXPECT error
     MESSAGE "^cqrender: error: .*inverted or folded.*cell ids 1.*gmsh's default -order 2 .*CAD.*-optimize_ho.*pass --skip-invalid"
     NOT_MESSAGE "SkipInvalidCells")
-  cq_cli_check(CliQuietKeepsWarnings FILE inverted-tet.vtu EXPECT png ARGS "--skip-invalid --size 64x48"
+  cq_cli_check(CliQuietKeepsWarnings FILE inverted-tet.vtu EXPECT png
+    ARGS "--volume --skip-invalid --size 64x48"
     STDERR "^cqrender: warning: .*skipped 1 inverted or folded tetrahedra")
   cq_cli_check(CliNoProgressBarWithoutTerminal FILE NONE EXPECT png QUIET OFF
     ARGS "--size 1000x900 --threads 1"
@@ -212,9 +229,9 @@ if (TARGET cqrender)
     MESSAGE "'material' is a cell array \\(1 component\\), not a point array: use --cell-array material$")
   cq_cli_check(CliCellArrayIsPointArray FILE fields.vtu EXPECT error ARGS "--cell-array U"
     MESSAGE "'U' is a point array \\(3 components\\), not a cell array: use --array U$")
-  cq_cli_check(CliRenderSummary FILE fields.vtu EXPECT png ARGS "--array U --size 64x48"
+  cq_cli_check(CliRenderSummary FILE fields.vtu EXPECT png ARGS "--volume --array U --size 64x48"
     MESSAGE "point array 'U' \\(magnitude\\), cool-to-warm colour map over \\[0, 1\\], opacity ramp")
-  cq_cli_check(CliRenderDefaultOutput FILE fields.vtu EXPECT png ARGS "--size 64x48"
+  cq_cli_check(CliRenderDefaultOutput FILE fields.vtu EXPECT png ARGS "--volume --size 64x48"
     DEFAULT_OUTPUT out/fields.png)
 
   # Cuts: planes fitted to the mesh, an error when they miss it, a name of their own.
@@ -255,20 +272,20 @@ if (TARGET cqrender)
 
   # The view frames the cells drawn, not those --skip-unsupported leaves out.
   cq_cli_check(CliFramingSkipsUnsupported FILE far-hexahedron.vtu EXPECT png MIN_COVERAGE 5
-    ARGS "--skip-unsupported --size 64x48")
+    ARGS "--volume --skip-unsupported --size 64x48")
   # ... nor those --skip-invalid leaves out (framing both tetrahedra: ~3 %).
   cq_cli_check(CliFramingSkipsInvalid FILE inverted-tet.vtu EXPECT png MIN_COVERAGE 8
-    ARGS "--skip-invalid --size 64x48")
+    ARGS "--volume --skip-invalid --size 64x48")
 
   # The files FE codes write (made by TestReadMesh from the paper's mesh).
   cq_cli_check(CliReadsPvtu GENERATED FILE twisted.pvtu EXPECT png MIN_COVERAGE 5
-    ARGS "--size 64x48")
+    ARGS "--volume --size 64x48")
   cq_cli_check(CliReadsVtm GENERATED FILE blocks.vtm EXPECT png MIN_COVERAGE 5
-    ARGS "--size 64x48")
+    ARGS "--volume --size 64x48")
   cq_cli_check(CliReadsExodus GENERATED FILE twisted.exo EXPECT png MIN_COVERAGE 5
-    ARGS "--array f --size 64x48")
+    ARGS "--volume --array f --size 64x48")
   cq_cli_check(CliReadsPvdAtATime GENERATED FILE series.pvd EXPECT png MIN_COVERAGE 5
-    ARGS "--time 0.6 --size 64x48" MESSAGE "at time step 1 of 3 \\(t = 0.5\\)")
+    ARGS "--volume --time 0.6 --size 64x48" MESSAGE "at time step 1 of 3 \\(t = 0.5\\)")
   cq_cli_check(CliPvdTimeStepOutOfRange GENERATED FILE series.pvd EXPECT error
     ARGS "--time-step 3" MESSAGE "has 3 time steps \\(0 to 2\\); --time-step 3 does not exist")
   cq_cli_check(CliVtmSurfaceBlock GENERATED FILE mixed.vtm EXPECT error
@@ -280,6 +297,158 @@ if (TARGET cqrender)
   cq_cli_check(CliUnknownExtension FILE README.md EXPECT error
     MESSAGE "is not a file cqrender reads")
   cq_cli_args_test(CliArgTimeAndStep "--time and --time-step both given" --time 1 --time-step 0)
+
+  # The look: a file's default is its lit surface coloured by the array (the
+  # kiefer file by its cell array), the default scene stays the paper's volume,
+  # and each look flag draws what it says on the real files.
+  set(ball_u "point array 'U' \\(magnitude\\), cool-to-warm colour map over \\[0, 0.1962\\]")
+  cq_cli_check(CliLookDefaultSurface SHARED FILE ball.2.vtu EXPECT png ARGS "--size 96x72"
+    MESSAGE "${ball_u}, surface, 96 x 72, exact boundary, ")
+  cq_cli_check(CliLookDefaultSurfaceCellArray SHARED FILE fea_kiefer_dataset.vtu EXPECT png
+    ARGS "--size 96x72" MIN_COVERAGE 5
+    MESSAGE "cell array 'Equivalent \\(von-Mises\\) Stress \\(psi\\)', cool-to-warm colour map over \\[[^]]+\\], surface, 96 x 72")
+  cq_cli_check(CliLookDefaultSceneVolume FILE NONE EXPECT png ARGS "--size 64x48" MIN_COVERAGE 5
+    MESSAGE "point array 'f', paper colour map over \\[0, 0.6\\], the paper's opacity peaks, volume \\(emission-absorption\\), 64 x 48")
+  cq_cli_check(CliLookSurface SHARED FILE escher-p2.vtk EXPECT png MIN_COVERAGE 5
+    ARGS "--surface --size 96x72 --azimuth 30 --elevation 20"
+    MESSAGE "cell array 'material', cool-to-warm colour map over \\[0.5, 1.5\\], surface, 96 x 72")
+  cq_cli_check(CliLookSurfaceBlendComposite SHARED FILE escher-p2.vtk EXPECT png MIN_COVERAGE 5
+    ARGS "--surface --blend composite --size 64x48" MESSAGE ", surface, 64 x 48")
+  cq_cli_check(CliLookEdges SHARED FILE ball.2.vtu EXPECT png ARGS "--edges --size 96x72"
+    MESSAGE "${ball_u}, surface with element edges \\(1 px\\), 96 x 72")
+  cq_cli_check(CliLookEdgeWidth SHARED FILE escher-p2.vtk EXPECT png MIN_COVERAGE 5
+    ARGS "--edge-width 2.5 --size 96x72"
+    MESSAGE "cell array 'material', .*, surface with element edges \\(2.5 px\\), 96 x 72")
+  cq_cli_check(CliLookVolume SHARED FILE ball.2.vtu EXPECT png ARGS "--volume --size 96x72"
+    MESSAGE "${ball_u}, opacity ramp 0.2 -> 0.8, volume \\(emission-absorption\\), 96 x 72, exact method")
+  set(cylinder_p "point array 'pressure', cool-to-warm colour map over \\[-98.4392, 7234.49\\]")
+  foreach (case IN ITEMS "composite;volume \\(emission-absorption\\)"
+      "mip;maximum intensity projection" "minip;minimum intensity projection"
+      "average;average intensity projection")
+    list(GET case 0 blend)
+    list(GET case 1 text)
+    cq_cli_check(CliLookBlend-${blend} SHARED FILE Quadratic_CylinderQuadratic.vtk EXPECT png
+      ARGS "--blend ${blend} --array pressure --size 96x72 --azimuth 60" MIN_COVERAGE 5
+      MESSAGE "${cylinder_p}, opacity ramp 0.2 -> 0.8, ${text}, 96 x 72, exact method")
+  endforeach ()
+  # Pressure falls along the pipe: each value is a disc across it.
+  cq_cli_check(CliLookIso SHARED FILE Quadratic_CylinderQuadratic.vtk EXPECT png MIN_COVERAGE 5
+    ARGS "--iso 3000 --array pressure --size 96x72" STDERR EMPTY
+    MESSAGE "${cylinder_p}, iso surface at 3000 \\(opacity 1\\), 96 x 72, exact method")
+  cq_cli_check(CliLookIsoNested SHARED FILE Quadratic_CylinderQuadratic.vtk EXPECT png
+    ARGS "--iso 5000,1000,3000 --array pressure --size 96x72 --azimuth 60" MIN_COVERAGE 0.5
+    MESSAGE "${cylinder_p}, iso surfaces at 1000, 3000, 5000 \\(opacity 0.4\\), 96 x 72")
+  cq_cli_check(CliLookIsoOpacity SHARED FILE Quadratic_CylinderQuadratic.vtk EXPECT png
+    ARGS "--iso 1000,5000 --iso-opacity 0.7 --array pressure --size 96x72 --azimuth 60"
+    MIN_COVERAGE 0.5 MESSAGE "iso surfaces at 1000, 5000 \\(opacity 0.7\\), 96 x 72")
+  # A value outside the field's range: one line naming it and the range, and the image.
+  cq_cli_check(CliLookIsoOutOfRange SHARED FILE Quadratic_CylinderQuadratic.vtk EXPECT png
+    ARGS "--iso 3000,1e5 --array pressure --size 96x72" MIN_COVERAGE 5
+    STDERR "^cqrender: warning: --iso value 100000 is outside the field's range \\[-?[0-9.e+-]+, [0-9.e+-]+\\]: no surface has it$"
+    MESSAGE "iso surfaces at 3000, 100000 \\(opacity 0.4\\)")
+  cq_cli_check(CliLookIsoOnlyOutOfRange FILE fields.vtu EXPECT png ARGS "--iso 5 --size 64x48"
+    MIN_COVERAGE -1
+    STDERR "^cqrender: warning: --iso value 5 is outside the field's range \\[0, 1\\]: no surface has it$"
+    MESSAGE "iso surface at 5 \\(opacity 1\\), 64 x 48, .* 0.0% of pixels covered")
+
+  # A mesh without arrays is drawn as its surface in gray with its edges.
+  set(gray "no array, surface in light gray with element edges \\(1 px\\), ")
+  cq_cli_check(CliNoArraysRenders STRIP_ARRAYS FILE UNIT_TET EXPECT png ARGS "--size 64x48"
+    MIN_COVERAGE 5 STDERR EMPTY MESSAGE "${gray}64 x 48, exact boundary")
+  cq_cli_check(CliNoArraysRendersEscher STRIP_ARRAYS SHARED FILE escher-p2.vtk EXPECT png
+    ARGS "--size 96x72 --azimuth 30 --elevation 20" MIN_COVERAGE 5 MESSAGE "${gray}96 x 72")
+  cq_cli_check(CliNoArraysDefaultOutput STRIP_ARRAYS FILE UNIT_TET EXPECT png
+    ARGS "--size 64x48" DEFAULT_OUTPUT out/CliNoArraysDefaultOutput-geometry.png)
+  cq_cli_check(CliNoArraysSurfaceWithoutEdges STRIP_ARRAYS FILE UNIT_TET EXPECT png
+    ARGS "--surface --size 64x48" MESSAGE "no array, surface in light gray, 64 x 48")
+  cq_cli_check(CliNoArraysEdgeWidth STRIP_ARRAYS FILE UNIT_TET EXPECT png
+    ARGS "--edge-width 3 --size 64x48" MESSAGE "surface in light gray with element edges \\(3 px\\)")
+  cq_cli_check(CliNoArraysInfo STRIP_ARRAYS FILE UNIT_TET EXPECT info ARGS "--info"
+    MESSAGE "arrays +none\nlook +surface in light gray with element edges \\(1 px\\): the mesh has no array\n")
+  cq_cli_check(CliNoArraysVolume STRIP_ARRAYS FILE UNIT_TET EXPECT error ARGS "--volume"
+    MESSAGE "^cqrender: error: the mesh has no numeric point or cell array to show; without --volume, --blend and --iso its surface is drawn, in light gray$")
+  cq_cli_check(CliNoArraysIso STRIP_ARRAYS FILE UNIT_TET EXPECT error ARGS "--iso 1"
+    MESSAGE "^cqrender: error: the mesh has no numeric point or cell array to show")
+  cq_cli_check(CliNoArraysRange STRIP_ARRAYS FILE UNIT_TET EXPECT error ARGS "--range 0,1"
+    MESSAGE "^cqrender: error: --range needs an array to show, and the mesh has none")
+  cq_cli_check(CliNoArraysSlice STRIP_ARRAYS FILE UNIT_TET EXPECT error ARGS "--slice z=0.2"
+    MESSAGE "^cqrender: error: the mesh has no numeric point or cell array to show$")
+
+  # --info says what a render would draw.
+  cq_cli_check(CliInfoLookFile FILE fields.vtu EXPECT info ARGS "--info"
+    MESSAGE "\nlook +surface, point array 'f' \\(a file's default look; --volume, --blend or --iso draw its volume\\)\n")
+  cq_cli_check(CliInfoLookIso FILE fields.vtu EXPECT info ARGS "--info --iso 0.25,0.5"
+    MESSAGE "\nlook +iso surfaces at 0.25, 0.5 \\(opacity 0.4\\), point array 'f'\n")
+  cq_cli_check(CliInfoLookBlend FILE fields.vtu EXPECT info ARGS "--info --blend minip --array U"
+    MESSAGE "\nlook +minimum intensity projection, point array 'U' \\(magnitude\\)\n")
+  cq_cli_check(CliInfoLookDefaultScene FILE NONE EXPECT info ARGS "--info"
+    MESSAGE "\nlook +volume \\(emission-absorption\\), point array 'f' \\(the default scene's look\\)\n")
+  # --help lists the look flags, with no display.
+  cq_cli_check(CliHelpLook FILE NONE EXPECT info ARGS "--help"
+    MESSAGE "\n  --surface .*\n  --edges .*\n  --edge-width W .*\\(0, 1000\\].*\n  --volume .*\n  --blend composite\\|mip\\|minip\\|average\n.*\n  --iso V1,V2,\\.\\.\\. .*\n  --iso-opacity A .*\\(0, 1\\]")
+  set_tests_properties(CliHelpLook PROPERTIES ENVIRONMENT "DISPLAY=")
+
+  # Bad values and conflicting looks: one line naming the flags, exit 1.
+  cq_cli_args_test(CliArgEdgeWidthZero
+    "^cqrender: error: --edge-width needs a width in pixels in \\(0, 1000\\], not '0'$" --edge-width 0)
+  cq_cli_args_test(CliArgEdgeWidthTooWide
+    "^cqrender: error: --edge-width needs a width in pixels in \\(0, 1000\\], not '1000.5'$"
+    --edge-width 1000.5)
+  cq_cli_args_test(CliArgEdgeWidthNegative "--edge-width needs a width in pixels in \\(0, 1000\\]"
+    --edge-width -2)
+  cq_cli_args_test(CliArgEdgeWidthJunk "^cqrender: error: bad number '2px' in --edge-width$"
+    --edge-width 2px)
+  cq_cli_args_test(CliArgIsoOpacityZero
+    "^cqrender: error: --iso-opacity needs a number in \\(0, 1\\], not '0'$" --iso 0.3 --iso-opacity 0)
+  cq_cli_args_test(CliArgIsoOpacityAboveOne "--iso-opacity needs a number in \\(0, 1\\], not '1.01'$"
+    --iso 0.3 --iso-opacity 1.01)
+  cq_cli_args_test(CliArgIsoOpacityWithoutIso
+    "^cqrender: error: --iso-opacity is the opacity of the --iso surfaces: give --iso" --iso-opacity 0.5)
+  cq_cli_args_test(CliArgIsoJunk "^cqrender: error: bad number 'abc' in --iso$" --iso 0.2,abc)
+  cq_cli_args_test(CliArgIsoNaN "^cqrender: error: bad number 'nan' in --iso$" --iso nan)
+  cq_cli_args_test(CliArgIsoEmptyItem "^cqrender: error: bad number '' in --iso$" --iso 0.2,,0.3)
+  cq_cli_args_test(CliArgBlendUnknown
+    "^cqrender: error: --blend must be composite, mip, minip or average, not 'max'$" --blend max)
+  cq_cli_args_test(CliArgSurfaceAndIso "^cqrender: error: --surface and --iso both given: one look per run"
+    --surface --iso 0.3)
+  cq_cli_args_test(CliArgEdgesAndBlendMip
+    "^cqrender: error: --edges and --blend mip both given: one look per run" --edges --blend mip)
+  cq_cli_args_test(CliArgSurfaceAndBlendAverage "--surface and --blend average both given"
+    --blend average --surface)
+  cq_cli_args_test(CliArgIsoAndBlend "^cqrender: error: --iso and --blend both given"
+    --iso 0.3 --blend composite)
+  cq_cli_args_test(CliArgVolumeAndSurface
+    "^cqrender: error: --volume and --surface both given: one look per run" --volume --surface)
+  cq_cli_args_test(CliArgVolumeAndEdges "^cqrender: error: --volume and --edges both given"
+    --edges --volume)
+  cq_cli_args_test(CliArgVolumeAndEdgeWidth "^cqrender: error: --volume and --edge-width both given"
+    --volume --edge-width 2)
+  cq_cli_args_test(CliArgSliceAndSurface
+    "^cqrender: error: --slice and --surface both given: a cut is drawn as a cut" --slice z=0 --surface)
+  cq_cli_args_test(CliArgCutAndIso "^cqrender: error: --cut and --iso both given: a cut is drawn as a cut"
+    --iso 0.3 --cut 0,0,0,1,0,0,0,1,0)
+  cq_cli_args_test(CliArgSliceAndVolume "^cqrender: error: --slice and --volume both given"
+    --volume --slice z=0)
+  cq_cli_args_test(CliArgSliceAndBlend "^cqrender: error: --slice and --blend both given"
+    --slice x=0 --blend mip)
+  # Settings that do nothing in the look asked for are refused, not ignored.
+  cq_cli_check(CliSurfaceRefusesOpacity FILE fields.vtu EXPECT error ARGS "--opacity 0.5"
+    MESSAGE "^cqrender: error: --opacity shapes the volume's opacity, and the surface has none; add --volume \\(a file is drawn as its surface unless --volume, --blend or --iso\\)$")
+  cq_cli_check(CliSurfaceRefusesPeaks FILE fields.vtu EXPECT error ARGS "--surface --tf peaks"
+    MESSAGE "^cqrender: error: --tf peaks shapes the volume's opacity, and the surface has none; give --volume instead of --surface$")
+  cq_cli_check(CliSurfaceRefusesPaperMethod FILE fields.vtu EXPECT error ARGS "--method paper"
+    MESSAGE "^cqrender: error: --method paper draws the emission-absorption volume only, not the surface; add --volume")
+  cq_cli_check(CliIsoRefusesOpacity FILE fields.vtu EXPECT error ARGS "--iso 0.5 --peaks 0.2"
+    MESSAGE "^cqrender: error: --peaks shapes the volume's opacity: the iso surfaces' opacity is --iso-opacity$")
+  cq_cli_check(CliIsoRefusesSampledMethod FILE fields.vtu EXPECT error
+    ARGS "--iso 0.5 --method sampled"
+    MESSAGE "^cqrender: error: --method sampled draws the emission-absorption volume only, not the iso surfaces")
+  cq_cli_check(CliIsoRefusesCellArray FILE fields.vtu EXPECT error
+    ARGS "--iso 7 --cell-array material"
+    MESSAGE "^cqrender: error: --iso needs a point array: cell array 'material' is constant in each element")
+  cq_cli_check(CliMipRefusesUnitDistance FILE fields.vtu EXPECT error
+    ARGS "--blend mip --unit-distance 0.1"
+    MESSAGE "^cqrender: error: --unit-distance is the emission-absorption volume's opacity unit distance: it does nothing to the maximum intensity projection$")
 
   # A CAD part meshed by gmsh as a new user would: its default -order 2 output
   # at size 0.25 has 4 inverted elements, and the error says what to do;
@@ -300,7 +469,7 @@ if (TARGET cqrender)
         COMMAND "${CMAKE_COMMAND}" "-DGMSH=${GMSH}" "-DEXE=$<TARGET_FILE:cqrender>"
           "-DGEO=${CMAKE_CURRENT_SOURCE_DIR}/Benchmark/cad.geo" -DH=0.25 "-DOPTIMIZE=${optimize}"
           "-DWORK_DIR=${tmp}/CliGmsh${name}" "-DOUTPUT=${tmp}/CliGmsh${name}.png"
-          "-DEXPECT=${expect}" "-DARGS=--size 64x48 ${args}" -DMIN_COVERAGE=5
+          "-DEXPECT=${expect}" "-DARGS=--volume --size 64x48 ${args}" -DMIN_COVERAGE=5
           "-DMESSAGE=${message}"
           -P "${CMAKE_CURRENT_SOURCE_DIR}/RunGmshCli.cmake")
       set_tests_properties(CliGmsh${name} PROPERTIES LABELS cli TIMEOUT 300)

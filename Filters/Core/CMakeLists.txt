@@ -34,7 +34,14 @@ set(cq_kernel_headers
   cqTraceOptions.h
   cqTraceRay.h
   cqTraceScene.h
-  cqTypes.h)
+  cqTypes.h
+  cqShading.h
+  cqSurfaceHit.h
+  cqIsoSurface.h
+  cqFieldExtrema.h
+  cqSurfaceView.h
+  cqSegmentLight.h
+  cqVolumeShading.h)
 set(cq_kernel_sources
   cqBVH.cxx
   cqMesh.cxx
@@ -49,7 +56,11 @@ set(cq_kernel_sources
   cqFieldTables.cxx
   cqSegments.cxx
   cqTraceRay.cxx
-  cqTraceScene.cxx)
+  cqTraceScene.cxx
+  cqSurfaceHit.cxx
+  cqIsoSurface.cxx
+  cqSurfaceView.cxx
+  cqVolumeShading.cxx)
 list(TRANSFORM cq_kernel_headers PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
 list(TRANSFORM cq_kernel_sources PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
 

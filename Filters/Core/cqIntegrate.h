@@ -17,6 +17,7 @@
 #define cqIntegrate_h
 
 #include "cqPolynomial.h"
+#include "cqSegmentLight.h"
 #include "cqTransferFunction.h"
 
 #include <algorithm>
@@ -197,7 +198,27 @@ struct PieceContext
   double Length;
   double InvUnit;
   int* Evaluations;
+  const SegmentLight* Light; ///< lit volumes, else nullptr
 };
+
+/// The emitted colour at t of a lit piece: c D(t) + S(t).
+inline void LightColor(const SegmentLight& L, double t, double c[3])
+{
+  if (L.Light)
+  {
+    const LightSample s = LightAt(L, t);
+    for (int k = 0; k < 3; ++k)
+    {
+      c[k] = c[k] * s.D + s.S;
+    }
+  }
+}
+
+/// The gradient opacity's factor at t of a lit piece, in [0, 1].
+inline double LightOpacity(const SegmentLight* L, double t)
+{
+  return L && L->GradOpacity ? LightAt(*L, t).G : 1.0;
+}
 
 template <int M>
 inline SubResult GaussStep(const PieceContext& pc, double p, double q)
@@ -218,7 +239,16 @@ inline SubResult GaussStep(const PieceContext& pc, double p, double q)
     // extrapolate the linear colour and opacity past their end values.
     const double xc = std::min(std::max(f[i], I.X0), I.X1);
     const double x = xc - I.XRef;
-    sig[i] = Sigma(I.ARef + x * I.SA, pc.InvUnit);
+    LightSample ls;
+    if (pc.Light)
+    {
+      ls = LightAt(*pc.Light, t[i]);
+      sig[i] = Sigma((I.ARef + x * I.SA) * ls.G, pc.InvUnit);
+    }
+    else
+    {
+      sig[i] = Sigma(I.ARef + x * I.SA, pc.InvUnit);
+    }
     if (I.Fine0 == I.Fine1)
     {
       for (int k = 0; k < 3; ++k)
@@ -229,6 +259,13 @@ inline SubResult GaussStep(const PieceContext& pc, double p, double q)
     else
     {
       pc.TF->PieceColor(I, xc, col[i]);
+    }
+    if (pc.Light && pc.Light->Light)
+    {
+      for (int k = 0; k < 3; ++k)
+      {
+        col[i][k] = col[i][k] * ls.D + ls.S;
+      }
     }
   }
   *pc.Evaluations += M;
@@ -367,10 +404,15 @@ inline void AddConstantPiece(ExactAccumulator& acc, const TFPiece& I, const Tran
   acc.T *= std::exp(-tau);
 }
 
-inline void Wall(ExactAccumulator& acc, const TFPiece& I, const TransferFunction& tf, double x)
+inline void Wall(ExactAccumulator& acc, const TFPiece& I, const TransferFunction& tf, double x,
+  const SegmentLight* light = nullptr, double t = 0)
 {
   double c[3];
   tf.PieceColor(I, x, c);
+  if (light)
+  {
+    LightColor(*light, t, c);
+  }
   for (int k = 0; k < 3; ++k)
   {
     acc.C[k] += acc.T * c[k];
@@ -384,19 +426,20 @@ inline void Wall(ExactAccumulator& acc, const TFPiece& I, const TransferFunction
 template <int M>
 inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double length,
   const TransferFunction& tf, const TFPiece& I, double ta, double tb, double xa, double xb,
-  bool fConstant, double tol, double paramScale, double tEarly)
+  bool fConstant, double tol, double paramScale, double tEarly, const SegmentLight* light)
 {
   if (I.Transparent)
   {
     return;
   }
-  if (I.Opaque || I.OpacityExactAt(xa) >= 1)
+  // A gradient opacity below 1 keeps a from reaching 1 there: no wall.
+  if ((I.Opaque || I.OpacityExactAt(xa) >= 1) && LightOpacity(light, ta) >= 1)
   {
-    Wall(acc, I, tf, xa);
+    Wall(acc, I, tf, xa, light, ta);
     return;
   }
   ++acc.Pieces;
-  if (I.Constant || fConstant)
+  if ((I.Constant || fConstant) && !light)
   {
     AddConstantPiece(acc, I, tf, xa, length, ta, tb);
   }
@@ -410,13 +453,15 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
     };
     Pending stack[kExactMaxDepth + 2];
     int top = 0;
-    const PieceContext pc{ &f, &I, &tf, length, tf.InvUnit, &acc.Evaluations };
+    const PieceContext pc{ &f, &I, &tf, length, tf.InvUnit, &acc.Evaluations, light };
     const SubResult coarse = GaussStep<M>(pc, ta, tb);
     // Faint piece: a stays within [A0, A1] here, so its whole contribution is
     // at most T tauMax max(1, |c|); when that is below the local tolerance any
     // estimate in [0, contribution] will do: keep the single step.
     const double tauMax = Sigma(std::max(I.A0, I.A1), tf.InvUnit) * length * (tb - ta);
-    if (acc.T * tauMax * tf.ColorScale <= tol * std::max((tb - ta) * paramScale, kExactTolFloor))
+    const double colorBound =
+      light && light->Light ? tf.ColorScale * light->MaxGain + light->MaxSpecular : tf.ColorScale;
+    if (acc.T * tauMax * colorBound <= tol * std::max((tb - ta) * paramScale, kExactTolFloor))
     {
       AccumulateSub(acc, coarse);
     }
@@ -435,7 +480,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
         double lo, hi;
         const BernsteinPoly fp = Restrict(f, ta, tb);
         CoefficientBounds(fp, lo, hi);
-        if (hi - lo <= dx)
+        if (hi - lo <= dx && !light)
         {
           double mean = 0;
           for (int i = 0; i <= fp.Degree; ++i)
@@ -489,6 +534,10 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
           // |SC| times the field's change over 2^-50 of the piece at most).
           double c[3];
           tf.PieceColor(I, Eval(f, cur.P), c);
+          if (light)
+          {
+            LightColor(*light, cur.P, c);
+          }
           const double alpha = std::isnan(fine.Tau) ? 1.0 : -std::expm1(-fine.Tau);
           for (int k = 0; k < 3; ++k)
           {
@@ -514,15 +563,16 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
     acc.Done = true;
     return;
   }
-  if (I.OpacityExactAt(xb) >= 1)
+  if (I.OpacityExactAt(xb) >= 1 && LightOpacity(light, tb) >= 1)
   {
-    Wall(acc, I, tf, xb); // a reaches 1 at the end of the piece
+    Wall(acc, I, tf, xb, light, tb); // a reaches 1 at the end of the piece
   }
 }
 
 template <int M>
 inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, double length,
-  const TransferFunction& tf, double tol, double paramScale, double tEarly, int halvings)
+  const TransferFunction& tf, double tol, double paramScale, double tEarly, int halvings,
+  const SegmentLight* light)
 {
   double fmin, fmax;
   CoefficientBounds(f, fmin, fmax);
@@ -553,12 +603,21 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
       // Too many crossings for the fixed buffer: halve the segment instead.
       BernsteinPoly left, right;
       Split(f, 0.5, left, right);
-      IntegrateExactRange<M>(
-        acc, left, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly, halvings + 1);
+      // The light's polynomials follow the field's halves.
+      SegmentLight lightL, lightR;
+      if (light)
+      {
+        lightL = lightR = *light;
+        Split(light->Gx, 0.5, lightL.Gx, lightR.Gx);
+        Split(light->Gy, 0.5, lightL.Gy, lightR.Gy);
+        Split(light->Gz, 0.5, lightL.Gz, lightR.Gz);
+      }
+      IntegrateExactRange<M>(acc, left, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly,
+        halvings + 1, light ? &lightL : nullptr);
       if (!acc.Done)
       {
-        IntegrateExactRange<M>(
-          acc, right, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly, halvings + 1);
+        IntegrateExactRange<M>(acc, right, 0.5 * length, tf, tol, 0.5 * paramScale, tEarly,
+          halvings + 1, light ? &lightR : nullptr);
       }
       return;
     }
@@ -584,12 +643,12 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
       if (M == 5 && tol >= kGauss3Tol && std::fabs(I.SA * (xb - xa)) <= kGauss3Spread)
       {
         IntegratePiece<3>(
-          acc, f, length, tf, I, ta, tb, xa, xb, fConstant, tol, paramScale, tEarly);
+          acc, f, length, tf, I, ta, tb, xa, xb, fConstant, tol, paramScale, tEarly, light);
       }
       else
       {
         IntegratePiece<M>(
-          acc, f, length, tf, I, ta, tb, xa, xb, fConstant, tol, paramScale, tEarly);
+          acc, f, length, tf, I, ta, tb, xa, xb, fConstant, tol, paramScale, tEarly, light);
       }
     }
     ta = tb;
@@ -623,8 +682,8 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
 /// whose nodes sit at the field's round-off level is integrated to that round-off). L <= 0 (or
 /// an invalid transfer function) gives C = 0, T = 1. A transfer function without Finalize() is
 /// finalized into a temporary copy (slow: allocates).
-inline SegmentResult IntegrateSegmentExact(
-  const BernsteinPoly& f, double length, const TransferFunction& tf, double tol)
+inline SegmentResult IntegrateSegmentExact(const BernsteinPoly& f, double length,
+  const TransferFunction& tf, double tol, const SegmentLight* light = nullptr)
 {
   SegmentResult res{ { 0, 0, 0 }, 1.0, 0, 0 };
   if (!(length > 0))
@@ -634,18 +693,18 @@ inline SegmentResult IntegrateSegmentExact(
   if (!tf.IsFinalized())
   {
     TransferFunction tmp(tf);
-    return tmp.Finalize() ? IntegrateSegmentExact(f, length, tmp, tol) : res;
+    return tmp.Finalize() ? IntegrateSegmentExact(f, length, tmp, tol, light) : res;
   }
   tol = std::max(tol, 1e-15);
   detail::ExactAccumulator acc{ { 0, 0, 0 }, 1.0, false, 0, 0 };
   const double tEarly = 1e-3 * tol / tf.ColorScale;
   if (tol >= 1e-7)
   {
-    detail::IntegrateExactRange<5>(acc, f, length, tf, tol, 1.0, tEarly, 0);
+    detail::IntegrateExactRange<5>(acc, f, length, tf, tol, 1.0, tEarly, 0, light);
   }
   else
   {
-    detail::IntegrateExactRange<8>(acc, f, length, tf, tol, 1.0, tEarly, 0);
+    detail::IntegrateExactRange<8>(acc, f, length, tf, tol, 1.0, tEarly, 0, light);
   }
   for (int k = 0; k < 3; ++k)
   {

@@ -27,6 +27,9 @@ constexpr double kIntegrationShare = 0.5;
 constexpr double kFieldShare = 0.4;
 constexpr double kResampleShare = 0.05;
 constexpr double kTerminationShare = 0.05;
+/// Lit volumes (shading or a gradient opacity): the fits of the light along
+/// each piece take this much of the field's share.
+constexpr double kLightShare = 0.1;
 
 /// How segments are found and integrated.
 enum class TraceMethod : int
@@ -43,9 +46,25 @@ enum class TraceMethod : int
   Sampled = 2,
 };
 
+/// What a ray gives, with vtkVolumeMapper's BlendModes values.
+enum class BlendMode : int
+{
+  /// The emission-absorption integral (docs/design.md, "The compositing contract").
+  Composite = 0,
+  /// The colour and opacity at the field's largest, smallest or mean value
+  /// along the ray's length in the mesh: RGBA = (a c(f*), a), a = opacity(f*).
+  MaximumIntensity = 1,
+  MinimumIntensity = 2,
+  AverageIntensity = 3,
+  /// Every crossing of an iso value c, front to back, an opaque layer of
+  /// opacity a(c) and shaded colour c(c) each.
+  Isosurface = 5,
+};
+
 struct TraceOptions
 {
   TraceMethod Method = TraceMethod::Exact;
+  BlendMode Blend = BlendMode::Composite;
   /// Paper: sub-triangles per face edge (N = 20 is the paper's 400 triangles),
   /// in [kMinTessellationLevel, kMaxTessellationLevel].
   int TessellationLevel = 20;

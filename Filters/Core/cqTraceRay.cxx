@@ -2,12 +2,303 @@
 #include "cqTraceRay.h"
 
 #include "cqFieldAlongSegment.h"
+#include "cqFieldExtrema.h"
+#include "cqIsoSurface.h"
 
 #include <algorithm>
 #include <cmath>
 
 namespace cq
 {
+
+double ProjectionSensitivity(const TransferFunction& tf)
+{
+  double c = 0, a = 0;
+  for (const TFInterval& iv : tf.Intervals)
+  {
+    a = std::max(a, std::abs(iv.SA));
+    for (int k = 0; k < 3; ++k)
+    {
+      c = std::max(c, std::abs(iv.SC[k]));
+    }
+  }
+  return c + tf.ColorScale * a;
+}
+
+namespace
+{
+enum class Walk
+{
+  Continue,
+  Stop,
+  Cancelled,
+};
+
+/// What a piece's visitor asks for next.
+enum class PieceAction
+{
+  Continue,
+  Stop,
+  Split, ///< halve the piece and visit the halves (only when it may split)
+};
+
+/// Walks one segment front to back in pieces whose field fits one
+/// polynomial (halving where it does not) and hands each piece and its
+/// polynomial to visit(piece, poly, maySplit), which says what next. tf (optional):
+/// pieces whose field provably stays where its opacity is 0 are skipped.
+template <class Visit>
+Walk ForEachPiece(const TraceInputs& in, const Ray& ray, const RaySegment& seg, double absTol,
+  const TransferFunction* tf, TraceScratch& scratch, TraceStats& stats, Visit&& visit)
+{
+  const Mesh& m = *in.Scene->M;
+  const TraceOptions& opt = in.Options;
+  SegmentPiece* stack = scratch.Pieces;
+  int top = 0;
+  stack[top++] = SegmentPiece{ seg, 0 };
+  while (top > 0)
+  {
+    if (in.Cancel && in.Cancel(in.CancelContext))
+    {
+      return Walk::Cancelled;
+    }
+    const SegmentPiece p = stack[--top];
+    BernsteinPoly poly;
+    const bool maySplit = p.Depth < kMaxSplitDepth && top + 2 <= kSplitStack;
+    Vec3 seriesMid(NAN, NAN, NAN); // set by the series when it asks for the split
+    const FieldFit fit = FieldAlongSegment(m, in.Field, ray, p.Seg, opt.Method, absTol, tf, poly,
+      stats, maySplit ? &seriesMid : nullptr);
+    const bool haveSeriesMid = !std::isnan(seriesMid.x);
+    if (fit == FieldFit::Transparent)
+    {
+      ++stats.SkippedSegments;
+      continue;
+    }
+    PieceAction action = PieceAction::Split;
+    if (fit != FieldFit::NotConverged || !maySplit)
+    {
+      action = visit(p.Seg, poly, maySplit);
+      if (action == PieceAction::Stop)
+      {
+        return Walk::Stop;
+      }
+    }
+    if (action == PieceAction::Split && maySplit)
+    {
+      ++stats.FitFailures;
+      // Halve in s; the middle parameters by inversion from the series'
+      // guess, else the curve's.
+      RaySegment a = p.Seg, b = p.Seg;
+      const double sm = 0.5 * (p.Seg.S0 + p.Seg.S1);
+      const BezierTet tet = m.Element(p.Seg.Element);
+      Vec3 guess = seriesMid;
+      if (!haveSeriesMid)
+      {
+        Vec3 ctl;
+        ParameterCurve(tet, ray.Direction, p.Seg.Uvw0, p.Seg.Uvw1, ctl);
+        guess = QuadraticCurve(p.Seg.Uvw0, ctl, p.Seg.Uvw1, 0.5);
+      }
+      const Vec3 xm = ray.Origin + sm * ray.Direction;
+      Vec3 um;
+      if (!(haveSeriesMid && InvertNear(MakeLocalTet(tet), xm, guess, um) &&
+            MinWeight(um) >= -1e-9))
+      {
+        const InverseResult r = LocateInElement(tet, xm, &guess);
+        um = r.Status == InverseStatus::Failed ? guess : r.Uvw;
+      }
+      a.S1 = sm;
+      a.Uvw1 = um;
+      b.S0 = sm;
+      b.Uvw0 = um;
+      stack[top++] = SegmentPiece{ b, p.Depth + 1 }; // far half below: processed second
+      stack[top++] = SegmentPiece{ a, p.Depth + 1 };
+    }
+  }
+  return Walk::Continue;
+}
+
+/// Where the field of a segment of length len (world units) can be: the
+/// element's field bounds, narrowed with the derivative bounds when the
+/// tables have them (|f'| <= G along the segment keeps f within (f0 + f1 -+
+/// G len) / 2, and |f''| <= K within K len^2 / 8 of the chord from f0 to
+/// f1), widened by absTol.
+void SegmentFieldRange(
+  const TraceInputs& in, const RaySegment& seg, double len, double absTol, double& lo, double& hi)
+{
+  const double* fb = in.Tables->Bounds.data() + 2 * static_cast<int64_t>(seg.Element);
+  lo = fb[0];
+  hi = fb[1];
+  if (in.Tables->Derivatives.empty() || in.Options.Method == TraceMethod::Paper)
+  {
+    return;
+  }
+  const double* c = in.Field + 10 * static_cast<int64_t>(seg.Element);
+  const FieldDerivativeBounds& db = in.Tables->Derivatives[seg.Element];
+  const double f0 = EvalScalar(c, seg.Uvw0), f1 = EvalScalar(c, seg.Uvw1);
+  const double mid = 0.5 * (f0 + f1);
+  const double half = 0.5 * db.Slope * len + absTol;
+  const double bow = 0.125 * db.Curvature * len * len + absTol;
+  lo = std::max(std::max(fb[0], mid - half), std::min(f0, f1) - bow);
+  hi = std::min(std::min(fb[1], mid + half), std::max(f0, f1) + bow);
+}
+
+/// Every crossing of an iso value, front to back, an opaque layer of the
+/// value's opacity and shaded colour.
+RayResult TraceIsosurface(
+  const TraceInputs& in, const Ray& ray, TraceScratch& scratch, TraceStats& stats, double dirLen)
+{
+  RayResult result;
+  const TransferFunction& tf = *in.Transfer;
+  const double* levels = in.IsoValues;
+  const int nLevels = in.NumberOfIsoValues;
+  const double absTol = std::max(in.FieldFloor, kIsoFitTolerance * in.FieldScale);
+  // Hit positions to round-off: 1e-12 of the mesh's size.
+  const double sTol = 1e-12 * in.Scene->Size / dirLen;
+  const Vec3 toViewer = (-1.0 / dirLen) * ray.Direction;
+  double T = 1.0;
+  IsoCrossing hits[16];
+  for (const RaySegment& seg : scratch.Segments)
+  {
+    ++stats.Segments;
+    const double len = (seg.S1 - seg.S0) * dirLen;
+    double lo, hi;
+    if (len > 0)
+    {
+      SegmentFieldRange(in, seg, len, absTol, lo, hi);
+    }
+    if (!(len > 0) || lo > hi || levels[nLevels - 1] < lo || levels[0] > hi ||
+      std::lower_bound(levels, levels + nLevels, lo) ==
+        std::upper_bound(levels, levels + nLevels, hi))
+    {
+      ++stats.SkippedSegments;
+      continue;
+    }
+    const double* coeffs = in.Field + 10 * static_cast<int64_t>(seg.Element);
+    const Walk w = ForEachPiece(in, ray, seg, absTol, nullptr, scratch, stats,
+      [&](const RaySegment& piece, const BernsteinPoly& poly, bool)
+      {
+        const int n = IsoCrossings(
+          *in.Scene->M, coeffs, ray, piece, poly, absTol, levels, nLevels, sTol, hits, 16);
+        for (int k = 0; k < std::min(n, 16); ++k)
+        {
+          const double a = std::min(1.0, std::max(0.0, tf.OpacityAt(hits[k].Value)));
+          if (a <= 0)
+          {
+            continue;
+          }
+          if (result.FirstHit < 0)
+          {
+            result.FirstHit = hits[k].S * dirLen;
+          }
+          double base[3], rgb[3];
+          tf.ColorAt(hits[k].Value, base);
+          Shade(in.Light, base, hits[k].Gradient, toViewer, rgb);
+          for (int c = 0; c < 3; ++c)
+          {
+            result.RGBA[c] += T * a * rgb[c];
+          }
+          result.RGBA[3] += T * a;
+          T *= 1 - a;
+          if (T < in.Options.TerminationTransmittance)
+          {
+            return PieceAction::Stop;
+          }
+        }
+        return PieceAction::Continue;
+      });
+    if (w == Walk::Cancelled)
+    {
+      result.Cancelled = true;
+      return result;
+    }
+    if (w == Walk::Stop)
+    {
+      return result;
+    }
+  }
+  return result;
+}
+
+/// The colour and opacity at the field's extreme or mean along the ray.
+RayResult TraceProjection(
+  const TraceInputs& in, const Ray& ray, TraceScratch& scratch, TraceStats& stats, double dirLen)
+{
+  RayResult result;
+  const TransferFunction& tf = *in.Transfer;
+  const BlendMode mode = in.Options.Blend;
+  const double slope = in.HaveSensitivity ? in.ProjectionSlope : ProjectionSensitivity(tf);
+  // The pixel moves by at most slope x the field's error: the field's share
+  // of MaximumError.
+  const double absTol = in.Options.FieldTolerance > 0
+    ? std::max(in.FieldFloor, in.Options.FieldTolerance * in.FieldScale)
+    : std::max(in.FieldFloor,
+        std::min(in.FieldScale,
+          slope > 0 ? kFieldShare * in.Options.MaximumError / slope : in.FieldScale));
+  bool any = false;
+  double best = 0, sum = 0, total = 0;
+  for (const RaySegment& seg : scratch.Segments)
+  {
+    ++stats.Segments;
+    if (result.FirstHit < 0)
+    {
+      result.FirstHit = seg.S0 * dirLen;
+    }
+    const double len = (seg.S1 - seg.S0) * dirLen;
+    if (!(len > 0))
+    {
+      ++stats.SkippedSegments;
+      continue;
+    }
+    if (any && mode != BlendMode::AverageIntensity)
+    {
+      // Nothing here can beat the extreme so far.
+      double lo, hi;
+      SegmentFieldRange(in, seg, len, absTol, lo, hi);
+      if (mode == BlendMode::MaximumIntensity ? hi <= best : lo >= best)
+      {
+        ++stats.SkippedSegments;
+        continue;
+      }
+    }
+    const Walk w = ForEachPiece(in, ray, seg, absTol, nullptr, scratch, stats,
+      [&](const RaySegment& piece, const BernsteinPoly& poly, bool)
+      {
+        const PolyExtent e = ExtentOf(poly);
+        const double plen = (piece.S1 - piece.S0) * dirLen;
+        if (mode == BlendMode::MaximumIntensity)
+        {
+          best = any ? std::max(best, e.Max) : e.Max;
+        }
+        else if (mode == BlendMode::MinimumIntensity)
+        {
+          best = any ? std::min(best, e.Min) : e.Min;
+        }
+        sum += e.Mean * plen;
+        total += plen;
+        any = true;
+        return PieceAction::Continue;
+      });
+    if (w == Walk::Cancelled)
+    {
+      result.Cancelled = true;
+      return result;
+    }
+  }
+  if (!any)
+  {
+    return result;
+  }
+  const double f = mode == BlendMode::AverageIntensity ? sum / total : best;
+  const double a = std::min(1.0, std::max(0.0, tf.OpacityAt(f)));
+  double rgb[3];
+  tf.ColorAt(f, rgb);
+  for (int c = 0; c < 3; ++c)
+  {
+    result.RGBA[c] = a * rgb[c];
+  }
+  result.RGBA[3] = a;
+  return result;
+}
+}
 
 double FieldToleranceForRay(const TraceInputs& in, const FieldSensitivity& s, double totalLength)
 {
@@ -16,28 +307,35 @@ double FieldToleranceForRay(const TraceInputs& in, const FieldSensitivity& s, do
   {
     return std::max(in.FieldFloor, opt.FieldTolerance * in.FieldScale);
   }
-  const double sensitivity = s.Color + s.PerLength * totalLength;
+  // Lit volumes: the gain D <= Ambient + Diffuse scales the colour's
+  // sensitivity, and the light's fits take kLightShare of the field's share.
+  const bool lit = in.Shade || (in.GradientOpacity && in.GradientOpacity->Active());
+  const double gain = in.Shade ? std::max(1.0, in.Light.Ambient + in.Light.Diffuse) : 1.0;
+  const double share = lit ? kFieldShare - kLightShare : kFieldShare;
+  // The brightest emission, relative to the unlit one, for the attenuation
+  // of what lies behind.
+  const double emit = in.Shade && in.Transfer
+    ? gain + in.Light.Specular / std::max(in.Transfer->ColorScale, 1e-300)
+    : 1.0;
+  const double sensitivity = gain * s.Color + emit * s.PerLength * totalLength;
   // A field nothing depends on (constant colour and opacity) still gets a
   // fit: to its whole range.
-  const double tol = sensitivity > 0 ? kFieldShare * opt.MaximumError / sensitivity : in.FieldScale;
+  const double tol = sensitivity > 0 ? share * opt.MaximumError / sensitivity : in.FieldScale;
   return std::max(in.FieldFloor, std::min(tol, in.FieldScale));
 }
 
 RayResult TraceRay(
   const TraceInputs& in, const Ray& ray, TraceScratch& scratch, TraceStats& stats, double sMax)
 {
-  RayResult result;
   const TraceScene& scene = *in.Scene;
-  const double* fieldCoeffs = in.Field;
   const double* fieldBounds = in.Tables->Bounds.data();
   const TransferFunction& tf = *in.Transfer;
   const TraceOptions& opt = in.Options;
-  double* rgba = result.RGBA;
   const Mesh& m = *scene.M;
   const double dirLen = Norm(ray.Direction);
   if (!(dirLen > 0))
   {
-    return result;
+    return RayResult();
   }
   // All hits, also beyond sMax: segments are clipped there (BuildSegments).
   CollectHits(scene, ray, 1e300, opt.Method == TraceMethod::Paper, scratch.Hits, in.Culling);
@@ -46,6 +344,16 @@ RayResult TraceRay(
   const uint8_t* visible =
     in.Culling && in.Culling->Active() ? in.Culling->Element.data() : nullptr;
   BuildSegments(m, ray, scratch.Hits, 1e-10 * scene.Size / dirLen, scratch.Segments, sMax, visible);
+  if (opt.Blend == BlendMode::Isosurface)
+  {
+    return TraceIsosurface(in, ray, scratch, stats, dirLen);
+  }
+  if (opt.Blend != BlendMode::Composite)
+  {
+    return TraceProjection(in, ray, scratch, stats, dirLen);
+  }
+  RayResult result;
+  double* rgba = result.RGBA;
   double T = 1.0;
   // The integration budget per unit length (world units): each segment gets
   // its share, so the tolerances of all segments add up to the ray's.
@@ -68,12 +376,16 @@ RayResult TraceRay(
   const double tolPerLength = totalLength > 0 ? IntegrationToleranceOf(opt) / totalLength : 0.0;
   const double absTol = FieldToleranceForRay(
     in, in.HaveSensitivity ? in.Sensitivity : SensitivityToField(tf), totalLength);
-  SegmentPiece* stack = scratch.Pieces;
-  auto cancelled = [&in, &result]()
-  {
-    result.Cancelled = in.Cancel && in.Cancel(in.CancelContext);
-    return result.Cancelled;
-  };
+  // Lit volumes: the light's fits take kLightShare; a fit error e moves the
+  // emission c D + S by (ColorScale + 1) e at most.
+  const bool lit = opt.Method == TraceMethod::Exact &&
+    (in.Shade || (in.GradientOpacity && in.GradientOpacity->Active()));
+  const double lightTol = kLightShare * opt.MaximumError / (tf.ColorScale + 1);
+  SegmentLight light;
+  light.Light = in.Shade ? &in.Light : nullptr;
+  light.GradOpacity =
+    in.GradientOpacity && in.GradientOpacity->Active() ? in.GradientOpacity : nullptr;
+  light.ToViewer = (-1.0 / dirLen) * ray.Direction;
   for (const RaySegment& seg : scratch.Segments)
   {
     ++stats.Segments;
@@ -90,90 +402,47 @@ RayResult TraceRay(
     if (!in.Tables->Derivatives.empty() && opt.Method != TraceMethod::Paper &&
       !tf.NowhereTransparent)
     {
-      // Nothing to do when the opacity is 0 wherever f can be (no inversion
-      // needed): |f'| <= G along the segment keeps f within (f0 + f1 -+ G len)
-      // / 2, and |f''| <= K within K len^2 / 8 of the chord from f0 to f1.
-      const double* c = fieldCoeffs + 10 * static_cast<int64_t>(seg.Element);
-      const double* fb = fieldBounds + 2 * static_cast<int64_t>(seg.Element);
-      const FieldDerivativeBounds& db = in.Tables->Derivatives[seg.Element];
-      const double f0 = EvalScalar(c, seg.Uvw0), f1 = EvalScalar(c, seg.Uvw1);
-      const double mid = 0.5 * (f0 + f1);
-      const double half = 0.5 * db.Slope * len + absTol;
-      const double bow = 0.125 * db.Curvature * len * len + absTol;
-      const double lo = std::max(std::max(fb[0], mid - half), std::min(f0, f1) - bow);
-      const double hi = std::min(std::min(fb[1], mid + half), std::max(f0, f1) + bow);
+      // Nothing to do when the opacity is 0 wherever f can be (no inversion needed).
+      double lo, hi;
+      SegmentFieldRange(in, seg, len, absTol, lo, hi);
       if (lo <= hi && tf.IsTransparentOver(lo, hi))
       {
         ++stats.SkippedSegments;
         continue;
       }
     }
-    // Split segments whose field does not fit one polynomial (steep layers).
-    int top = 0;
-    stack[top++] = SegmentPiece{ seg, 0 };
-    while (top > 0)
+    const Walk w = ForEachPiece(in, ray, seg, absTol, &tf, scratch, stats,
+      [&](const RaySegment& piece, const BernsteinPoly& poly, bool maySplit)
+      {
+        const SegmentLight* lp = nullptr;
+        if (lit)
+        {
+          const LightFit lf = FitSegmentLight(
+            m, in.Field + 10 * static_cast<int64_t>(piece.Element), ray, piece, lightTol, light);
+          stats.FieldEvaluations += lf.Evaluations;
+          if (!lf.Converged && maySplit)
+          {
+            ++stats.FitFailures;
+            return PieceAction::Split;
+          }
+          lp = &light;
+        }
+        const double plen = (piece.S1 - piece.S0) * dirLen;
+        // This piece's share of the ray's budget. What it adds is scaled by
+        // the transmittance in front of it, so its own tolerance may grow as
+        // 1 / T (capped: the integrator's error control stays meaningful).
+        const double segTol =
+          std::min(1e-2, std::max(1e-15, tolPerLength * plen) / std::max(T, 1e-300));
+        const SegmentResult r = opt.Method == TraceMethod::Exact
+          ? IntegrateSegmentExact(poly, plen, tf, segTol, lp)
+          : IntegrateSegmentSampled(poly, plen, tf, opt.SampleDistance);
+        Composite(rgba, T, r);
+        return T < opt.TerminationTransmittance ? PieceAction::Stop : PieceAction::Continue;
+      });
+    if (w != Walk::Continue)
     {
-      if (cancelled())
-      {
-        return result;
-      }
-      const SegmentPiece p = stack[--top];
-      BernsteinPoly poly;
-      const bool maySplit = p.Depth < kMaxSplitDepth && top + 2 <= kSplitStack;
-      Vec3 seriesMid(NAN, NAN, NAN); // set by the series when it asks for the split
-      const FieldFit fit = FieldAlongSegment(m, fieldCoeffs, ray, p.Seg, opt.Method, absTol, &tf,
-        poly, stats, maySplit ? &seriesMid : nullptr);
-      const bool haveSeriesMid = !std::isnan(seriesMid.x);
-      if (fit == FieldFit::Transparent)
-      {
-        ++stats.SkippedSegments;
-        continue;
-      }
-      if (fit == FieldFit::NotConverged && maySplit)
-      {
-        ++stats.FitFailures;
-        // Halve in s; the middle parameters by inversion from the series'
-        // guess, else the curve's.
-        RaySegment a = p.Seg, b = p.Seg;
-        const double sm = 0.5 * (p.Seg.S0 + p.Seg.S1);
-        const BezierTet tet = m.Element(p.Seg.Element);
-        Vec3 guess = seriesMid;
-        if (!haveSeriesMid)
-        {
-          Vec3 ctl;
-          ParameterCurve(tet, ray.Direction, p.Seg.Uvw0, p.Seg.Uvw1, ctl);
-          guess = QuadraticCurve(p.Seg.Uvw0, ctl, p.Seg.Uvw1, 0.5);
-        }
-        const Vec3 xm = ray.Origin + sm * ray.Direction;
-        Vec3 um;
-        if (!(haveSeriesMid && InvertNear(MakeLocalTet(tet), xm, guess, um) &&
-              MinWeight(um) >= -1e-9))
-        {
-          const InverseResult r = LocateInElement(tet, xm, &guess);
-          um = r.Status == InverseStatus::Failed ? guess : r.Uvw;
-        }
-        a.S1 = sm;
-        a.Uvw1 = um;
-        b.S0 = sm;
-        b.Uvw0 = um;
-        stack[top++] = SegmentPiece{ b, p.Depth + 1 }; // far half below: processed second
-        stack[top++] = SegmentPiece{ a, p.Depth + 1 };
-        continue;
-      }
-      const double plen = (p.Seg.S1 - p.Seg.S0) * dirLen;
-      // This piece's share of the ray's budget. What it adds is scaled by the
-      // transmittance in front of it, so its own tolerance may grow as 1 / T
-      // (capped: the integrator's error control stays meaningful).
-      const double segTol =
-        std::min(1e-2, std::max(1e-15, tolPerLength * plen) / std::max(T, 1e-300));
-      const SegmentResult r = opt.Method == TraceMethod::Exact
-        ? IntegrateSegmentExact(poly, plen, tf, segTol)
-        : IntegrateSegmentSampled(poly, plen, tf, opt.SampleDistance);
-      Composite(rgba, T, r);
-      if (T < opt.TerminationTransmittance)
-      {
-        return result;
-      }
+      result.Cancelled = w == Walk::Cancelled;
+      return result;
     }
   }
   return result;

@@ -9,9 +9,11 @@
 #include "cqFieldTables.h"
 #include "cqIntegrate.h"
 #include "cqSegments.h"
+#include "cqShading.h"
 #include "cqTraceOptions.h"
 #include "cqTraceScene.h"
 #include "cqTypes.h"
+#include "cqVolumeShading.h"
 
 #include <vector>
 
@@ -57,6 +59,20 @@ struct TraceInputs
   const TransferFunction* Transfer = nullptr;
   const CullMasks* Culling = nullptr; ///< optional: elements left out as empty space
   TraceOptions Options;
+  /// Isosurface: the iso values, ascending and distinct. Light: the light of
+  /// iso surfaces, and of Composite volumes when Shade is on.
+  const double* IsoValues = nullptr;
+  int NumberOfIsoValues = 0;
+  Lighting Light;
+  /// Composite (Exact): lit volumes (emission c D + S with the exact
+  /// gradient normal) and the gradient opacity (optional; applied when
+  /// Active, with or without Shade).
+  bool Shade = false;
+  const GradientOpacityFunction* GradientOpacity = nullptr;
+  /// The intensity projections: how far one field unit can move the pixel,
+  /// ProjectionSensitivity of the transfer function (computed by TraceRay
+  /// when HaveSensitivity is false).
+  double ProjectionSlope = 0;
   /// Optional: polled before every piece of every segment (one field fit and
   /// its integral, the trace's unit of bounded work); true stops the ray at
   /// once, with RayResult::Cancelled set. So a caller's abort waits for one
@@ -69,8 +85,10 @@ struct TraceInputs
 struct RayResult
 {
   double RGBA[4] = { 0, 0, 0, 0 }; ///< premultiplied; RGBA[3] = 1 - transmittance
-  double FirstHit = -1;            ///< distance from the origin to the first segment, -1: none
-  bool Cancelled = false;          ///< TraceInputs::Cancel stopped the ray: RGBA is incomplete
+  /// Distance from the origin to the first segment (Isosurface: to the
+  /// first crossing), -1: none.
+  double FirstHit = -1;
+  bool Cancelled = false; ///< TraceInputs::Cancel stopped the ray: RGBA is incomplete
 };
 
 /// The field tolerance (field units) of a ray whose visible segments add up
@@ -79,9 +97,19 @@ struct RayResult
 /// sensitivity; never below FieldFloor.
 double FieldToleranceForRay(const TraceInputs& in, const FieldSensitivity& s, double totalLength);
 
-/// Integrates one ray front to back, up to the ray parameter sMax. Segments
-/// of elements whose field bounds map to zero opacity are skipped, and with
-/// the field's derivative bounds so are segments that provably stay there.
+/// The largest change of premultiplied RGBA per field unit when a pixel is
+/// the transfer function at one field value (the intensity projections):
+/// max |c'| + ColorScale max |a'| over the function's intervals.
+double ProjectionSensitivity(const TransferFunction& tf);
+
+/// Traces one ray front to back, up to the ray parameter sMax, as
+/// Options.Blend says. Composite: segments of elements whose field bounds
+/// map to zero opacity are skipped, and with the field's derivative bounds so
+/// are segments that provably stay there. Isosurface: segments whose field
+/// bounds hold no iso value are skipped, and the ray stops once the layers in
+/// front leave a transmittance below TerminationTransmittance (at the first
+/// opaque one). Maximum / MinimumIntensity: segments whose field bounds
+/// cannot beat the extreme so far are skipped.
 RayResult TraceRay(const TraceInputs& in, const Ray& ray, TraceScratch& scratch, TraceStats& stats,
   double sMax = 1e300);
 
