@@ -18,10 +18,12 @@ if (TARGET CurvedQuadratic::Rendering)
     target_compile_options(${name} PRIVATE ${CQ_WARNING_FLAGS})
     target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
     target_link_libraries(${name} PRIVATE CurvedQuadratic::Rendering CurvedQuadratic::Filters
-      VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::FiltersModeling VTK::FiltersSources VTK::IOXML
-      VTK::IOImage VTK::ImagingCore VTK::RenderingCore VTK::RenderingOpenGL2
-      VTK::InteractionStyle)
-    vtk_module_autoinit(TARGETS ${name} MODULES VTK::RenderingOpenGL2 VTK::InteractionStyle)
+      VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersGeometry
+      VTK::FiltersModeling VTK::FiltersSources VTK::IOXML VTK::IOImage VTK::ImagingCore
+      VTK::RenderingCore VTK::RenderingFreeType VTK::RenderingOpenGL2 VTK::RenderingVolume
+      VTK::RenderingVolumeOpenGL2 VTK::InteractionStyle)
+    vtk_module_autoinit(TARGETS ${name}
+      MODULES VTK::RenderingOpenGL2 VTK::RenderingVolumeOpenGL2 VTK::InteractionStyle)
   endforeach ()
 endif ()
 

@@ -15,6 +15,7 @@
 #include "vtkCellTypes.h"
 #include "vtkColorTransferFunction.h"
 #include "vtkCommand.h"
+#include "vtkContourValues.h"
 #include "vtkDataArray.h"
 #include "vtkExecutive.h"
 #include "vtkGenericCell.h"
@@ -87,7 +88,31 @@ framed)
   --azimuth DEG --elevation DEG --zoom F
   --position X,Y,Z --focal X,Y,Z --view-up X,Y,Z
   --parallel             parallel projection
-transfer function
+look (default: a file's exact curved surface, lit and coloured by the array,
+with the legend, or, without any array, in light gray with the element edges;
+the default scene: its volume)
+  --surface              the surface: the mesh's exact curved boundary, lit
+                         by a headlight, coloured by the array
+  --edges                the surface with the element edges drawn on it
+                         (black; implies --surface)
+  --edge-width W         their width in pixels, in (0, 1000] (default 1;
+                         implies --edges)
+  --volume               the emission-absorption volume (--tf, --opacity)
+  --shade                the volume lit by a headlight with the exact gradient
+                         normals (implies --volume; the exact method only)
+  --blend composite|mip|minip|average
+                         how the volume becomes a pixel: the emission-
+                         absorption integral (default), or the exact largest,
+                         smallest or mean (by length) value along the ray
+                         through the transfer function (its opacity as a
+                         plain opacity)
+  --iso V1,V2,...        iso surfaces of the volume at these values (in the
+                         array's units), lit, coloured by the colour map
+  --iso-opacity A        their opacity, in (0, 1] (default 1 for one value,
+                         0.4 for several, so nested shells show through)
+transfer function (its colour map colours every look; its opacity is the
+volume's: the surface has none, --iso has --iso-opacity, and --unit-distance
+is the emission-absorption volume's alone)
   --tf ramp|peaks|paper  ramp: opacity 0.2 -> --opacity over the range and
                          the cool-to-warm colour map (default for files);
                          peaks: narrow peaks at --peaks values of --width,
@@ -100,7 +125,8 @@ transfer function
   --unit-distance U      opacity unit distance (default: diagonal / 20)
 image and accuracy
   --size WxH             image size (default 766x717)
-  --method exact|paper|sampled   (default exact)
+  --method exact|paper|sampled   (default exact; paper and sampled draw only
+                         the emission-absorption volume)
   --tessellation N       paper method: N x N triangles per face (default {tessellation})
   --step D               paper/sampled: sample distance (default diagonal/500)
   --max-error E          exact: bound on every pixel's RGBA error, in
@@ -112,7 +138,8 @@ image and accuracy
   --threads N            worker threads (default: all cores)
 cut instead of render: a PNG of the array through the paper's colour map
 (--range), black outside the mesh; a plane that misses the mesh is an error;
-the summary line says where the image's x and y axes point
+the summary line says where the image's x and y axes point; the look flags
+above do not apply
   --slice x=V            the plane x = V (also y=V, z=V), the smallest
                          rectangle in it that covers the tetrahedra's bounds
   --slice normal=NX,NY,NZ[,origin=X,Y,Z]
@@ -157,6 +184,15 @@ struct Options
   std::vector<double> Cut, SliceNormal, SliceOrigin;
   int SliceAxis = -1; // --slice x=V (0), y=V (1), z=V (2): SliceOrigin[SliceAxis] = V
   bool Cutting() const { return !this->Cut.empty() || !this->SliceNormal.empty(); }
+  // The look: --surface (or --edges, --edge-width, which imply it), --volume,
+  // --blend, --iso. Empty / -1: not given.
+  bool Surface = false, Edges = false, Volume = false, Shade = false;
+  double EdgeWidth = -1, IsoOpacity = -1;
+  std::vector<double> Iso;
+  std::string Blend;
+  // The flags as typed, for the conflicts' messages: the first one that asked
+  // for the surface, the first look flag of any kind, the cut's.
+  std::string SurfaceFlag, LookFlag, CutFlag;
 
   Options()
   {
@@ -304,6 +340,80 @@ void ParseSlice(const std::string& s, Options& o)
   }
 }
 
+/// --edge-width: pixels in (0, 1000] (the ray caster's range).
+double ParseEdgeWidth(const std::string& s)
+{
+  const double w = ParseNumber(s, "--edge-width");
+  if (!(w > 0 && w <= 1000))
+  {
+    Fail("--edge-width needs a width in pixels in (0, 1000], not '" + s + "'");
+  }
+  return w;
+}
+
+/// --iso: one or more values.
+std::vector<double> ParseIsoValues(const std::string& s)
+{
+  std::vector<double> v = ParseList(s, 0, "--iso");
+  if (v.empty())
+  {
+    Fail("--iso needs one or more comma-separated values, e.g. --iso 0.2,0.5");
+  }
+  return v;
+}
+
+/// --iso-opacity: in (0, 1] (0 would draw nothing).
+double ParseIsoOpacity(const std::string& s)
+{
+  const double a = ParseNumber(s, "--iso-opacity");
+  if (!(a > 0 && a <= 1))
+  {
+    Fail("--iso-opacity needs a number in (0, 1], not '" + s + "'");
+  }
+  return a;
+}
+
+/// The look flags that cannot go together, whatever the mesh: one look per
+/// run, and a cut is drawn as a cut.
+void CheckLookFlags(const Options& o)
+{
+  if (!o.Blend.empty() && o.Blend != "composite" && o.Blend != "mip" && o.Blend != "minip" &&
+    o.Blend != "average")
+  {
+    Fail("--blend must be composite, mip, minip or average, not '" + o.Blend + "'");
+  }
+  if (o.Cutting() && !o.LookFlag.empty())
+  {
+    Fail(o.CutFlag + " and " + o.LookFlag +
+      " both given: a cut is drawn as a cut (the look flags are for renders)");
+  }
+  if (o.IsoOpacity >= 0 && o.Iso.empty())
+  {
+    Fail("--iso-opacity is the opacity of the --iso surfaces: give --iso V1,V2,... too");
+  }
+  if (o.Surface && o.Volume)
+  {
+    Fail("--volume and " + o.SurfaceFlag + " both given: one look per run (" + o.SurfaceFlag +
+      " draws the surface)");
+  }
+  if (o.Surface && !o.Iso.empty())
+  {
+    Fail(o.SurfaceFlag +
+      " and --iso both given: one look per run (--iso draws iso surfaces inside "
+      "the volume, " +
+      o.SurfaceFlag + " the mesh's boundary)");
+  }
+  if (o.Surface && !o.Blend.empty() && o.Blend != "composite")
+  {
+    Fail(o.SurfaceFlag + " and --blend " + o.Blend +
+      " both given: one look per run (--blend says how the volume is drawn)");
+  }
+  if (!o.Iso.empty() && !o.Blend.empty())
+  {
+    Fail("--iso and --blend both given: --iso is a way of drawing the volume of its own");
+  }
+}
+
 Options Parse(int argc, char** argv)
 {
   Options o;
@@ -392,7 +502,10 @@ Options Parse(int argc, char** argv)
     else if (a == "--vti")
       o.Vti = value();
     else if (a == "--cut")
+    {
       o.Cut = ParseList(value(), 9, "--cut");
+      o.CutFlag = o.CutFlag.empty() ? a : o.CutFlag;
+    }
     else if (a == "--slice")
     {
       if (sliceGiven)
@@ -401,9 +514,37 @@ Options Parse(int argc, char** argv)
       }
       sliceGiven = true;
       ParseSlice(value(), o);
+      o.CutFlag = o.CutFlag.empty() ? a : o.CutFlag;
     }
     else if (a == "--resolution")
       ParseSize(value(), o.NX, o.NY, "--resolution");
+    else if (a == "--surface" || a == "--edges" || a == "--edge-width")
+    {
+      if (a == "--edge-width")
+      {
+        o.EdgeWidth = ParseEdgeWidth(value());
+      }
+      o.Surface = true;
+      o.Edges = o.Edges || a != "--surface";
+      o.SurfaceFlag = o.SurfaceFlag.empty() ? a : o.SurfaceFlag;
+      o.LookFlag = o.LookFlag.empty() ? a : o.LookFlag;
+    }
+    else if (a == "--volume" || a == "--shade" || a == "--blend" || a == "--iso" ||
+      a == "--iso-opacity")
+    {
+      if (a == "--volume" || a == "--shade")
+      {
+        o.Volume = true;
+        o.Shade = o.Shade || a == "--shade";
+      }
+      else if (a == "--blend")
+        o.Blend = value();
+      else if (a == "--iso")
+        o.Iso = ParseIsoValues(value());
+      else
+        o.IsoOpacity = ParseIsoOpacity(value());
+      o.LookFlag = o.LookFlag.empty() ? a : o.LookFlag;
+    }
     else if (a == "--quiet")
       o.Quiet = true;
     else if (!a.empty() && a[0] == '-')
@@ -451,6 +592,7 @@ Options Parse(int argc, char** argv)
   {
     Fail("--info writes no image: drop --output, --vti, --cut and --slice");
   }
+  CheckLookFlags(o);
   return o;
 }
 
@@ -485,8 +627,8 @@ std::string ForTheCommandLine(std::string text, bool error)
     { "MaximumError", "--max-error" }, { "FieldTolerance", "--field-tol" },
     { "IntegrationTolerance", "--integration-tol" }, { "TessellationLevel", "--tessellation" },
     { "ImageSize", "--size" }, { "VectorComponent", "--component" },
-    { "MaximumNumberOfPixels", "the ray caster's limit" },
-    { "MaximumNumberOfSamples", "the cutter's limit" },
+    { "MaximumNumberOfPixels", "the ray caster's limit" }, { "Iso value", "--iso value" },
+    { "EdgeWidth", "--edge-width" }, { "MaximumNumberOfSamples", "the cutter's limit" },
     { "leave it out with AddArrayName", "show another array (--array, --cell-array)" },
     { "SetInputArrayToProcess", "--array or --cell-array" } };
   for (const auto& s : kSettings)
@@ -624,12 +766,6 @@ public:
   int Last = -1;
   std::string What;
 };
-
-bool EndsWith(const std::string& s, const std::string& suffix)
-{
-  return s.size() >= suffix.size() &&
-    s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
 
 /// The file as one grid (cqReadMesh.h), or the tool's one-line error.
 cqread::MeshFile ReadMesh(const std::string& path, const cqread::TimeChoice& time)
@@ -955,10 +1091,193 @@ std::vector<vtkIdType> ListedCellIds(const std::string& text)
   return ids;
 }
 
+/// The light gray of a mesh without arrays.
+constexpr double kGray = 0.85;
+
+/// What a render draws, from the look flags, the input and its arrays.
+struct Look
+{
+  int Representation = vtkCurvedQuadraticRayCaster::VOLUME;
+  int Blend = vtkCurvedQuadraticRayCaster::COMPOSITE_BLEND;
+  bool Edges = false;
+  bool Shade = false;     // the lit volume
+  bool Gray = false;      // no array: the surface in kGray
+  bool ByDefault = false; // no look flag chose it
+  double EdgeWidth = 1;
+  std::vector<double> Iso; // ascending, distinct
+  double IsoOpacity = 1;
+};
+
+/// The array shown without --array or --cell-array: the active point
+/// scalars, else the first numeric point array, else the first numeric cell
+/// array (`cellData` says which); null when the mesh has none.
+vtkDataArray* DefaultArray(vtkUnstructuredGrid* grid, bool& cellData)
+{
+  cellData = false;
+  if (vtkDataArray* a = grid->GetPointData()->GetScalars())
+  {
+    return a;
+  }
+  for (int cell = 0; cell < 2; ++cell)
+  {
+    vtkFieldData* fd = cell ? static_cast<vtkFieldData*>(grid->GetCellData())
+                            : static_cast<vtkFieldData*>(grid->GetPointData());
+    for (int k = 0; k < fd->GetNumberOfArrays(); ++k)
+    {
+      if (vtkDataArray* a = fd->GetArray(k))
+      {
+        cellData = cell == 1;
+        return a;
+      }
+    }
+  }
+  return nullptr;
+}
+
+/// The look: what the flags ask for, else a file's lit surface (in gray with
+/// the element edges when it has no array) and the default scene's volume
+/// (the paper's figure).
+Look ResolveLook(const Options& o, bool defaultScene, bool haveArray)
+{
+  Look l;
+  l.ByDefault = !o.Surface && !o.Volume && o.Blend.empty() && o.Iso.empty();
+  l.EdgeWidth = o.EdgeWidth > 0 ? o.EdgeWidth : 1;
+  l.Shade = o.Shade;
+  if (o.Surface || (l.ByDefault && !defaultScene))
+  {
+    l.Representation = vtkCurvedQuadraticRayCaster::SURFACE;
+    l.Gray = !haveArray;
+    l.Edges = o.Edges || (l.ByDefault && !haveArray);
+    return l;
+  }
+  if (!o.Iso.empty())
+  {
+    l.Blend = vtkCurvedQuadraticRayCaster::ISOSURFACE_BLEND;
+    l.Iso = o.Iso;
+    std::sort(l.Iso.begin(), l.Iso.end());
+    l.Iso.erase(std::unique(l.Iso.begin(), l.Iso.end()), l.Iso.end());
+    l.IsoOpacity = o.IsoOpacity > 0 ? o.IsoOpacity : (l.Iso.size() == 1 ? 1.0 : 0.4);
+  }
+  else if (o.Blend == "mip")
+    l.Blend = vtkCurvedQuadraticRayCaster::MAXIMUM_INTENSITY_BLEND;
+  else if (o.Blend == "minip")
+    l.Blend = vtkCurvedQuadraticRayCaster::MINIMUM_INTENSITY_BLEND;
+  else if (o.Blend == "average")
+    l.Blend = vtkCurvedQuadraticRayCaster::AVERAGE_INTENSITY_BLEND;
+  return l;
+}
+
+/// "surface with element edges (1 px)", "iso surfaces at 0.2, 0.5 (opacity
+/// 0.4)": the look, for the summary line and --info.
+std::string LookText(const Look& l)
+{
+  if (l.Representation == vtkCurvedQuadraticRayCaster::SURFACE)
+  {
+    return std::string("surface") + (l.Gray ? " in light gray" : "") +
+      (l.Edges ? " with element edges (" + Number(l.EdgeWidth) + " px)" : "");
+  }
+  switch (l.Blend)
+  {
+    case vtkCurvedQuadraticRayCaster::MAXIMUM_INTENSITY_BLEND:
+      return "maximum intensity projection";
+    case vtkCurvedQuadraticRayCaster::MINIMUM_INTENSITY_BLEND:
+      return "minimum intensity projection";
+    case vtkCurvedQuadraticRayCaster::AVERAGE_INTENSITY_BLEND:
+      return "average intensity projection";
+    case vtkCurvedQuadraticRayCaster::ISOSURFACE_BLEND:
+    {
+      std::string t = l.Iso.size() == 1 ? "iso surface at " : "iso surfaces at ";
+      for (size_t k = 0; k < l.Iso.size(); ++k)
+      {
+        t += (k ? ", " : "") + Number(l.Iso[k]);
+      }
+      return t + " (opacity " + Number(l.IsoOpacity) + ")";
+    }
+    default:
+      return l.Shade ? "lit volume (emission-absorption, headlight)"
+                     : "volume (emission-absorption)";
+  }
+}
+
+/// The settings that do nothing in the chosen look are errors, not silently
+/// ignored: the opacity flags off the volume, the unit distance and the
+/// sampled methods off the emission-absorption volume, the colour map
+/// without an array, iso surfaces of a field constant in each element.
+void CheckLookSettings(const Options& o, const Look& look, vtkDataArray* array, bool cellData)
+{
+  const bool surface = look.Representation == vtkCurvedQuadraticRayCaster::SURFACE;
+  const bool iso = !surface && look.Blend == vtkCurvedQuadraticRayCaster::ISOSURFACE_BLEND;
+  const bool composite = !surface && look.Blend == vtkCurvedQuadraticRayCaster::COMPOSITE_BLEND;
+  const std::string name = surface ? "surface" : iso ? "iso surfaces" : LookText(look);
+  const std::string why = surface && !array ? " (the mesh has no array: only its surface is drawn)"
+    : surface && look.ByDefault
+    ? "; add --volume (a file is drawn as its surface unless --volume, --blend or --iso)"
+    : surface ? "; give --volume instead of " + o.SurfaceFlag
+              : "";
+  const char* opacityFlag = o.Opacity >= 0 ? "--opacity"
+    : !o.Peaks.empty()                     ? "--peaks"
+    : o.Width > 0                          ? "--width"
+    : o.Tf == "peaks"                      ? "--tf peaks"
+                                           : nullptr;
+  if (!array)
+  {
+    // Only a surface renders without an array (Run failed otherwise).
+    const char* arrayFlag = !o.Tf.empty() ? "--tf"
+      : opacityFlag                       ? opacityFlag
+      : !o.Range.empty()                  ? "--range"
+      : o.UnitDistance > 0                ? "--unit-distance"
+      : o.Component >= 0                  ? "--component"
+      : o.Legend == 1                     ? "--legend"
+                                          : nullptr;
+    if (arrayFlag)
+    {
+      Fail(std::string(arrayFlag) +
+        " needs an array to show, and the mesh has none (its surface is drawn in light gray)");
+    }
+  }
+  if (opacityFlag && surface)
+  {
+    Fail(std::string(opacityFlag) + " shapes the volume's opacity, and the surface has none" + why);
+  }
+  if (opacityFlag && iso)
+  {
+    Fail(std::string(opacityFlag) +
+      " shapes the volume's opacity: the iso surfaces' opacity is --iso-opacity");
+  }
+  if (o.UnitDistance > 0 && !composite)
+  {
+    Fail("--unit-distance is the emission-absorption volume's opacity unit distance: it does "
+         "nothing to the " +
+      name + why);
+  }
+  if (o.Shade && !composite)
+  {
+    Fail("--shade lights the emission-absorption volume, not the " + name +
+      " (iso surfaces and the surface are always lit)");
+  }
+  if (o.Shade && o.Method != "exact")
+  {
+    Fail("--shade needs --method exact: the lit volume is integrated exactly");
+  }
+  if (o.Method != "exact" && !composite)
+  {
+    Fail("--method " + o.Method + " draws the emission-absorption volume only, not the " + name +
+      (surface ? why : " (drawn exactly)"));
+  }
+  if (iso && cellData)
+  {
+    Fail("--iso needs a point array: cell array '" +
+      std::string(array && array->GetName() ? array->GetName() : "") +
+      "' is constant in each element, which holds no iso surface; --array NAME picks a point "
+      "array");
+  }
+}
+
 /// --info: what the file holds and whether the filters take it, on stdout.
 /// The validity comes from the cutter's intake, the code every render runs
 /// (on the geometry alone, so that an array with NaN does not stop it).
-void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name)
+/// `look`: what a render would draw.
+void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name, const std::string& look)
 {
   std::printf("cqrender: %s\n", name.c_str());
   double bounds[6];
@@ -1091,6 +1410,7 @@ void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name)
   {
     std::printf("arrays      none\n");
   }
+  std::printf("look        %s\n", look.c_str());
 
   // Validity: the intake with both skips on, so that it reports every kind.
   vtkNew<vtkUnstructuredGrid> geometry;
@@ -1232,23 +1552,8 @@ int Run(int argc, char** argv)
         std::to_string(m.NumberOfTimeSteps) + " (t = " + Number(m.Time) + ")";
     }
   }
-  const bool legend = o.Legend == 1 || (o.Legend == -1 && !defaultScene);
-  if (o.Info)
-  {
-    PrintInfo(grid, what);
-    return 0;
-  }
-  // A cut has a name of its own: it never replaces the render of the same mesh.
-  std::string output = o.Output;
-  if (output.empty())
-  {
-    output = "out/" + (defaultScene ? std::string("default") : Basename(o.Input)) +
-      (cutting ? "-cut.png" : ".png");
-    std::error_code ec;
-    std::filesystem::create_directories("out", ec); // else the writer says why
-  }
-
-  // The array to show.
+  // The array to show: the one asked for, else the active point scalars, the
+  // first point array, the first cell array; none: the surface in gray.
   vtkDataArray* array = nullptr;
   bool cellData = false;
   if (!o.CellArray.empty())
@@ -1262,36 +1567,61 @@ int Run(int argc, char** argv)
   }
   else
   {
-    array = grid->GetPointData()->GetScalars();
-    if (!array && grid->GetPointData()->GetNumberOfArrays() > 0)
-    {
-      array = grid->GetPointData()->GetArray(0);
-    }
-    if (!array && grid->GetCellData()->GetNumberOfArrays() > 0)
-    {
-      array = grid->GetCellData()->GetArray(0);
-      cellData = array != nullptr;
-    }
-    if (!array)
-    {
-      const std::string list = ArrayList(grid);
-      Fail("the mesh has no numeric point or cell array to show" +
-        (list.empty() ? std::string() : "; " + list));
-    }
+    array = DefaultArray(grid, cellData);
   }
-  if (o.Component >= array->GetNumberOfComponents())
+  const Look look = ResolveLook(o, defaultScene, array != nullptr);
+  if (!array && (cutting || look.Representation == vtkCurvedQuadraticRayCaster::VOLUME))
   {
-    Fail("array '" + std::string(array->GetName() ? array->GetName() : "") + "' has " +
-      Components(array->GetNumberOfComponents()) + ": --component " + std::to_string(o.Component) +
-      " does not exist");
+    const std::string list = ArrayList(grid);
+    Fail("the mesh has no numeric point or cell array to show" +
+      (list.empty() ? std::string() : "; " + list) +
+      (cutting ? std::string()
+               : "; without --volume, --blend and --iso its surface is drawn, in light gray"));
   }
-  const std::string shown = DescribeArray(array, cellData, o.Component);
-  const std::string title = std::string(array->GetName() ? array->GetName() : "(unnamed)") +
-    (array->GetNumberOfComponents() == 1 ? std::string()
-        : o.Component >= 0               ? " [" + std::to_string(o.Component) + "]"
-                                         : " (magnitude)");
-  double range[2];
-  ArrayRange(array, o.Component, range);
+  CheckLookSettings(o, look, array, cellData);
+  std::string shown = "no array";
+  std::string title;
+  if (array)
+  {
+    if (o.Component >= array->GetNumberOfComponents())
+    {
+      Fail("array '" + std::string(array->GetName() ? array->GetName() : "") + "' has " +
+        Components(array->GetNumberOfComponents()) + ": --component " +
+        std::to_string(o.Component) + " does not exist");
+    }
+    shown = DescribeArray(array, cellData, o.Component);
+    title = std::string(array->GetName() ? array->GetName() : "(unnamed)") +
+      (array->GetNumberOfComponents() == 1 ? std::string()
+          : o.Component >= 0               ? " [" + std::to_string(o.Component) + "]"
+                                           : " (magnitude)");
+  }
+  // A gray surface has no colour map, so no legend.
+  const bool legend = array && (o.Legend == 1 || (o.Legend == -1 && !defaultScene));
+  if (o.Info)
+  {
+    std::string line = LookText(look) + (array ? ", " + shown : ": the mesh has no array");
+    if (look.ByDefault && !look.Gray)
+    {
+      line += defaultScene ? " (the default scene's look)"
+                           : " (a file's default look; --volume, --blend or --iso draw its volume)";
+    }
+    PrintInfo(grid, what, line);
+    return 0;
+  }
+  // A cut has a name of its own: it never replaces the render of the same mesh.
+  std::string output = o.Output;
+  if (output.empty())
+  {
+    output = "out/" + (defaultScene ? std::string("default") : Basename(o.Input)) +
+      (cutting ? "-cut.png" : ".png");
+    std::error_code ec;
+    std::filesystem::create_directories("out", ec); // else the writer says why
+  }
+  double range[2] = { 0, 1 };
+  if (array)
+  {
+    ArrayRange(array, o.Component, range);
+  }
   if (o.Range.size() == 2)
   {
     range[0] = o.Range[0];
@@ -1441,9 +1771,24 @@ int Run(int argc, char** argv)
     caster->AddObserver(vtkCommand::ProgressEvent, bar);
   }
   caster->SetInputData(grid);
-  caster->SetInputArrayToProcess(0, 0, 0,
-    cellData ? vtkDataObject::FIELD_ASSOCIATION_CELLS : vtkDataObject::FIELD_ASSOCIATION_POINTS,
-    array->GetName());
+  if (array)
+  {
+    caster->SetInputArrayToProcess(0, 0, 0,
+      cellData ? vtkDataObject::FIELD_ASSOCIATION_CELLS : vtkDataObject::FIELD_ASSOCIATION_POINTS,
+      array->GetName());
+  }
+  // Set before the --skip-invalid pass below: a mesh without arrays renders
+  // only as a surface. The blend mode comes with the volume property.
+  caster->SetRepresentation(look.Representation);
+  if (look.Representation == vtkCurvedQuadraticRayCaster::SURFACE)
+  {
+    caster->SetEdgeVisibility(look.Edges);
+    caster->SetEdgeWidth(look.EdgeWidth);
+    if (look.Gray)
+    {
+      caster->SetSurfaceColor(kGray, kGray, kGray);
+    }
+  }
   if (o.Component >= 0)
   {
     caster->SetVectorMode(vtkCurvedQuadraticRayCaster::COMPONENT);
@@ -1530,6 +1875,23 @@ int Run(int argc, char** argv)
   {
     property->SetScalarOpacityUnitDistance(o.UnitDistance);
   }
+  property->SetShade(o.Shade ? 1 : 0);
+  if (look.Blend == vtkCurvedQuadraticRayCaster::ISOSURFACE_BLEND)
+  {
+    // The layers' opacity is one constant: the colour map alone tells the
+    // values apart, and below 1 nested shells show through one another.
+    vtkNew<vtkPiecewiseFunction> flat;
+    flat->AddPoint(range[0], look.IsoOpacity);
+    flat->AddPoint(range[1], look.IsoOpacity);
+    property->SetScalarOpacity(flat);
+    vtkContourValues* values = property->GetIsoSurfaceValues();
+    values->SetNumberOfContours(static_cast<int>(o.Iso.size()));
+    for (size_t k = 0; k < o.Iso.size(); ++k)
+    {
+      values->SetValue(static_cast<int>(k), o.Iso[k]);
+    }
+  }
+  caster->SetBlendMode(look.Blend);
   // The colour map's own range: --tf paper brings the paper's, not the data's.
   double colourRange[2] = { range[0], range[1] };
   if (vtkColorTransferFunction* ctf = property->GetRGBTransferFunction(0))
@@ -1598,17 +1960,33 @@ int Run(int argc, char** argv)
     covered += rgba->GetComponent(i, 3) > 1e-3 ? 1 : 0;
   }
   std::string method = o.Method + " method";
-  if (o.Method == "exact")
+  if (look.Representation == vtkCurvedQuadraticRayCaster::SURFACE)
+  {
+    method = "exact boundary";
+  }
+  else if (o.Method == "exact")
   {
     char b[64];
     std::snprintf(b, sizeof b, " (max error %g)", caster->GetMaximumError());
     method += b;
   }
-  std::printf("cqrender: %s, %s, %s colour map over %s, %s, %d x %d, %s, %.3f s, %.1f%% "
-              "of pixels covered -> %s\n",
-    what.c_str(), shown.c_str(), tf == "paper" ? "paper" : "cool-to-warm",
-    Interval(colourRange[0], colourRange[1]).c_str(), opacityText.c_str(), o.W, o.H, method.c_str(),
-    dt, 100.0 * covered / std::max<vtkIdType>(1, rgba->GetNumberOfTuples()), output.c_str());
+  // The colour map and the opacity, where they apply.
+  std::string colouring;
+  if (array)
+  {
+    colouring = std::string(", ") + (tf == "paper" ? "paper" : "cool-to-warm") +
+      " colour map over " + Interval(colourRange[0], colourRange[1]);
+  }
+  const bool opacityShown = look.Representation == vtkCurvedQuadraticRayCaster::VOLUME &&
+    look.Blend != vtkCurvedQuadraticRayCaster::ISOSURFACE_BLEND;
+  if (opacityShown)
+  {
+    colouring += ", " + opacityText;
+  }
+  std::printf("cqrender: %s, %s%s, %s, %d x %d, %s, %.3f s, %.1f%% of pixels covered -> %s\n",
+    what.c_str(), shown.c_str(), colouring.c_str(), LookText(look).c_str(), o.W, o.H,
+    method.c_str(), dt, 100.0 * covered / std::max<vtkIdType>(1, rgba->GetNumberOfTuples()),
+    output.c_str());
   return 0;
 }
 

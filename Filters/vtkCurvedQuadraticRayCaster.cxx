@@ -122,20 +122,38 @@ constexpr double kFieldRoundOffUlps = 64;
 // The property's gradient opacity (component 0) when it has one and it is not
 // disabled: its nodes, or where it has midpoints or sharpness other than the
 // linear ones, 1024 samples of VTK's curve over its range (clamped beyond).
+// A gradient opacity that is 1 everywhere (the default VTK makes when anyone
+// asks the property for one) changes nothing and is not in use.
+bool GradientOpacityInUse(vtkVolumeProperty* property)
+{
+  if (!property || !property->HasGradientOpacity(0) || property->GetDisableGradientOpacity(0))
+  {
+    return false;
+  }
+  vtkPiecewiseFunction* g = property->GetStoredGradientOpacity(0);
+  const int n = g ? g->GetSize() : 0;
+  for (int i = 0; i < n; ++i)
+  {
+    double node[4];
+    g->GetNodeValue(i, node);
+    if (!(node[1] >= 1))
+    {
+      return true;
+    }
+  }
+  return false;
+}
+
 void ConvertGradientOpacity(vtkVolumeProperty* property, cq::GradientOpacityFunction& out)
 {
   out.X.clear();
   out.Y.clear();
-  if (!property || !property->HasGradientOpacity(0) || property->GetDisableGradientOpacity(0))
+  if (!GradientOpacityInUse(property))
   {
     return;
   }
   vtkPiecewiseFunction* g = property->GetStoredGradientOpacity(0);
-  const int n = g ? g->GetSize() : 0;
-  if (n == 0)
-  {
-    return;
-  }
+  const int n = g->GetSize();
   bool linear = true;
   for (int i = 0; i < n; ++i)
   {
@@ -469,10 +487,14 @@ bool vtkCurvedQuadraticRayCaster::CheckSettings()
     vtkErrorMacro("BlendMode " << blend << " needs Method EXACT");
     return false;
   }
-  const bool shade = this->VolumeProperty && this->VolumeProperty->GetShade(0);
-  if (this->Representation == VOLUME && blend == COMPOSITE_BLEND && shade && this->Method != EXACT)
+  vtkVolumeProperty* vp = this->VolumeProperty;
+  const bool shade = vp && vp->GetShade(0);
+  const bool gradientOpacity = GradientOpacityInUse(vp);
+  if (this->Representation == VOLUME && blend == COMPOSITE_BLEND && this->Method != EXACT &&
+    (shade || gradientOpacity))
   {
-    vtkErrorMacro("VolumeProperty ShadeOn (lit volumes) needs Method EXACT");
+    vtkErrorMacro("VolumeProperty " << (shade ? "ShadeOn (lit volumes)" : "gradient opacity")
+                                    << " needs Method EXACT");
     return false;
   }
   if (this->Representation == SURFACE && this->EdgeVisibility &&
@@ -544,7 +566,8 @@ bool vtkCurvedQuadraticRayCaster::GatherIsoValues(const double range[2])
     if (v < range[0] || v > range[1])
     {
       vtkWarningMacro("Iso value " << v << " is outside the field's range [" << range[0] << ", "
-                                   << range[1] << "]: no surface has it");
+                                   << range[1] << "] (the bounds of its element polynomials)"
+                                   << ": no surface has it");
     }
     values.push_back(v);
   }
@@ -598,6 +621,12 @@ int vtkCurvedQuadraticRayCaster::RequestData(
   const double unitRange[2] = { 0, 1 };
   const double* range = haveField ? cache.GetFieldRange() : unitRange;
   const bool iso = !surface && this->BlendMode == ISOSURFACE_BLEND;
+  if (iso && association == vtkDataObject::FIELD_ASSOCIATION_CELLS)
+  {
+    vtkErrorMacro("ISOSURFACE_BLEND needs point data: the cell array is constant in each "
+                  "element, it has no iso surfaces");
+    return 0;
+  }
   if (iso && !this->GatherIsoValues(range))
   {
     return 0;

@@ -51,7 +51,6 @@ enum : unsigned int
 {
   WarnTransform = 1u << 1,
   WarnClipping = 1u << 2,
-  WarnShading = 1u << 3,
   WarnDepth = 1u << 4,
   WarnCamera = 1u << 5,
 };
@@ -143,6 +142,29 @@ void vtkCurvedQuadraticVolumeMapper::SetMethodToPaper()
 void vtkCurvedQuadraticVolumeMapper::SetMethodToSampled()
 {
   this->SetMethod(vtkCurvedQuadraticRayCaster::SAMPLED);
+}
+
+static_assert(
+  int(vtkCurvedQuadraticVolumeMapper::VOLUME) == int(vtkCurvedQuadraticRayCaster::VOLUME) &&
+    int(vtkCurvedQuadraticVolumeMapper::SURFACE) == int(vtkCurvedQuadraticRayCaster::SURFACE),
+  "the mapper forwards Representation as it is");
+static_assert(int(vtkUnstructuredGridVolumeMapper::COMPOSITE_BLEND) ==
+      int(vtkCurvedQuadraticRayCaster::COMPOSITE_BLEND) &&
+    int(vtkUnstructuredGridVolumeMapper::MAXIMUM_INTENSITY_BLEND) ==
+      int(vtkCurvedQuadraticRayCaster::MAXIMUM_INTENSITY_BLEND),
+  "the mapper forwards BlendMode as it is");
+
+void vtkCurvedQuadraticVolumeMapper::SetBlendModeToMinimumIntensity()
+{
+  this->SetBlendMode(vtkCurvedQuadraticRayCaster::MINIMUM_INTENSITY_BLEND);
+}
+void vtkCurvedQuadraticVolumeMapper::SetBlendModeToAverageIntensity()
+{
+  this->SetBlendMode(vtkCurvedQuadraticRayCaster::AVERAGE_INTENSITY_BLEND);
+}
+void vtkCurvedQuadraticVolumeMapper::SetBlendModeToIsoSurface()
+{
+  this->SetBlendMode(vtkCurvedQuadraticRayCaster::ISOSURFACE_BLEND);
 }
 
 //------------------------------------------------------------------------------
@@ -522,9 +544,18 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
   {
     return; // nothing to draw (e.g. an empty threshold)
   }
-  if (this->BlendMode != vtkUnstructuredGridVolumeMapper::COMPOSITE_BLEND)
+  const int blend = this->BlendMode;
+  if (blend != vtkCurvedQuadraticRayCaster::COMPOSITE_BLEND &&
+    blend != vtkCurvedQuadraticRayCaster::MAXIMUM_INTENSITY_BLEND &&
+    blend != vtkCurvedQuadraticRayCaster::MINIMUM_INTENSITY_BLEND &&
+    blend != vtkCurvedQuadraticRayCaster::AVERAGE_INTENSITY_BLEND &&
+    blend != vtkCurvedQuadraticRayCaster::ISOSURFACE_BLEND)
   {
-    CQ_MAPPER_ERROR("BlendMode " << this->BlendMode << " is not supported: only COMPOSITE_BLEND");
+    CQ_MAPPER_ERROR("BlendMode "
+      << blend
+      << " is not supported: use vtkVolumeMapper's COMPOSITE_BLEND (0), "
+         "MAXIMUM_INTENSITY_BLEND (1), MINIMUM_INTENSITY_BLEND (2), AVERAGE_INTENSITY_BLEND (3) "
+         "or ISOSURFACE_BLEND (5)");
     return;
   }
   if (this->ClippingPlanes && this->ClippingPlanes->GetNumberOfItems() > 0)
@@ -532,10 +563,6 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
     this->WarnOnce(WarnClipping, "Clipping planes are not applied to the curved volume");
   }
   vtkVolumeProperty* property = vol->GetProperty();
-  if (property->GetShade())
-  {
-    this->WarnOnce(WarnShading, "Shading is not applied to the curved volume");
-  }
 
   int width = 0, height = 0, x0 = 0, y0 = 0;
   ren->GetTiledSizeAndOrigin(&width, &height, &x0, &y0);
@@ -596,6 +623,23 @@ void vtkCurvedQuadraticVolumeMapper::Render(vtkRenderer* ren, vtkVolume* vol)
   }
 
   this->RayCaster->SetInputConnection(connection);
+  // Each set marks the ray caster modified only on a change, so an unchanged
+  // view is not cast again; and only what the representation draws with is
+  // forwarded, so that the others' changes cast nothing.
+  this->RayCaster->SetRepresentation(this->Representation);
+  if (this->Representation == SURFACE)
+  {
+    this->RayCaster->SetSurfaceColor(this->SurfaceColor);
+    this->RayCaster->SetEdgeVisibility(this->EdgeVisibility);
+    // EdgeWidth is in screen pixels; the cast image's pixels are GridStep
+    // screen pixels apart while interacting.
+    this->RayCaster->SetEdgeWidth(this->EdgeWidth / std::max(this->GridStep, 1e-3));
+    this->RayCaster->SetEdgeColor(this->EdgeColor);
+  }
+  else
+  {
+    this->RayCaster->SetBlendMode(blend);
+  }
   this->RayCaster->SetVolumeProperty(property);
   this->RayCaster->SetCamera(this->RayCamera);
   this->RayCaster->SetImageSize(this->GridSize[0], this->GridSize[1]);
@@ -766,6 +810,19 @@ void vtkCurvedQuadraticVolumeMapper::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "MaximumImageSampleDistance: " << this->MaximumImageSampleDistance << "\n";
   os << indent << "AutoAdjustSampleDistances: " << this->AutoAdjustSampleDistances << "\n";
   os << indent << "NumberOfRayCasts: " << this->NumberOfRayCasts << "\n";
+  const char* blends[] = { "COMPOSITE_BLEND", "MAXIMUM_INTENSITY_BLEND", "MINIMUM_INTENSITY_BLEND",
+    "AVERAGE_INTENSITY_BLEND", "ADDITIVE_BLEND", "ISOSURFACE_BLEND", "SLICE_BLEND" };
+  os << indent << "BlendMode: " << this->BlendMode << " ("
+     << (this->BlendMode >= 0 && this->BlendMode <= 6 ? blends[this->BlendMode] : "not a mode")
+     << ")\n";
+  os << indent << "Representation: " << (this->Representation == SURFACE ? "SURFACE" : "VOLUME")
+     << " (" << this->Representation << ")\n";
+  os << indent << "SurfaceColor: " << this->SurfaceColor[0] << ", " << this->SurfaceColor[1] << ", "
+     << this->SurfaceColor[2] << "\n";
+  os << indent << "EdgeVisibility: " << this->EdgeVisibility << "\n";
+  os << indent << "EdgeWidth: " << this->EdgeWidth << "\n";
+  os << indent << "EdgeColor: " << this->EdgeColor[0] << ", " << this->EdgeColor[1] << ", "
+     << this->EdgeColor[2] << "\n";
   os << indent << "RayCaster:";
   if (this->RayCaster)
   {

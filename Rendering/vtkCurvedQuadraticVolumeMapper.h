@@ -73,8 +73,24 @@
  * (Default: point scalars, else cell scalars; UsePointData, UseCellData;
  * UsePointFieldData / UseCellFieldData with an array name or index). Vector
  * arrays and other settings: GetRayCaster() (SetVectorMode, skip options,
- * statistics). Only COMPOSITE_BLEND is supported; clipping planes and the
- * property's shading are not applied (warned once).
+ * statistics). Clipping planes are not applied (warned once).
+ *
+ * What is drawn (forwarded to the ray caster, see vtkCurvedQuadraticRayCaster):
+ * - Representation VOLUME (default), BlendMode with vtkVolumeMapper's values:
+ *   COMPOSITE_BLEND (0, the emission-absorption integral; the property's
+ *   shading is not applied to it, warned once), MAXIMUM_INTENSITY_BLEND (1),
+ *   MINIMUM_INTENSITY_BLEND (2), AVERAGE_INTENSITY_BLEND (3) and
+ *   ISOSURFACE_BLEND (5, the values of the property's GetIsoSurfaceValues(),
+ *   lit by a headlight). Other values (ADDITIVE_BLEND 4, SLICE_BLEND 6) are
+ *   an error, reported once; the volume is not drawn.
+ * - Representation SURFACE: the mesh's exact curved boundary, opaque, lit by
+ *   a headlight, coloured by the scalars through the colour transfer
+ *   function or in SurfaceColor without scalars (a mesh without arrays draws),
+ *   with the element edges when EdgeVisibility is on (EdgeWidth pixels of the
+ *   cast image, EdgeColor). BlendMode is not used.
+ * Opaque results (SURFACE, iso surfaces of opacity 1) hide what the renderer
+ * drew behind them and are hidden by opaque geometry in front of them, as the
+ * depth buffer stops every ray.
  *
  * Errors (vtkErrorMacro on the mapper; the ray caster's messages are passed
  * on as the mapper's, "Ray caster: ...", and its executive's generic
@@ -150,6 +166,49 @@ public:
   ///@}
 
   ///@{
+  /// The blend modes of vtkVolumeMapper this mapper draws besides the two
+  /// its superclass names (SetBlendMode takes vtkVolumeMapper's values).
+  void SetBlendModeToMinimumIntensity();
+  void SetBlendModeToAverageIntensity();
+  void SetBlendModeToIsoSurface();
+  ///@}
+
+  /// The ray caster's values.
+  enum Representations
+  {
+    VOLUME = 0,
+    SURFACE = 1,
+  };
+
+  ///@{
+  /// VOLUME (default; BlendMode says how it becomes a pixel) or SURFACE: the
+  /// exact curved boundary of the mesh, opaque and lit.
+  vtkSetClampMacro(Representation, int, VOLUME, SURFACE);
+  vtkGetMacro(Representation, int);
+  void SetRepresentationToVolume() { this->SetRepresentation(VOLUME); }
+  void SetRepresentationToSurface() { this->SetRepresentation(SURFACE); }
+  ///@}
+
+  ///@{
+  /// SURFACE: the colour where the input has no scalars (default white).
+  vtkSetVector3Macro(SurfaceColor, double);
+  vtkGetVector3Macro(SurfaceColor, double);
+  ///@}
+
+  ///@{
+  /// SURFACE: the element edges (default off), EdgeWidth pixels of the cast
+  /// image wide (default 1; outside (0, 1000] with the edges on is an error),
+  /// in EdgeColor (default black).
+  vtkSetMacro(EdgeVisibility, bool);
+  vtkGetMacro(EdgeVisibility, bool);
+  vtkBooleanMacro(EdgeVisibility, bool);
+  vtkSetMacro(EdgeWidth, double);
+  vtkGetMacro(EdgeWidth, double);
+  vtkSetVector3Macro(EdgeColor, double);
+  vtkGetVector3Macro(EdgeColor, double);
+  ///@}
+
+  ///@{
   /// Stop rays at the opaque geometry of the depth buffer (default on). Off:
   /// the whole volume is composited over the colour buffer.
   vtkSetMacro(IntermixIntersectingGeometry, bool);
@@ -220,6 +279,11 @@ protected:
   float MaximumImageSampleDistance = 10.0f;
   vtkTypeBool AutoAdjustSampleDistances = 1;
   vtkIdType NumberOfRayCasts = 0;
+  int Representation = VOLUME;
+  double SurfaceColor[3] = { 1, 1, 1 };
+  bool EdgeVisibility = false;
+  double EdgeWidth = 1;
+  double EdgeColor[3] = { 0, 0, 0 };
 
 private:
   vtkCurvedQuadraticVolumeMapper(const vtkCurvedQuadraticVolumeMapper&) = delete;

@@ -321,6 +321,12 @@ if (TARGET cqrender)
     MESSAGE "cell array 'material', .*, surface with element edges \\(2.5 px\\), 96 x 72")
   cq_cli_check(CliLookVolume SHARED FILE ball.2.vtu EXPECT png ARGS "--volume --size 96x72"
     MESSAGE "${ball_u}, opacity ramp 0.2 -> 0.8, volume \\(emission-absorption\\), 96 x 72, exact method")
+  cq_cli_check(CliLookShade SHARED FILE ball.2.vtu EXPECT png ARGS "--shade --size 96x72"
+    MESSAGE "${ball_u}, opacity ramp 0.2 -> 0.8, lit volume \\(emission-absorption, headlight\\), 96 x 72, exact method")
+  cq_cli_check(CliLookShadeWithIso FILE fields.vtu EXPECT error ARGS "--shade --iso 0.5"
+    MESSAGE "--shade lights the emission-absorption volume, not the iso surfaces \\(iso surfaces and the surface are always lit\\)$")
+  cq_cli_check(CliLookShadeSampled FILE fields.vtu EXPECT error ARGS "--shade --method sampled"
+    MESSAGE "--shade needs --method exact: the lit volume is integrated exactly$")
   set(cylinder_p "point array 'pressure', cool-to-warm colour map over \\[-98.4392, 7234.49\\]")
   foreach (case IN ITEMS "composite;volume \\(emission-absorption\\)"
       "mip;maximum intensity projection" "minip;minimum intensity projection"
@@ -331,8 +337,9 @@ if (TARGET cqrender)
       ARGS "--blend ${blend} --array pressure --size 96x72 --azimuth 60" MIN_COVERAGE 5
       MESSAGE "${cylinder_p}, opacity ramp 0.2 -> 0.8, ${text}, 96 x 72, exact method")
   endforeach ()
-  # Pressure falls along the pipe: each value is a disc across it.
-  cq_cli_check(CliLookIso SHARED FILE Quadratic_CylinderQuadratic.vtk EXPECT png MIN_COVERAGE 5
+  # Pressure falls along the pipe: each value is a disc across it (seen end
+  # on, 3000 covers 2.6 %, the pipe's near end 3.6 %).
+  cq_cli_check(CliLookIso SHARED FILE Quadratic_CylinderQuadratic.vtk EXPECT png MIN_COVERAGE 2
     ARGS "--iso 3000 --array pressure --size 96x72" STDERR EMPTY
     MESSAGE "${cylinder_p}, iso surface at 3000 \\(opacity 1\\), 96 x 72, exact method")
   cq_cli_check(CliLookIsoNested SHARED FILE Quadratic_CylinderQuadratic.vtk EXPECT png
@@ -343,12 +350,12 @@ if (TARGET cqrender)
     MIN_COVERAGE 0.5 MESSAGE "iso surfaces at 1000, 5000 \\(opacity 0.7\\), 96 x 72")
   # A value outside the field's range: one line naming it and the range, and the image.
   cq_cli_check(CliLookIsoOutOfRange SHARED FILE Quadratic_CylinderQuadratic.vtk EXPECT png
-    ARGS "--iso 3000,1e5 --array pressure --size 96x72" MIN_COVERAGE 5
-    STDERR "^cqrender: warning: --iso value 100000 is outside the field's range \\[-?[0-9.e+-]+, [0-9.e+-]+\\]: no surface has it$"
+    ARGS "--iso 3000,1e5 --array pressure --size 96x72" MIN_COVERAGE 2
+    STDERR "^cqrender: warning: --iso value 100000 is outside the field's range \\[-?[0-9.e+-]+, [0-9.e+-]+\\] \\(the bounds of its element polynomials\\): no surface has it$"
     MESSAGE "iso surfaces at 3000, 100000 \\(opacity 0.4\\)")
   cq_cli_check(CliLookIsoOnlyOutOfRange FILE fields.vtu EXPECT png ARGS "--iso 5 --size 64x48"
     MIN_COVERAGE -1
-    STDERR "^cqrender: warning: --iso value 5 is outside the field's range \\[0, 1\\]: no surface has it$"
+    STDERR "^cqrender: warning: --iso value 5 is outside the field's range \\[0, 1\\] \\(the bounds of its element polynomials\\): no surface has it$"
     MESSAGE "iso surface at 5 \\(opacity 1\\), 64 x 48, .* 0.0% of pixels covered")
 
   # A mesh without arrays is drawn as its surface in gray with its edges.
@@ -554,3 +561,32 @@ cq_example_check(ExampleViewerUnknownArray Viewer error
 cq_example_check(ExampleViewerLegacyVtk Viewer error "^Viewer: '.*[.]vtk' is not a [.]vtu"
   ARGS @LEGACY@ --screenshot @OUTPUT@)
 cq_example_check(ExamplePaperFiguresHelp PaperFigures usage "^usage: PaperFigures " ARGS --help)
+
+# The README's comparison pictures (exact against linearised), small, on the
+# real CalculiX mesh.
+if (TARGET CompareLinearised AND XVFB_RUN)
+  add_test(NAME ExampleCompareLinearised
+    COMMAND "${CMAKE_COMMAND}" "-DEXE=$<TARGET_FILE:CompareLinearised>" "-DXVFB_RUN=${XVFB_RUN}"
+      "-DDATA=${CQ_DATA_DIR}/ball.2.vtu"
+      "-DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/Temporary/CompareLinearised"
+      -P "${CMAKE_CURRENT_SOURCE_DIR}/Examples/TestCompareLinearised.cmake")
+  set_tests_properties(ExampleCompareLinearised PROPERTIES LABELS "examples;rendering;data"
+    RESOURCE_LOCK xvfb SKIP_REGULAR_EXPRESSION "CQ-SKIP" TIMEOUT 120)
+endif ()
+cq_example_check(ExampleCompareLinearisedHelp CompareLinearised usage "^usage: CompareLinearised "
+  ARGS --help)
+cq_example_check(ExampleCompareLinearisedBadSize CompareLinearised error
+  "^CompareLinearised: error: --size needs WxH with W and H whole numbers in \\[64, 4096\\], not '64x64junk'$"
+  ARGS @DATA@ --size 64x64junk --out @OUTPUT@)
+cq_example_check(ExampleCompareLinearisedUnknownArray CompareLinearised error
+  "^CompareLinearised: error: no point array 'Ux' in '.*unused-far-point.vtu': it has f$"
+  ARGS @DATA@ --array Ux --out @OUTPUT@)
+cq_example_check(ExampleCompareLinearisedComponent CompareLinearised error
+  "^CompareLinearised: error: --component 1: 'f' has 1 component$"
+  ARGS @DATA@ --array f --component 1 --out @OUTPUT@)
+cq_example_check(ExampleCompareLinearisedLegacyVtk CompareLinearised error
+  "^CompareLinearised: error: '.*[.]vtk' is not a [.]vtu \\(XML unstructured grid\\) file$"
+  ARGS @LEGACY@ --out @OUTPUT@)
+cq_example_check(ExampleCompareLinearisedNoDisplay CompareLinearised error
+  "^CompareLinearised: error: no X display \\(DISPLAY is not set\\): run under xvfb-run"
+  ARGS @DATA@ --array f --out @OUTPUT@)

@@ -628,6 +628,26 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
         splits[ns++] = { cross[i].T, cross[i].Level };
       }
     }
+    if (light && light->Light)
+    {
+      // Two-sided shading turns the normal to the viewer: where grad f . v
+      // changes sign (an extremum of f along the ray) the shading jumps.
+      BernsteinPoly facing = light->Gx;
+      for (int i = 0; i <= facing.Degree; ++i)
+      {
+        facing.C[i] = light->Gx.C[i] * light->ToViewer.x + light->Gy.C[i] * light->ToViewer.y +
+          light->Gz.C[i] * light->ToViewer.z;
+      }
+      double turn[kMaxPolyDegree];
+      const int nt = RootsInUnitInterval(facing, 0.0, turn, kMaxPolyDegree);
+      for (int i = 0; i < nt && ns < kExactMaxSplits; ++i)
+      {
+        if (turn[i] > 0 && turn[i] < 1)
+        {
+          splits[ns++] = { turn[i], Eval(f, turn[i]) };
+        }
+      }
+    }
     std::sort(
       splits, splits + ns, [](const SplitPoint& a, const SplitPoint& b) { return a.T < b.T; });
   }

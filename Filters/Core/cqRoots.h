@@ -322,6 +322,18 @@ inline int RootsInUnitInterval(const BernsteinPoly& p, double value, double root
   {
     return 0;
   }
+  // The search on q scaled to a largest coefficient near 1: the quadratic's
+  // closed form squares coefficients, which under- or overflows beyond about
+  // 1e+-154. A power of two scales every step exactly, so nothing else moves.
+  if (std::isfinite(amax))
+  {
+    const double k = std::ldexp(1.0, -std::ilogb(amax));
+    for (int i = 0; i <= n; ++i)
+    {
+      q[i] *= k;
+    }
+    rs.Noise *= k;
+  }
   if (q[0] == 0)
   {
     detail::PushRoot(rs, 0.0);

@@ -141,6 +141,9 @@ void SegmentFieldRange(
   hi = std::min(std::min(fb[1], mid + half), std::max(f0, f1) + bow);
 }
 
+/// Crossings of one piece taken at once (more: the piece is halved).
+constexpr int kMaxIsoCrossings = 64;
+
 /// Every crossing of an iso value, front to back, an opaque layer of the
 /// value's opacity and shaded colour.
 RayResult TraceIsosurface(
@@ -155,7 +158,7 @@ RayResult TraceIsosurface(
   const double sTol = 1e-12 * in.Scene->Size / dirLen;
   const Vec3 toViewer = (-1.0 / dirLen) * ray.Direction;
   double T = 1.0;
-  IsoCrossing hits[16];
+  IsoCrossing hits[kMaxIsoCrossings];
   for (const RaySegment& seg : scratch.Segments)
   {
     ++stats.Segments;
@@ -174,11 +177,15 @@ RayResult TraceIsosurface(
     }
     const double* coeffs = in.Field + 10 * static_cast<int64_t>(seg.Element);
     const Walk w = ForEachPiece(in, ray, seg, absTol, nullptr, scratch, stats,
-      [&](const RaySegment& piece, const BernsteinPoly& poly, bool)
+      [&](const RaySegment& piece, const BernsteinPoly& poly, bool maySplit)
       {
-        const int n = IsoCrossings(
-          *in.Scene->M, coeffs, ray, piece, poly, absTol, levels, nLevels, sTol, hits, 16);
-        for (int k = 0; k < std::min(n, 16); ++k)
+        const int n = IsoCrossings(*in.Scene->M, coeffs, ray, piece, poly, absTol, levels, nLevels,
+          sTol, hits, kMaxIsoCrossings);
+        if (n > kMaxIsoCrossings && maySplit)
+        {
+          return PieceAction::Split; // more layers than the buffer: halve the piece
+        }
+        for (int k = 0; k < std::min(n, kMaxIsoCrossings); ++k)
         {
           const double a = std::min(1.0, std::max(0.0, tf.OpacityAt(hits[k].Value)));
           if (a <= 0)

@@ -43,6 +43,7 @@
 #include "vtkColorTransferFunction.h"
 #include "vtkContextScene.h"
 #include "vtkContextView.h"
+#include "vtkContourValues.h"
 #include "vtkCutter.h"
 #include "vtkDataSetTriangleFilter.h"
 #include "vtkDoubleArray.h"
@@ -864,6 +865,7 @@ Reference MakeReference(const Options& opt, const Scene& s)
   rep.Uniform = static_cast<long long>(ref.Uniform);
   cqref::Options o;
   o.Samples = MarchSamples(s);
+  cqref::MarchReference::Headlight(s.Camera, s.EW, s.EH, o.ToLight); // lit scenes
   rep.Samples = o.Samples;
   cqref::MarchReference march;
   std::string err;
@@ -1805,6 +1807,89 @@ void RunMapperFrameRate(const Options& opt)
 }
 
 //------------------------------------------------------------------------------
+// The looks besides the emission-absorption volume: a lit volume (scored
+// against the reference, which lights the same way), and the surface, the
+// surface with edges, an opaque iso surface and the maximum intensity
+// projection, timed (their exactness is tested against closed forms and the
+// reference's own root solves: Testing/Filters/TestSurfaceView, TestIsoSurface,
+// TestIntensityProjection).
+//------------------------------------------------------------------------------
+/// One timed row of a look: configure sets it on the caster.
+void OursLook(const Options& opt, const Scene& s, const std::string& look,
+  const std::function<void(vtkCurvedQuadraticRayCaster*)>& configure)
+{
+  Row r = ImageRow(s, "ours " + look, DefaultSetting(), false, 2);
+  r.Kind = "look";
+  if (OutOfTime(opt, r))
+  {
+    return;
+  }
+  vtkSMPTools::Initialize(2);
+  auto rc = MakeCaster(s, CasterSettings(), s.W, s.H);
+  configure(rc);
+  const Timing t = TimeUpdates(rc, opt.Runs);
+  StoreTiming(t, r);
+  r.RaysPerSecondPerCore = double(s.W) * s.H / t.Median / 2;
+  r.SamplesPerSecondPerCore = rc->GetLastNumberOfFieldEvaluations() / t.Median / 2;
+  Image img;
+  if (Grab(rc->GetOutput(), "RGBA", 1, img))
+  {
+    SaveImage(opt, img, r.Scene + "-" + look);
+  }
+  r.Note = "segments visited " + std::to_string(rc->GetLastNumberOfSegments()) + ", skipped " +
+    std::to_string(rc->GetLastNumberOfSkippedSegments());
+  AddRow(r);
+}
+
+void RunLooks(const Options& opt, const Scene& base)
+{
+  double range[2];
+  base.Scalars()->GetRange(range);
+  const double mid = 0.5 * (range[0] + range[1]);
+  Scene lit = base;
+  lit.Name = base.Name + "-lit";
+  lit.Property = vtkSmartPointer<vtkVolumeProperty>::New();
+  lit.Property->DeepCopy(base.Property);
+  lit.Property->ShadeOn();
+  Row all = ImageRow(lit, "all", "", false, 2);
+  if (OutOfTime(opt, all))
+  {
+    return;
+  }
+  const Reference ref = MakeReference(opt, lit);
+  if (ref.Ok)
+  {
+    OursImage(opt, lit, ref, "ours EXACT", DefaultSetting(), CasterSettings(), 2);
+    for (double e : { 1e-2, 1e-5 })
+    {
+      CasterSettings cs;
+      cs.MaxError = e;
+      OursImage(opt, lit, ref, "ours EXACT", MaxErrorSetting(e), cs, 2);
+    }
+  }
+  OursLook(opt, base, "surface",
+    [](vtkCurvedQuadraticRayCaster* rc) { rc->SetRepresentationToSurface(); });
+  OursLook(opt, base, "surface with edges",
+    [](vtkCurvedQuadraticRayCaster* rc)
+    {
+      rc->SetRepresentationToSurface();
+      rc->EdgeVisibilityOn();
+    });
+  Scene iso = base;
+  iso.Property = vtkSmartPointer<vtkVolumeProperty>::New();
+  iso.Property->DeepCopy(base.Property);
+  iso.Property->GetIsoSurfaceValues()->SetValue(0, mid);
+  vtkNew<vtkPiecewiseFunction> opaque;
+  opaque->AddPoint(range[0], 1);
+  opaque->AddPoint(range[1], 1);
+  iso.Property->SetScalarOpacity(opaque);
+  OursLook(opt, iso, "iso surface (opaque, mid-range)",
+    [](vtkCurvedQuadraticRayCaster* rc) { rc->SetBlendModeToIsoSurface(); });
+  OursLook(opt, base, "maximum intensity",
+    [](vtkCurvedQuadraticRayCaster* rc) { rc->SetBlendModeToMaximumIntensity(); });
+}
+
+//------------------------------------------------------------------------------
 // Image scenes: our settings and the peers
 //------------------------------------------------------------------------------
 /// What runs on a scene. Ours: the default, then each sweep (a curve each);
@@ -2410,6 +2495,38 @@ void WriteTargets(std::ostream& f)
     << (m && Usable(*m) ? (1 / m->Median >= 10 ? "met" : "NOT met") : "-") << " |\n";
 }
 
+/// The looks besides the composite volume, at the default accuracy: the lit
+/// volume scored against the reference, the others timed.
+void WriteLooks(std::ostream& f)
+{
+  std::vector<const Row*> looks;
+  for (const Row& r : Rows)
+  {
+    // The lit scenes are named <scene>-lit (RunLooks).
+    const bool lit = r.Kind == "image" && IsDefault(r) && r.Scene.size() > 4 &&
+      r.Scene.compare(r.Scene.size() - 4, 4, "-lit") == 0;
+    if (Usable(r) && (r.Kind == "look" || lit))
+    {
+      looks.push_back(&r);
+    }
+  }
+  if (looks.empty())
+  {
+    return;
+  }
+  f << "\nLooks (ours, default accuracy, 2 threads; the lit volume against the reference, which "
+       "lights the same way; the others are exact by construction and tested against closed "
+       "forms):\n\n| scene | look | size | median s | max error | rays/s/core |\n"
+       "|---|---|---|---|---|---|\n";
+  for (const Row* r : looks)
+  {
+    const bool lit = r->Kind == "image";
+    f << "| " << r->Scene << " | " << (lit ? "lit volume (ShadeOn)" : r->Method.substr(5)) << " | "
+      << Size(r->W, r->H) << " | " << Fmt(r->Median, "%.3g") << " | "
+      << (lit ? Fmt(r->ErrMax) : "-") << " | " << Fmt(r->RaysPerSecondPerCore, "%.3g") << " |\n";
+  }
+}
+
 void WriteSummary(std::ostream& f, const RunInfo& info)
 {
   f << "<!-- benchmark-summary:begin -->\n"
@@ -2450,6 +2567,7 @@ void WriteSummary(std::ostream& f, const RunInfo& info)
       << Fmt(r->Kind == "cut" ? r->SamplesPerSecondPerCore : r->RaysPerSecondPerCore, "%.3g")
       << " | " << PeerCell(acc) << " | " << PeerCell(fast) << " |\n";
   }
+  WriteLooks(f);
   f << "\nTargets (ours, EXACT at its defaults, 2 threads):\n\n";
   WriteTargets(f);
   f << "<!-- benchmark-summary:end -->\n";
@@ -3005,6 +3123,13 @@ int main(int argc, char** argv)
     RampProperty(s);
     RunImageScene(opt, s, medium, "");
   }
+  if (opt.Want("looks"))
+  {
+    const int w = sm ? 40 : 766, h = sm ? 37 : 717;
+    Scene s = PaperScene("twisted-ramp", PS::TWISTED_CUBES, 4, w, h, w, h);
+    RampProperty(s);
+    RunLooks(opt, s);
+  }
   if (opt.Want("twisted-stiff"))
   {
     // Stiff extinction: optical depths of thousands across the mesh. Ours
@@ -3026,6 +3151,10 @@ int main(int argc, char** argv)
   if (opt.Want("cad") && CadScene(opt, "4k", cw, ch, cw, ch, cad))
   {
     RunImageScene(opt, cad, medium, "");
+    if (opt.Want("looks"))
+    {
+      RunLooks(opt, cad);
+    }
   }
   if (opt.Want("scale"))
   {
@@ -3086,7 +3215,8 @@ int main(int argc, char** argv)
     {
       continue;
     }
-    const bool scored = r.Kind != "mapper"; // a frame rate, no image to score
+    // A frame rate, or a look timed only: no image to score.
+    const bool scored = r.Kind != "mapper" && r.Kind != "look";
     if (r.Failed || (scored && (std::isnan(r.ErrMax) || std::isnan(r.ErrRms))) ||
       std::isnan(r.Median))
     {

@@ -3,7 +3,10 @@
 // closed forms: chords through curved faces (exact images of tetrahedra under
 // a volume-preserving quadratic shear, whose faces are quadric graphs), the
 // emission-absorption integral of linear fields in straight elements, opaque
-// regions, stiff extinction, cell data and the camera contract.
+// regions, stiff extinction, cell data and the camera contract; and lit
+// volumes: the gradient, a linear field's constant lighting, a constant
+// gradient opacity, the unlit path's bits, and an independent quadrature of
+// the lit integral on the curved mesh.
 #include "cqMarchReference.h"
 
 #include "vtkCamera.h"
@@ -1365,6 +1368,696 @@ TEST(MarchReference, PixelsDeterministicAcrossThreads)
     EXPECT_EQ(std::memcmp(one[k].RGBA, two[k].RGBA, sizeof one[k].RGBA), 0) << k;
     EXPECT_EQ(std::memcmp(one[k].Coarse, two[k].Coarse, sizeof one[k].Coarse), 0) << k;
     EXPECT_EQ(one[k].Evaluations, two[k].Evaluations);
+    hits += one[k].RGBA[3] > 0;
+  }
+  EXPECT_GT(hits, 10);
+}
+
+// ---------------------------------------------------------------- lit volumes
+
+struct Material
+{
+  double Ambient, Diffuse, Specular, Power;
+};
+
+vtkSmartPointer<vtkVolumeProperty> Shaded(vtkSmartPointer<vtkVolumeProperty> p, const Material& m)
+{
+  p->ShadeOn();
+  p->SetAmbient(m.Ambient);
+  p->SetDiffuse(m.Diffuse);
+  p->SetSpecular(m.Specular);
+  p->SetSpecularPower(m.Power);
+  return p;
+}
+
+vtkSmartPointer<vtkPiecewiseFunction> Function(const std::vector<std::array<double, 2>>& nodes)
+{
+  auto f = vtkSmartPointer<vtkPiecewiseFunction>::New();
+  for (const auto& n : nodes)
+  {
+    f->AddPoint(n[0], n[1]);
+  }
+  return f;
+}
+
+LD Dot3(const LD a[3], const LD b[3])
+{
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+// The model's D and S for the gradient g on a ray of unit direction d, light
+// l (unit): n = g / |g| turned to face v = -d, h = (l + v) / |l + v|.
+// flipped: n was turned.
+void LitTerms(const LD g[3], const double l[3], const double d[3], const Material& m, LD& D, LD& S,
+  bool* flipped = nullptr)
+{
+  const LD gm = std::sqrt(Dot3(g, g));
+  D = m.Ambient;
+  S = 0;
+  if (!(gm > 0))
+  {
+    return;
+  }
+  LD n[3], v[3], L[3], h[3];
+  for (int c = 0; c < 3; ++c)
+  {
+    n[c] = g[c] / gm;
+    v[c] = -d[c];
+    L[c] = l[c];
+    h[c] = L[c] + v[c];
+  }
+  const bool turn = Dot3(n, v) < 0;
+  for (int c = 0; c < 3 && turn; ++c)
+  {
+    n[c] = -n[c];
+  }
+  if (flipped)
+  {
+    *flipped = turn;
+  }
+  const LD hn = std::sqrt(Dot3(h, h));
+  D += m.Diffuse * std::max(0.0L, Dot3(n, L));
+  const LD nh = hn > 0 ? Dot3(n, h) / hn : 0;
+  S = nh > 0 ? m.Specular * std::pow(nh, static_cast<LD>(m.Power)) : 0;
+}
+
+// A linear field has one gradient, so along a ray D and S are constants and
+// the lit integral is the unlit one with colour c D + S: with a constant
+// colour, (c D + S) A with A from the closed-form tau. Four random lights (one
+// given 3x too long: Build normalises it), both sides of n.l and n.v.
+TEST(MarchReference, LitLinearFieldClosedForm)
+{
+  Mesh m = CubeMesh();
+  const double u = 0.5, a0 = 0.1, a1 = 0.6, col[3] = { 0.6, 0.35, 0.15 };
+  const Material mat{ 0.15, 0.55, 0.4, 7.5 };
+  const LD g[3] = { LinG[0], LinG[1], LinG[2] };
+  double maxErr = 0;
+  int dark = 0, specular = 0, flips = 0, used = 0;
+  for (int light = 0; light < 4; ++light)
+  {
+    double l[3];
+    RandomDirection(l);
+    cqref::Options opt;
+    for (int c = 0; c < 3; ++c)
+    {
+      opt.ToLight[c] = light == 3 ? 3 * l[c] : l[c];
+    }
+    auto prop =
+      Shaded(Property({ { 0, a0 }, { 1, a1 } }, { { 0, col[0], col[1], col[2] } }, u), mat);
+    cqref::MarchReference ref;
+    BuildOrDie(ref, m.Grid, m.F, false, prop, opt);
+    for (int n = 0; n < 15; ++n)
+    {
+      const CubeRay ray = RandomCubeRay();
+      ASSERT_TRUE(ray.Hit);
+      LD D = 0, S = 0;
+      bool flipped = false;
+      LitTerms(g, l, ray.D, mat, D, S, &flipped);
+      const LD tau = LinearTau(a0 + (a1 - a0) * ray.P, (a1 - a0) * ray.Q, ray.S0, ray.S1, u);
+      const LD A = -std::expm1(-tau);
+      const cqref::PixelResult r = ref.Ray(ray.O, ray.D);
+      EXPECT_TRUE(r.Converged);
+      maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[3] - A)));
+      for (int c = 0; c < 3; ++c)
+      {
+        maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[c] - (col[c] * D + S) * A)));
+      }
+      dark += D == mat.Ambient;
+      specular += S > 1e-3L;
+      flips += flipped;
+      ++used;
+    }
+  }
+  std::printf("[measured] lit linear field: %d rays (%d n.l <= 0, %d specular, %d n turned), "
+              "max |RGBA - exact| %.3g\n",
+    used, dark, specular, flips, maxErr);
+  EXPECT_GE(dark, 5);
+  EXPECT_GE(specular, 5);
+  EXPECT_GE(flips, 5);
+  EXPECT_GE(used - flips, 5);
+  EXPECT_LT(maxErr, 1e-12);
+}
+
+// The same with a colour ramp and an opacity with a corner: the lit
+// reference against the unlit one whose colour nodes are c_i D + S (c D + S
+// is affine in c, so it is the same piecewise linear map), per ray.
+TEST(MarchReference, LitLinearFieldMatchesUnlitWithLitColours)
+{
+  Mesh m = CubeMesh();
+  const double u = 0.4;
+  const Material mat{ 0.2, 0.5, 0.3, 12 };
+  const std::vector<std::array<double, 2>> opacity{ { 0, 0.1 }, { 0.5, 0.7 }, { 1, 0.3 } };
+  const std::vector<std::array<double, 4>> colour{ { 0, 0.1, 0.5, 0.6 }, { 1, 0.6, 0.2, 0.3 } };
+  cqref::Options opt;
+  RandomDirection(opt.ToLight);
+  cqref::MarchReference lit;
+  BuildOrDie(lit, m.Grid, m.F, false, Shaded(Property(opacity, colour, u), mat), opt);
+  const LD g[3] = { LinG[0], LinG[1], LinG[2] };
+  double maxErr = 0, maxSpan = 0;
+  for (int n = 0; n < 12; ++n)
+  {
+    const CubeRay ray = RandomCubeRay();
+    ASSERT_TRUE(ray.Hit);
+    LD D = 0, S = 0;
+    LitTerms(g, opt.ToLight, ray.D, mat, D, S);
+    std::vector<std::array<double, 4>> litColour = colour;
+    for (auto& node : litColour)
+    {
+      for (int c = 1; c < 4; ++c)
+      {
+        node[c] = static_cast<double>(node[c] * D + S); // <= 0.6 0.7 + 0.3: not clamped
+      }
+    }
+    cqref::MarchReference unlit;
+    BuildOrDie(unlit, m.Grid, m.F, false, Property(opacity, litColour, u));
+    const cqref::PixelResult a = lit.Ray(ray.O, ray.D), b = unlit.Ray(ray.O, ray.D);
+    EXPECT_TRUE(a.Converged && b.Converged);
+    for (int c = 0; c < 4; ++c)
+    {
+      maxErr = std::max(maxErr, std::fabs(a.RGBA[c] - b.RGBA[c]));
+    }
+    maxSpan = std::max(maxSpan, static_cast<double>(std::fabs(ray.Q * (ray.S1 - ray.S0))));
+  }
+  std::printf("[measured] lit ramp vs unlit with lit colours: max |RGBA diff| %.3g (field spans "
+              "up to %.2f along a ray)\n",
+    maxErr, maxSpan);
+  EXPECT_GT(maxSpan, 0.2);  // the colour and the opacity's corner vary along the rays
+  EXPECT_LT(maxErr, 1e-13); // both converge to 1e-13 per piece; the colours differ by rounding
+}
+
+// A gradient opacity g that is a constant g0 scales the opacity by g0 (the
+// curved mesh, a quadratic field: the gradient varies); g0 > 1 is clamped to
+// 1: the plain result; and it applies without Shade.
+TEST(MarchReference, ConstantGradientOpacityScalesOpacity)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  const std::vector<std::array<double, 2>> opacity{ { 0.2, 0.05 }, { 0.6, 0.6 }, { 1.2, 0.2 } };
+  const std::vector<std::array<double, 4>> colour{ { 0.2, 1, 0, 0 }, { 0.7, 0, 1, 0 },
+    { 1.2, 0, 0, 1 } };
+  const double u = 0.3;
+  cqref::MarchReference plain;
+  BuildOrDie(plain, m.Grid, m.F, false, Property(opacity, colour, u));
+  for (double g0 : { 0.45, 1.7 })
+  {
+    auto prop = Property(opacity, colour, u);
+    prop->SetGradientOpacity(Function({ { 0, g0 }, { 50, g0 } }));
+    std::vector<std::array<double, 2>> scaled = opacity;
+    for (auto& node : scaled)
+    {
+      node[1] *= std::min(g0, 1.0);
+    }
+    cqref::MarchReference withG, byScale;
+    BuildOrDie(withG, m.Grid, m.F, false, prop);
+    BuildOrDie(byScale, m.Grid, m.F, false, Property(scaled, colour, u));
+    double maxErr = 0, maxPlain = 0, maxA = 0;
+    for (int n = 0; n < 12; ++n)
+    {
+      double x[3], X[3], d[3];
+      RandomCurvedPoint(sh, n % 2, x, X);
+      RandomDirection(d);
+      const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+      const cqref::PixelResult a = withG.Ray(o, d), b = byScale.Ray(o, d), c = plain.Ray(o, d);
+      EXPECT_TRUE(a.Converged && b.Converged);
+      for (int k = 0; k < 4; ++k)
+      {
+        maxErr = std::max(maxErr, std::fabs(a.RGBA[k] - b.RGBA[k]));
+        maxPlain = std::max(maxPlain, std::fabs(a.RGBA[k] - c.RGBA[k]));
+      }
+      maxA = std::max(maxA, a.RGBA[3]);
+    }
+    std::printf(
+      "[measured] gradient opacity %.2f: max |RGBA - scaled opacity| %.3g, vs none %.3g\n", g0,
+      maxErr, maxPlain);
+    EXPECT_GT(maxA, 0.05);
+    EXPECT_LT(maxErr, 1e-13); // the same pieces; a(f) g0 and the scaled nodes differ by rounding
+    if (g0 < 1)
+    {
+      EXPECT_GT(maxPlain, 1e-2); // it does apply
+    }
+  }
+}
+
+// Cell data has no gradient inside an element: D = Ambient, S = 0 and the
+// gradient opacity is g(0), so the lit result is the unlit one with colours
+// times Ambient and the opacity times g(0).
+TEST(MarchReference, LitCellDataIsAmbient)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  vtkNew<vtkDoubleArray> cf;
+  cf->InsertNextValue(0.25);
+  cf->InsertNextValue(0.75);
+  const double u = 0.6, g0 = 0.6;
+  const Material mat{ 0.35, 0.6, 0.8, 5 };
+  auto prop =
+    Shaded(Property({ { 0, 0 }, { 1, 0.8 } }, { { 0, 1, 0, 0 }, { 1, 0, 0, 1 } }, u), mat);
+  prop->SetGradientOpacity(Function({ { 0, g0 }, { 1, 1 } }));
+  auto ambient = Property(
+    { { 0, 0 }, { 1, 0.8 * g0 } }, { { 0, mat.Ambient, 0, 0 }, { 1, 0, 0, mat.Ambient } }, u);
+  cqref::Options opt;
+  opt.ToLight[0] = 0.6;
+  opt.ToLight[2] = 0.8;
+  cqref::MarchReference lit, expect;
+  BuildOrDie(lit, m.Grid, cf, true, prop, opt);
+  BuildOrDie(expect, m.Grid, cf, true, ambient);
+  double maxErr = 0, maxA = 0;
+  for (int n = 0; n < 12; ++n)
+  {
+    double x[3], X[3], d[3];
+    RandomCurvedPoint(sh, n % 2, x, X);
+    RandomDirection(d);
+    const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+    const cqref::PixelResult a = lit.Ray(o, d), b = expect.Ray(o, d);
+    for (int k = 0; k < 4; ++k)
+    {
+      maxErr = std::max(maxErr, std::fabs(a.RGBA[k] - b.RGBA[k]));
+    }
+    maxA = std::max(maxA, a.RGBA[3]);
+  }
+  std::printf("[measured] lit cell data: max |RGBA - ambient| %.3g\n", maxErr);
+  EXPECT_GT(maxA, 0.1);
+  EXPECT_LT(maxErr, 1e-13);
+}
+
+// Without Shade and without an enabled gradient opacity the material, a
+// disabled gradient opacity and ToLight change no bit; Shade does change it.
+TEST(MarchReference, UnlitPropertyBitIdentical)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  const std::vector<std::array<double, 2>> opacity{ { 0.2, 0.05 }, { 0.6, 0.6 }, { 1.2, 0.2 } };
+  const std::vector<std::array<double, 4>> colour{ { 0.2, 1, 0, 0 }, { 0.7, 0, 1, 0 },
+    { 1.2, 0, 0, 1 } };
+  auto plainProp = Property(opacity, colour, 0.3);
+  auto decorated = Shaded(Property(opacity, colour, 0.3), { 0.4, 0.3, 0.9, 2 });
+  decorated->SetGradientOpacity(Function({ { 0, 0.1 }, { 1, 0.9 } }));
+  decorated->DisableGradientOpacityOn();
+  decorated->ShadeOff();
+  cqref::Options moved;
+  moved.ToLight[0] = 1;
+  moved.ToLight[2] = 0;
+  cqref::MarchReference plain, same, lit;
+  BuildOrDie(plain, m.Grid, m.F, false, plainProp);
+  BuildOrDie(same, m.Grid, m.F, false, decorated, moved);
+  decorated->ShadeOn();
+  BuildOrDie(lit, m.Grid, m.F, false, decorated, moved);
+  vtkNew<vtkCamera> cam;
+  double c[3];
+  const double X[3] = { 0.4, 0.4, 0.4 };
+  sh.Phi(X, c);
+  cam->SetFocalPoint(c);
+  cam->SetPosition(c[0] + 2, c[1] + 1.5, c[2] + 3);
+  cam->SetViewUp(0, 0, 1);
+  cam->SetViewAngle(40);
+  const int w = 16, h = 12;
+  std::vector<int> px;
+  for (int k = 0; k < w * h; ++k)
+  {
+    px.push_back(k);
+  }
+  const std::vector<cqref::PixelResult> a = plain.Pixels(cam, w, h, px);
+  const std::vector<cqref::PixelResult> b = same.Pixels(cam, w, h, px);
+  const std::vector<cqref::PixelResult> l = lit.Pixels(cam, w, h, px);
+  int hits = 0;
+  double litDiff = 0;
+  for (size_t k = 0; k < a.size(); ++k)
+  {
+    EXPECT_EQ(std::memcmp(a[k].RGBA, b[k].RGBA, sizeof a[k].RGBA), 0) << k;
+    EXPECT_EQ(std::memcmp(a[k].Coarse, b[k].Coarse, sizeof a[k].Coarse), 0) << k;
+    EXPECT_EQ(a[k].Evaluations, b[k].Evaluations) << k;
+    hits += a[k].RGBA[3] > 0.01;
+    for (int q = 0; q < 3; ++q)
+    {
+      litDiff = std::max(litDiff, std::fabs(a[k].RGBA[q] - l[k].RGBA[q]));
+    }
+  }
+  EXPECT_GT(hits, 10);
+  EXPECT_GT(litDiff, 0.05);
+  // Shade needs a light.
+  cqref::Options none;
+  none.ToLight[2] = 0;
+  std::string err;
+  EXPECT_FALSE(lit.Build(m.Grid, m.F, false, decorated, none, err));
+  EXPECT_NE(err.find("ToLight"), std::string::npos) << err;
+}
+
+// The analytic gradient of the curved mesh's field: x = phi(X) with
+// dx/dX = R M, M = I + k e_z (X1, X0, 0), so grad_x f = R M^-T grad_X f.
+void CurvedGradient(const Shear& sh, const LD X[3], LD g[3])
+{
+  const LD gX[3] = { 0.5L - 0.1L * X[1], 0.3L * X[2] - 0.1L * X[0], 0.3L * X[1] + 0.8L * X[2] };
+  const LD k = sh.K;
+  const LD v[3] = { gX[0] - k * X[1] * gX[2], gX[1] - k * X[0] * gX[2], gX[2] };
+  for (int i = 0; i < 3; ++i)
+  {
+    g[i] = sh.R[3 * i] * v[0] + sh.R[3 * i + 1] * v[1] + sh.R[3 * i + 2] * v[2];
+  }
+}
+
+// Gradient (J^-T grad_xi f of the nodal map) against the closed form.
+TEST(MarchReference, GradientMatchesClosedForm)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, Property({ { 0, 0.5 }, { 1, 0.5 } }, { { 0, 1, 1, 1 } }, 1));
+  double maxErr = 0;
+  for (int n = 0; n < 200; ++n)
+  {
+    double x[3], X[3], xi[3], g[3];
+    RandomCurvedPoint(sh, n % 2, x, X);
+    long long cell = -1;
+    ASSERT_TRUE(ref.Locate(x, cell, xi));
+    ASSERT_TRUE(ref.Gradient(cell, xi, g));
+    const LD XL[3] = { X[0], X[1], X[2] };
+    LD exact[3];
+    CurvedGradient(sh, XL, exact);
+    for (int c = 0; c < 3; ++c)
+    {
+      maxErr = std::max(maxErr, static_cast<double>(std::fabs(g[c] - exact[c])));
+    }
+  }
+  std::printf("[measured] gradient: max |grad f - exact| %.3g\n", maxErr);
+  EXPECT_LT(maxErr, 1e-12); // xi to ~1e-15, an O(1) Jacobian
+  double g[3];
+  const double xi[3] = { 0.25, 0.25, 0.25 };
+  EXPECT_FALSE(ref.Gradient(7, xi, g));
+}
+
+// Gauss-Legendre nodes and weights on [0, 1] in long double (Newton on P_n).
+void GaussLegendre(int n, std::vector<LD>& x, std::vector<LD>& w)
+{
+  x.assign(n, 0);
+  w.assign(n, 0);
+  const LD pi = 3.141592653589793238462643383279502884L;
+  for (int i = 0; i < n; ++i)
+  {
+    LD z = std::cos(pi * (i + 0.75L) / (n + 0.5L)), dp = 0;
+    for (int it = 0; it < 100; ++it)
+    {
+      LD p0 = 1, p1 = z;
+      for (int k = 2; k <= n; ++k)
+      {
+        const LD p2 = ((2 * k - 1) * z * p1 - (k - 1) * p0) / k;
+        p0 = p1;
+        p1 = p2;
+      }
+      dp = n * (z * p1 - p0) / (z * z - 1);
+      const LD dz = p1 / dp;
+      z -= dz;
+      if (std::fabs(dz) < 1e-19L)
+      {
+        break;
+      }
+    }
+    x[i] = (1 - z) / 2;
+    w[i] = 1 / ((1 - z * z) * dp * dp);
+  }
+}
+
+// The lit integral along one ray of the curved mesh, from the closed-form
+// pieces and the analytic field and gradient: every piece cut where n.l,
+// n.h, n.v (the turn) or |grad f| - a node of g change sign (2000 samples,
+// bisection in long double), then composite Gauss-Legendre (8 nodes, the
+// optical depth at each node by a Gauss-Legendre rule of its own).
+struct LitExact
+{
+  const Shear& Sh;
+  Material Mat;
+  double L[3];
+  std::vector<std::array<double, 2>> G; // gradient opacity nodes
+  double U;
+  int Cuts[4] = { 0, 0, 0, 0 }; // n.l, n.h, turn, g nodes
+
+  // Opacity 0.1 + 0.35 f, colour (0.9, 0.2, 0.1) at 0 to (0.1, 0.5, 0.9) at 2.
+  static LD Alpha(LD f) { return 0.1L + 0.35L * f; }
+  static void Colour(LD f, LD c[3])
+  {
+    const LD s = f / 2;
+    c[0] = 0.9L + (0.1L - 0.9L) * s;
+    c[1] = 0.2L + (0.5L - 0.2L) * s;
+    c[2] = 0.1L + (0.9L - 0.1L) * s;
+  }
+  LD GValue(LD m) const
+  {
+    if (m <= this->G.front()[0])
+    {
+      return this->G.front()[1];
+    }
+    for (size_t k = 0; k + 1 < this->G.size(); ++k)
+    {
+      if (m <= this->G[k + 1][0])
+      {
+        const LD s = (m - this->G[k][0]) / (this->G[k + 1][0] - this->G[k][0]);
+        return this->G[k][1] + s * (this->G[k + 1][1] - this->G[k][1]);
+      }
+    }
+    return this->G.back()[1];
+  }
+  void At(const Quad X[3], const double d[3], LD t, LD& sigma, LD c[3]) const
+  {
+    const LD Xt[3] = { Eval(X[0], t), Eval(X[1], t), Eval(X[2], t) };
+    const LD f =
+      0.2L + 0.5L * Xt[0] + 0.3L * Xt[1] * Xt[2] + 0.4L * Xt[2] * Xt[2] - 0.1L * Xt[0] * Xt[1];
+    LD g[3];
+    CurvedGradient(this->Sh, Xt, g);
+    const LD gv = std::min(1.0L, std::max(0.0L, this->GValue(std::sqrt(Dot3(g, g)))));
+    sigma = -std::log1p(-Alpha(f) * gv) / this->U;
+    LD D, S;
+    LitTerms(g, this->L, d, this->Mat, D, S);
+    Colour(f, c);
+    for (int k = 0; k < 3; ++k)
+    {
+      c[k] = c[k] * D + S;
+    }
+  }
+  // The signed quantities whose sign changes are the integrand's corners.
+  void Signs(const Quad X[3], const double d[3], LD t, LD q[8], int& nq) const
+  {
+    const LD Xt[3] = { Eval(X[0], t), Eval(X[1], t), Eval(X[2], t) };
+    LD g[3];
+    CurvedGradient(this->Sh, Xt, g);
+    const LD v[3] = { -d[0], -d[1], -d[2] };
+    LD l[3], h[3];
+    for (int c = 0; c < 3; ++c)
+    {
+      l[c] = this->L[c];
+      h[c] = l[c] + v[c];
+    }
+    q[0] = Dot3(g, l);
+    q[1] = Dot3(g, h);
+    q[2] = Dot3(g, v);
+    nq = 3;
+    for (const auto& node : this->G)
+    {
+      q[nq++] = std::sqrt(Dot3(g, g)) - node[0];
+    }
+  }
+  void Integrate(const double o[3], const double d[3], int panels, LD rgba[4])
+  {
+    Quad X[3];
+    this->Sh.RayInX(o, d, X);
+    std::vector<LD> gx, gw;
+    GaussLegendre(8, gx, gw);
+    LD tau = 0, rgb[3] = { 0, 0, 0 };
+    for (const Piece& p : CurvedPieces(this->Sh, o, d))
+    {
+      std::vector<LD> cuts{ p.T0, p.T1 };
+      constexpr int N = 2000;
+      LD qa[8], qb[8];
+      int nq = 0;
+      this->Signs(X, d, p.T0, qa, nq);
+      for (int k = 1; k <= N; ++k)
+      {
+        const LD ta = p.T0 + (p.T1 - p.T0) * (k - 1) / N, tb = p.T0 + (p.T1 - p.T0) * k / N;
+        this->Signs(X, d, tb, qb, nq);
+        for (int j = 0; j < nq; ++j)
+        {
+          if ((qa[j] < 0) == (qb[j] < 0))
+          {
+            continue;
+          }
+          LD lo = ta, hi = tb;
+          for (int it = 0; it < 80; ++it)
+          {
+            const LD mid = (lo + hi) / 2;
+            LD qm[8];
+            int nm = 0;
+            this->Signs(X, d, mid, qm, nm);
+            ((qm[j] < 0) == (qa[j] < 0) ? lo : hi) = mid;
+          }
+          cuts.push_back((lo + hi) / 2);
+          ++this->Cuts[std::min(j, 3)];
+        }
+        std::copy(qb, qb + nq, qa);
+      }
+      std::sort(cuts.begin(), cuts.end());
+      for (size_t k = 0; k + 1 < cuts.size(); ++k)
+      {
+        const LD a = cuts[k], hgt = (cuts[k + 1] - a) / panels;
+        for (int pn = 0; pn < panels; ++pn)
+        {
+          const LD s0 = a + pn * hgt;
+          LD panelTau = 0;
+          for (int i = 0; i < 8; ++i)
+          {
+            const LD xi = s0 + gx[i] * hgt;
+            LD inner = 0;
+            for (int j = 0; j < 8; ++j)
+            {
+              LD sj, cj[3];
+              this->At(X, d, s0 + gx[j] * (xi - s0), sj, cj);
+              inner += gw[j] * sj;
+            }
+            LD si, ci[3];
+            this->At(X, d, xi, si, ci);
+            const LD Ti = std::exp(-(tau + inner * (xi - s0)));
+            for (int c = 0; c < 3; ++c)
+            {
+              rgb[c] += gw[i] * hgt * si * ci[c] * Ti;
+            }
+            panelTau += gw[i] * si;
+          }
+          tau += panelTau * hgt;
+        }
+      }
+    }
+    std::copy(rgb, rgb + 3, rgba);
+    rgba[3] = -std::expm1(-tau);
+  }
+};
+
+// The lit integral with a gradient opacity on the curved mesh (quadratic
+// field, curved elements: the gradient turns along the rays) against the
+// independent one above; random lights so that n.l and n.h cross 0.
+TEST(MarchReference, LitCurvedMeshIndependentQuadrature)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  const Material mat{ 0.2, 0.6, 0.5, 6.5 };
+  const std::vector<std::array<double, 2>> gNodes{ { 0.3, 0.2 }, { 0.6, 1.0 }, { 0.8, 0.5 },
+    { 5, 0.5 } };
+  const double u = 0.5;
+  auto prop = Shaded(Property({ { 0, static_cast<double>(LitExact::Alpha(0)) },
+                                { 2, static_cast<double>(LitExact::Alpha(2)) } },
+                       { { 0, 0.9, 0.2, 0.1 }, { 2, 0.1, 0.5, 0.9 } }, u),
+    mat);
+  auto gf = Function(gNodes);
+  prop->SetGradientOpacity(gf);
+  double maxErr = 0, maxSelf = 0, maxQuad = 0, maxA = 0;
+  int used = 0;
+  int cuts[4] = { 0, 0, 0, 0 };
+  for (int light = 0; light < 3; ++light)
+  {
+    cqref::Options opt;
+    RandomDirection(opt.ToLight);
+    cqref::MarchReference ref;
+    BuildOrDie(ref, m.Grid, m.F, false, prop, opt);
+    LitExact exact{ sh, mat, { opt.ToLight[0], opt.ToLight[1], opt.ToLight[2] }, gNodes, u };
+    for (int n = 0; n < 8; ++n)
+    {
+      double x[3], X[3], d[3];
+      RandomCurvedPoint(sh, n % 2, x, X);
+      RandomDirection(d);
+      const double o[3] = { x[0] - 3 * d[0], x[1] - 3 * d[1], x[2] - 3 * d[2] };
+      LD e8[4], e16[4];
+      exact.Integrate(o, d, 8, e8);
+      std::fill(exact.Cuts, exact.Cuts + 4, 0);
+      exact.Integrate(o, d, 16, e16);
+      for (int k = 0; k < 4; ++k)
+      {
+        cuts[k] += exact.Cuts[k];
+      }
+      std::fill(exact.Cuts, exact.Cuts + 4, 0);
+      const cqref::PixelResult r = ref.Ray(o, d);
+      EXPECT_TRUE(r.Converged);
+      for (int k = 0; k < 4; ++k)
+      {
+        maxQuad = std::max(maxQuad, static_cast<double>(std::fabs(e8[k] - e16[k])));
+        maxErr = std::max(maxErr, static_cast<double>(std::fabs(r.RGBA[k] - e16[k])));
+      }
+      maxSelf = std::max(maxSelf, r.SelfDifference);
+      maxA = std::max(maxA, r.RGBA[3]);
+      ++used;
+    }
+  }
+  std::printf("[measured] lit curved mesh: %d rays, cuts n.l %d, n.h %d, turn %d, g nodes %d; "
+              "max |RGBA - exact| %.3g, SelfDifference %.3g, quadrature 8 vs 16 panels %.3g\n",
+    used, cuts[0], cuts[1], cuts[2], cuts[3], maxErr, maxSelf, maxQuad);
+  EXPECT_GT(maxA, 0.1);
+  for (int k = 0; k < 4; ++k)
+  {
+    EXPECT_GE(cuts[k], 2) << "corner kind " << k << " is exercised";
+  }
+  EXPECT_LT(maxQuad, 1e-14); // the yardstick itself
+  EXPECT_LT(maxErr, 1e-12);
+  EXPECT_LT(maxSelf, 1e-12);
+}
+
+// The headlight is minus the ray through the image's middle: for odd sizes
+// the middle pixel's ray, bit for bit; and the view direction.
+TEST(MarchReference, HeadlightIsTheCentralRay)
+{
+  for (bool parallel : { false, true })
+  {
+    vtkNew<vtkCamera> cam;
+    cam->SetPosition(1, 2, 5);
+    cam->SetFocalPoint(0.3, -0.4, 0.2);
+    cam->SetViewUp(0, 1, 0);
+    cam->SetViewAngle(35);
+    cam->SetParallelProjection(parallel);
+    double l[3], o[3], d[3];
+    cqref::MarchReference::Headlight(cam, 7, 5, l);
+    cqref::MarchReference::PixelRay(cam, 7, 5, 3, 2, o, d);
+    double f[3] = { 0.3 - 1, -0.4 - 2, 0.2 - 5 };
+    const double fn = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+    for (int c = 0; c < 3; ++c)
+    {
+      EXPECT_EQ(l[c], -d[c]) << parallel;
+      EXPECT_NEAR(l[c], -f[c] / fn, 1e-15) << parallel;
+    }
+  }
+}
+
+// Lit pixels (Shade and a gradient opacity) give the same bits with one and
+// two threads.
+TEST(MarchReference, LitPixelsDeterministicAcrossThreads)
+{
+  Shear sh;
+  Mesh m = CurvedMesh(sh, VTK_QUADRATIC_TETRA);
+  auto prop = Shaded(Property({ { 0.2, 0.05 }, { 0.6, 0.6 }, { 1.2, 0.2 } },
+                       { { 0.2, 1, 0, 0 }, { 0.7, 0, 1, 0 }, { 1.2, 0, 0, 1 } }, 0.3),
+    { 0.1, 0.7, 0.2, 10 });
+  prop->SetGradientOpacity(Function({ { 0.3, 0.2 }, { 0.8, 1 } }));
+  vtkNew<vtkCamera> cam;
+  double c[3];
+  const double X[3] = { 0.4, 0.4, 0.4 };
+  sh.Phi(X, c);
+  cam->SetFocalPoint(c);
+  cam->SetPosition(c[0] + 2, c[1] + 1.5, c[2] + 3);
+  cam->SetViewUp(0, 0, 1);
+  cam->SetViewAngle(40);
+  const int w = 24, h = 16;
+  cqref::Options opt;
+  cqref::MarchReference::Headlight(cam, w, h, opt.ToLight);
+  cqref::MarchReference ref;
+  BuildOrDie(ref, m.Grid, m.F, false, prop, opt);
+  std::vector<int> px;
+  for (int k = 0; k < w * h; k += 3)
+  {
+    px.push_back(k);
+  }
+  vtkSMPTools::Initialize(1);
+  const std::vector<cqref::PixelResult> one = ref.Pixels(cam, w, h, px);
+  vtkSMPTools::Initialize(2);
+  const std::vector<cqref::PixelResult> two = ref.Pixels(cam, w, h, px);
+  vtkSMPTools::Initialize(0);
+  int hits = 0;
+  for (size_t k = 0; k < one.size(); ++k)
+  {
+    EXPECT_EQ(std::memcmp(one[k].RGBA, two[k].RGBA, sizeof one[k].RGBA), 0) << k;
+    EXPECT_EQ(std::memcmp(one[k].Coarse, two[k].Coarse, sizeof one[k].Coarse), 0) << k;
     hits += one[k].RGBA[3] > 0;
   }
   EXPECT_GT(hits, 10);

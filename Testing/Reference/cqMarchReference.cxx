@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <mutex>
 #include <sstream>
@@ -408,6 +409,22 @@ struct Transfer
   vtkSmartPointer<vtkColorTransferFunction> Color;
   vtkSmartPointer<vtkPiecewiseFunction> Gray;
   double Unit = 1;
+  // Lit volumes: the gradient opacity (null: none) and the headlight model.
+  vtkSmartPointer<vtkPiecewiseFunction> GradientOpacity;
+  bool Shade = false;
+  double Ambient = 0, Diffuse = 0, Specular = 0, SpecularPower = 1;
+  double ToLight[3] = { 0, 0, 1 };
+
+  // Whether the integrand needs the field's gradient; without, every path is
+  // the unlit one, operation for operation.
+  bool Lit() const { return this->Shade || this->GradientOpacity; }
+  // clamp(g(|grad f|), 0, 1).
+  double GradientFactor(const double g[3])
+  {
+    const double m = std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+    const double v = this->GradientOpacity->GetValue(m);
+    return v > 0 ? (v < 1 ? v : 1) : 0;
+  }
 
   double Alpha(double f)
   {
@@ -436,6 +453,16 @@ struct Transfer
     Transfer t;
     t.Unit = this->Unit;
     t.Opacity = CopyOf(this->Opacity);
+    if (this->GradientOpacity)
+    {
+      t.GradientOpacity = CopyOf(this->GradientOpacity);
+    }
+    t.Shade = this->Shade;
+    t.Ambient = this->Ambient;
+    t.Diffuse = this->Diffuse;
+    t.Specular = this->Specular;
+    t.SpecularPower = this->SpecularPower;
+    std::copy(this->ToLight, this->ToLight + 3, t.ToLight);
     if (this->Gray)
     {
       t.Gray = CopyOf(this->Gray);
@@ -515,9 +542,9 @@ Frame MakeFrame(vtkCamera* cam)
   return fr;
 }
 
-void FrameRay(const Frame& fr, int w, int h, int i, int j, double o[3], double d[3])
+// The ray of NDC (x, y) in a w x h image.
+void NdcRay(const Frame& fr, int w, int h, double x, double y, double o[3], double d[3])
 {
-  const double x = (i + 0.5) / w * 2 - 1, y = (j + 0.5) / h * 2 - 1;
   const double aspect = static_cast<double>(w) / h;
   for (int c = 0; c < 3; ++c)
   {
@@ -533,6 +560,11 @@ void FrameRay(const Frame& fr, int w, int h, int i, int j, double o[3], double d
     }
   }
   Normalize(d);
+}
+
+void FrameRay(const Frame& fr, int w, int h, int i, int j, double o[3], double d[3])
+{
+  NdcRay(fr, w, h, (i + 0.5) / w * 2 - 1, (j + 0.5) / h * 2 - 1, o, d);
 }
 
 const char* CellTypeName(int type)
@@ -610,14 +642,18 @@ struct Walker
     std::copy(xi, xi + 3, this->Xi);
   }
 
-  // f(t) and df/dt.
-  double Eval(double t, double* df)
+  // f(t), df/dt and the world gradient of f (each when asked for).
+  double Eval(double t, double* df, double* grad = nullptr)
   {
     if (this->E.Constant)
     {
       if (df)
       {
         *df = 0;
+      }
+      if (grad)
+      {
+        grad[0] = grad[1] = grad[2] = 0;
       }
       return this->E.F[0];
     }
@@ -650,24 +686,112 @@ struct Walker
       }
       *df = g[0] * dxi[0] + g[1] * dxi[1] + g[2] * dxi[2];
     }
+    if (grad)
+    {
+      // grad f = J^-T grad_xi f at the same preimage.
+      for (int c = 0; c < 3; ++c)
+      {
+        grad[c] = g[0] * Jinv[c] + g[1] * Jinv[3 + c] + g[2] * Jinv[6 + c];
+      }
+    }
     return f;
   }
 };
+
+// The headlight seen along one ray: v = -direction (unit), h = (l + v) / |l + v|.
+struct View
+{
+  double V[3], H[3];
+  bool HasH = false;
+  View(const Transfer& tf, const double d[3])
+  {
+    double hn = 0;
+    for (int c = 0; c < 3; ++c)
+    {
+      this->V[c] = -d[c];
+      this->H[c] = tf.ToLight[c] + this->V[c];
+      hn += this->H[c] * this->H[c];
+    }
+    hn = std::sqrt(hn);
+    this->HasH = hn > 0;
+    for (int c = 0; c < 3 && this->HasH; ++c)
+    {
+      this->H[c] /= hn;
+    }
+  }
+};
+
+// The lit colour c D + S at a point of field gradient g: n = g / |g| turned
+// to face the viewer, D = Ambient + Diffuse max(0, n.l), S = Specular
+// max(0, n.h)^SpecularPower (white; 0 where n.h <= 0); |g| = 0: D = Ambient.
+void LitColour(const Transfer& tf, const View& view, const double g[3], double c[3])
+{
+  const double m = std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+  double nl = 0, nh = 0;
+  if (m > 0 && std::isfinite(m))
+  {
+    double n[3] = { g[0] / m, g[1] / m, g[2] / m };
+    if (n[0] * view.V[0] + n[1] * view.V[1] + n[2] * view.V[2] < 0)
+    {
+      n[0] = -n[0];
+      n[1] = -n[1];
+      n[2] = -n[2];
+    }
+    nl = std::max(0.0, n[0] * tf.ToLight[0] + n[1] * tf.ToLight[1] + n[2] * tf.ToLight[2]);
+    if (view.HasH)
+    {
+      nh = std::max(0.0, n[0] * view.H[0] + n[1] * view.H[1] + n[2] * view.H[2]);
+    }
+  }
+  const double D = tf.Ambient + tf.Diffuse * nl;
+  const double S = nh > 0 ? tf.Specular * std::pow(nh, tf.SpecularPower) : 0.0;
+  for (int k = 0; k < 3; ++k)
+  {
+    c[k] = c[k] * D + S;
+  }
+}
+
+// The lit integrand at t: extinction of a(f) clamp(g(|grad f|), 0, 1) and
+// colour c(f) (D + S with Shade).
+void LitPoint(Walker& w, Transfer& tf, const View& view, double t, long double& sigma, double c[3])
+{
+  double g[3];
+  const double f = w.Eval(t, nullptr, g);
+  double a = tf.Alpha(f);
+  if (tf.GradientOpacity)
+  {
+    a *= tf.GradientFactor(g);
+  }
+  sigma = tf.Sigma(a);
+  tf.Colour(f, c);
+  if (tf.Shade)
+  {
+    LitColour(tf, view, g, c);
+  }
+}
 
 // Gauss collocation over one panel [s, s + h]: the colour gathered (relative
 // to the transmittance entering it) and the optical depth. The colour is
 // (1 - exp(-depth)) sum w_i c_i / sum w_i, w_i = b_i sigma_i exp(-tau_i): the
 // method's colour increment over its alpha increment, times the exact alpha
 // of its depth. Exact for constant colour at any depth, order 8 otherwise.
-void GaussPanel(Walker& w, Transfer& tf, double s, double h, long double rgb[3], long double& depth)
+void GaussPanel(Walker& w, Transfer& tf, const View& view, double s, double h, long double rgb[3],
+  long double& depth)
 {
   long double sigma[4], col[4][3];
   for (int i = 0; i < 4; ++i)
   {
-    const double f = w.Eval(s + static_cast<double>(Gauss.C[i]) * h, nullptr);
-    sigma[i] = tf.Sigma(tf.Alpha(f));
     double c[3];
-    tf.Colour(f, c);
+    if (tf.Lit())
+    {
+      LitPoint(w, tf, view, s + static_cast<double>(Gauss.C[i]) * h, sigma[i], c);
+    }
+    else
+    {
+      const double f = w.Eval(s + static_cast<double>(Gauss.C[i]) * h, nullptr);
+      sigma[i] = tf.Sigma(tf.Alpha(f));
+      tf.Colour(f, c);
+    }
     for (int k = 0; k < 3; ++k)
     {
       col[i][k] = c[k];
@@ -728,9 +852,11 @@ struct MarchReference::Impl
   Transfer Master;
   mutable std::mutex CopyMutex; // the masters are read by one copy at a time
   std::vector<Break> Breaks;
+  std::vector<double> GradientBreaks; // of the gradient opacity, in |grad f|
 
   bool BuildGrid();
-  void AddBreaks(vtkPiecewiseFunction* pf, bool opacity);
+  void AddBreaks(vtkPiecewiseFunction* pf, bool opacity, vtkPiecewiseFunction* op,
+    std::vector<Break>& out) const;
   long long LocateWith(const double p[3], const Hint* hints, int nh, double xi[3]) const;
   void Bisect(const double o[3], const double d[3], double ta, const Hint& la, double tb,
     const Hint& lb, int depth, std::vector<Transition>& out) const;
@@ -740,9 +866,12 @@ struct MarchReference::Impl
   double Depth(const Element& e, const double p[3], double xi[3], bool warm) const;
   void AddMissed(const double o[3], const double d[3], double t0, double t1,
     std::vector<Interval>& result) const;
-  std::vector<Split> Splits(Walker& w, double a0, double a1, int samples, double len) const;
-  bool Integrate(Walker& w, Transfer& tf, double a, double b, bool opaqueEnd, long double& T,
-    long double rgb[3]) const;
+  std::vector<Split> Splits(
+    Walker& w, Transfer& tf, const View& view, double a0, double a1, int samples, double len) const;
+  void LitSplits(Walker& w, Transfer& tf, const View& view, double a0, double a1, int K,
+    const std::vector<double>& extrema, std::vector<Split>& splits) const;
+  bool Integrate(Walker& w, Transfer& tf, const View& view, double a, double b, bool opaqueEnd,
+    long double& T, long double rgb[3]) const;
   RunResult Run(const double o[3], const double d[3], int samples, Transfer& tf) const;
   PixelResult Pixel(const double o[3], const double d[3], Transfer& tf) const;
   Transfer CopyTransfer() const
@@ -841,16 +970,19 @@ bool MarchReference::Impl::BuildGrid()
   return true;
 }
 
-void MarchReference::Impl::AddBreaks(vtkPiecewiseFunction* pf, bool opacity)
+// Breakpoints of pf into out; opacity: also where pf reaches 0 or 1 (the
+// clamp's corners). op: the scalar opacity that flags opaque breakpoints
+// (null: none flagged).
+void MarchReference::Impl::AddBreaks(
+  vtkPiecewiseFunction* pf, bool opacity, vtkPiecewiseFunction* op, std::vector<Break>& out) const
 {
-  vtkPiecewiseFunction* op = this->Master.Opacity;
-  auto opaqueAt = [op](double v) { return op->GetValue(v) >= 1; };
+  auto opaqueAt = [op](double v) { return op && op->GetValue(v) >= 1; };
   const int n = pf->GetSize();
   for (int i = 0; i < n; ++i)
   {
     double nv[4];
     pf->GetNodeValue(i, nv);
-    this->Breaks.push_back({ nv[0], opaqueAt(nv[0]) || (opacity && nv[1] >= 1) });
+    out.push_back({ nv[0], opaqueAt(nv[0]) || (op && opacity && nv[1] >= 1) });
     double next[4];
     if (i + 1 == n || (pf->GetNodeValue(i + 1, next), !(next[0] > nv[0])))
     {
@@ -862,7 +994,7 @@ void MarchReference::Impl::AddBreaks(vtkPiecewiseFunction* pf, bool opacity)
     if (nv[2] != 0.5 || nv[3] != 0)
     {
       const double xm = nv[0] + nv[2] * (next[0] - nv[0]);
-      this->Breaks.push_back({ xm, opaqueAt(xm) });
+      out.push_back({ xm, opaqueAt(xm) });
       ends.emplace_back(xm, pf->GetValue(xm));
     }
     ends.emplace_back(next[0], next[1]);
@@ -891,7 +1023,7 @@ void MarchReference::Impl::AddBreaks(vtkPiecewiseFunction* pf, bool opacity)
           }
           ((pf->GetValue(m) - level) * (ylo - level) > 0 ? a : b) = m;
         }
-        this->Breaks.push_back({ 0.5 * (a + b), level == 1.0 });
+        out.push_back({ 0.5 * (a + b), op && level == 1.0 });
       }
     }
   }
@@ -1265,7 +1397,7 @@ void MarchReference::Impl::AddMissed(
 }
 
 std::vector<Split> MarchReference::Impl::Splits(
-  Walker& w, double a0, double a1, int samples, double len) const
+  Walker& w, Transfer& tf, const View& view, double a0, double a1, int samples, double len) const
 {
   std::vector<Split> splits;
   double df0 = 0;
@@ -1372,11 +1504,154 @@ std::vector<Split> MarchReference::Impl::Splits(
   }
   double df1 = 0;
   splits.push_back({ a1, w.Eval(a1, &df1), false });
+  if (tf.Lit())
+  {
+    this->LitSplits(w, tf, view, a0, a1, K, nt, splits);
+  }
+  if (tf.GradientOpacity)
+  {
+    // Opaque where the effective opacity a(f) clamp(g(|grad f|)) is 1.
+    for (Split& sp : splits)
+    {
+      if (sp.Opaque || tf.Alpha(sp.F) >= 1)
+      {
+        double g[3];
+        w.Eval(sp.T, nullptr, g);
+        sp.Opaque = tf.GradientFactor(g) >= 1;
+      }
+    }
+  }
   return splits;
 }
 
-bool MarchReference::Impl::Integrate(Walker& w, Transfer& tf, double a, double b, bool opaqueEnd,
-  long double& T, long double rgb[3]) const
+void MarchReference::Impl::LitSplits(Walker& w, Transfer& tf, const View& view, double a0,
+  double a1, int K, const std::vector<double>& extrema, std::vector<Split>& splits) const
+{
+  // The lit integrand's corners and steps besides those of f: where n turns
+  // to face the viewer, grad f . v = -f' = 0, at the extrema of f the scan
+  // above found (a step of D and S unless n.l = 0 there); where n.l and n.h
+  // cross 0 (max(0, .)); and where |grad f| crosses a breakpoint of the
+  // gradient opacity. The last two are found as the extrema are: sign
+  // changes on the same K + 1 scan points, bisected.
+  const int nq = tf.Shade ? (view.HasH ? 2 : 1) : 0;
+  const double* dirs[2] = { tf.ToLight, view.H };
+  const std::vector<double>& gb = this->GradientBreaks;
+  const bool grad = tf.GradientOpacity && !gb.empty();
+  if (nq == 0 && !grad)
+  {
+    return;
+  }
+  const size_t given = splits.size();
+  if (tf.Shade)
+  {
+    for (double te : extrema)
+    {
+      splits.push_back({ te, w.Eval(te, nullptr), false });
+    }
+  }
+  // Signs of grad f . l and grad f . h with a dead band of round-off (as a
+  // cosine), and |grad f| - breakpoint.
+  auto probe = [&](double t, int q[2], double& m)
+  {
+    double g[3];
+    w.Eval(t, nullptr, g);
+    m = std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+    for (int k = 0; k < nq; ++k)
+    {
+      const double* u = dirs[k];
+      const double v = g[0] * u[0] + g[1] * u[1] + g[2] * u[2];
+      q[k] = v > 1e-12 * m ? 1 : (v < -1e-12 * m ? -1 : 0);
+    }
+  };
+  const double eps = 1e-13 * (a1 - a0);
+  auto bisect = [&](double lo, double hi, const std::function<bool(double)>& atLo)
+  {
+    while (hi - lo > eps)
+    {
+      const double mid = 0.5 * (lo + hi);
+      if (mid <= lo || mid >= hi)
+      {
+        break;
+      }
+      (atLo(mid) ? lo : hi) = mid;
+    }
+    const double t = 0.5 * (lo + hi);
+    splits.push_back({ t, w.Eval(t, nullptr), false });
+  };
+  double tp = a0, mp = 0;
+  int qp[2] = { 0, 0 };
+  probe(a0, qp, mp);
+  for (int k = 1; k <= K; ++k)
+  {
+    const double t = k == K ? a1 : a0 + (a1 - a0) * k / K;
+    int qk[2] = { 0, 0 };
+    double mk = 0;
+    probe(t, qk, mk);
+    for (int j = 0; j < nq; ++j)
+    {
+      if (qk[j] == 0)
+      {
+        qk[j] = qp[j]; // inside the dead band the sign stays
+      }
+      if (qp[j] != 0 && qk[j] != qp[j])
+      {
+        const int sa = qp[j];
+        bisect(tp, t,
+          [&](double x)
+          {
+            int q[2];
+            double m;
+            probe(x, q, m);
+            return q[j] == sa || q[j] == 0;
+          });
+      }
+    }
+    if (grad)
+    {
+      for (double b : gb)
+      {
+        if ((mp - b) * (mk - b) < 0)
+        {
+          const bool below = mp < b;
+          bisect(tp, t,
+            [&](double x)
+            {
+              int q[2];
+              double m;
+              probe(x, q, m);
+              return (m < b) == below;
+            });
+        }
+      }
+    }
+    tp = t;
+    mp = mk;
+    qp[0] = qk[0];
+    qp[1] = qk[1];
+  }
+  if (splits.size() == given)
+  {
+    return;
+  }
+  // In ray order, the new ones strictly inside (a0, a1).
+  std::vector<Split> added(splits.begin() + given, splits.end());
+  splits.resize(given);
+  const Split last = splits.back();
+  splits.pop_back();
+  for (const Split& sp : added)
+  {
+    if (sp.T > a0 && sp.T < a1)
+    {
+      splits.push_back(sp);
+    }
+  }
+  std::stable_sort(
+    splits.begin(), splits.end(), [](const Split& a, const Split& b) { return a.T < b.T; });
+  splits.push_back(last);
+}
+
+bool MarchReference::Impl::Integrate(Walker& w, Transfer& tf, const View& view, double a, double b,
+  bool opaqueEnd, long double& T, long double rgb[3]) const
 {
   // Base panels: geometric toward an opaque end (log-singular sigma), then
   // halved until each has optical depth <= MaxPanelDepth. They give level 0.
@@ -1414,7 +1689,7 @@ bool MarchReference::Impl::Integrate(Walker& w, Transfer& tf, double a, double b
         long double prgb[3], depth = 0;
         for (;;)
         {
-          GaussPanel(w, tf, s, hw, prgb, depth);
+          GaussPanel(w, tf, view, s, hw, prgb, depth);
           if (depth > MaxPanelDepth && hw > minW)
           {
             hw *= 0.5;
@@ -1453,7 +1728,7 @@ bool MarchReference::Impl::Integrate(Walker& w, Transfer& tf, double a, double b
         const double s = pn.S + pn.H * static_cast<double>(q) / static_cast<double>(m);
         const double e = q + 1 == m ? pn.S + pn.H : pn.S + pn.H * static_cast<double>(q + 1) / m;
         long double prgb[3], depth = 0;
-        GaussPanel(w, tf, s, e - s, prgb, depth);
+        GaussPanel(w, tf, view, s, e - s, prgb, depth);
         for (int c = 0; c < 3; ++c)
         {
           acc[c] += Tp * prgb[c];
@@ -1495,12 +1770,19 @@ RunResult MarchReference::Impl::Run(
   const std::vector<Interval> intervals = this->March(o, d, samples, len);
   long double T = 1, rgb[3] = { 0, 0, 0 };
   bool stopped = false;
+  const View view(tf, d);
   // The ray stops at an opaque point: it adds T c there (the limit of the
-  // integral as sigma -> infinity).
-  auto stop = [&](double f)
+  // integral as sigma -> infinity), lit with Shade.
+  auto stop = [&](Walker& w, double t, double f)
   {
     double c[3];
     tf.Colour(f, c);
+    if (tf.Shade)
+    {
+      double g[3];
+      w.Eval(t, nullptr, g);
+      LitColour(tf, view, g, c);
+    }
     for (int k = 0; k < 3; ++k)
     {
       rgb[k] += T * c[k];
@@ -1528,31 +1810,45 @@ RunResult MarchReference::Impl::Run(
       }
       Preimage(e, pl, w.Xi, false, Jinv);
     }
-    const std::vector<Split> splits = this->Splits(w, iv.T0, iv.T1, samples, len);
+    const std::vector<Split> splits = this->Splits(w, tf, view, iv.T0, iv.T1, samples, len);
+    // The opacity at t: with a gradient opacity, a(f) clamp(g(|grad f|)).
+    auto alphaAt = [&](double t, double f)
+    {
+      double a = tf.Alpha(f);
+      if (tf.GradientOpacity && a > 0)
+      {
+        double g[3];
+        w.Eval(t, nullptr, g);
+        a *= tf.GradientFactor(g);
+      }
+      return a;
+    };
     for (size_t k = 0; k + 1 < splits.size() && !stopped; ++k)
     {
       const Split& sa = splits[k];
       const Split& sb = splits[k + 1];
-      if (sa.Opaque || (k == 0 && tf.Alpha(sa.F) >= 1))
+      if (sa.Opaque || (k == 0 && alphaAt(sa.T, sa.F) >= 1))
       {
-        stop(sa.F);
+        stop(w, sa.T, sa.F);
         break;
       }
       if (!(sb.T > sa.T))
       {
         continue;
       }
-      const double am = tf.Alpha(w.Eval(0.5 * (sa.T + sb.T), nullptr));
-      if (am >= 1)
+      const double tm = 0.5 * (sa.T + sb.T);
+      const double fm = w.Eval(tm, nullptr);
+      const double am = tf.Alpha(fm);
+      if ((tf.GradientOpacity ? alphaAt(tm, fm) : am) >= 1)
       {
-        stop(sa.F);
+        stop(w, sa.T, sa.F);
         break;
       }
       if (am <= 0 && tf.Alpha(sa.F) <= 0 && tf.Alpha(sb.F) <= 0)
       {
         continue; // sigma = 0 on the whole piece (breakpoints at a = 0)
       }
-      rr.Converged = this->Integrate(w, tf, sa.T, sb.T, sb.Opaque, T, rgb) && rr.Converged;
+      rr.Converged = this->Integrate(w, tf, view, sa.T, sb.T, sb.Opaque, T, rgb) && rr.Converged;
     }
     rr.Evaluations += w.Evaluations;
     rr.Converged = rr.Converged && !w.Failed;
@@ -1654,10 +1950,10 @@ bool MarchReference::Build(vtkUnstructuredGrid* grid, vtkDataArray* field, bool 
   {
     M.Master.Color = CopyOf(property->GetRGBTransferFunction(0));
   }
-  M.AddBreaks(M.Master.Opacity, true);
+  M.AddBreaks(M.Master.Opacity, true, M.Master.Opacity, M.Breaks);
   if (M.Master.Gray)
   {
-    M.AddBreaks(M.Master.Gray, false);
+    M.AddBreaks(M.Master.Gray, false, M.Master.Opacity, M.Breaks);
   }
   else
   {
@@ -1700,6 +1996,49 @@ bool MarchReference::Build(vtkUnstructuredGrid* grid, vtkDataArray* field, bool 
       }
     }
     M.Breaks.swap(merged);
+  }
+  // Lit volumes (see the header, 5.): read only when asked for, so that an
+  // unlit property renders as before, bit for bit.
+  if (property->HasGradientOpacity(0) && !property->GetDisableGradientOpacity(0))
+  {
+    M.Master.GradientOpacity = CopyOf(property->GetGradientOpacity(0));
+    std::vector<Break> gb;
+    M.AddBreaks(M.Master.GradientOpacity, true, nullptr, gb);
+    for (const Break& b : gb)
+    {
+      if (std::isfinite(b.V) && b.V > 0)
+      {
+        M.GradientBreaks.push_back(b.V); // |grad f| >= 0 crosses no value <= 0
+      }
+    }
+    std::sort(M.GradientBreaks.begin(), M.GradientBreaks.end());
+    M.GradientBreaks.erase(
+      std::unique(M.GradientBreaks.begin(), M.GradientBreaks.end()), M.GradientBreaks.end());
+  }
+  if (property->GetShade(0))
+  {
+    Transfer& t = M.Master;
+    t.Shade = true;
+    t.Ambient = property->GetAmbient(0);
+    t.Diffuse = property->GetDiffuse(0);
+    t.Specular = property->GetSpecular(0);
+    t.SpecularPower = property->GetSpecularPower(0);
+    const double* l = o.ToLight;
+    const double ln = std::sqrt(l[0] * l[0] + l[1] * l[1] + l[2] * l[2]);
+    if (!(ln > 0) || !std::isfinite(ln))
+    {
+      msg << "Options::ToLight must be a finite non-zero direction with Shade on";
+      return fail();
+    }
+    for (int c = 0; c < 3; ++c)
+    {
+      t.ToLight[c] = l[c] / ln;
+    }
+    if (!std::isfinite(t.Ambient + t.Diffuse + t.Specular + t.SpecularPower))
+    {
+      msg << "the material (Ambient, Diffuse, Specular, SpecularPower) must be finite";
+      return fail();
+    }
   }
 
   vtkDataArray* weights =
@@ -1907,6 +2246,16 @@ void MarchReference::PixelRay(
   FrameRay(MakeFrame(cam), w, h, i, j, origin, direction);
 }
 
+void MarchReference::Headlight(vtkCamera* cam, int w, int h, double toLight[3])
+{
+  double o[3], d[3];
+  NdcRay(MakeFrame(cam), w, h, 0.0, 0.0, o, d);
+  for (int c = 0; c < 3; ++c)
+  {
+    toLight[c] = -d[c];
+  }
+}
+
 std::vector<PixelResult> MarchReference::Pixels(
   vtkCamera* cam, int w, int h, const std::vector<int>& pixels) const
 {
@@ -1948,6 +2297,33 @@ double MarchReference::Field(long long cell, const double xi[3]) const
   }
   double g[3];
   return FieldAndGradient(e, xi, g);
+}
+
+bool MarchReference::Gradient(long long cell, const double xi[3], double grad[3]) const
+{
+  grad[0] = grad[1] = grad[2] = 0;
+  if (cell < 0 || cell >= static_cast<long long>(this->P->ElementOf.size()) ||
+    this->P->ElementOf[cell] < 0)
+  {
+    return false;
+  }
+  const Element& e = this->P->Elements[this->P->ElementOf[cell]];
+  if (e.Constant)
+  {
+    return true;
+  }
+  double x[3], J[9], Jinv[9], g[3];
+  Map(e, xi, x, J);
+  if (!Inverse3(J, Jinv))
+  {
+    return false;
+  }
+  FieldAndGradient(e, xi, g);
+  for (int c = 0; c < 3; ++c)
+  {
+    grad[c] = g[0] * Jinv[c] + g[1] * Jinv[3 + c] + g[2] * Jinv[6 + c];
+  }
+  return true;
 }
 
 }

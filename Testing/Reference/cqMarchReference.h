@@ -51,6 +51,28 @@
  * 4. Self-convergence: every pixel is computed with Samples and 2 x Samples
  *    location samples (and scan points); both results and their largest
  *    difference are given.
+ * 5. Lit volumes (the filters' model: a headlight, two-sided Blinn-Phong),
+ *    read from the property only when it asks for them, so that without
+ *    Shade and without a gradient opacity every result is the unlit one bit
+ *    for bit. The gradient is the exact one of the nodal maps, grad f =
+ *    J^-T grad_xi f at the preimage the field is evaluated at (0 in an
+ *    element of one field value). With a gradient opacity
+ *    (HasGradientOpacity(0) and not GetDisableGradientOpacity(0)) the opacity
+ *    is a(f) clamp(g(|grad f|), 0, 1); with Shade(0) the emitted colour is
+ *    c(f) D + S, n = grad f / |grad f| turned to face the viewer (n.v >= 0,
+ *    v = -ray direction), D = Ambient + Diffuse max(0, n.l), S = Specular
+ *    max(0, n.h)^SpecularPower (white; 0 where n.h <= 0, which also settles
+ *    0^0), h = (l + v) / |l + v|, and |grad f| = 0 gives D = Ambient, S = 0.
+ *    The light l is Options::ToLight. The integrand's new corners and steps
+ *    are split at as the transfer functions' are: where n turns (grad f . v
+ *    = -f' = 0: the extrema of f the scan of 3. finds; a step in D and S
+ *    wherever n.l or n.h is not 0 there, which panel doubling alone does not
+ *    converge on), where n.l and n.h cross 0 (sign changes on the same scan
+ *    points, a dead band of 1e-12 in the cosine, bisected to 1e-13 of the
+ *    interval) and where |grad f| crosses a breakpoint of g (likewise). Left
+ *    to the convergence check (and SelfDifference): a pair of such crossings
+ *    between two scan points, and a near-zero |grad f| inside an element,
+ *    where n turns fast.
  *
  * The transfer functions are VTK's own, evaluated by calling them
  * (vtkPiecewiseFunction::GetValue, vtkColorTransferFunction::GetColor), on
@@ -88,6 +110,10 @@ struct Options
   /// filters at MaximumError 1e-8 and the reference at 1e-13).
   double Tolerance = 1e-13;
   int MaxDoublings = 16; ///< panel doublings per piece before giving up, >= 2
+  /// With Shade: the unit direction towards the (directional) light, normalised
+  /// by Build (finite, non-zero). The filters use a headlight, minus the
+  /// camera's central ray direction: MarchReference::Headlight gives it.
+  double ToLight[3] = { 0, 0, 1 };
 };
 
 /// One element's stretch of a ray: distances from the ray origin.
@@ -125,7 +151,8 @@ public:
    * 3D cells are an error); field: a 1-component array of point data
    * (cellData false) or cell data (true), or nullptr for the constant field 0;
    * property: component 0's colour (RGB, or gray with one colour channel),
-   * scalar opacity and unit distance, copied now. Returns false and sets err on
+   * scalar opacity and unit distance, copied now, and (see 5.) its gradient
+   * opacity, Shade and material. Returns false and sets err on
    * input it does not accept.
    */
   bool Build(vtkUnstructuredGrid* grid, vtkDataArray* field, bool cellData,
@@ -144,6 +171,10 @@ public:
   static void PixelRay(
     vtkCamera* cam, int w, int h, int i, int j, double origin[3], double direction[3]);
 
+  /// The filters' headlight for a w x h image: minus the unit direction of the
+  /// contract's ray through NDC (0, 0), the middle of the image.
+  static void Headlight(vtkCamera* cam, int w, int h, double toLight[3]);
+
   /// Pixels j * w + i, results in the same order; threaded with vtkSMPTools,
   /// each pixel computed alone, so the bits do not depend on the thread count.
   std::vector<PixelResult> Pixels(
@@ -155,6 +186,10 @@ public:
 
   /// The field of cell at parametric coordinates xi (cell data: its value).
   double Field(long long cell, const double xi[3]) const;
+
+  /// The world gradient of the field of cell at xi (0 for cell data or one
+  /// nodal value); false for a cell it does not hold or a singular map.
+  bool Gradient(long long cell, const double xi[3], double grad[3]) const;
 
 private:
   struct Impl;

@@ -13,6 +13,7 @@
 // and is the same everywhere up to round-off. A missing or failing baseline
 // writes the image to CQ_TEST_OUTPUT_DIR; CQ_UPDATE_BASELINES=1 writes the
 // baselines instead (look at them before committing).
+#include "cqMapperTestUtil.h"
 #include "cqTestUtil.h"
 #include "vtkCurvedQuadraticCutter.h"
 #include "vtkCurvedQuadraticPaperSource.h"
@@ -72,120 +73,21 @@ constexpr double kMaxMeanDiff = 0.5;
 
 using MessageCounter = cqtest::MessageObserver; // errors and warnings an object emits
 
-/// Xvfb resets when its last client disconnects and refuses connections while
-/// it does, so a window opened right after another one closed could fail
-/// ("bad X server connection"). One window held open for the whole run
-/// keeps a client connected.
-class DisplayKeeper : public ::testing::Environment
+using cqmaptest::ChannelDiff;
+using cqmaptest::CountDiffering;
+using cqmaptest::CountLit;
+using cqmaptest::MakeSphere;
+using cqmaptest::Pixel;
+using cqmaptest::SphereHit;
+
+/// The paper's twisted mesh in a kWidth x kHeight offscreen window.
+struct Scene : cqmaptest::MapperScene
 {
-public:
-  void SetUp() override
-  {
-    this->Window = vtkSmartPointer<vtkRenderWindow>::New();
-    this->Window->SetOffScreenRendering(1);
-    this->Window->SetSize(8, 8);
-    this->Window->Render(); // opens the display
-  }
-  void TearDown() override { this->Window = nullptr; }
-
-private:
-  vtkSmartPointer<vtkRenderWindow> Window;
-};
-[[maybe_unused]] ::testing::Environment* const kDisplayKeeper =
-  ::testing::AddGlobalTestEnvironment(new DisplayKeeper);
-
-/// An offscreen window with the paper's twisted mesh (320 curved tets).
-struct Scene
-{
-  vtkNew<vtkRenderWindow> Window;
-  vtkNew<vtkRenderer> Renderer;
-  vtkNew<vtkCurvedQuadraticPaperSource> Source;
-  vtkNew<vtkCurvedQuadraticVolumeMapper> Mapper;
-  vtkNew<vtkVolumeProperty> Property;
-  vtkNew<vtkVolume> Volume;
-
   Scene()
+    : MapperScene(kWidth, kHeight)
   {
-    this->Window->SetOffScreenRendering(1);
-    this->Window->SetMultiSamples(0); // identical rasterisation on every run
-    this->Window->SetSize(kWidth, kHeight);
-    this->Window->AddRenderer(this->Renderer);
-    this->Renderer->SetBackground(0, 0, 0);
-    vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
-      vtkCurvedQuadraticPaperSource::TWISTED_CUBES, this->Property);
-    this->Mapper->SetInputConnection(this->Source->GetOutputPort());
-    this->Volume->SetMapper(this->Mapper);
-    this->Volume->SetProperty(this->Property);
-    this->Renderer->AddVolume(this->Volume);
-    vtkCurvedQuadraticPaperSource::ConfigureCamera(
-      vtkCurvedQuadraticPaperSource::TWISTED_CUBES, this->Renderer->GetActiveCamera());
-  }
-
-  vtkCamera* Camera() { return this->Renderer->GetActiveCamera(); }
-
-  /// Renders and reads the window back (RGB, j = 0 the bottom row).
-  vtkSmartPointer<vtkImageData> Grab()
-  {
-    this->Renderer->ResetCameraClippingRange();
-    this->Window->Render();
-    vtkNew<vtkWindowToImageFilter> grab;
-    grab->SetInput(this->Window);
-    grab->SetInputBufferTypeToRGB();
-    grab->ShouldRerenderOff();
-    grab->Update();
-    auto image = vtkSmartPointer<vtkImageData>::New();
-    image->DeepCopy(grab->GetOutput());
-    return image;
-  }
-
-  /// The ray caster's own image of the same view (black background).
-  vtkSmartPointer<vtkImageData> RayCast(bool depth = false, const float* lengths = nullptr)
-  {
-    vtkNew<vtkCurvedQuadraticRayCaster> caster;
-    caster->SetInputConnection(this->Source->GetOutputPort());
-    caster->SetVolumeProperty(this->Property);
-    caster->SetCamera(this->Camera());
-    caster->SetImageSize(kWidth, kHeight);
-    caster->SetComputeDepth(depth);
-    if (lengths)
-    {
-      caster->SetRayLengths(lengths, kWidth, kHeight);
-    }
-    caster->Update();
-    auto image = vtkSmartPointer<vtkImageData>::New();
-    image->DeepCopy(caster->GetOutput());
-    return image;
   }
 };
-
-const unsigned char* Pixel(vtkImageData* image, int i, int j)
-{
-  return static_cast<const unsigned char*>(image->GetScalarPointer(i, j, 0));
-}
-
-int ChannelDiff(const unsigned char* a, const unsigned char* b, int n = 3)
-{
-  int d = 0;
-  for (int c = 0; c < n; ++c)
-  {
-    d = std::max(d, std::abs(int(a[c]) - int(b[c])));
-  }
-  return d;
-}
-
-/// Pixels whose RGB differ by more than `tolerance` levels.
-int CountDiffering(vtkImageData* a, vtkImageData* b, int tolerance)
-{
-  int n = 0;
-  for (int j = 0; j < kHeight; ++j)
-  {
-    for (int i = 0; i < kWidth; ++i)
-    {
-      n += ChannelDiff(Pixel(a, i, j), Pixel(b, i, j)) > tolerance;
-    }
-  }
-  return n;
-}
 
 /// Largest RGB difference between a window image and a ray caster's
 /// "Colors", and the caster's lit pixels.
@@ -204,21 +106,6 @@ void CompareToCast(vtkImageData* image, vtkImageData* cast, int& worst, int& lit
       lit += c[0] + c[1] + c[2] > 0;
     }
   }
-}
-
-/// Pixels that are not the black background.
-int CountLit(vtkImageData* a)
-{
-  int n = 0;
-  const unsigned char black[3] = { 0, 0, 0 };
-  for (int j = 0; j < kHeight; ++j)
-  {
-    for (int i = 0; i < kWidth; ++i)
-    {
-      n += ChannelDiff(Pixel(a, i, j), black) > 0;
-    }
-  }
-  return n;
 }
 
 void WritePNG(vtkImageData* image, const std::string& path)
@@ -295,78 +182,6 @@ void WritePNG(vtkImageData* image, const std::string& path)
   return ::testing::AssertionSuccess() << report.str();
 }
 
-/// The contract's ray (docs/design.md) of pixel (i, j) for a camera (normalised direction).
-void PixelRay(vtkCamera* camera, int i, int j, double origin[3], double dir[3])
-{
-  double p[3], f[3], up[3], fwd[3], right[3], u[3];
-  camera->GetPosition(p);
-  camera->GetFocalPoint(f);
-  camera->GetViewUp(up);
-  for (int k = 0; k < 3; ++k)
-  {
-    fwd[k] = f[k] - p[k];
-  }
-  const double fn = std::sqrt(fwd[0] * fwd[0] + fwd[1] * fwd[1] + fwd[2] * fwd[2]);
-  for (double& v : fwd)
-  {
-    v /= fn;
-  }
-  right[0] = fwd[1] * up[2] - fwd[2] * up[1];
-  right[1] = fwd[2] * up[0] - fwd[0] * up[2];
-  right[2] = fwd[0] * up[1] - fwd[1] * up[0];
-  const double rn = std::sqrt(right[0] * right[0] + right[1] * right[1] + right[2] * right[2]);
-  for (double& v : right)
-  {
-    v /= rn;
-  }
-  u[0] = right[1] * fwd[2] - right[2] * fwd[1];
-  u[1] = right[2] * fwd[0] - right[0] * fwd[2];
-  u[2] = right[0] * fwd[1] - right[1] * fwd[0];
-  const double x = (i + 0.5) / kWidth * 2 - 1, y = (j + 0.5) / kHeight * 2 - 1;
-  const double aspect = double(kWidth) / kHeight;
-  const double t = std::tan(camera->GetViewAngle() * vtkMath::Pi() / 360);
-  for (int k = 0; k < 3; ++k)
-  {
-    origin[k] = p[k];
-    dir[k] = fwd[k] + x * t * aspect * right[k] + y * t * u[k];
-  }
-  const double dn = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-  for (int k = 0; k < 3; ++k)
-  {
-    dir[k] /= dn;
-  }
-}
-
-/// First hit of a ray with a sphere, -1 on a miss.
-double SphereHit(const double o[3], const double d[3], const double c[3], double r)
-{
-  const double oc[3] = { o[0] - c[0], o[1] - c[1], o[2] - c[2] };
-  const double b = oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2];
-  const double q = oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2] - r * r;
-  const double disc = b * b - q;
-  if (disc < 0)
-  {
-    return -1;
-  }
-  const double t = -b - std::sqrt(disc);
-  return t >= 0 ? t : -1;
-}
-
-/// An opaque, lit sphere actor.
-vtkSmartPointer<vtkActor> MakeSphere(const double centre[3], double radius)
-{
-  vtkNew<vtkSphereSource> sphere;
-  sphere->SetCenter(centre[0], centre[1], centre[2]);
-  sphere->SetRadius(radius);
-  sphere->SetThetaResolution(64);
-  sphere->SetPhiResolution(32);
-  vtkNew<vtkPolyDataMapper> mapper;
-  mapper->SetInputConnection(sphere->GetOutputPort());
-  auto actor = vtkSmartPointer<vtkActor>::New();
-  actor->SetMapper(mapper);
-  actor->GetProperty()->SetColor(0.85, 0.85, 0.9);
-  return actor;
-}
 }
 
 //------------------------------------------------------------------------------
@@ -400,7 +215,7 @@ TEST(VolumeMapper, OpaqueSphereIntersectingTheVolume)
     for (int i = 0; i < kWidth; ++i)
     {
       double o[3], d[3];
-      PixelRay(scene.Camera(), i, j, o, d);
+      cqmaptest::PixelRay(scene.Camera(), i, j, kWidth, kHeight, o, d);
       const double t = SphereHit(o, d, centre, radius);
       if (t >= 0)
       {
@@ -891,10 +706,10 @@ TEST(VolumeMapper, ErrorsWithoutCrashing)
   EXPECT_GE(messages->Errors, 1);
   EXPECT_NE(messages->LastError.find("No input"), std::string::npos) << messages->LastError;
 
-  // Maximum intensity is not supported.
+  // Additive blending (vtkVolumeMapper's 4) is not supported.
   messages->Errors = 0;
   scene.Mapper->SetInputConnection(scene.Source->GetOutputPort());
-  scene.Mapper->SetBlendModeToMaximumIntensity();
+  scene.Mapper->SetBlendMode(4);
   scene.Grab();
   EXPECT_GE(messages->Errors, 1);
 
@@ -919,7 +734,7 @@ TEST(VolumeMapper, AnErrorIsReportedOnceUntilSomethingChanges)
   Scene scene;
   vtkNew<MessageCounter> messages;
   messages->Watch(scene.Mapper);
-  scene.Mapper->SetBlendModeToMaximumIntensity();
+  scene.Mapper->SetBlendMode(4); // ADDITIVE_BLEND: not supported
   for (int k = 0; k < 3; ++k)
   {
     scene.Camera()->Azimuth(5);
@@ -931,7 +746,7 @@ TEST(VolumeMapper, AnErrorIsReportedOnceUntilSomethingChanges)
   EXPECT_EQ(messages->Errors, 2) << "a changed property tries again and says so";
   scene.Mapper->SetBlendModeToComposite();
   EXPECT_GT(CountLit(scene.Grab()), 2000);
-  scene.Mapper->SetBlendModeToMaximumIntensity();
+  scene.Mapper->SetBlendMode(4);
   scene.Grab();
   EXPECT_EQ(messages->Errors, 3) << "after a good frame the same failure is news";
 

@@ -10,6 +10,7 @@
 // The sample grid (vtkCurvedQuadraticVolumeMapper.h): for d >= 1 the cast
 // image's pixel (i, j) is the ray of viewport pixel (i d, j d), so with an
 // integer d those viewport pixels are the full-resolution ones.
+#include "cqMapperTestUtil.h"
 #include "cqTestUtil.h"
 #include "vtkCurvedQuadraticPaperSource.h"
 #include "vtkCurvedQuadraticRayCaster.h"
@@ -50,129 +51,18 @@ namespace
 constexpr int kWidth = 201;
 constexpr int kHeight = 151;
 
-/// Xvfb resets when its last client disconnects; one window held open for
-/// the whole run keeps a client connected (as in TestVolumeMapper.cxx).
-class DisplayKeeper : public ::testing::Environment
+using cqmaptest::ChannelDiff;
+using cqmaptest::Pixel;
+
+/// The paper's twisted mesh in a kWidth x kHeight offscreen window (`ramp`:
+/// cqrender's ramp, else the paper's peaks).
+struct Scene : cqmaptest::MapperScene
 {
-public:
-  void SetUp() override
-  {
-    this->Window = vtkSmartPointer<vtkRenderWindow>::New();
-    this->Window->SetOffScreenRendering(1);
-    this->Window->SetSize(8, 8);
-    this->Window->Render();
-  }
-  void TearDown() override { this->Window = nullptr; }
-
-private:
-  vtkSmartPointer<vtkRenderWindow> Window;
-};
-[[maybe_unused]] ::testing::Environment* const kDisplayKeeper =
-  ::testing::AddGlobalTestEnvironment(new DisplayKeeper);
-
-/// The paper's twisted mesh in an offscreen window. `ramp`: cqrender's
-/// "ramp" transfer function (opacity 0.2 -> 0.8, cool to warm, unit distance
-/// diagonal / 20), smooth inside the mesh; otherwise the paper's peaks.
-struct Scene
-{
-  vtkNew<vtkRenderWindow> Window;
-  vtkNew<vtkRenderer> Renderer;
-  vtkNew<vtkCurvedQuadraticPaperSource> Source;
-  vtkNew<vtkCurvedQuadraticVolumeMapper> Mapper;
-  vtkNew<vtkVolumeProperty> Property;
-  vtkNew<vtkVolume> Volume;
-
   explicit Scene(bool ramp = false)
+    : MapperScene(kWidth, kHeight, ramp)
   {
-    this->Window->SetOffScreenRendering(1);
-    this->Window->SetMultiSamples(0);
-    this->Window->SetSize(kWidth, kHeight);
-    this->Window->AddRenderer(this->Renderer);
-    this->Renderer->SetBackground(0, 0, 0);
-    if (ramp)
-    {
-      this->Source->Update();
-      vtkUnstructuredGrid* grid = this->Source->GetOutput();
-      double range[2];
-      grid->GetPointData()->GetScalars()->GetRange(range);
-      vtkNew<vtkColorTransferFunction> color;
-      color->SetColorSpaceToDiverging();
-      color->AddRGBPoint(range[0], 0.231, 0.299, 0.754);
-      color->AddRGBPoint(range[1], 0.706, 0.016, 0.150);
-      vtkNew<vtkPiecewiseFunction> opacity;
-      opacity->AddPoint(range[0], 0.2);
-      opacity->AddPoint(range[1], 0.8);
-      this->Property->SetColor(color);
-      this->Property->SetScalarOpacity(opacity);
-      this->Property->SetScalarOpacityUnitDistance(grid->GetLength() / 20);
-    }
-    else
-    {
-      vtkCurvedQuadraticPaperSource::ConfigureVolumeProperty(
-        vtkCurvedQuadraticPaperSource::TWISTED_CUBES, this->Property);
-    }
-    this->Mapper->SetInputConnection(this->Source->GetOutputPort());
-    this->Volume->SetMapper(this->Mapper);
-    this->Volume->SetProperty(this->Property);
-    this->Renderer->AddVolume(this->Volume);
-    vtkCurvedQuadraticPaperSource::ConfigureCamera(
-      vtkCurvedQuadraticPaperSource::TWISTED_CUBES, this->Renderer->GetActiveCamera());
-  }
-
-  vtkCamera* Camera() { return this->Renderer->GetActiveCamera(); }
-
-  /// Renders and reads the window back (RGB, j = 0 the bottom row).
-  vtkSmartPointer<vtkImageData> Grab()
-  {
-    this->Renderer->ResetCameraClippingRange();
-    this->Window->Render();
-    vtkNew<vtkWindowToImageFilter> grab;
-    grab->SetInput(this->Window);
-    grab->SetInputBufferTypeToRGB();
-    grab->ShouldRerenderOff();
-    grab->Update();
-    auto image = vtkSmartPointer<vtkImageData>::New();
-    image->DeepCopy(grab->GetOutput());
-    return image;
-  }
-
-  /// A copy of the mapper's last cast image.
-  vtkSmartPointer<vtkImageData> LastCast()
-  {
-    auto image = vtkSmartPointer<vtkImageData>::New();
-    image->DeepCopy(this->Mapper->GetRayCaster()->GetOutput());
-    return image;
-  }
-
-  /// The ray caster's own full-resolution image of the same view.
-  vtkSmartPointer<vtkImageData> RayCast()
-  {
-    vtkNew<vtkCurvedQuadraticRayCaster> caster;
-    caster->SetInputConnection(this->Source->GetOutputPort());
-    caster->SetVolumeProperty(this->Property);
-    caster->SetCamera(this->Camera());
-    caster->SetImageSize(kWidth, kHeight);
-    caster->Update();
-    auto image = vtkSmartPointer<vtkImageData>::New();
-    image->DeepCopy(caster->GetOutput());
-    return image;
   }
 };
-
-const unsigned char* Pixel(vtkImageData* image, int i, int j)
-{
-  return static_cast<const unsigned char*>(image->GetScalarPointer(i, j, 0));
-}
-
-int ChannelDiff(const unsigned char* a, const unsigned char* b)
-{
-  int d = 0;
-  for (int c = 0; c < 3; ++c)
-  {
-    d = std::max(d, std::abs(int(a[c]) - int(b[c])));
-  }
-  return d;
-}
 
 bool IsLit(const unsigned char* p)
 {
