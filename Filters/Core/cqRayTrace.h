@@ -8,17 +8,25 @@
 //   cqParameterCurve.h    a segment's curve in the element's parameter space
 //   cqFieldAlongSegment.h the field along a segment as a polynomial
 //   cqIntegrate.h         the emission-absorption integral of a segment
+//   cqVolumeShading.h     lit volumes: the exact gradient along a segment piece
+//   cqIsoSurface.h        iso crossings along a segment, on the exact field
+//   cqFieldExtrema.h      a segment's field extrema and mean (the projections)
 //   cqTraceRay.h          all of it for one ray (the ray caster's pixel)
+//   cqSurfaceView.h       a surface pixel: the first boundary hit, lit, with edges
 #ifndef cqRayTrace_h
 #define cqRayTrace_h
 
 #include "cqCulling.h"
 #include "cqFieldAlongSegment.h"
+#include "cqFieldExtrema.h"
 #include "cqFieldTables.h"
+#include "cqIsoSurface.h"
 #include "cqParameterCurve.h"
 #include "cqSegments.h"
+#include "cqSurfaceView.h"
 #include "cqTraceOptions.h"
 #include "cqTraceRay.h"
 #include "cqTraceScene.h"
+#include "cqVolumeShading.h"
 
 #endif

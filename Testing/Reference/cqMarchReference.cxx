@@ -278,8 +278,13 @@ enum PreimageStatus
 };
 
 // The preimage of pl (local) in e: Newton from the warm start (if any), the
-// linear-tet guess, the centroid and four points toward the corners; the first
-// converged one within NearOutside of the element is taken.
+// linear-tet guess, the centroid and four points toward the corners. The
+// first converged one inside the element (InsideTolerance) is taken; else the
+// converged one within NearOutside that lies deepest, else the first farther
+// one. A curved map can have several preimages near the element: one just
+// outside must not hide the one inside (a point of a strongly curved
+// boundary element was reported outside when Newton from the linear guess
+// found the other first).
 int Preimage(const Element& e, const double pl[3], double xi[3], bool warm, double Jinv[9])
 {
   static const double lattice[5][3] = { { 0.25, 0.25, 0.25 }, { 0.125, 0.125, 0.125 },
@@ -287,6 +292,8 @@ int Preimage(const Element& e, const double pl[3], double xi[3], bool warm, doub
   double far[3];
   double farJinv[9];
   bool haveFar = false;
+  double nearXi[3], nearJinv[9];
+  double nearDepth = -HUGE_VAL;
   for (int k = -2; k < 5; ++k)
   {
     double x[3];
@@ -317,10 +324,21 @@ int Preimage(const Element& e, const double pl[3], double xi[3], bool warm, doub
     {
       continue;
     }
-    if (MinBarycentric(x) >= -NearOutside)
+    const double depth = MinBarycentric(x);
+    if (depth >= -MarchReference::InsideTolerance)
     {
       std::copy(x, x + 3, xi);
       return NearPreimage;
+    }
+    if (depth >= -NearOutside)
+    {
+      if (depth > nearDepth)
+      {
+        nearDepth = depth;
+        std::copy(x, x + 3, nearXi);
+        std::copy(Jinv, Jinv + 9, nearJinv);
+      }
+      continue;
     }
     if (!haveFar)
     {
@@ -328,6 +346,12 @@ int Preimage(const Element& e, const double pl[3], double xi[3], bool warm, doub
       std::copy(Jinv, Jinv + 9, farJinv);
       haveFar = true;
     }
+  }
+  if (nearDepth > -HUGE_VAL)
+  {
+    std::copy(nearXi, nearXi + 3, xi);
+    std::copy(nearJinv, nearJinv + 9, Jinv);
+    return NearPreimage;
   }
   if (haveFar)
   {
