@@ -2934,7 +2934,7 @@ int Usage(const char* msg)
   std::fprintf(stderr,
     "cqbench: %s\nusage: cqbench (--full | --smoke) [--out DIR] [--meshes DIR] [--only "
     "twisted-cut,figure12,figure7,figure8,twisted-ramp,twisted-stiff,cad,scale,cad-scale,pixels,"
-    "ball,kiefer,mapper] "
+    "ball,kiefer,mapper,looks] "
     "[--peer-budget SECONDS] [--time-budget MINUTES] [--images DIR]\n"
     "       cqbench --replot DIR/results.csv --out DIR\n",
     msg);
