@@ -67,12 +67,11 @@ inline LightSample SampleLight(
   LightSample r;
   if (light)
   {
-    const double black[3] = { 0, 0, 0 }, white[3] = { 1, 1, 1 };
-    double s[3], w[3];
-    Shade(*light, black, grad, toViewer, s);
-    Shade(*light, white, grad, toViewer, w);
-    r.S = s[0];
-    r.D = w[0] - s[0];
+    // Shade's terms for a white base, in one pass (this runs at every
+    // quadrature node of a lit volume).
+    const LightTerms t = ShadeTerms(*light, grad, toViewer);
+    r.D = t.Gain;
+    r.S = t.Specular;
   }
   if (gop)
   {

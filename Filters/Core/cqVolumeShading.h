@@ -28,11 +28,11 @@ struct LightFit
 constexpr int kLightMaxDegree = 16;
 
 /// Fits grad f along piece (element coefficients coeffs) so that the
-/// shading and the gradient opacity it gives are within tol: with gMax the
-/// largest |grad f| sampled, a gradient error e turns the normal by at most
-/// 2 e / gMax, which moves D by Diffuse and S by Specular SpecularPower times
-/// that, and G by its largest slope times e. out.Light, out.GradOpacity and
-/// out.ToViewer are set by the caller. Not converged: the piece is to be
+/// shading and the gradient opacity it gives are within tol: with gMin the
+/// smallest |grad f| sampled (at least 1e-2 of the largest), a gradient error
+/// e turns the normal by at most 2 e / gMin, which moves D by Diffuse and S
+/// by Specular SpecularPower times that, and G by its largest slope times e. out.Light,
+/// out.GradOpacity and out.ToViewer are set by the caller. Not converged: the piece is to be
 /// halved; out then holds the top-degree fit.
 LightFit FitSegmentLight(const Mesh& m, const double* coeffs, const Ray& ray,
   const RaySegment& piece, double tol, SegmentLight& out);
