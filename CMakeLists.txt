@@ -60,7 +60,8 @@ if (CQ_BUILD_RENDERING)
     RenderingContextOpenGL2 ViewsContext2D)
 endif ()
 find_package(VTK 9.1 REQUIRED COMPONENTS
-  CommonCore CommonDataModel CommonExecutionModel CommonMath CommonSystem FiltersCore
+  CommonCore CommonDataModel CommonExecutionModel CommonMath CommonSystem FiltersCore ParallelCore
+  ParallelMPI IOParallelXML FiltersParallel
   RenderingCore RenderingVolume ${cq_gl_components}
   IOXML IOXMLParser IOLegacy IOExodus IOImage ImagingCore RenderingFreeType)
 

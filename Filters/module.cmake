@@ -12,6 +12,7 @@ set(_cq_private_classes
   vtkCurvedQuadraticBuildContext
   vtkCurvedQuadraticCamera
   vtkCurvedQuadraticCompositeInput
+  vtkCurvedQuadraticDistributed
   vtkCurvedQuadraticIntake
   vtkCurvedQuadraticSceneCache
   vtkCurvedQuadraticTransferFunction)

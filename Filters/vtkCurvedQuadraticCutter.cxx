@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "vtkCurvedQuadraticCutter.h"
 
+#include "vtkCurvedQuadraticDistributed.h"
 #include "vtkCurvedQuadraticSceneCache.h"
 
 #include "cqCut.h"
@@ -8,12 +9,14 @@
 
 #include "vtkCellData.h"
 #include "vtkCharArray.h"
+#include "vtkCompositeDataSet.h"
 #include "vtkDataArray.h"
 #include "vtkImageData.h"
 #include "vtkInformation.h"
 #include "vtkInformationVector.h"
 #include "vtkMath.h"
 #include "vtkMatrix3x3.h"
+#include "vtkMultiProcessController.h"
 #include "vtkNew.h"
 #include "vtkObjectFactory.h"
 #include "vtkPlane.h"
@@ -28,6 +31,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <string>
 #include <vector>
 
 vtkStandardNewMacro(vtkCurvedQuadraticCutter);
@@ -61,9 +65,15 @@ vtkCurvedQuadraticCutter::vtkCurvedQuadraticCutter()
 {
   this->SetNumberOfInputPorts(1);
   this->SetNumberOfOutputPorts(1);
+  this->SetController(vtkMultiProcessController::GetGlobalController());
 }
 
-vtkCurvedQuadraticCutter::~vtkCurvedQuadraticCutter() = default;
+vtkCurvedQuadraticCutter::~vtkCurvedQuadraticCutter()
+{
+  this->SetController(nullptr);
+}
+
+vtkCxxSetObjectMacro(vtkCurvedQuadraticCutter, Controller, vtkMultiProcessController);
 
 //------------------------------------------------------------------------------
 void vtkCurvedQuadraticCutter::SetOrigin(double x, double y, double z)
@@ -328,11 +338,10 @@ bool vtkCurvedQuadraticCutter::CheckSettings()
 }
 
 //------------------------------------------------------------------------------
-bool vtkCurvedQuadraticCutter::CheckRectangle(double o[3], cq::Vec3& O, cq::Vec3& U, cq::Vec3& V)
+bool vtkCurvedQuadraticCutter::CheckRectangle(
+  const double bounds[6], double o[3], cq::Vec3& O, cq::Vec3& U, cq::Vec3& V)
 {
   double p1[3], p2[3];
-  double bounds[6];
-  this->Internals->Cache.GetBounds(bounds);
   if (!this->ComputeRectangle(bounds, o, p1, p2))
   {
     const double* n = this->Plane->GetNormal();
@@ -622,6 +631,11 @@ int vtkCurvedQuadraticCutter::RequestData(
   vtkInternals& in = *this->Internals;
   output->Initialize();
   in.ElementsTouched = 0;
+  if (vtkMultiProcessController* controller =
+        vtkCurvedQuadraticDistributed::Active(this->Controller))
+  {
+    return this->CutDistributed(controller, inputVector, output);
+  }
   if (!this->CheckSettings())
   {
     return 0;
@@ -638,9 +652,10 @@ int vtkCurvedQuadraticCutter::RequestData(
   {
     return this->GetAbortExecute() ? 1 : 0;
   }
-  double o[3];
+  double o[3], bounds[6];
   cq::Vec3 O, U, V;
-  if (!this->CheckRectangle(o, O, U, V))
+  in.Cache.GetBounds(bounds);
+  if (!this->CheckRectangle(bounds, o, O, U, V))
   {
     return 0;
   }
@@ -659,12 +674,268 @@ int vtkCurvedQuadraticCutter::RequestData(
 }
 
 //------------------------------------------------------------------------------
+namespace
+{
+// The arrays a cut resamples, as text: name, point or cell, components and
+// type of each (the same on every rank that has cells).
+std::string LayoutOf(const std::vector<vtkDataArray*>& arrays, const std::vector<bool>& cell)
+{
+  std::string t;
+  for (size_t k = 0; k < arrays.size(); ++k)
+  {
+    t += std::string(arrays[k]->GetName()) + (cell[k] ? " (cell, " : " (point, ") +
+      std::to_string(arrays[k]->GetNumberOfComponents()) + " x " +
+      arrays[k]->GetDataTypeAsString() + ", type " + std::to_string(arrays[k]->GetDataType()) +
+      ")\n";
+  }
+  return t;
+}
+
+// The output arrays of a layout, zeroed (ranks without cells).
+bool ArraysOf(
+  const std::string& layout, vtkIdType n, std::vector<vtkSmartPointer<vtkDataArray>>& out)
+{
+  size_t at = 0;
+  while (at < layout.size())
+  {
+    const size_t end = layout.find('\n', at);
+    const std::string line = layout.substr(at, end - at);
+    at = end + 1;
+    const size_t open = line.rfind(" (");
+    const size_t comma = line.find(", ", open), x = line.find(" x ", comma);
+    const size_t type = line.rfind(", type ");
+    if (open == std::string::npos || comma == std::string::npos || x == std::string::npos ||
+      type == std::string::npos)
+    {
+      return false;
+    }
+    const std::string name = line.substr(0, open);
+    const int nc = std::stoi(line.substr(comma + 2, x - comma - 2));
+    const int code = std::stoi(line.substr(type + 7));
+    vtkSmartPointer<vtkDataArray> a;
+    a.TakeReference(vtkDataArray::CreateDataArray(code));
+    if (!a)
+    {
+      return false;
+    }
+    a->SetName(name.c_str());
+    a->SetNumberOfComponents(nc);
+    a->SetNumberOfTuples(n);
+    a->Fill(0.0);
+    out.push_back(a);
+  }
+  return true;
+}
+}
+
+//------------------------------------------------------------------------------
+int vtkCurvedQuadraticCutter::CutDistributed(
+  vtkMultiProcessController* controller, vtkInformationVector** inputVector, vtkImageData* output)
+{
+  namespace D = vtkCurvedQuadraticDistributed;
+  vtkInternals& in = *this->Internals;
+  const int rank = controller->GetLocalProcessId();
+  const int nranks = controller->GetNumberOfProcesses();
+  // Every rank takes every step, and the steps that can fail end in an
+  // agreement: no rank waits on one that left.
+  D::ErrorCapture capture(this);
+  std::string error;
+  auto agree = [&](D::Status local)
+  {
+    const D::Status s = D::Agree(controller, local, capture.First(), error);
+    if (s == D::FAILED)
+    {
+      capture.Release();
+      vtkErrorMacro(<< error);
+    }
+    return s;
+  };
+
+  // This rank's piece (none is fine) and the arrays it resamples.
+  vtkDataObject* data = vtkDataObject::GetData(inputVector[0], 0);
+  vtkIdType cells = 0;
+  if (auto* ds = vtkDataSet::SafeDownCast(data))
+  {
+    cells = ds->GetNumberOfCells();
+  }
+  else if (auto* cd = vtkCompositeDataSet::SafeDownCast(data))
+  {
+    cells = cd->GetNumberOfCells();
+  }
+  const bool empty = data && cells == 0;
+  D::Status status = D::FAILED;
+  vtkUnstructuredGrid* input = nullptr;
+  std::vector<vtkSource> sources;
+  if (this->CheckSettings())
+  {
+    status = D::OK;
+    if (!empty)
+    {
+      input = in.Cache.ResolveInput(this, data);
+      if (!input)
+      {
+        status = D::FAILED;
+      }
+      else if (!in.Cache.UpdateMesh(
+                 this, input, this->SkipUnsupportedCells, this->SkipInvalidCells))
+      {
+        status = this->GetAbortExecute() ? D::ABORTED : D::FAILED;
+      }
+      else if (!this->CollectArrays(input, sources))
+      {
+        status = D::FAILED;
+      }
+    }
+  }
+  if ((status = agree(status)) != D::OK)
+  {
+    return status == D::ABORTED ? 1 : 0;
+  }
+
+  // The whole mesh's bounds, the rectangle, and the arrays of the lowest rank with cells.
+  double bounds[6];
+  in.Cache.GetBounds(bounds);
+  if (!D::ReduceBounds(controller, bounds, !empty))
+  {
+    capture.Release();
+    vtkErrorMacro("Input mesh: no rank has cells (all " << nranks << " pieces are empty)");
+    return 0;
+  }
+  double o[3];
+  cq::Vec3 O, U, V;
+  status = this->CheckRectangle(bounds, o, O, U, V) ? D::OK : D::FAILED;
+  if (status == D::OK && !empty && this->Method == PAPER &&
+    !in.Cache.PrepareTessellation(this, this->TessellationLevel))
+  {
+    status = D::FAILED;
+  }
+  std::vector<vtkDataArray*> arrays;
+  std::vector<bool> cellArrays;
+  for (const vtkSource& src : sources)
+  {
+    arrays.push_back(src.Array);
+    cellArrays.push_back(src.Cell);
+  }
+  std::string layout = LayoutOf(arrays, cellArrays);
+  int first = empty ? nranks : rank, lowest = nranks;
+  controller->AllReduce(&first, &lowest, 1, vtkCommunicator::MIN_OP);
+  std::string theirs = layout;
+  D::Broadcast(controller, theirs, lowest);
+  if (status == D::OK && !empty && theirs != layout)
+  {
+    vtkErrorMacro("the piece's arrays differ from rank "
+      << lowest << "'s: every piece must have the same point and cell arrays (here:\n"
+      << layout << "rank " << lowest << ":\n"
+      << theirs << ")");
+    status = D::FAILED;
+  }
+  if (agree(status) != D::OK)
+  {
+    return 0;
+  }
+
+  // This rank's samples.
+  const vtkIdType n = static_cast<vtkIdType>(this->Resolution[0]) * this->Resolution[1];
+  vtkSmartPointer<vtkCharArray> mask;
+  std::vector<vtkSmartPointer<vtkDataArray>> outs;
+  if (!empty)
+  {
+    mask = this->CutRows(O, U, V, sources);
+    for (vtkSource& src : sources)
+    {
+      outs.push_back(src.Out);
+    }
+  }
+  else
+  {
+    mask = vtkSmartPointer<vtkCharArray>::New();
+    mask->SetName("vtkValidPointMask");
+    mask->SetNumberOfTuples(n);
+    mask->FillValue(0);
+    ArraysOf(theirs, n, outs);
+  }
+  if (agree(this->GetAbortExecute() ? D::ABORTED : D::OK) != D::OK)
+  {
+    return 1;
+  }
+  capture.Release();
+
+  // Reduced over a binary tree: a rank merges the samples of the ranks above
+  // it that it has not found itself, so the lowest rank that found a sample wins.
+  std::vector<size_t> bytes;
+  size_t total = static_cast<size_t>(n);
+  for (const auto& a : outs)
+  {
+    bytes.push_back(static_cast<size_t>(n) * a->GetNumberOfComponents() * a->GetDataTypeSize());
+    total += bytes.back();
+  }
+  std::vector<char> buffer(total);
+  constexpr int kTag = 731209;
+  for (int step = 1; step < nranks; step *= 2)
+  {
+    if (rank % (2 * step) == step)
+    {
+      size_t at = 0;
+      std::memcpy(buffer.data(), mask->GetPointer(0), static_cast<size_t>(n));
+      at += static_cast<size_t>(n);
+      for (size_t k = 0; k < outs.size(); ++k)
+      {
+        std::memcpy(buffer.data() + at, outs[k]->GetVoidPointer(0), bytes[k]);
+        at += bytes[k];
+      }
+      controller->Send(buffer.data(), static_cast<vtkIdType>(total), rank - step, kTag);
+      break;
+    }
+    if (rank % (2 * step) == 0 && rank + step < nranks)
+    {
+      controller->Receive(buffer.data(), static_cast<vtkIdType>(total), rank + step, kTag);
+      char* mine = mask->GetPointer(0);
+      const char* other = buffer.data();
+      size_t at = static_cast<size_t>(n);
+      for (size_t k = 0; k < outs.size(); ++k)
+      {
+        const size_t tuple = bytes[k] / static_cast<size_t>(std::max<vtkIdType>(n, 1));
+        char* dst = static_cast<char*>(outs[k]->GetVoidPointer(0));
+        for (vtkIdType t = 0; t < n; ++t)
+        {
+          if (!mine[t] && other[t])
+          {
+            std::memcpy(dst + t * tuple, buffer.data() + at + t * tuple, tuple);
+          }
+        }
+        at += bytes[k];
+      }
+      for (vtkIdType t = 0; t < n; ++t)
+      {
+        mine[t] = mine[t] || other[t] ? 1 : 0;
+      }
+    }
+  }
+  if (rank != 0)
+  {
+    return 1; // the cut is rank 0's
+  }
+  // The output as one process makes it (the arrays of the layout, in order).
+  std::vector<vtkSource> placed(outs.size());
+  for (size_t k = 0; k < outs.size(); ++k)
+  {
+    placed[k].Array = outs[k];
+    placed[k].Cell = cellArrays.empty()
+      ? theirs.find(std::string(outs[k]->GetName()) + " (cell") != std::string::npos
+      : cellArrays[k];
+    placed[k].Out = outs[k];
+  }
+  this->SetOutputGeometry(output, o, U, V, placed, mask);
+  return 1;
+}
+//------------------------------------------------------------------------------
 void vtkCurvedQuadraticCutter::PrintSelf(ostream& os, vtkIndent indent)
 {
   this->Superclass::PrintSelf(os, indent);
   // The superclass prints its own member, which the atomic replaces.
   os << indent << "AbortExecute (this filter's): " << (this->GetAbortExecute() ? "On" : "Off")
      << "\n";
+  os << indent << "Controller: " << this->Controller << "\n";
   const char* modes[] = { "DEFAULT_RECTANGLE", "EXPLICIT_RECTANGLE", "PLANE_RECTANGLE" };
   os << indent << "RectangleMode: " << modes[this->RectangleMode] << "\n";
   os << indent << "Origin: " << this->Origin[0] << ", " << this->Origin[1] << ", "

@@ -38,6 +38,18 @@
  * PAPER: faces tessellated into TessellationLevel^2 triangles and the
  * parameter curve C(t) of the paper's section 5 per segment (for comparison).
  *
+ * Distributed runs (SetController with more than one process; by default the
+ * global controller): each rank's input is its own piece of the mesh (any
+ * partition of the cells, none on some ranks). The mesh bounds are reduced
+ * over the ranks, so the default and plane rectangles are the whole mesh's;
+ * each rank samples with its own cells, and the images are reduced on rank 0
+ * over a binary tree: a sample found by several ranks (on a face between
+ * them) is taken from the lowest rank. Rank 0's output is the cut; the other
+ * ranks' outputs are empty. Every non-empty piece must have the same arrays
+ * (names, point or cell, components, types); a mismatch is an error naming
+ * the rank. Errors are agreed: when a rank fails, every rank reports the same
+ * error, naming the failing rank ("rank R of N: ..."), and returns 0.
+ *
  * Errors (vtkErrorMacro; returns 0, empty output): bad mesh, Point1 or Point2
  * equal to the origin, collinear or non-orthogonal axes, a resolution below 2
  * or above MaximumNumberOfSamples (default 2^26).
@@ -55,6 +67,7 @@
 
 class vtkCharArray;
 class vtkImageData;
+class vtkMultiProcessController;
 class vtkPlane;
 class vtkUnstructuredGrid;
 namespace cq
@@ -160,8 +173,17 @@ public:
   void GetMeshBounds(double bounds[6]) const;
   /// How many times the mesh tables and BVH were built (cache test).
   vtkIdType GetNumberOfMeshBuilds() const;
-  /// Elements visited by the last update (those whose segments held samples).
+  /// Elements visited by the last update (those whose segments held samples;
+  /// this rank's in a distributed run).
   vtkIdType GetLastNumberOfElementsTouched() const;
+
+  ///@{
+  /// The processes of a distributed run (see above). The constructor takes
+  /// vtkMultiProcessController::GetGlobalController(); nullptr or one process
+  /// cuts alone.
+  virtual void SetController(vtkMultiProcessController*);
+  vtkGetObjectMacro(Controller, vtkMultiProcessController);
+  ///@}
 
 protected:
   vtkCurvedQuadraticCutter();
@@ -189,6 +211,7 @@ protected:
   bool SkipUnsupportedCells = false;
   bool SkipInvalidCells = false;
   std::vector<std::string> ArrayNames;
+  vtkMultiProcessController* Controller = nullptr;
 
 private:
   vtkCurvedQuadraticCutter(const vtkCurvedQuadraticCutter&) = delete;
@@ -203,7 +226,9 @@ private:
   // in world coordinates, checked), the arrays to resample, the rows, and the
   // output's geometry and arrays.
   bool CheckSettings();
-  bool CheckRectangle(double o[3], cq::Vec3& O, cq::Vec3& U, cq::Vec3& V);
+  bool CheckRectangle(const double bounds[6], double o[3], cq::Vec3& O, cq::Vec3& U, cq::Vec3& V);
+  int CutDistributed(vtkMultiProcessController* controller, vtkInformationVector** inputVector,
+    vtkImageData* output);
   bool CollectArrays(vtkUnstructuredGrid* input, std::vector<vtkSource>& sources);
   vtkSmartPointer<vtkCharArray> CutRows(
     const cq::Vec3& O, const cq::Vec3& U, const cq::Vec3& V, std::vector<vtkSource>& sources);

@@ -2,6 +2,7 @@
 #include "vtkCurvedQuadraticRayCaster.h"
 
 #include "vtkCurvedQuadraticCamera.h"
+#include "vtkCurvedQuadraticDistributed.h"
 #include "vtkCurvedQuadraticSceneCache.h"
 #include "vtkCurvedQuadraticTransferFunction.h"
 
@@ -10,12 +11,14 @@
 #include "cqTraceRay.h"
 
 #include "vtkCamera.h"
+#include "vtkCompositeDataSet.h"
 #include "vtkContourValues.h"
 #include "vtkFloatArray.h"
 #include "vtkImageData.h"
 #include "vtkInformation.h"
 #include "vtkInformationVector.h"
 #include "vtkIntArray.h"
+#include "vtkMultiProcessController.h"
 #include "vtkNew.h"
 #include "vtkObjectFactory.h"
 #include "vtkPiecewiseFunction.h"
@@ -32,6 +35,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
@@ -53,6 +57,15 @@ struct vtkCurvedQuadraticRayCaster::vtkInternals
   cq::GradientOpacityFunction GradientOpacity;
   // AbortExecute: set from any thread while the workers poll it.
   std::atomic<bool> Abort{ false };
+  // This render's input (the grid the cache resolved), whether it has a
+  // field to draw, and whether that is a cell array.
+  vtkUnstructuredGrid* Input = nullptr;
+  bool HaveField = false;
+  bool CellField = false;
+  // Distributed runs: this rank's part of the last render.
+  vtkIdType LastFragments = 0;
+  vtkIdType LastBytesSent = 0;
+  vtkIdType LastMergedPixels = 0;
 };
 
 namespace
@@ -280,6 +293,159 @@ struct TileRenderer
     return t;
   }
 };
+
+// The number of cells of a grid or of a composite dataset's leaves.
+vtkIdType CellCount(vtkDataObject* data)
+{
+  if (auto* ds = vtkDataSet::SafeDownCast(data))
+  {
+    return ds->GetNumberOfCells();
+  }
+  if (auto* cd = vtkCompositeDataSet::SafeDownCast(data))
+  {
+    return cd->GetNumberOfCells();
+  }
+  return 0;
+}
+
+// Distributed runs: one fragment of one pixel.
+struct PixelFragment
+{
+  vtkIdType Pixel;
+  cq::RayFragment Fragment;
+};
+
+// Distributed runs: renders the pixels of tile-order indices [q0, q1) into
+// fragments (or projection states): vtkSMPTools' functor.
+struct FragmentRenderer
+{
+  const cq::TraceInputs& Trace;
+  const cq::SurfaceInputs* Surface;
+  const cq::CameraRays& Camera;
+  const float* RayLengths;
+  bool KeepEmpty; // fragments that add no light still carry a depth
+  int Cap;
+  cq::ProjectionState* Projection; // the projections: one per pixel
+  int* Counts;
+  vtkIdType TilesX;
+  vtkSMPThreadLocal<cq::TraceScratch> Scratch;
+  vtkSMPThreadLocal<cq::TraceStats> Stats;
+  vtkSMPThreadLocal<std::vector<PixelFragment>> Out;
+  vtkSMPThreadLocal<vtkIdType> Merged;
+
+  void operator()(vtkIdType q0, vtkIdType q1)
+  {
+    const int W = this->Camera.W, H = this->Camera.H;
+    cq::TraceScratch& s = this->Scratch.Local();
+    cq::TraceStats& st = this->Stats.Local();
+    std::vector<PixelFragment>& out = this->Out.Local();
+    vtkIdType& merged = this->Merged.Local();
+    for (vtkIdType q = q0; q < q1; ++q)
+    {
+      const vtkIdType tile = q / (kTile * kTile), k = q % (kTile * kTile);
+      const int i = static_cast<int>((tile % this->TilesX) * kTile + k % kTile);
+      const int j = static_cast<int>((tile / this->TilesX) * kTile + k / kTile);
+      if (i >= W || j >= H)
+      {
+        continue;
+      }
+      const vtkIdType p = static_cast<vtkIdType>(j) * W + i;
+      const cq::Ray ray = this->Camera.PixelRay(i, j);
+      const int64_t segBefore = st.Segments;
+      const double sMax = this->RayLengths ? this->RayLengths[p] / cq::Norm(ray.Direction) : 1e300;
+      if (this->Surface)
+      {
+        const cq::RayResult r = cq::TraceSurface(*this->Surface, ray,
+          this->Camera.PixelRay(i + 1, j), this->Camera.PixelRay(i, j + 1), sMax);
+        s.Fragments.clear();
+        if (r.FirstHit >= 0)
+        {
+          st.Segments += 1;
+          cq::RayFragment f;
+          f.S = r.FirstHit; // distances: the same order as ray parameters
+          f.Depth = static_cast<float>(r.FirstHit);
+          for (int c = 0; c < 3; ++c)
+          {
+            f.RGB[c] = static_cast<float>(r.RGBA[c]);
+          }
+          f.Transmittance = static_cast<float>(1 - r.RGBA[3]);
+          s.Fragments.push_back(f);
+        }
+      }
+      else
+      {
+        const cq::RayResult r = cq::TraceRay(this->Trace, ray, s, st, sMax);
+        if (r.Cancelled)
+        {
+          return;
+        }
+        if (this->Projection)
+        {
+          this->Projection[p] = r.Projection;
+        }
+      }
+      if (this->Counts)
+      {
+        this->Counts[p] = static_cast<int>(st.Segments - segBefore);
+      }
+      // The runs that matter, the farther ones beyond the cap composited into one.
+      size_t n = 0;
+      for (const cq::RayFragment& f : s.Fragments)
+      {
+        const bool dark = f.Transmittance == 1 && f.RGB[0] == 0 && f.RGB[1] == 0 && f.RGB[2] == 0;
+        if (dark && !(this->KeepEmpty && f.Depth >= 0))
+        {
+          continue;
+        }
+        if (n < static_cast<size_t>(this->Cap))
+        {
+          out.push_back(PixelFragment{ p, f });
+          ++n;
+          continue;
+        }
+        cq::RayFragment& last = out.back().Fragment;
+        if (n == static_cast<size_t>(this->Cap))
+        {
+          ++merged;
+          ++n;
+        }
+        for (int c = 0; c < 3; ++c)
+        {
+          last.RGB[c] += last.Transmittance * f.RGB[c];
+        }
+        last.Transmittance *= f.Transmittance;
+      }
+    }
+  }
+};
+
+// Distributed runs: the bytes of one pixel's fragment on the wire.
+constexpr size_t kFragmentBytes = sizeof(double) + 5 * sizeof(float);
+// ... and of one pixel's projection state.
+constexpr size_t kProjectionBytes = 1 + 3 * sizeof(double) + sizeof(float);
+
+template <typename T>
+void Put(std::vector<char>& b, const T& v)
+{
+  const size_t at = b.size();
+  b.resize(at + sizeof(T));
+  std::memcpy(b.data() + at, &v, sizeof(T));
+}
+
+template <typename T>
+T Take(const char*& p)
+{
+  T v;
+  std::memcpy(&v, p, sizeof(T));
+  p += sizeof(T);
+  return v;
+}
+
+// The rows of band b of n over H rows.
+inline int BandRow(int b, int n, int H)
+{
+  return static_cast<int>(static_cast<int64_t>(b) * H / n);
+}
 }
 
 //------------------------------------------------------------------------------
@@ -296,6 +462,7 @@ vtkCurvedQuadraticRayCaster::vtkCurvedQuadraticRayCaster()
   this->SetNumberOfOutputPorts(1);
   this->SetInputArrayToProcess(
     0, 0, 0, vtkDataObject::FIELD_ASSOCIATION_POINTS, vtkDataSetAttributes::SCALARS);
+  this->SetController(vtkMultiProcessController::GetGlobalController());
 }
 
 //------------------------------------------------------------------------------
@@ -303,7 +470,11 @@ vtkCurvedQuadraticRayCaster::~vtkCurvedQuadraticRayCaster()
 {
   this->SetCamera(nullptr);
   this->SetVolumeProperty(nullptr);
+  this->SetController(nullptr);
 }
+
+//------------------------------------------------------------------------------
+vtkCxxSetObjectMacro(vtkCurvedQuadraticRayCaster, Controller, vtkMultiProcessController);
 
 //------------------------------------------------------------------------------
 void vtkCurvedQuadraticRayCaster::SetCamera(vtkCamera* camera)
@@ -382,6 +553,18 @@ vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfSkippedSegments() const
 vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfFieldEvaluations() const
 {
   return this->Internals->Last.FieldEvaluations;
+}
+vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfFragments() const
+{
+  return this->Internals->LastFragments;
+}
+vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfBytesSent() const
+{
+  return this->Internals->LastBytesSent;
+}
+vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfMergedPixels() const
+{
+  return this->Internals->LastMergedPixels;
 }
 void vtkCurvedQuadraticRayCaster::GetMeshBounds(double bounds[6]) const
 {
@@ -577,61 +760,84 @@ bool vtkCurvedQuadraticRayCaster::GatherIsoValues(const double range[2])
 }
 
 //------------------------------------------------------------------------------
-int vtkCurvedQuadraticRayCaster::RequestData(
-  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+// What every ray of one render reads (pointers into the cache and the filter).
+struct vtkCurvedQuadraticRayCaster::vtkFrame
 {
-  vtkImageData* output = vtkImageData::GetData(outputVector, 0);
+  cq::TransferFunction TF;
+  cq::CameraRays Camera;
+  cq::TraceInputs Trace;
+  cq::CullMasks Culling;
+  cq::SurfaceInputs Surface;
+  bool IsSurface = false;
+  cq::Box3 LengthBox;
+};
+
+//------------------------------------------------------------------------------
+int vtkCurvedQuadraticRayCaster::PrepareMesh(
+  vtkInformationVector** inputVector, bool allowEmpty, bool& empty)
+{
   vtkInternals& in = *this->Internals;
   vtkCurvedQuadraticSceneCache& cache = in.Cache;
-  in.Last = cq::TraceStats();
-  output->Initialize();
-
-  // Settings first: they need no data.
-  if (!this->CheckSettings())
+  vtkDataObject* data = vtkDataObject::GetData(inputVector[0], 0);
+  empty = allowEmpty && data && CellCount(data) == 0;
+  in.HaveField = false;
+  in.Input = nullptr;
+  if (empty)
   {
-    return 0;
+    return vtkCurvedQuadraticDistributed::OK;
   }
-  const int W = this->ImageSize[0], H = this->ImageSize[1];
-
   // Mesh tables, BVH, the field and its tables (each cached until what it
   // depends on changes). An abort returns an empty output and no error.
-  vtkUnstructuredGrid* input = cache.ResolveInput(this, vtkDataObject::GetData(inputVector[0], 0));
+  vtkUnstructuredGrid* input = cache.ResolveInput(this, data);
+  in.Input = input;
   if (!input)
   {
-    return 0;
+    return vtkCurvedQuadraticDistributed::FAILED;
   }
   if (!cache.UpdateMesh(this, input, this->SkipUnsupportedCells, this->SkipInvalidCells))
   {
-    return this->GetAbortExecute() ? 1 : 0;
+    return this->GetAbortExecute() ? vtkCurvedQuadraticDistributed::ABORTED
+                                   : vtkCurvedQuadraticDistributed::FAILED;
   }
   int association = vtkDataObject::FIELD_ASSOCIATION_POINTS;
   vtkAbstractArray* scalars = this->GetInputAbstractArrayToProcess(0, input, association);
   // The surface of a mesh without data is drawn in one colour; an array asked
   // for by name must still be there.
   vtkInformation* arrayInfo = this->GetInputArrayInformation(0);
-  const bool surface = this->Representation == SURFACE;
-  const bool haveField =
-    scalars || !surface || (arrayInfo && arrayInfo->Has(vtkDataObject::FIELD_NAME()));
-  if (haveField &&
+  in.HaveField = scalars || this->Representation != SURFACE ||
+    (arrayInfo && arrayInfo->Has(vtkDataObject::FIELD_NAME()));
+  in.CellField = association == vtkDataObject::FIELD_ASSOCIATION_CELLS;
+  if (in.HaveField &&
     !cache.UpdateField(this, scalars, association, this->VectorMode, this->VectorComponent, true))
   {
-    return this->GetAbortExecute() ? 1 : 0;
+    return this->GetAbortExecute() ? vtkCurvedQuadraticDistributed::ABORTED
+                                   : vtkCurvedQuadraticDistributed::FAILED;
   }
+  return vtkCurvedQuadraticDistributed::OK;
+}
+
+//------------------------------------------------------------------------------
+bool vtkCurvedQuadraticRayCaster::PrepareFrame(
+  vtkFrame& frame, const double bounds[6], const double range[2], double diagonal, bool empty)
+{
+  vtkInternals& in = *this->Internals;
+  vtkCurvedQuadraticSceneCache& cache = in.Cache;
+  const int W = this->ImageSize[0], H = this->ImageSize[1];
   const cq::Mesh& mesh = cache.GetMesh();
-  const double unitRange[2] = { 0, 1 };
-  const double* range = haveField ? cache.GetFieldRange() : unitRange;
+  const bool surface = this->Representation == SURFACE;
+  frame.IsSurface = surface;
+  const bool haveField = in.HaveField || (empty && !surface);
   const bool iso = !surface && this->BlendMode == ISOSURFACE_BLEND;
-  if (iso && association == vtkDataObject::FIELD_ASSOCIATION_CELLS)
+  if (iso && in.CellField && !empty)
   {
     vtkErrorMacro("ISOSURFACE_BLEND needs point data: the cell array is constant in each "
                   "element, it has no iso surfaces");
-    return 0;
+    return false;
   }
   if (iso && !this->GatherIsoValues(range))
   {
-    return 0;
+    return false;
   }
-  const double diagonal = cache.GetScene().Size;
   if (this->Method != EXACT && this->SampleDistance > 0 &&
     !(this->SampleDistance >= kMinimumSampleFraction * diagonal))
   {
@@ -639,40 +845,39 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     vtkErrorMacro("SampleDistance " << this->SampleDistance << " is below "
                                     << kMinimumSampleFraction << " of the mesh's diagonal ("
                                     << diagonal << "); use 0 for diagonal / 500");
-    return 0;
+    return false;
   }
 
-  // What every ray reads.
-  cq::TransferFunction tf;
+  // The transfer function: resampled curves within their share of
+  // MaximumError, and within a tenth of an overriding integration tolerance
+  // (the integrator runs across the resampled points, whose corners must stay
+  // below what it resolves).
+  cq::TransferFunction& tf = frame.TF;
   std::string why;
-  // Resampled curves within their share of MaximumError, and within a tenth
-  // of an overriding integration tolerance: the integrator runs across the
-  // resampled points, whose corners must stay below what it resolves.
   double resampleTolerance = cq::kResampleShare * this->MaximumError;
   if (this->IntegrationTolerance > 0)
   {
     resampleTolerance = std::min(resampleTolerance, 0.1 * this->IntegrationTolerance);
   }
+  const double fieldScale = empty ? 1.0 : cache.GetFieldScale();
   if (haveField &&
     !vtkCurvedQuadraticTransferFunction::Convert(
-      this->VolumeProperty, range, diagonal, tf, why, cache.GetFieldScale(), resampleTolerance))
+      this->VolumeProperty, range, diagonal, tf, why, fieldScale, resampleTolerance))
   {
     vtkErrorMacro("VolumeProperty: " << why);
-    return 0;
+    return false;
   }
-  cq::CameraRays camera;
-  double bounds[6];
-  cache.GetBounds(bounds);
+  cq::CameraRays& camera = frame.Camera;
   if (!vtkCurvedQuadraticCamera::MakeRays(this->Camera, bounds, W, H, mesh.Origin, camera, why))
   {
     vtkErrorMacro("Camera: " << why);
-    return 0;
+    return false;
   }
   if (!this->CheckRayLengths())
   {
-    return 0;
+    return false;
   }
-  cq::TraceInputs trace;
+  cq::TraceInputs& trace = frame.Trace;
   trace.Options.Method = static_cast<cq::TraceMethod>(this->Method);
   trace.Options.TessellationLevel = this->TessellationLevel;
   trace.Options.SampleDistance = this->SampleDistance > 0 ? this->SampleDistance : diagonal / 500;
@@ -700,26 +905,25 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     : std::max(std::min(this->TerminationTransmittance,
                  cq::kTerminationShare * this->MaximumError / brightest),
         1e-3 * integrationTolerance);
-  if (trace.Options.Method == cq::TraceMethod::Paper &&
+  if (!empty && trace.Options.Method == cq::TraceMethod::Paper &&
     !cache.PrepareTessellation(this, this->TessellationLevel))
   {
-    return 0;
+    return false;
   }
   // Leave out the elements this transfer function makes invisible (the image
   // is the same bit for bit); depth and segment counts report every element.
   // The paper's method traces every element, as published: its tessellated
   // faces can disagree with the true elements that BuildSegments' inversions
   // see, and there leaving elements out could change which one a ray is in.
-  cq::CullMasks culling;
-  if (!this->ComputeDepth && !this->ComputeSegmentCounts &&
+  if (!empty && !this->ComputeDepth && !this->ComputeSegmentCounts &&
     trace.Options.Method != cq::TraceMethod::Paper && !surface &&
     this->BlendMode == COMPOSITE_BLEND)
   {
-    culling = cq::ComputeCulling(cache.GetScene(), cache.GetFieldTables().Bounds.data(), tf);
+    frame.Culling = cq::ComputeCulling(cache.GetScene(), cache.GetFieldTables().Bounds.data(), tf);
   }
   trace.Options.Blend = static_cast<cq::BlendMode>(this->BlendMode);
   trace.Scene = &cache.GetScene();
-  trace.Field = haveField ? cache.GetField().data() : nullptr;
+  trace.Field = haveField && !empty ? cache.GetField().data() : nullptr;
   trace.Tables = &cache.GetFieldTables();
   trace.IsoValues = in.IsoValues.data();
   trace.NumberOfIsoValues = iso ? static_cast<int>(in.IsoValues.size()) : 0;
@@ -738,26 +942,19 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     trace.HaveSensitivity = true;
   }
   trace.Transfer = &tf;
-  trace.Culling = culling.Active() ? &culling : nullptr;
+  trace.Culling = frame.Culling.Active() ? &frame.Culling : nullptr;
   // An abort is seen within one piece of a segment, however slow a pixel is.
   trace.Cancel = [](void* abort)
   { return static_cast<std::atomic<bool>*>(abort)->load(std::memory_order_relaxed); };
   trace.CancelContext = &in.Abort;
-
-  // The outputs, then the tiles.
-  const vtkIdType npix = static_cast<vtkIdType>(W) * H;
-  output->SetExtent(0, W - 1, 0, H - 1, 0, 0);
-  output->SetSpacing(1, 1, 1);
-  output->SetOrigin(0, 0, 0);
-  Outputs out(npix, this->ComputeDepth, this->ComputeSegmentCounts);
-  cq::SurfaceInputs surfaceIn;
-  if (surface)
+  if (surface && !empty)
   {
     if (in.MaskBuild != cache.GetNumberOfMeshBuilds())
     {
       in.Boundary = cq::MakeBoundaryMasks(cache.GetScene());
       in.MaskBuild = cache.GetNumberOfMeshBuilds();
     }
+    cq::SurfaceInputs& surfaceIn = frame.Surface;
     surfaceIn.Scene = &cache.GetScene();
     surfaceIn.Boundary = &in.Boundary;
     surfaceIn.Field = trace.Field;
@@ -768,13 +965,401 @@ int vtkCurvedQuadraticRayCaster::RequestData(
     surfaceIn.EdgeWidth = this->EdgeWidth;
     std::copy(this->EdgeColor, this->EdgeColor + 3, surfaceIn.EdgeColor);
   }
-  TileRenderer tiles{ trace, surface ? &surfaceIn : nullptr, camera,
+  // The whole mesh's bounds in this rank's frame, a little wider (an upper
+  // bound of any ray's length in the mesh: distributed runs).
+  const double pad = 1e-9 * diagonal;
+  for (int i = 0; i < 3; ++i)
+  {
+    frame.LengthBox.Min[i] = bounds[2 * i] - mesh.Origin[i] - pad;
+    frame.LengthBox.Max[i] = bounds[2 * i + 1] - mesh.Origin[i] + pad;
+  }
+  return true;
+}
+
+//------------------------------------------------------------------------------
+int vtkCurvedQuadraticRayCaster::RequestData(
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  vtkImageData* output = vtkImageData::GetData(outputVector, 0);
+  vtkInternals& in = *this->Internals;
+  vtkCurvedQuadraticSceneCache& cache = in.Cache;
+  in.Last = cq::TraceStats();
+  in.LastFragments = in.LastBytesSent = in.LastMergedPixels = 0;
+  output->Initialize();
+  if (vtkMultiProcessController* controller =
+        vtkCurvedQuadraticDistributed::Active(this->Controller))
+  {
+    return this->RenderDistributed(controller, inputVector, output);
+  }
+
+  // Settings first: they need no data.
+  if (!this->CheckSettings())
+  {
+    return 0;
+  }
+  bool empty = false;
+  const int status = this->PrepareMesh(inputVector, false, empty);
+  if (status != vtkCurvedQuadraticDistributed::OK)
+  {
+    return status == vtkCurvedQuadraticDistributed::ABORTED ? 1 : 0;
+  }
+  const double unitRange[2] = { 0, 1 };
+  double bounds[6];
+  cache.GetBounds(bounds);
+  vtkFrame frame;
+  if (!this->PrepareFrame(frame, bounds, in.HaveField ? cache.GetFieldRange() : unitRange,
+        cache.GetScene().Size, false))
+  {
+    return 0;
+  }
+
+  // The outputs, then the tiles.
+  const int W = this->ImageSize[0], H = this->ImageSize[1];
+  const vtkIdType npix = static_cast<vtkIdType>(W) * H;
+  output->SetExtent(0, W - 1, 0, H - 1, 0, 0);
+  output->SetSpacing(1, 1, 1);
+  output->SetOrigin(0, 0, 0);
+  Outputs out(npix, this->ComputeDepth, this->ComputeSegmentCounts);
+  TileRenderer tiles{ frame.Trace, frame.IsSurface ? &frame.Surface : nullptr, frame.Camera,
     in.RayLengths.empty() ? nullptr : in.RayLengths.data(),
     { this->Background[0], this->Background[1], this->Background[2] }, out.RGBA->GetPointer(0),
     out.Colors->GetPointer(0), out.Depth ? out.Depth->GetPointer(0) : nullptr,
     out.Counts ? out.Counts->GetPointer(0) : nullptr, (W + kTile - 1) / kTile, {}, {} };
   this->RenderTiles(tiles, (H + kTile - 1) / kTile, cache.GetProgressAfterBuild());
   in.Last = tiles.Totals();
+  out.AttachTo(output);
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+int vtkCurvedQuadraticRayCaster::RenderDistributed(
+  vtkMultiProcessController* controller, vtkInformationVector** inputVector, vtkImageData* output)
+{
+  namespace D = vtkCurvedQuadraticDistributed;
+  vtkInternals& in = *this->Internals;
+  vtkCurvedQuadraticSceneCache& cache = in.Cache;
+  const int rank = controller->GetLocalProcessId();
+  const int nranks = controller->GetNumberOfProcesses();
+  // Every rank takes every step below, whatever its own state, and the steps
+  // that can fail end in an agreement: no rank waits on one that left.
+  D::ErrorCapture capture(this);
+  std::string error;
+  auto agree = [&](D::Status local)
+  {
+    const D::Status s = D::Agree(controller, local, capture.First(), error);
+    if (s == D::FAILED)
+    {
+      capture.Release();
+      vtkErrorMacro(<< error);
+    }
+    return s;
+  };
+
+  // This rank's piece (none is fine).
+  bool empty = false;
+  D::Status status = D::FAILED;
+  if (this->CheckSettings())
+  {
+    status = static_cast<D::Status>(this->PrepareMesh(inputVector, true, empty));
+  }
+  if ((status = agree(status)) != D::OK)
+  {
+    return status == D::ABORTED ? 1 : 0;
+  }
+
+  // The whole mesh's bounds and field range.
+  double bounds[6];
+  cache.GetBounds(bounds);
+  const bool anyCells = D::ReduceBounds(controller, bounds, !empty);
+  double range[2] = { 0, 1 };
+  if (in.HaveField)
+  {
+    std::copy(cache.GetFieldRange(), cache.GetFieldRange() + 2, range);
+  }
+  if (!D::ReduceRange(controller, range, in.HaveField))
+  {
+    range[0] = 0;
+    range[1] = 1;
+  }
+  if (!anyCells)
+  {
+    capture.Release();
+    vtkErrorMacro("Input mesh: no rank has cells (all " << nranks << " pieces are empty)");
+    return 0;
+  }
+  double diagonal = 0;
+  for (int i = 0; i < 3; ++i)
+  {
+    diagonal += (bounds[2 * i + 1] - bounds[2 * i]) * (bounds[2 * i + 1] - bounds[2 * i]);
+  }
+  diagonal = std::max(std::sqrt(diagonal), std::numeric_limits<double>::min());
+  vtkFrame frame;
+  status = this->PrepareFrame(frame, bounds, range, diagonal, empty) ? D::OK : D::FAILED;
+  if (agree(status) != D::OK)
+  {
+    return 0;
+  }
+  frame.Trace.CollectFragments = true;
+  frame.Trace.LengthBox = &frame.LengthBox;
+  if (frame.IsSurface)
+  {
+    // The surface is the whole mesh's: the faces between pieces are not on it.
+    const std::vector<uint8_t> shared = D::SharedBoundaryFaces(
+      controller, empty ? nullptr : &cache.GetMesh(), empty ? nullptr : in.Input->GetPoints());
+    if (!empty)
+    {
+      in.Boundary = cq::MakeBoundaryMasks(cache.GetScene(), shared.data());
+      in.MaskBuild = -1; // the other pieces may change without this one
+    }
+  }
+
+  // This rank's fragments.
+  const int W = this->ImageSize[0], H = this->ImageSize[1];
+  const vtkIdType npix = static_cast<vtkIdType>(W) * H;
+  const bool projection = !frame.IsSurface &&
+    (this->BlendMode == MAXIMUM_INTENSITY_BLEND || this->BlendMode == MINIMUM_INTENSITY_BLEND ||
+      this->BlendMode == AVERAGE_INTENSITY_BLEND);
+  std::vector<cq::ProjectionState> states(projection ? static_cast<size_t>(npix) : 0);
+  std::vector<int> counts(this->ComputeSegmentCounts ? static_cast<size_t>(npix) : 0, 0);
+  FragmentRenderer tiles{ frame.Trace, frame.IsSurface ? &frame.Surface : nullptr, frame.Camera,
+    in.RayLengths.empty() ? nullptr : in.RayLengths.data(), this->ComputeDepth,
+    this->MaximumNumberOfFragments, projection ? states.data() : nullptr,
+    counts.empty() ? nullptr : counts.data(), (W + kTile - 1) / kTile, {}, {}, {}, {} };
+  if (!empty)
+  {
+    this->RenderTiles(tiles, (H + kTile - 1) / kTile, cache.GetProgressAfterBuild());
+  }
+  if (agree(this->GetAbortExecute() ? D::ABORTED : D::OK) != D::OK)
+  {
+    return 1;
+  }
+  capture.Release();
+  cq::TraceStats& last = in.Last;
+  for (const cq::TraceStats& st : tiles.Stats)
+  {
+    last.Hits += st.Hits;
+    last.Segments += st.Segments;
+    last.SkippedSegments += st.SkippedSegments;
+    last.FieldEvaluations += st.FieldEvaluations;
+    last.FitFailures += st.FitFailures;
+  }
+  for (vtkIdType m : tiles.Merged)
+  {
+    in.LastMergedPixels += m;
+  }
+  if (in.LastMergedPixels > 0)
+  {
+    vtkWarningMacro("rank " << rank << " of " << nranks << ": " << in.LastMergedPixels
+                            << " pixels had more than MaximumNumberOfFragments ("
+                            << this->MaximumNumberOfFragments
+                            << ") fragments here; their farther ones were composited into one");
+  }
+
+  // Each pixel's fragments in order (one thread traced each pixel, in order).
+  std::vector<uint16_t> count(static_cast<size_t>(npix), 0);
+  for (const std::vector<PixelFragment>& v : tiles.Out)
+  {
+    for (const PixelFragment& pf : v)
+    {
+      ++count[pf.Pixel];
+    }
+  }
+  std::vector<vtkIdType> begin(static_cast<size_t>(npix) + 1, 0);
+  for (vtkIdType p = 0; p < npix; ++p)
+  {
+    begin[p + 1] = begin[p] + count[p];
+  }
+  std::vector<cq::RayFragment> frags(static_cast<size_t>(begin[npix]));
+  {
+    std::vector<vtkIdType> at(begin.begin(), begin.end() - 1);
+    for (std::vector<PixelFragment>& v : tiles.Out)
+    {
+      for (const PixelFragment& pf : v)
+      {
+        frags[at[pf.Pixel]++] = pf.Fragment;
+      }
+      std::vector<PixelFragment>().swap(v);
+    }
+  }
+  in.LastFragments = static_cast<vtkIdType>(frags.size());
+
+  // Direct send: band b of the image rows goes to rank b.
+  std::vector<std::vector<char>> send(static_cast<size_t>(nranks));
+  for (int b = 0; b < nranks; ++b)
+  {
+    const vtkIdType p0 = static_cast<vtkIdType>(BandRow(b, nranks, H)) * W;
+    const vtkIdType p1 = static_cast<vtkIdType>(BandRow(b + 1, nranks, H)) * W;
+    std::vector<char>& buf = send[b];
+    if (projection)
+    {
+      buf.reserve(static_cast<size_t>(p1 - p0) * kProjectionBytes);
+      for (vtkIdType p = p0; p < p1; ++p)
+      {
+        const cq::ProjectionState& st = states[p];
+        Put<uint8_t>(buf, st.Any ? 1 : 0);
+        Put(buf, st.Best);
+        Put(buf, st.Sum);
+        Put(buf, st.Total);
+        Put(buf, static_cast<float>(st.FirstHit));
+      }
+    }
+    else
+    {
+      buf.reserve(static_cast<size_t>(p1 - p0) * 2 +
+        static_cast<size_t>(begin[p1] - begin[p0]) * kFragmentBytes);
+      for (vtkIdType p = p0; p < p1; ++p)
+      {
+        Put(buf, count[p]);
+      }
+      for (vtkIdType k = begin[p0]; k < begin[p1]; ++k)
+      {
+        const cq::RayFragment& f = frags[k];
+        Put(buf, f.S);
+        Put(buf, f.Depth);
+        Put(buf, f.RGB[0]);
+        Put(buf, f.RGB[1]);
+        Put(buf, f.RGB[2]);
+        Put(buf, f.Transmittance);
+      }
+    }
+    for (vtkIdType p = p0; !counts.empty() && p < p1; ++p)
+    {
+      Put<int32_t>(buf, counts[p]);
+    }
+  }
+  std::vector<std::vector<char>> recv;
+  in.LastBytesSent = D::Exchange(controller, send, recv);
+  send.clear();
+  std::vector<cq::RayFragment>().swap(frags);
+
+  // This rank's band, composited.
+  const int y0 = BandRow(rank, nranks, H), y1 = BandRow(rank + 1, nranks, H);
+  const vtkIdType nb = static_cast<vtkIdType>(y1 - y0) * W;
+  std::vector<float> rgba(static_cast<size_t>(4 * nb)), depth(static_cast<size_t>(nb));
+  std::vector<unsigned char> colors(static_cast<size_t>(4 * nb));
+  std::vector<int32_t> bandCounts(static_cast<size_t>(nb), 0);
+  std::vector<const char*> head(nranks), body(nranks), tail(nranks);
+  for (int r = 0; r < nranks; ++r)
+  {
+    const char* data = recv[r].data();
+    head[r] = data;
+    body[r] = data + (projection ? 0 : 2 * nb);
+    tail[r] = data + recv[r].size() - (counts.empty() ? 0 : 4 * nb);
+  }
+  std::vector<std::pair<double, cq::RayFragment>> list;
+  const cq::BlendMode mode = static_cast<cq::BlendMode>(this->BlendMode);
+  for (vtkIdType p = 0; p < nb; ++p)
+  {
+    double px[4] = { 0, 0, 0, 0 };
+    double firstHit = -1;
+    if (projection)
+    {
+      cq::ProjectionState st;
+      for (int r = 0; r < nranks; ++r)
+      {
+        cq::ProjectionState o;
+        o.Any = Take<uint8_t>(head[r]) != 0;
+        o.Best = Take<double>(head[r]);
+        o.Sum = Take<double>(head[r]);
+        o.Total = Take<double>(head[r]);
+        o.FirstHit = Take<float>(head[r]);
+        cq::MergeProjection(mode, st, o);
+      }
+      cq::FinishProjection(frame.TF, mode, st, px);
+      firstHit = st.FirstHit;
+    }
+    else
+    {
+      list.clear();
+      for (int r = 0; r < nranks; ++r)
+      {
+        const uint16_t n = Take<uint16_t>(head[r]);
+        for (uint16_t k = 0; k < n; ++k)
+        {
+          cq::RayFragment f;
+          f.S = Take<double>(body[r]);
+          f.Depth = Take<float>(body[r]);
+          f.RGB[0] = Take<float>(body[r]);
+          f.RGB[1] = Take<float>(body[r]);
+          f.RGB[2] = Take<float>(body[r]);
+          f.Transmittance = Take<float>(body[r]);
+          list.emplace_back(f.S, f);
+        }
+      }
+      // Ranks in order: equal starts (zero-length contacts) keep rank order.
+      std::stable_sort(list.begin(), list.end(),
+        [](const std::pair<double, cq::RayFragment>& a, const std::pair<double, cq::RayFragment>& b)
+        { return a.first < b.first; });
+      double T = 1;
+      for (const auto& e : list)
+      {
+        const cq::RayFragment& f = e.second;
+        if (f.Depth >= 0 && (firstHit < 0 || f.Depth < firstHit))
+        {
+          firstHit = f.Depth;
+        }
+        cq::CompositeFragment(px, T, f);
+        if (frame.IsSurface)
+        {
+          break; // the nearest hit only
+        }
+      }
+    }
+    for (int r = 0; r < nranks && !counts.empty(); ++r)
+    {
+      bandCounts[p] += Take<int32_t>(tail[r]);
+    }
+    for (int c = 0; c < 4; ++c)
+    {
+      rgba[4 * p + c] = static_cast<float>(px[c]);
+    }
+    for (int c = 0; c < 3; ++c)
+    {
+      const double v = std::min(1.0, std::max(0.0, px[c] + (1.0 - px[3]) * this->Background[c]));
+      colors[4 * p + c] = static_cast<unsigned char>(v * 255.0 + 0.5);
+    }
+    colors[4 * p + 3] = 255;
+    depth[p] = static_cast<float>(firstHit);
+  }
+  recv.clear();
+
+  // The bands on rank 0.
+  std::vector<char> band;
+  band.reserve(static_cast<size_t>(nb) * 28);
+  band.insert(band.end(), reinterpret_cast<const char*>(rgba.data()),
+    reinterpret_cast<const char*>(rgba.data() + rgba.size()));
+  band.insert(band.end(), reinterpret_cast<const char*>(colors.data()),
+    reinterpret_cast<const char*>(colors.data() + colors.size()));
+  band.insert(band.end(), reinterpret_cast<const char*>(depth.data()),
+    reinterpret_cast<const char*>(depth.data() + depth.size()));
+  band.insert(band.end(), reinterpret_cast<const char*>(bandCounts.data()),
+    reinterpret_cast<const char*>(bandCounts.data() + bandCounts.size()));
+  std::vector<std::vector<char>> bands;
+  in.LastBytesSent += D::Gather(controller, band, bands, 0);
+  if (rank != 0)
+  {
+    return 1; // the finished image is rank 0's
+  }
+  output->SetExtent(0, W - 1, 0, H - 1, 0, 0);
+  output->SetSpacing(1, 1, 1);
+  output->SetOrigin(0, 0, 0);
+  Outputs out(npix, this->ComputeDepth, this->ComputeSegmentCounts);
+  for (int r = 0; r < nranks; ++r)
+  {
+    const vtkIdType q0 = static_cast<vtkIdType>(BandRow(r, nranks, H)) * W;
+    const vtkIdType n = static_cast<vtkIdType>(BandRow(r + 1, nranks, H)) * W - q0;
+    const char* b = bands[r].data();
+    std::memcpy(out.RGBA->GetPointer(4 * q0), b, 16 * n);
+    std::memcpy(out.Colors->GetPointer(4 * q0), b + 16 * n, 4 * n);
+    if (out.Depth)
+    {
+      std::memcpy(out.Depth->GetPointer(q0), b + 20 * n, 4 * n);
+    }
+    if (out.Counts)
+    {
+      std::memcpy(out.Counts->GetPointer(q0), b + 24 * n, 4 * n);
+    }
+  }
   out.AttachTo(output);
   return 1;
 }
@@ -853,4 +1438,11 @@ void vtkCurvedQuadraticRayCaster::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "EdgeColor: " << this->EdgeColor[0] << ", " << this->EdgeColor[1] << ", "
      << this->EdgeColor[2] << "\n";
   os << indent << "RayLengths: " << (this->Internals->RayLengths.empty() ? "none" : "set") << "\n";
+  os << indent << "Controller: " << this->Controller;
+  if (this->Controller)
+  {
+    os << " (" << this->Controller->GetNumberOfProcesses() << " processes)";
+  }
+  os << "\n";
+  os << indent << "MaximumNumberOfFragments: " << this->MaximumNumberOfFragments << "\n";
 }

@@ -82,6 +82,35 @@
  *
  * Threads: vtkSMPTools over 8 x 8 pixel tiles; every pixel is computed alone, so
  * the image is bit-for-bit the same for any number of threads.
+ *
+ * Distributed runs (SetController with more than one process; by default the
+ * global controller, as vtkPProbeFilter has it): each rank's input is its own
+ * piece of the mesh, any partition of the cells (interleaved, non-convex, or
+ * none at all on some ranks). The mesh bounds and the field's range are
+ * reduced over the ranks, so the default view and transfer function are the
+ * whole mesh's. Each rank casts every pixel through its own cells and keeps
+ * each ray's runs of consecutive segments as fragments (where the run starts,
+ * its premultiplied colour and transmittance); the fragments of one ray from
+ * different ranks are disjoint, so sorted and composited "over" they give the
+ * one-process integral. A ray's share of MaximumError is taken from its chord
+ * through the whole mesh's bounds (every rank knows it), so the contract holds
+ * for the assembled image; the result is within 2 MaximumError of the
+ * one-process image (both are within MaximumError of the exact integral).
+ * Fragments go by direct send to the rank owning their band of image rows
+ * (H / N rows each), which composites them; the bands are gathered on rank 0.
+ * Rank 0's output is the finished image; the others' outputs are empty. Each
+ * rank sends at most MaximumNumberOfFragments per pixel: beyond that its
+ * farther runs are composited into one (exact unless another rank's cells lie
+ * between them; such pixels are counted and warned about). Early ray
+ * termination is per rank: a rank keeps tracing behind another rank's opaque
+ * fragments (work lost, not accuracy). The intensity projections send their
+ * running extreme or mean per pixel instead; the surface representation the
+ * nearest hit, after the ranks have matched the faces between their pieces
+ * (the same three corner points) and left them out, so the surface is the
+ * whole mesh's from any camera, inside the mesh too.
+ * Errors are agreed: when a rank fails, every rank reports the same error,
+ * naming the failing rank ("rank R of N: ..."), and returns 0; an abort on
+ * any rank ends the render on all.
  */
 #ifndef vtkCurvedQuadraticRayCaster_h
 #define vtkCurvedQuadraticRayCaster_h
@@ -92,6 +121,8 @@
 #include <memory> // for std::unique_ptr
 
 class vtkCamera;
+class vtkImageData;
+class vtkMultiProcessController;
 class vtkVolumeProperty;
 
 class CURVEDQUADRATICFILTERS_EXPORT vtkCurvedQuadraticRayCaster : public vtkImageAlgorithm
@@ -358,6 +389,28 @@ public:
   /// Bytes held by the mesh tables plus the acceleration structure.
   size_t GetAccelerationMemory() const;
 
+  ///@{
+  /// The processes of a distributed run (see above). The constructor takes
+  /// vtkMultiProcessController::GetGlobalController(); nullptr or one process
+  /// renders alone.
+  virtual void SetController(vtkMultiProcessController*);
+  vtkGetObjectMacro(Controller, vtkMultiProcessController);
+  ///@}
+
+  ///@{
+  /// Distributed runs: the most fragments a rank sends for one pixel
+  /// (default 16, in [1, 65535]); see above for what happens beyond.
+  vtkSetClampMacro(MaximumNumberOfFragments, int, 1, 65535);
+  vtkGetMacro(MaximumNumberOfFragments, int);
+  ///@}
+
+  /// Distributed runs, this rank's part of the last render: fragments sent
+  /// (after merging), bytes sent to other ranks (fragments and image bands),
+  /// pixels whose fragments were merged. 0 for one process.
+  vtkIdType GetLastNumberOfFragments() const;
+  vtkIdType GetLastNumberOfBytesSent() const;
+  vtkIdType GetLastNumberOfMergedPixels() const;
+
   /// The output follows the camera and the volume property (and its transfer functions).
   vtkMTimeType GetMTime() override;
 
@@ -401,6 +454,8 @@ protected:
   bool EdgeVisibility = false;
   double EdgeWidth = 1;
   double EdgeColor[3] = { 0, 0, 0 };
+  vtkMultiProcessController* Controller = nullptr;
+  int MaximumNumberOfFragments = 16;
 
 private:
   vtkCurvedQuadraticRayCaster(const vtkCurvedQuadraticRayCaster&) = delete;
@@ -408,6 +463,15 @@ private:
   bool CheckSettings();
   bool CheckRayLengths();
   bool GatherIsoValues(const double range[2]);
+  struct vtkFrame;
+  // The mesh and field of this rank's input (none when `empty`); 0: ok,
+  // 1: aborted, 2: failed (as vtkCurvedQuadraticDistributed::Status).
+  int PrepareMesh(vtkInformationVector** inputVector, bool allowEmpty, bool& empty);
+  // What every ray reads, from the (whole mesh's) bounds and field range.
+  bool PrepareFrame(
+    vtkFrame& frame, const double bounds[6], const double range[2], double diagonal, bool empty);
+  int RenderDistributed(vtkMultiProcessController* controller, vtkInformationVector** inputVector,
+    vtkImageData* output);
   template <typename Functor>
   void RenderTiles(Functor& tiles, vtkIdType tilesY, double progress0);
 

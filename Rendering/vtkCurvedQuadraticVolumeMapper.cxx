@@ -66,6 +66,9 @@ vtkCurvedQuadraticVolumeMapper::vtkCurvedQuadraticVolumeMapper()
   this->RayCamera->SetPosition(0, 0, 0);
   this->RayCamera->SetFocalPoint(0, 0, -1);
   this->RayCamera->SetViewUp(0, 1, 0);
+  // A render window draws what this process holds: the ray caster renders
+  // alone, even in an MPI program (no rank would see the others' image).
+  this->RayCaster->SetController(nullptr);
   // Messages of the ray caster become the mapper's, so observers of the
   // mapper (and users reading the output window) see who failed.
   this->MessageRelay->SetClientData(this);

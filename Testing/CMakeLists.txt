@@ -590,3 +590,27 @@ cq_example_check(ExampleCompareLinearisedLegacyVtk CompareLinearised error
 cq_example_check(ExampleCompareLinearisedNoDisplay CompareLinearised error
   "^CompareLinearised: error: no X display \\(DISPLAY is not set\\): run under xvfb-run"
   ARGS @DATA@ --array f --out @OUTPUT@)
+
+# Distributed runs under mpirun with 2, 3 and 4 ranks (more ranks than cores
+# need --oversubscribe; root needs --allow-run-as-root).
+find_program(CQ_MPIRUN NAMES mpirun mpiexec)
+if (CQ_MPIRUN)
+  add_executable(TestDistributed Parallel/TestDistributed.cxx)
+  target_include_directories(TestDistributed PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Filters")
+  target_compile_options(TestDistributed PRIVATE ${CQ_WARNING_FLAGS})
+  target_compile_definitions(TestDistributed PRIVATE "CQ_DATA_DIR=\"${CQ_DATA_DIR}\"")
+  target_link_libraries(TestDistributed PRIVATE CurvedQuadratic::Filters VTK::ParallelMPI
+    VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOLegacy VTK::RenderingCore GTest::gtest)
+  set(CQ_MPIRUN_FLAGS --oversubscribe --allow-run-as-root CACHE STRING "Flags of mpirun in the tests")
+  # Sanitized builds run ~10x slower: 2 ranks only there.
+  set(cq_rank_counts 2 3 4)
+  if (CQ_SANITIZE)
+    set(cq_rank_counts 2)
+  endif ()
+  foreach (n IN LISTS cq_rank_counts)
+    add_test(NAME TestDistributed.ranks${n}
+      COMMAND ${CQ_MPIRUN} ${CQ_MPIRUN_FLAGS} -np ${n} $<TARGET_FILE:TestDistributed>)
+    set_tests_properties(TestDistributed.ranks${n} PROPERTIES LABELS parallel
+      TIMEOUT 900 PROCESSORS 2 ENVIRONMENT "OMPI_MCA_mpi_yield_when_idle=1")
+  endforeach ()
+endif ()

@@ -20,8 +20,12 @@ fi
 cmake --build "$dir" -j "$(nproc)"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export ASAN_OPTIONS="detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1"
-# Everything but the OpenGL tests with LeakSanitizer on.
-ctest --test-dir "$dir" --output-on-failure -j "$(nproc)" --timeout 1800 -LE rendering
+# Everything but the OpenGL and MPI tests with LeakSanitizer on.
+ctest --test-dir "$dir" --output-on-failure -j "$(nproc)" --timeout 1800 -LE "rendering|parallel"
+# The MPI tests (label parallel) with leak checking off: OpenMPI keeps its
+# own allocations past MPI_Finalize. ASan's memory errors and UBSan stay on.
+ASAN_OPTIONS="detect_leaks=0:strict_string_checks=1:detect_stack_use_after_return=1" \
+  ctest --test-dir "$dir" --output-on-failure -j 1 --timeout 1800 -L parallel
 # The tests that open an OpenGL context (label rendering) with leak checking
 # off: Mesa's software rasterizer (swrast_dri.so) leaves calloc'ed blocks at
 # exit (2 to 40 of 56 bytes), and the unwinder often attributes them to the

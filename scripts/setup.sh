@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 run=1
 [[ "${1:-}" == "--no-run" ]] && run=0
 
-packages=(build-essential cmake libvtk9-dev libgtest-dev xvfb xauth clang libclang-rt-14-dev gmsh)
+packages=(build-essential cmake libvtk9-dev libgtest-dev openmpi-bin xvfb xauth clang libclang-rt-14-dev gmsh)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -41,7 +41,8 @@ set(cq_kernel_headers
   cqFieldExtrema.h
   cqSurfaceView.h
   cqSegmentLight.h
-  cqVolumeShading.h)
+  cqVolumeShading.h
+  cqRayFragments.h)
 set(cq_kernel_sources
   cqBVH.cxx
   cqMesh.cxx
@@ -60,7 +61,8 @@ set(cq_kernel_sources
   cqSurfaceHit.cxx
   cqIsoSurface.cxx
   cqSurfaceView.cxx
-  cqVolumeShading.cxx)
+  cqVolumeShading.cxx
+  cqRayFragments.cxx)
 list(TRANSFORM cq_kernel_headers PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
 list(TRANSFORM cq_kernel_sources PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
 

@@ -11,7 +11,7 @@
 namespace cq
 {
 
-BoundaryMasks MakeBoundaryMasks(const TraceScene& scene)
+BoundaryMasks MakeBoundaryMasks(const TraceScene& scene, const uint8_t* excluded)
 {
   BoundaryMasks masks;
   const Mesh& m = *scene.M;
@@ -19,7 +19,7 @@ BoundaryMasks MakeBoundaryMasks(const TraceScene& scene)
   masks.Face.resize(static_cast<size_t>(nf));
   for (int64_t f = 0; f < nf; ++f)
   {
-    masks.Face[f] = m.FaceOther[f].Element < 0 ? 1 : 0;
+    masks.Face[f] = m.FaceOther[f].Element < 0 && !(excluded && excluded[f]) ? 1 : 0;
   }
   scene.Faces.MarkNodes(masks.Face.data(), masks.Node);
   return masks;

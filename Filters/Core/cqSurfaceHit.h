@@ -24,7 +24,9 @@ struct BoundaryMasks
   size_t MemoryBytes() const { return this->Face.capacity() + this->Node.capacity(); }
 };
 
-BoundaryMasks MakeBoundaryMasks(const TraceScene& scene);
+/// excluded (optional, one per face): faces left out although on the
+/// boundary (a piece's faces shared with another process's piece).
+BoundaryMasks MakeBoundaryMasks(const TraceScene& scene, const uint8_t* excluded = nullptr);
 
 /// The first boundary crossing of a ray.
 struct SurfaceHit

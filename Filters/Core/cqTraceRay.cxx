@@ -141,6 +141,57 @@ void SegmentFieldRange(
   hi = std::min(std::min(fb[1], mid + half), std::max(f0, f1) + bow);
 }
 
+/// CollectFragments: cuts a ray's light into runs of consecutive segments.
+/// Begin(seg) before a segment is used (or skipped) closes the open run when
+/// seg starts past its end (a gap: other processes' cells, or outside),
+/// pushing the run's light and starting the next one from transmittance 1.
+struct RunCutter
+{
+  std::vector<RayFragment>* Out = nullptr; // nullptr: one run, nothing pushed
+  double GapTol = 0;
+  double DirLen = 1;
+  bool Open = false;
+  double Start = 0, End = 0;
+
+  void Begin(const RaySegment& seg, RayResult& result, double& T)
+  {
+    if (!this->Out)
+    {
+      return;
+    }
+    if (this->Open && seg.S0 > this->End + this->GapTol)
+    {
+      this->Close(result, T);
+    }
+    if (!this->Open)
+    {
+      this->Open = true;
+      this->Start = seg.S0;
+    }
+    this->End = std::max(this->End, seg.S1);
+  }
+
+  void Close(RayResult& result, double& T)
+  {
+    if (!this->Out || !this->Open)
+    {
+      return;
+    }
+    RayFragment f;
+    f.S = this->Start;
+    f.Depth = static_cast<float>(result.FirstHit);
+    for (int c = 0; c < 3; ++c)
+    {
+      f.RGB[c] = static_cast<float>(result.RGBA[c]);
+    }
+    f.Transmittance = static_cast<float>(T);
+    this->Out->push_back(f);
+    this->Open = false;
+    result = RayResult();
+    T = 1.0;
+  }
+};
+
 /// Crossings of one piece taken at once (more: the piece is halved).
 constexpr int kMaxIsoCrossings = 64;
 
@@ -159,9 +210,12 @@ RayResult TraceIsosurface(
   const Vec3 toViewer = (-1.0 / dirLen) * ray.Direction;
   double T = 1.0;
   IsoCrossing hits[kMaxIsoCrossings];
+  RunCutter runs{ in.CollectFragments ? &scratch.Fragments : nullptr,
+    2e-10 * in.Scene->Size / dirLen, dirLen };
   for (const RaySegment& seg : scratch.Segments)
   {
     ++stats.Segments;
+    runs.Begin(seg, result, T);
     const double len = (seg.S1 - seg.S0) * dirLen;
     double lo, hi;
     if (len > 0)
@@ -219,9 +273,10 @@ RayResult TraceIsosurface(
     }
     if (w == Walk::Stop)
     {
-      return result;
+      break;
     }
   }
+  runs.Close(result, T);
   return result;
 }
 
@@ -240,8 +295,9 @@ RayResult TraceProjection(
     : std::max(in.FieldFloor,
         std::min(in.FieldScale,
           slope > 0 ? kFieldShare * in.Options.MaximumError / slope : in.FieldScale));
-  bool any = false;
-  double best = 0, sum = 0, total = 0;
+  ProjectionState state;
+  bool& any = state.Any;
+  double &best = state.Best, &sum = state.Sum, &total = state.Total;
   for (const RaySegment& seg : scratch.Segments)
   {
     ++stats.Segments;
@@ -290,19 +346,12 @@ RayResult TraceProjection(
       return result;
     }
   }
-  if (!any)
+  state.FirstHit = result.FirstHit;
+  if (in.CollectFragments)
   {
-    return result;
+    result.Projection = state;
   }
-  const double f = mode == BlendMode::AverageIntensity ? sum / total : best;
-  const double a = std::min(1.0, std::max(0.0, tf.OpacityAt(f)));
-  double rgb[3];
-  tf.ColorAt(f, rgb);
-  for (int c = 0; c < 3; ++c)
-  {
-    result.RGBA[c] = a * rgb[c];
-  }
-  result.RGBA[3] = a;
+  FinishProjection(tf, mode, state, result.RGBA);
   return result;
 }
 }
@@ -339,6 +388,7 @@ RayResult TraceRay(
   const TransferFunction& tf = *in.Transfer;
   const TraceOptions& opt = in.Options;
   const Mesh& m = *scene.M;
+  scratch.Fragments.clear();
   const double dirLen = Norm(ray.Direction);
   if (!(dirLen > 0))
   {
@@ -373,11 +423,18 @@ RayResult TraceRay(
     return visible ? !visible[e] : tf.IsTransparentOver(fb[0], fb[1]);
   };
   double totalLength = 0;
-  for (const RaySegment& seg : scratch.Segments)
+  if (in.LengthBox)
   {
-    if (!invisible(seg.Element))
+    totalLength = ChordLength(*in.LengthBox, ray, sMax);
+  }
+  else
+  {
+    for (const RaySegment& seg : scratch.Segments)
     {
-      totalLength += (seg.S1 - seg.S0) * dirLen;
+      if (!invisible(seg.Element))
+      {
+        totalLength += (seg.S1 - seg.S0) * dirLen;
+      }
     }
   }
   const double tolPerLength = totalLength > 0 ? IntegrationToleranceOf(opt) / totalLength : 0.0;
@@ -393,9 +450,12 @@ RayResult TraceRay(
   light.GradOpacity =
     in.GradientOpacity && in.GradientOpacity->Active() ? in.GradientOpacity : nullptr;
   light.ToViewer = (-1.0 / dirLen) * ray.Direction;
+  RunCutter runs{ in.CollectFragments ? &scratch.Fragments : nullptr, 2e-10 * scene.Size / dirLen,
+    dirLen };
   for (const RaySegment& seg : scratch.Segments)
   {
     ++stats.Segments;
+    runs.Begin(seg, result, T);
     if (result.FirstHit < 0)
     {
       result.FirstHit = seg.S0 * dirLen;
@@ -449,9 +509,14 @@ RayResult TraceRay(
     if (w != Walk::Continue)
     {
       result.Cancelled = w == Walk::Cancelled;
+      if (!result.Cancelled)
+      {
+        runs.Close(result, T);
+      }
       return result;
     }
   }
+  runs.Close(result, T);
   return result;
 }
 

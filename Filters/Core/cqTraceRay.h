@@ -8,6 +8,7 @@
 #include "cqCulling.h"
 #include "cqFieldTables.h"
 #include "cqIntegrate.h"
+#include "cqRayFragments.h"
 #include "cqSegments.h"
 #include "cqShading.h"
 #include "cqTraceOptions.h"
@@ -38,6 +39,8 @@ struct TraceScratch
   std::vector<RayHit> Hits;
   std::vector<RaySegment> Segments;
   SegmentPiece Pieces[kSplitStack]; // here, not on TraceRay's stack: its Vec3s zero on construction
+  /// TraceInputs::CollectFragments: the ray's fragments, front to back.
+  std::vector<RayFragment> Fragments;
 };
 
 /// What a trace reads: the scene, the field and its tables, the transfer
@@ -79,6 +82,18 @@ struct TraceInputs
   /// piece, not for a whole ray.
   bool (*Cancel)(void* context) = nullptr;
   void* CancelContext = nullptr;
+  /// Part of a mesh split across processes (cqRayFragments.h). Composite and
+  /// Isosurface: the ray's light goes to TraceScratch::Fragments, one per
+  /// run of consecutive segments, each composited from transmittance 1 (so
+  /// early termination is per run); RayResult's RGBA and FirstHit are then
+  /// left empty.
+  /// The projections: RayResult::Projection holds the state to merge.
+  bool CollectFragments = false;
+  /// Optional: the ray's length in the mesh, for its share of MaximumError,
+  /// is taken as its chord through this box (local frame) instead of the
+  /// length of its visible segments: the same on every process, and an
+  /// upper bound of the whole ray's, so the tolerances hold for the whole.
+  const Box3* LengthBox = nullptr;
 };
 
 /// What one ray gives.
@@ -89,6 +104,8 @@ struct RayResult
   /// first crossing), -1: none.
   double FirstHit = -1;
   bool Cancelled = false; ///< TraceInputs::Cancel stopped the ray: RGBA is incomplete
+  /// The projections with TraceInputs::CollectFragments: the state to merge.
+  ProjectionState Projection;
 };
 
 /// The field tolerance (field units) of a ray whose visible segments add up
