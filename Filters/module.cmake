@@ -13,6 +13,7 @@ set(_cq_private_classes
   vtkCurvedQuadraticCamera
   vtkCurvedQuadraticCompositeInput
   vtkCurvedQuadraticDistributed
+  vtkCurvedQuadraticFragmentCompositor
   vtkCurvedQuadraticIntake
   vtkCurvedQuadraticSceneCache
   vtkCurvedQuadraticTransferFunction)

@@ -3,6 +3,7 @@
 
 #include "vtkCurvedQuadraticCamera.h"
 #include "vtkCurvedQuadraticDistributed.h"
+#include "vtkCurvedQuadraticFragmentCompositor.h"
 #include "vtkCurvedQuadraticSceneCache.h"
 #include "vtkCurvedQuadraticTransferFunction.h"
 
@@ -419,33 +420,6 @@ struct FragmentRenderer
   }
 };
 
-// Distributed runs: the bytes of one pixel's fragment on the wire.
-constexpr size_t kFragmentBytes = sizeof(double) + 5 * sizeof(float);
-// ... and of one pixel's projection state.
-constexpr size_t kProjectionBytes = 1 + 3 * sizeof(double) + sizeof(float);
-
-template <typename T>
-void Put(std::vector<char>& b, const T& v)
-{
-  const size_t at = b.size();
-  b.resize(at + sizeof(T));
-  std::memcpy(b.data() + at, &v, sizeof(T));
-}
-
-template <typename T>
-T Take(const char*& p)
-{
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  p += sizeof(T);
-  return v;
-}
-
-// The rows of band b of n over H rows.
-inline int BandRow(int b, int n, int H)
-{
-  return static_cast<int>(static_cast<int64_t>(b) * H / n);
-}
 }
 
 //------------------------------------------------------------------------------
@@ -1183,184 +1157,37 @@ int vtkCurvedQuadraticRayCaster::RenderDistributed(
   }
   in.LastFragments = static_cast<vtkIdType>(frags.size());
 
-  // Direct send: band b of the image rows goes to rank b.
-  std::vector<std::vector<char>> send(static_cast<size_t>(nranks));
-  for (int b = 0; b < nranks; ++b)
+  // The image: composited over the ranks, on rank 0.
+  vtkCurvedQuadraticFragmentCompositor::LocalImage local;
+  local.Width = W;
+  local.Height = H;
+  local.Count = std::move(count);
+  local.Begin = std::move(begin);
+  local.Fragments = std::move(frags);
+  local.Projection = std::move(states);
+  local.SegmentCounts = std::move(counts);
+  vtkCurvedQuadraticFragmentCompositor::Settings how;
+  how.Mode = static_cast<cq::BlendMode>(this->BlendMode);
+  how.Projection = projection;
+  how.Surface = frame.IsSurface;
+  how.Transfer = &frame.TF;
+  std::copy(this->Background, this->Background + 3, how.Background);
+  std::unique_ptr<Outputs> out;
+  if (rank == 0)
   {
-    const vtkIdType p0 = static_cast<vtkIdType>(BandRow(b, nranks, H)) * W;
-    const vtkIdType p1 = static_cast<vtkIdType>(BandRow(b + 1, nranks, H)) * W;
-    std::vector<char>& buf = send[b];
-    if (projection)
-    {
-      buf.reserve(static_cast<size_t>(p1 - p0) * kProjectionBytes);
-      for (vtkIdType p = p0; p < p1; ++p)
-      {
-        const cq::ProjectionState& st = states[p];
-        Put<uint8_t>(buf, st.Any ? 1 : 0);
-        Put(buf, st.Best);
-        Put(buf, st.Sum);
-        Put(buf, st.Total);
-        Put(buf, static_cast<float>(st.FirstHit));
-      }
-    }
-    else
-    {
-      buf.reserve(static_cast<size_t>(p1 - p0) * 2 +
-        static_cast<size_t>(begin[p1] - begin[p0]) * kFragmentBytes);
-      for (vtkIdType p = p0; p < p1; ++p)
-      {
-        Put(buf, count[p]);
-      }
-      for (vtkIdType k = begin[p0]; k < begin[p1]; ++k)
-      {
-        const cq::RayFragment& f = frags[k];
-        Put(buf, f.S);
-        Put(buf, f.Depth);
-        Put(buf, f.RGB[0]);
-        Put(buf, f.RGB[1]);
-        Put(buf, f.RGB[2]);
-        Put(buf, f.Transmittance);
-      }
-    }
-    for (vtkIdType p = p0; !counts.empty() && p < p1; ++p)
-    {
-      Put<int32_t>(buf, counts[p]);
-    }
+    output->SetExtent(0, W - 1, 0, H - 1, 0, 0);
+    output->SetSpacing(1, 1, 1);
+    output->SetOrigin(0, 0, 0);
+    out.reset(new Outputs(npix, this->ComputeDepth, this->ComputeSegmentCounts));
   }
-  std::vector<std::vector<char>> recv;
-  in.LastBytesSent = D::Exchange(controller, send, recv);
-  send.clear();
-  std::vector<cq::RayFragment>().swap(frags);
-
-  // This rank's band, composited.
-  const int y0 = BandRow(rank, nranks, H), y1 = BandRow(rank + 1, nranks, H);
-  const vtkIdType nb = static_cast<vtkIdType>(y1 - y0) * W;
-  std::vector<float> rgba(static_cast<size_t>(4 * nb)), depth(static_cast<size_t>(nb));
-  std::vector<unsigned char> colors(static_cast<size_t>(4 * nb));
-  std::vector<int32_t> bandCounts(static_cast<size_t>(nb), 0);
-  std::vector<const char*> head(nranks), body(nranks), tail(nranks);
-  for (int r = 0; r < nranks; ++r)
+  in.LastBytesSent = vtkCurvedQuadraticFragmentCompositor::Composite(controller, local, how,
+    out ? out->RGBA->GetPointer(0) : nullptr, out ? out->Colors->GetPointer(0) : nullptr,
+    out && out->Depth ? out->Depth->GetPointer(0) : nullptr,
+    out && out->Counts ? out->Counts->GetPointer(0) : nullptr);
+  if (out)
   {
-    const char* data = recv[r].data();
-    head[r] = data;
-    body[r] = data + (projection ? 0 : 2 * nb);
-    tail[r] = data + recv[r].size() - (counts.empty() ? 0 : 4 * nb);
+    out->AttachTo(output); // the other ranks' outputs stay empty
   }
-  std::vector<std::pair<double, cq::RayFragment>> list;
-  const cq::BlendMode mode = static_cast<cq::BlendMode>(this->BlendMode);
-  for (vtkIdType p = 0; p < nb; ++p)
-  {
-    double px[4] = { 0, 0, 0, 0 };
-    double firstHit = -1;
-    if (projection)
-    {
-      cq::ProjectionState st;
-      for (int r = 0; r < nranks; ++r)
-      {
-        cq::ProjectionState o;
-        o.Any = Take<uint8_t>(head[r]) != 0;
-        o.Best = Take<double>(head[r]);
-        o.Sum = Take<double>(head[r]);
-        o.Total = Take<double>(head[r]);
-        o.FirstHit = Take<float>(head[r]);
-        cq::MergeProjection(mode, st, o);
-      }
-      cq::FinishProjection(frame.TF, mode, st, px);
-      firstHit = st.FirstHit;
-    }
-    else
-    {
-      list.clear();
-      for (int r = 0; r < nranks; ++r)
-      {
-        const uint16_t n = Take<uint16_t>(head[r]);
-        for (uint16_t k = 0; k < n; ++k)
-        {
-          cq::RayFragment f;
-          f.S = Take<double>(body[r]);
-          f.Depth = Take<float>(body[r]);
-          f.RGB[0] = Take<float>(body[r]);
-          f.RGB[1] = Take<float>(body[r]);
-          f.RGB[2] = Take<float>(body[r]);
-          f.Transmittance = Take<float>(body[r]);
-          list.emplace_back(f.S, f);
-        }
-      }
-      // Ranks in order: equal starts (zero-length contacts) keep rank order.
-      std::stable_sort(list.begin(), list.end(),
-        [](const std::pair<double, cq::RayFragment>& a, const std::pair<double, cq::RayFragment>& b)
-        { return a.first < b.first; });
-      double T = 1;
-      for (const auto& e : list)
-      {
-        const cq::RayFragment& f = e.second;
-        if (f.Depth >= 0 && (firstHit < 0 || f.Depth < firstHit))
-        {
-          firstHit = f.Depth;
-        }
-        cq::CompositeFragment(px, T, f);
-        if (frame.IsSurface)
-        {
-          break; // the nearest hit only
-        }
-      }
-    }
-    for (int r = 0; r < nranks && !counts.empty(); ++r)
-    {
-      bandCounts[p] += Take<int32_t>(tail[r]);
-    }
-    for (int c = 0; c < 4; ++c)
-    {
-      rgba[4 * p + c] = static_cast<float>(px[c]);
-    }
-    for (int c = 0; c < 3; ++c)
-    {
-      const double v = std::min(1.0, std::max(0.0, px[c] + (1.0 - px[3]) * this->Background[c]));
-      colors[4 * p + c] = static_cast<unsigned char>(v * 255.0 + 0.5);
-    }
-    colors[4 * p + 3] = 255;
-    depth[p] = static_cast<float>(firstHit);
-  }
-  recv.clear();
-
-  // The bands on rank 0.
-  std::vector<char> band;
-  band.reserve(static_cast<size_t>(nb) * 28);
-  band.insert(band.end(), reinterpret_cast<const char*>(rgba.data()),
-    reinterpret_cast<const char*>(rgba.data() + rgba.size()));
-  band.insert(band.end(), reinterpret_cast<const char*>(colors.data()),
-    reinterpret_cast<const char*>(colors.data() + colors.size()));
-  band.insert(band.end(), reinterpret_cast<const char*>(depth.data()),
-    reinterpret_cast<const char*>(depth.data() + depth.size()));
-  band.insert(band.end(), reinterpret_cast<const char*>(bandCounts.data()),
-    reinterpret_cast<const char*>(bandCounts.data() + bandCounts.size()));
-  std::vector<std::vector<char>> bands;
-  in.LastBytesSent += D::Gather(controller, band, bands, 0);
-  if (rank != 0)
-  {
-    return 1; // the finished image is rank 0's
-  }
-  output->SetExtent(0, W - 1, 0, H - 1, 0, 0);
-  output->SetSpacing(1, 1, 1);
-  output->SetOrigin(0, 0, 0);
-  Outputs out(npix, this->ComputeDepth, this->ComputeSegmentCounts);
-  for (int r = 0; r < nranks; ++r)
-  {
-    const vtkIdType q0 = static_cast<vtkIdType>(BandRow(r, nranks, H)) * W;
-    const vtkIdType n = static_cast<vtkIdType>(BandRow(r + 1, nranks, H)) * W - q0;
-    const char* b = bands[r].data();
-    std::memcpy(out.RGBA->GetPointer(4 * q0), b, 16 * n);
-    std::memcpy(out.Colors->GetPointer(4 * q0), b + 16 * n, 4 * n);
-    if (out.Depth)
-    {
-      std::memcpy(out.Depth->GetPointer(q0), b + 20 * n, 4 * n);
-    }
-    if (out.Counts)
-    {
-      std::memcpy(out.Counts->GetPointer(q0), b + 24 * n, 4 * n);
-    }
-  }
-  out.AttachTo(output);
   return 1;
 }
 
