@@ -42,6 +42,9 @@ struct vtkCurvedQuadraticCutter::vtkInternals
   vtkIdType ElementsTouched = 0;
   // AbortExecute: set from any thread while RequestData polls it.
   std::atomic<bool> Abort{ false };
+  // Distributed runs: the frame every piece shares (the whole mesh's bounds' centre).
+  bool HaveFrameOrigin = false;
+  double FrameOrigin[3] = { 0, 0, 0 };
 };
 
 // An input array to resample, copied to doubles once, and its output.
@@ -507,8 +510,9 @@ bool vtkCurvedQuadraticCutter::CollectArrays(
 }
 
 //------------------------------------------------------------------------------
-vtkSmartPointer<vtkCharArray> vtkCurvedQuadraticCutter::CutRows(
-  const cq::Vec3& O, const cq::Vec3& U, const cq::Vec3& V, std::vector<vtkSource>& sources)
+vtkSmartPointer<vtkCharArray> vtkCurvedQuadraticCutter::CutRows(const cq::Vec3& O,
+  const cq::Vec3& U, const cq::Vec3& V, std::vector<vtkSource>& sources, const cq::Box3* meshBox,
+  bool markClosed)
 {
   const cq::Mesh& mesh = this->Internals->Cache.GetMesh();
   const int nx = this->Resolution[0], ny = this->Resolution[1];
@@ -525,6 +529,10 @@ vtkSmartPointer<vtkCharArray> vtkCurvedQuadraticCutter::CutRows(
   for (const cq::Vec3& p : mesh.Control)
   {
     box.Add(p);
+  }
+  if (meshBox)
+  {
+    box = *meshBox;
   }
   vtkSMPThreadLocal<cq::TraceScratch> scratch;
   vtkSMPThreadLocal<std::vector<cq::RowSample>> rowBuf;
@@ -547,7 +555,7 @@ vtkSmartPointer<vtkCharArray> vtkCurvedQuadraticCutter::CutRows(
       {
         const vtkIdType id = j * nx + i;
         const cq::RowSample& rs = row[i];
-        maskPtr[id] = rs.Element >= 0 ? 1 : 0;
+        maskPtr[id] = rs.Element < 0 ? 0 : (markClosed && rs.Closed ? 2 : 1);
         if (rs.Element >= 0)
         {
           touched[rs.Element].store(1, std::memory_order_relaxed);
@@ -776,8 +784,8 @@ int vtkCurvedQuadraticCutter::CutDistributed(
       {
         status = D::FAILED;
       }
-      else if (!in.Cache.UpdateMesh(
-                 this, input, this->SkipUnsupportedCells, this->SkipInvalidCells))
+      else if (!in.Cache.UpdateMesh(this, input, this->SkipUnsupportedCells, this->SkipInvalidCells,
+                 in.HaveFrameOrigin ? in.FrameOrigin : nullptr))
       {
         status = this->GetAbortExecute() ? D::ABORTED : D::FAILED;
       }
@@ -801,6 +809,48 @@ int vtkCurvedQuadraticCutter::CutDistributed(
     vtkErrorMacro("Input mesh: no rank has cells (all " << nranks << " pieces are empty)");
     return 0;
   }
+  // Every piece in the whole mesh's frame, as one process has it (the centre
+  // of its bounds): what the pieces share, they then compute bit for bit alike.
+  const cq::Vec3 lo(bounds[0], bounds[2], bounds[4]), hi(bounds[1], bounds[3], bounds[5]);
+  const cq::Vec3 frame = 0.5 * (lo + hi);
+  in.HaveFrameOrigin = true;
+  in.FrameOrigin[0] = frame.x;
+  in.FrameOrigin[1] = frame.y;
+  in.FrameOrigin[2] = frame.z;
+  status = D::OK;
+  if (!empty)
+  {
+    const cq::Vec3& at = in.Cache.GetMesh().Origin;
+    if ((at.x != frame.x || at.y != frame.y || at.z != frame.z) &&
+      !in.Cache.UpdateMesh(
+        this, input, this->SkipUnsupportedCells, this->SkipInvalidCells, in.FrameOrigin))
+    {
+      status = this->GetAbortExecute() ? D::ABORTED : D::FAILED;
+    }
+  }
+  if ((status = agree(status)) != D::OK)
+  {
+    return status == D::ABORTED ? 1 : 0;
+  }
+  // The rows start where they enter the whole mesh's box of control points.
+  double control[6] = { 0, 0, 0, 0, 0, 0 };
+  if (!empty)
+  {
+    cq::Box3 box;
+    for (const cq::Vec3& p : in.Cache.GetMesh().Control)
+    {
+      box.Add(p);
+    }
+    for (int i = 0; i < 3; ++i)
+    {
+      control[2 * i] = box.Min[i];
+      control[2 * i + 1] = box.Max[i];
+    }
+  }
+  D::ReduceBounds(controller, control, !empty);
+  cq::Box3 controlBox;
+  controlBox.Min = cq::Vec3(control[0], control[2], control[4]);
+  controlBox.Max = cq::Vec3(control[1], control[3], control[5]);
   double o[3];
   cq::Vec3 O, U, V;
   status = this->CheckRectangle(bounds, o, O, U, V) ? D::OK : D::FAILED;
@@ -840,7 +890,7 @@ int vtkCurvedQuadraticCutter::CutDistributed(
   std::vector<vtkSmartPointer<vtkDataArray>> outs;
   if (!empty)
   {
-    mask = this->CutRows(O, U, V, sources);
+    mask = this->CutRows(O, U, V, sources, &controlBox, true);
     for (vtkSource& src : sources)
     {
       outs.push_back(src.Out);
@@ -861,7 +911,9 @@ int vtkCurvedQuadraticCutter::CutDistributed(
   capture.Release();
 
   // Reduced over a binary tree: a rank merges the samples of the ranks above
-  // it that it has not found itself, so the lowest rank that found a sample wins.
+  // it that it has not found itself, or found only by a closed end (mask 2)
+  // where they have it inside a half-open segment (mask 1, as one process
+  // picks it); among equals the lowest rank wins.
   std::vector<size_t> bytes;
   size_t total = static_cast<size_t>(n);
   for (const auto& a : outs)
@@ -898,7 +950,7 @@ int vtkCurvedQuadraticCutter::CutDistributed(
         char* dst = static_cast<char*>(outs[k]->GetVoidPointer(0));
         for (vtkIdType t = 0; t < n; ++t)
         {
-          if (!mine[t] && other[t])
+          if ((!mine[t] && other[t]) || (mine[t] == 2 && other[t] == 1))
           {
             std::memcpy(dst + t * tuple, buffer.data() + at + t * tuple, tuple);
           }
@@ -907,13 +959,17 @@ int vtkCurvedQuadraticCutter::CutDistributed(
       }
       for (vtkIdType t = 0; t < n; ++t)
       {
-        mine[t] = mine[t] || other[t] ? 1 : 0;
+        mine[t] = (!mine[t] && other[t]) || (mine[t] == 2 && other[t] == 1) ? other[t] : mine[t];
       }
     }
   }
   if (rank != 0)
   {
     return 1; // the cut is rank 0's
+  }
+  for (vtkIdType t = 0; t < n; ++t)
+  {
+    mask->SetValue(t, mask->GetValue(t) ? 1 : 0);
   }
   // The output as one process makes it (the arrays of the layout, in order).
   std::vector<vtkSource> placed(outs.size());

@@ -44,7 +44,11 @@
  * over the ranks, so the default and plane rectangles are the whole mesh's;
  * each rank samples with its own cells, and the images are reduced on rank 0
  * over a binary tree: a sample found by several ranks (on a face between
- * them) is taken from the lowest rank. Rank 0's output is the cut; the other
+ * them) is taken from the one that has it inside a half-open segment, as one
+ * process assigns it, else from the lowest rank. Every piece is built in the
+ * whole mesh's frame and rows start where they enter the whole mesh's box,
+ * so with EXACT the cut equals the one-process cut bit for bit (PAPER: to
+ * round-off). Rank 0's output is the cut; the other
  * ranks' outputs are empty. Every non-empty piece must have the same arrays
  * (names, point or cell, components, types); a mismatch is an error naming
  * the rank. Errors are agreed: when a rank fails, every rank reports the same
@@ -72,6 +76,7 @@ class vtkPlane;
 class vtkUnstructuredGrid;
 namespace cq
 {
+struct Box3;
 struct Vec3;
 }
 
@@ -230,8 +235,10 @@ private:
   int CutDistributed(vtkMultiProcessController* controller, vtkInformationVector** inputVector,
     vtkImageData* output);
   bool CollectArrays(vtkUnstructuredGrid* input, std::vector<vtkSource>& sources);
-  vtkSmartPointer<vtkCharArray> CutRows(
-    const cq::Vec3& O, const cq::Vec3& U, const cq::Vec3& V, std::vector<vtkSource>& sources);
+  // box: the control points' box in the mesh's frame (null: this mesh's);
+  // markClosed: mask 2 for samples inside only by a closed end.
+  vtkSmartPointer<vtkCharArray> CutRows(const cq::Vec3& O, const cq::Vec3& U, const cq::Vec3& V,
+    std::vector<vtkSource>& sources, const cq::Box3* box = nullptr, bool markClosed = false);
   void SetOutputGeometry(vtkImageData* output, const double o[3], const cq::Vec3& U,
     const cq::Vec3& V, std::vector<vtkSource>& sources, vtkCharArray* mask);
 

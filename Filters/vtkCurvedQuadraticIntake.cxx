@@ -140,7 +140,11 @@ bool vtkCurvedQuadraticIntake::UpdateMesh(vtkUnstructuredGrid* grid, const cq::M
     weightsArray == this->WeightsArray && weightsTime == this->WeightsTime &&
     options.SkipInvalidCells == this->Options.SkipInvalidCells &&
     options.SkipUnsupportedCells == this->Options.SkipUnsupportedCells &&
-    options.LinearTolerance == this->Options.LinearTolerance)
+    options.LinearTolerance == this->Options.LinearTolerance &&
+    options.HaveOrigin == this->Options.HaveOrigin &&
+    (!options.HaveOrigin ||
+      (options.Origin.x == this->Options.Origin.x && options.Origin.y == this->Options.Origin.y &&
+        options.Origin.z == this->Options.Origin.z)))
   {
     warnings = this->Report.Warnings;
     if (!this->Report.Ok)

@@ -29,8 +29,8 @@ vtkUnstructuredGrid* vtkCurvedQuadraticSceneCache::ResolveInput(
 }
 
 //------------------------------------------------------------------------------
-bool vtkCurvedQuadraticSceneCache::UpdateMesh(
-  vtkAlgorithm* alg, vtkUnstructuredGrid* input, bool skipUnsupported, bool skipInvalid)
+bool vtkCurvedQuadraticSceneCache::UpdateMesh(vtkAlgorithm* alg, vtkUnstructuredGrid* input,
+  bool skipUnsupported, bool skipInvalid, const double* origin)
 {
   this->ProgressAfterBuild = 0.0;
   if (!input)
@@ -42,6 +42,11 @@ bool vtkCurvedQuadraticSceneCache::UpdateMesh(
   cq::MeshOptions opt;
   opt.SkipUnsupportedCells = skipUnsupported;
   opt.SkipInvalidCells = skipInvalid;
+  if (origin)
+  {
+    opt.HaveOrigin = true;
+    opt.Origin = cq::Vec3(origin[0], origin[1], origin[2]);
+  }
   std::string error;
   std::vector<std::string> warnings;
   bool rebuilt = false;

@@ -51,12 +51,14 @@ public:
   vtkUnstructuredGrid* ResolveInput(vtkAlgorithm* alg, vtkDataObject* input);
 
   /**
-   * Mesh tables and trace scene up to date with `input`. False when the mesh
+   * Mesh tables and trace scene up to date with `input` (in the local frame
+   * at `origin`, world coordinates, when given: cq::MeshOptions::Origin;
+   * else at the centre of its bounds). False when the mesh
    * cannot be used (an error was reported on `alg`) or the build was aborted
    * (no message: the filter returns 1 with an empty output).
    */
-  bool UpdateMesh(
-    vtkAlgorithm* alg, vtkUnstructuredGrid* input, bool skipUnsupported, bool skipInvalid);
+  bool UpdateMesh(vtkAlgorithm* alg, vtkUnstructuredGrid* input, bool skipUnsupported,
+    bool skipInvalid, const double* origin = nullptr);
 
   /**
    * The scalar field from `array` (input array 0 of `alg`, found with

@@ -22,6 +22,11 @@ struct RowSample
 {
   int32_t Element;
   Vec3 Uvw;
+  /// Inside only by a closed end: exactly at (or within the tolerance past)
+  /// a last exit, or within the tolerance before an entry from outside. A
+  /// piece of a mesh split across processes finds such a sample where
+  /// another piece may have it inside a half-open segment, which then wins.
+  bool Closed;
 };
 
 /// Samples x_i = rowStart + i / (n - 1) * rowAxis, i in [0, n). The ray is
@@ -38,6 +43,7 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
   {
     out[i].Element = -1;
     out[i].Uvw = Vec3();
+    out[i].Closed = false;
   }
   const double a2 = Dot(rowAxis, rowAxis);
   if (!(a2 > 0) || n < 2)
@@ -97,6 +103,7 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
       break;
     }
     size_t use = k;
+    bool closed = false;
     if (s >= segs[k].S1)
     {
       // At (or within tol past) the end of segment k: the next segment if it
@@ -105,6 +112,10 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
       if (k + 1 < segs.size() && segs[k + 1].S0 <= s + tol)
       {
         use = k + 1;
+      }
+      else
+      {
+        closed = true;
       }
     }
     else if (s < segs[k].S0)
@@ -115,6 +126,7 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
       {
         continue;
       }
+      closed = true;
     }
     const RaySegment& seg = segs[use];
     k = use;
@@ -146,17 +158,35 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
       {
         uvw = guess;
       }
-      else if (!InvertNear(
-                 local, x, warmSegment != k ? guess : (haveWarm2 ? 2.0 * warm - warm2 : warm), uvw))
+      else
       {
-        // The quick Newton did not settle: the robust one (never seen to fail
-        // inside a valid element; then the curve's guess is the best we have).
-        const InverseResult r = LocateInElement(tet, x, &guess);
-        uvw = r.Status == InverseStatus::Failed ? guess : r.Uvw;
+        if (!InvertNear(
+              local, x, warmSegment != k ? guess : (haveWarm2 ? 2.0 * warm - warm2 : warm), uvw))
+        {
+          // The quick Newton did not settle: the robust one (never seen to fail
+          // inside a valid element; then the curve's guess is the best we have).
+          const InverseResult r = LocateInElement(tet, x, &guess);
+          uvw = r.Status == InverseStatus::Failed ? guess : r.Uvw;
+        }
+        // The last Newton steps again, from the answer rounded to a 2^-24
+        // grid: the result then depends on the element and the point alone,
+        // not on the warm start, whose last bits depend on where the row
+        // entered the element (on the faces it came through). So the pieces
+        // of a mesh split across processes cut bit for bit as the whole mesh
+        // does; from 3e-8 away Newton settles in two steps.
+        constexpr double kUp = 0x1p24, kDown = 0x1p-24;
+        const Vec3 start(std::nearbyint(uvw.x * kUp) * kDown, std::nearbyint(uvw.y * kUp) * kDown,
+          std::nearbyint(uvw.z * kUp) * kDown);
+        Vec3 settled;
+        if (InvertNear(local, x, start, settled))
+        {
+          uvw = settled;
+        }
       }
     }
     out[i].Element = e;
     out[i].Uvw = uvw;
+    out[i].Closed = closed;
     // Samples are evenly spaced: extrapolating the last two parameters
     // predicts the next to O(h^2), so Newton needs one or two steps.
     haveWarm2 = warmSegment == k;

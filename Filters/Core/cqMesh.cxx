@@ -1080,8 +1080,15 @@ MeshReport BuildMesh(const MeshInput& in, const MeshOptions& opt, Mesh& mesh, Bu
   // (half the bytes of a randomly accessed table).
   auto pointsAndElements = [&](auto& writer)
   {
-    return CheckPoints(in, accepted, mesh, rep, writer) && Checked(run, 0.1, rep) &&
-      ConvertElements(in, opt, accepted, writer, mesh, status, run, rep);
+    if (!(CheckPoints(in, accepted, mesh, rep, writer) && Checked(run, 0.1, rep)))
+    {
+      return false;
+    }
+    if (opt.HaveOrigin)
+    {
+      mesh.Origin = opt.Origin;
+    }
+    return ConvertElements(in, opt, accepted, writer, mesh, status, run, rep);
   };
   std::vector<uint32_t> writer32;
   std::vector<uint64_t> writer64;

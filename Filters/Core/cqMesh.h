@@ -89,6 +89,11 @@ struct MeshOptions
   bool SkipInvalidCells = false;
   /// Relative tolerance of the linear-edge / flat-face classification (see Classify).
   double LinearTolerance = 1e-10;
+  /// The local frame's origin (world coordinates) when HaveOrigin, instead of
+  /// the centre of the bounds: pieces of one mesh on several processes then
+  /// share a frame, and compute what they share bit for bit as one process.
+  bool HaveOrigin = false;
+  Vec3 Origin;
 };
 
 /// What the intake found. Ok == false means the mesh must not be used; Error

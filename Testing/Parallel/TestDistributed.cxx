@@ -2,16 +2,14 @@
 // Distributed ray casting and cutting under mpirun (2, 3 and 4 ranks): every
 // rank renders its piece of a mesh partitioned badly on purpose (cells dealt
 // out in turn, non-convex blocks, one rank empty), and rank 0's image is
-// compared with the one-process image of the whole mesh, which every rank
+// compared with the one-process image of the whole mesh, which rank 0
 // renders alone (SetController(nullptr)) as the reference.
 //
 // Tolerances: both images are within MaximumError E of the exact integral, so
 // they agree to 2 E; at E = 1e-7 that is below 1e-6 (the RGBA output is float,
-// ~6e-8 relative). The cutter's samples come from the same element's exact
-// interpolant, so they agree to round-off (1e-12 of the field's range); a
-// sample on a face between ranks is taken from the lowest rank, whose element
-// may differ from the one the single process picks (by continuity, the same
-// value to round-off).
+// ~6e-8 relative). The cutter's pieces work in the whole mesh's frame and
+// settle each inversion from a start that does not depend on the row's
+// history, so the cut is the one-process cut bit for bit.
 #include "vtkCurvedQuadraticCutter.h"
 #include "vtkCurvedQuadraticPaperSource.h"
 #include "vtkCurvedQuadraticRayCaster.h"
@@ -29,6 +27,7 @@
 #include "vtkMPIController.h"
 #include "vtkNew.h"
 #include "vtkPiecewiseFunction.h"
+#include "vtkPlane.h"
 #include "vtkPointData.h"
 #include "vtkSmartPointer.h"
 #include "vtkUnstructuredGrid.h"
@@ -463,42 +462,69 @@ TEST_P(Distributed, RealMesh)
     std::string("ball.2.vtu, '") + name + "', default transfer function");
 }
 
-TEST_P(Distributed, CutterMatchesOneProcess)
+TEST_P(Distributed, CutterMatchesOneProcessBitForBit)
 {
-  auto g = Twisted();
-  auto cut = [&](vtkDataObject* input, vtkMultiProcessController* controller)
+  // The twisted mesh with an explicit rectangle; ball.2.vtu with a plane,
+  // whose rectangle covers the whole mesh's bounds.
+  const std::string ball = cqtest::DataDir() + "/ball.2.vtu";
+  for (int scene = 0; scene < 2; ++scene)
   {
-    vtkNew<vtkCurvedQuadraticCutter> cutter;
-    cutter->SetController(controller);
-    cutter->SetInputData(input);
-    cutter->SetResolution(83, 71);
-    cutter->SetOrigin(-0.1, -0.2, 0.1);
-    cutter->SetPoint1(1.2, -0.2, 0.1);
-    cutter->SetPoint2(-0.1, 1.1, 0.1);
-    Result r;
-    r.Status = cutter->GetExecutive()->Update();
-    vtkImageData* out = cutter->GetOutput();
-    r.RGBA = ArrayOf(out, out->GetPointData()->GetArrayName(0));
-    r.Depth = ArrayOf(out, "vtkValidPointMask");
-    return r;
-  };
-  const Result one = Rank() == 0 ? cut(g, nullptr) : Result();
-  auto piece = Piece(g, Owner(g, GetParam()), Rank());
-  const Result many = cut(piece, Controller());
-  EXPECT_EQ(many.Status, 1);
-  if (Rank() == 0)
-  {
-    ASSERT_FALSE(one.Depth.empty());
-    EXPECT_EQ(one.Depth, many.Depth) << "vtkValidPointMask";
-    EXPECT_GT(MaxValue(one.Depth), 0.5);
-    EXPECT_LE(MaxDiff(one.RGBA, many.RGBA), 1e-12) << Name(GetParam());
-    size_t same = 0;
-    for (size_t k = 0; k < one.RGBA.size() && k < many.RGBA.size(); ++k)
+    if (scene == 1 && !cqtest::HaveFile(ball))
     {
-      same += one.RGBA[k] == many.RGBA[k];
+      ADD_FAILURE() << "shared data file not found: " << ball;
+      continue;
     }
-    std::printf("[ cutter, %s, %d ranks: %zu of %zu values bit-identical, max difference %.3g ]\n",
-      Name(GetParam()), Ranks(), same, one.RGBA.size(), MaxDiff(one.RGBA, many.RGBA));
+    auto g = scene == 0 ? Twisted() : cqtest::ReadGrid(ball);
+    vtkNew<vtkPlane> plane;
+    plane->SetOrigin(0.01, 0, 0.2);
+    plane->SetNormal(1, 0, 0.1);
+    auto cut = [&](vtkDataObject* input, vtkMultiProcessController* controller)
+    {
+      vtkNew<vtkCurvedQuadraticCutter> cutter;
+      cutter->SetController(controller);
+      cutter->SetInputData(input);
+      cutter->SetResolution(83, 71);
+      if (scene == 0)
+      {
+        cutter->SetOrigin(-0.1, -0.2, 0.1);
+        cutter->SetPoint1(1.2, -0.2, 0.1);
+        cutter->SetPoint2(-0.1, 1.1, 0.1);
+      }
+      else
+      {
+        cutter->SetPlane(plane); // its rectangle covers the whole mesh's bounds
+      }
+      Result r;
+      r.Status = cutter->GetExecutive()->Update();
+      vtkImageData* out = cutter->GetOutput();
+      for (int a = 0; a < out->GetPointData()->GetNumberOfArrays(); ++a)
+      {
+        const std::vector<double> v = ArrayOf(out, out->GetPointData()->GetArrayName(a));
+        r.RGBA.insert(r.RGBA.end(), v.begin(), v.end()); // every array, the mask last
+      }
+      r.Depth = ArrayOf(out, "vtkValidPointMask");
+      return r;
+    };
+    const Result one = Rank() == 0 ? cut(g, nullptr) : Result();
+    auto piece = Piece(g, Owner(g, GetParam()), Rank());
+    const Result many = cut(piece, Controller());
+    EXPECT_EQ(many.Status, 1);
+    if (Rank() == 0)
+    {
+      ASSERT_FALSE(one.Depth.empty());
+      EXPECT_GT(MaxValue(one.Depth), 0.5) << "the cut must meet the mesh";
+      EXPECT_EQ(one.Depth, many.Depth) << "vtkValidPointMask";
+      size_t same = 0;
+      for (size_t k = 0; k < one.RGBA.size() && k < many.RGBA.size(); ++k)
+      {
+        same += one.RGBA[k] == many.RGBA[k];
+      }
+      EXPECT_EQ(one.RGBA, many.RGBA) << "every array, bit for bit";
+      std::printf(
+        "[ cutter, %s, %s, %d ranks: %zu of %zu values bit-identical, max difference %.3g ]\n",
+        scene == 0 ? "twisted" : "ball.2.vtu", Name(GetParam()), Ranks(), same, one.RGBA.size(),
+        MaxDiff(one.RGBA, many.RGBA));
+    }
   }
 }
 
