@@ -9,6 +9,10 @@ foreach (src IN LISTS cq_examples)
     VTK::IOExodus VTK::IOImage VTK::ImagingCore VTK::RenderingCore VTK::RenderingFreeType)
 endforeach ()
 
+# cqrender runs under mpirun too: MPI (started only under a launcher) and the
+# controller the filters share the work over.
+target_link_libraries(cqrender PRIVATE VTK::ParallelCore VTK::ParallelMPI)
+
 # Examples that open render windows (OpenGL): with the rendering module only.
 if (TARGET CurvedQuadratic::Rendering)
   file(GLOB cq_render_examples CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/Rendering/*.cxx")

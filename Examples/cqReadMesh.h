@@ -8,15 +8,20 @@
 // nodal and element result, the chosen time step; displacements applied as
 // VTK's reader does by default). Composite results are appended without
 // merging points, as the filters do with a composite input.
+// A process of an MPI run reads its own piece (PieceChoice): its share of the
+// pieces of a .pvtu, or, from any other file, read whole, a block of the cells.
 #ifndef cqReadMesh_h
 #define cqReadMesh_h
 
+#include "vtkCellData.h"
 #include "vtkCommand.h"
 #include "vtkCurvedQuadraticCompositeInput.h"
 #include "vtkExodusIIReader.h"
+#include "vtkIdList.h"
 #include "vtkInformation.h"
 #include "vtkMultiBlockDataSet.h"
 #include "vtkNew.h"
+#include "vtkPointData.h"
 #include "vtkSmartPointer.h"
 #include "vtkStreamingDemandDrivenPipeline.h"
 #include "vtkUnstructuredGrid.h"
@@ -44,6 +49,20 @@ struct TimeChoice
 {
   int TimeStep = -1;
   double Time = std::numeric_limits<double>::quiet_NaN();
+};
+
+/// Which part of the file a process keeps: piece Piece of NumberOfPieces (an
+/// MPI run's rank and size). A .pvtu's pieces are shared out by VTK's piece
+/// request (some processes get none when there are more of them than pieces);
+/// any other file is read whole by every process, which keeps the cells
+/// [Piece * n / NumberOfPieces, (Piece + 1) * n / NumberOfPieces) with every
+/// point, or, with FirstTakesAll, piece 0 keeps the whole mesh and the others
+/// nothing (so that counts summed over the processes are the file's).
+struct PieceChoice
+{
+  int Piece = 0;
+  int NumberOfPieces = 1;
+  bool FirstTakesAll = false;
 };
 
 /// What was read: the grid (null on failure, with Error set: one line, naming
@@ -157,7 +176,76 @@ inline vtkSmartPointer<vtkUnstructuredGrid> Flatten(
   return grid;
 }
 
-inline MeshFile Read(const std::string& path, const TimeChoice& choice);
+inline MeshFile Read(
+  const std::string& path, const TimeChoice& choice, const PieceChoice& piece = PieceChoice());
+
+/// The cells [first, last) of `grid` with all of its points and point data
+/// (shared, not copied: point ids stay the file's) and the cell data of those
+/// cells. A cell array without one tuple per cell is kept whole, so that the
+/// filters report it as they do for the file.
+inline vtkSmartPointer<vtkUnstructuredGrid> KeepCells(
+  vtkUnstructuredGrid* grid, vtkIdType first, vtkIdType last)
+{
+  auto piece = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  piece->SetPoints(grid->GetPoints());
+  piece->GetPointData()->ShallowCopy(grid->GetPointData());
+  piece->GetFieldData()->ShallowCopy(grid->GetFieldData());
+  piece->Allocate(std::max<vtkIdType>(1, last - first));
+  vtkNew<vtkIdList> ids;
+  for (vtkIdType c = first; c < last; ++c)
+  {
+    // A polyhedron is inserted from its face stream, the others from their points.
+    const int type = grid->GetCellType(c);
+    if (type == VTK_POLYHEDRON)
+    {
+      grid->GetFaceStream(c, ids);
+    }
+    else
+    {
+      grid->GetCellPoints(c, ids);
+    }
+    piece->InsertNextCell(type, ids);
+  }
+  vtkCellData* in = grid->GetCellData();
+  vtkCellData* out = piece->GetCellData();
+  for (int k = 0; k < in->GetNumberOfArrays(); ++k)
+  {
+    vtkAbstractArray* a = in->GetAbstractArray(k);
+    vtkSmartPointer<vtkAbstractArray> kept = a;
+    if (a->GetNumberOfTuples() == grid->GetNumberOfCells())
+    {
+      kept.TakeReference(a->NewInstance());
+      kept->SetName(a->GetName());
+      kept->SetNumberOfComponents(a->GetNumberOfComponents());
+      kept->InsertTuples(0, last - first, first, a);
+    }
+    const int at = out->AddArray(kept);
+    for (int attribute = 0; attribute < vtkDataSetAttributes::NUM_ATTRIBUTES; ++attribute)
+    {
+      if (in->GetAbstractAttribute(attribute) == a)
+      {
+        out->SetActiveAttribute(at, attribute);
+      }
+    }
+  }
+  return piece;
+}
+
+/// This process's piece of a grid read whole (see PieceChoice).
+inline vtkSmartPointer<vtkUnstructuredGrid> Share(vtkUnstructuredGrid* grid, const PieceChoice& p)
+{
+  if (p.NumberOfPieces <= 1)
+  {
+    return grid;
+  }
+  if (p.FirstTakesAll)
+  {
+    return p.Piece == 0 ? vtkSmartPointer<vtkUnstructuredGrid>(grid)
+                        : vtkSmartPointer<vtkUnstructuredGrid>::New();
+  }
+  const vtkIdType n = grid->GetNumberOfCells();
+  return KeepCells(grid, p.Piece * n / p.NumberOfPieces, (p.Piece + 1) * n / p.NumberOfPieces);
+}
 
 /// A .pvd collection: DataSet entries with timestep, part and file.
 inline MeshFile ReadPVD(const std::string& path, const TimeChoice& choice)
@@ -330,7 +418,9 @@ vtkSmartPointer<vtkAlgorithm> NamedReader(const std::string& path)
 }
 
 /// Reads `path` by its extension (case-insensitive); see the file comment.
-inline MeshFile Read(const std::string& path, const TimeChoice& choice)
+/// A .pvtu read by pieces may give this process an empty grid: whether the
+/// whole mesh is empty is then for the caller to find out.
+inline MeshFile Read(const std::string& path, const TimeChoice& choice, const PieceChoice& piece)
 {
   MeshFile res;
   if (std::error_code ec; !std::filesystem::is_regular_file(path, ec) || !std::ifstream(path))
@@ -339,13 +429,14 @@ inline MeshFile Read(const std::string& path, const TimeChoice& choice)
     return res;
   }
   const std::string p = Lower(path);
-  if (EndsWith(p, ".pvd"))
+  if (EndsWith(p, ".pvd") || IsExodus(path))
   {
-    return ReadPVD(path, choice);
-  }
-  if (IsExodus(path))
-  {
-    return ReadExodus(path, choice);
+    res = EndsWith(p, ".pvd") ? ReadPVD(path, choice) : ReadExodus(path, choice);
+    if (res.Grid)
+    {
+      res.Grid = Share(res.Grid, piece);
+    }
+    return res;
   }
   const bool steps = choice.TimeStep > 0 || std::isfinite(choice.Time);
   vtkSmartPointer<vtkAlgorithm> reader = EndsWith(p, ".vtu")
@@ -368,7 +459,17 @@ inline MeshFile Read(const std::string& path, const TimeChoice& choice)
   }
   vtkNew<ErrorCatcher> catcher;
   catcher->Watch(reader);
-  reader->Update();
+  // A .pvtu's pieces are shared out by the reader itself: each process reads
+  // only its own files.
+  const bool byPieces = piece.NumberOfPieces > 1 && EndsWith(p, ".pvtu");
+  if (byPieces)
+  {
+    reader->UpdatePiece(piece.Piece, piece.NumberOfPieces, 0);
+  }
+  else
+  {
+    reader->Update();
+  }
   if (!catcher->Message.empty())
   {
     res.Error = "cannot read '" + path + "': " + catcher->Message;
@@ -376,10 +477,14 @@ inline MeshFile Read(const std::string& path, const TimeChoice& choice)
   }
   vtkDataObject* data = reader->GetOutputDataObject(0);
   res.Grid = Flatten(data, path, res.Error);
-  if (res.Grid && res.Grid->GetNumberOfPoints() == 0)
+  if (res.Grid && !byPieces && res.Grid->GetNumberOfPoints() == 0)
   {
     res.Grid = nullptr;
     res.Error = "'" + path + "' holds an empty mesh (no points)";
+  }
+  if (res.Grid && !byPieces)
+  {
+    res.Grid = Share(res.Grid, piece);
   }
   return res;
 }

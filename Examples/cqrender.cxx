@@ -2,7 +2,8 @@
 // cqrender: render or cut a mesh of curved quadratic tetrahedra from the
 // command line, or describe it (--info). With no input file it uses the
 // built-in default scene, the paper's Figure 8 (320 twisted curved
-// tetrahedra). `cqrender --help` lists the options.
+// tetrahedra). `cqrender --help` lists the options. Under an MPI launcher
+// (mpirun) the processes share the mesh out and render it together.
 #include "cqExampleUtil.h"
 #include "cqLegend.h"
 #include "cqReadMesh.h"
@@ -15,6 +16,7 @@
 #include "vtkCellTypes.h"
 #include "vtkColorTransferFunction.h"
 #include "vtkCommand.h"
+#include "vtkCommunicator.h"
 #include "vtkContourValues.h"
 #include "vtkDataArray.h"
 #include "vtkExecutive.h"
@@ -22,6 +24,7 @@
 #include "vtkIdList.h"
 #include "vtkImageData.h"
 #include "vtkLogger.h"
+#include "vtkMPIController.h"
 #include "vtkMath.h"
 #include "vtkMatrix3x3.h"
 #include "vtkNew.h"
@@ -38,6 +41,7 @@
 #include "vtkVolumeProperty.h"
 #include "vtkXMLImageDataWriter.h"
 #include "vtkXMLUnstructuredGridReader.h"
+#include "vtk_mpi.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -47,17 +51,22 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <new>
 #include <sstream>
 #include <string>
 #include <system_error>
+#include <thread>
 #include <vector>
 
 #ifdef _WIN32
 #include <io.h>
 #else
 #include <unistd.h>
+#endif
+#ifdef __linux__
+#include <sched.h>
 #endif
 
 namespace
@@ -151,7 +160,8 @@ above do not apply
   --resolution NXxNY     cut samples (default {cut-samples} along the rectangle's
                          longer side, square samples)
 output
-  --output FILE.png      image (default out/default.png or out/<mesh>.png;
+  --output FILE.png, -o FILE.png
+                         image (default out/default.png or out/<mesh>.png;
                          a cut: out/default-cut.png or out/<mesh>-cut.png)
   --vti FILE.vti         also write the image data (render: RGBA, Colors;
                          cut: the array and vtkValidPointMask)
@@ -160,6 +170,22 @@ output
   --quiet                no progress bar (drawn only when stderr is a
                          terminal; warnings are always shown)
   --help                 this text
+under mpirun (MPI starts only under a launcher: mpirun, mpiexec, srun)
+  mpirun -np N cqrender [options] [mesh file]
+                         the N ranks render or cut the mesh together, with
+                         every option above. Each rank reads its own pieces
+                         of a .pvtu (with more ranks than pieces some read
+                         none); any other file (and the default scene) every
+                         rank reads whole, keeping a block of consecutive
+                         cells (--info: rank 0 keeps them all). Framing, the
+                         array, its range and --info are the whole mesh's;
+                         the image is one process's to within 2 x
+                         --max-error. Rank 0 alone prints, draws the
+                         progress bar and writes the files. A failure on any
+                         rank ends every rank with status 1 and one error;
+                         one naming "rank R of N" is about that rank's piece
+                         (cell ids are the piece's). --threads defaults to
+                         the cores of a node shared among its ranks.
 )";
 
 /// Samples along the longer side of a cut's rectangle unless --resolution.
@@ -225,18 +251,364 @@ std::string Usage(const Options& o)
   return u;
 }
 
+/// The processes of a run under an MPI launcher. MPI starts only when the
+/// launcher's environment says so, so a plain run never initialises it; with
+/// one process (no launcher, or -np 1) everything below is a no-op.
+struct Processes
+{
+  vtkSmartPointer<vtkMPIController> Controller; // null without a launcher
+  int Rank = 0;
+  int Size = 1;
+  // How many processes hold cells (taken as many until the mesh is read).
+  // With one, its cell ids are the whole mesh's, and messages need not name
+  // its rank.
+  int Holders = 1 << 30;
+  // The mesh's cells when each process keeps a block of a file's cells (the
+  // block of rank R starts at R * BlockCells / Size), else -1.
+  long long BlockCells = -1;
+  bool Solo = false; // rank 0 is writing the outputs while the others wait (EndSolo)
+  bool Many() const { return this->Size > 1; }
+  bool Root() const { return this->Rank == 0; }
+};
+Processes Procs;
+
+/// Open MPI's mpirun, PMIx launchers (srun --mpi=pmix) and PMI ones (MPICH's
+/// hydra, srun) each set one of these in every process they start.
+bool UnderLauncher()
+{
+  for (const char* v : { "OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE" })
+  {
+    if (std::getenv(v))
+    {
+      return true;
+    }
+  }
+  return false;
+}
+
+void StartProcesses(int* argc, char*** argv)
+{
+  if (!UnderLauncher())
+  {
+    return;
+  }
+  Procs.Controller = vtkSmartPointer<vtkMPIController>::New();
+  Procs.Controller->Initialize(argc, argv);
+  // The filters take the global controller when they are made.
+  vtkMultiProcessController::SetGlobalController(Procs.Controller);
+  Procs.Rank = Procs.Controller->GetLocalProcessId();
+  Procs.Size = Procs.Controller->GetNumberOfProcesses();
+}
+
+void StopProcesses()
+{
+  std::fflush(stdout);
+  std::fflush(stderr);
+  if (Procs.Controller)
+  {
+    vtkMultiProcessController::SetGlobalController(nullptr);
+    Procs.Controller->Finalize();
+    Procs.Controller = nullptr;
+  }
+}
+
+/// Every exit goes through here: a process that left without finalising MPI
+/// would make mpirun print a page about it (and kill the others).
+[[noreturn]] void Exit(int status)
+{
+  StopProcesses();
+  std::exit(status);
+}
+
+/// Rank 0 alone writes the outputs; the others wait here for its outcome, so
+/// that a failure to write still ends every process with status 1. Rank 0
+/// passes `ok`; Fail passes false for it.
+void EndSolo(bool ok = true)
+{
+  if (!Procs.Many())
+  {
+    return;
+  }
+  Procs.Solo = false;
+  int status = ok ? 1 : 0;
+  Procs.Controller->Broadcast(&status, 1, 0);
+  if (!status && !Procs.Root())
+  {
+    Exit(1); // rank 0 says why
+  }
+}
+
 /// A progress bar line that has not ended yet: a failure ends it first, so
 /// the error stays a line of its own.
 bool ProgressLineOpen = false;
 
+/// A message naming cell ids of rank R's piece, with where that piece starts
+/// in the file when the processes keep blocks of the file's cells.
+std::string WithFileIds(const std::string& text)
+{
+  int r = -1;
+  if (Procs.BlockCells < 0 || text.find("cell id") == std::string::npos ||
+    std::sscanf(text.c_str(), "rank %d of", &r) != 1 || r <= 0 || r >= Procs.Size)
+  {
+    return text;
+  }
+  return text + " (rank " + std::to_string(r) + "'s cell ids count from the file's cell " +
+    std::to_string(r * Procs.BlockCells / Procs.Size) + ")";
+}
+
+/// Ends the run with one error line (rank 0's). Under MPI every process must
+/// call it at the same point (the failures that only some processes see are
+/// agreed first, AgreeError), or rank 0 alone while writing (EndSolo).
 [[noreturn]] void Fail(const std::string& msg)
 {
-  if (ProgressLineOpen)
+  if (Procs.Solo)
   {
-    std::fputc('\n', stderr);
+    EndSolo(false);
   }
-  std::fprintf(stderr, "cqrender: error: %s\n", msg.c_str());
-  std::exit(1);
+  if (Procs.Root())
+  {
+    if (ProgressLineOpen)
+    {
+      std::fputc('\n', stderr);
+    }
+    std::fprintf(stderr, "cqrender: error: %s\n", WithFileIds(msg).c_str());
+  }
+  Exit(1);
+}
+
+// Collective steps over the processes: every process calls each of them at
+// the same point of the run, whatever its piece (an empty one included).
+
+/// `text` of process `root` on every process.
+void BroadcastText(std::string& text, int root)
+{
+  if (!Procs.Many())
+  {
+    return;
+  }
+  vtkIdType n = static_cast<vtkIdType>(text.size());
+  Procs.Controller->Broadcast(&n, 1, root);
+  text.resize(static_cast<size_t>(n));
+  if (n > 0)
+  {
+    Procs.Controller->Broadcast(&text[0], n, root);
+  }
+}
+
+/// Every process's `text`, in rank order, on rank 0 (elsewhere: empty).
+std::vector<std::string> GatherText(const std::string& text)
+{
+  if (!Procs.Many())
+  {
+    return { text };
+  }
+  const int n = Procs.Size;
+  vtkIdType size = static_cast<vtkIdType>(text.size());
+  std::vector<vtkIdType> sizes(static_cast<size_t>(n), 0), offsets(static_cast<size_t>(n), 0);
+  Procs.Controller->Gather(&size, sizes.data(), 1, 0);
+  vtkIdType total = 0;
+  for (int r = 0; r < n; ++r)
+  {
+    offsets[r] = total;
+    total += sizes[r];
+  }
+  std::vector<char> all(static_cast<size_t>(std::max<vtkIdType>(total, 1)));
+  std::vector<char> mine(text.begin(), text.end());
+  mine.push_back('\0'); // a valid pointer for an empty text
+  Procs.Controller->GatherV(mine.data(), all.data(), size, sizes.data(), offsets.data(), 0);
+  std::vector<std::string> texts;
+  for (int r = 0; Procs.Root() && r < n; ++r)
+  {
+    texts.emplace_back(all.data() + offsets[r], static_cast<size_t>(sizes[r]));
+  }
+  return texts;
+}
+
+/// Sums over the processes, in place.
+void SumOverRanks(long long* v, int n)
+{
+  if (Procs.Many())
+  {
+    std::vector<long long> sums(static_cast<size_t>(n));
+    Procs.Controller->AllReduce(v, sums.data(), n, vtkCommunicator::SUM_OP);
+    std::copy(sums.begin(), sums.end(), v);
+  }
+}
+
+long long SumOverRanks(long long v)
+{
+  SumOverRanks(&v, 1);
+  return v;
+}
+
+/// The lowest rank for which `mine` holds (Size when none).
+int LowestRank(bool mine)
+{
+  int r = mine ? Procs.Rank : Procs.Size, lowest = r;
+  if (Procs.Many())
+  {
+    Procs.Controller->AllReduce(&r, &lowest, 1, vtkCommunicator::MIN_OP);
+  }
+  return lowest;
+}
+
+/// The union of n intervals [lo[k], hi[k]] over the processes that `have`
+/// them, in place; false (left as they are) when none has. An empty interval
+/// (lo > hi, as VTK's ranges of no value are) changes nothing.
+bool UnionOverRanks(double* lo, double* hi, int n, bool have)
+{
+  if (!Procs.Many())
+  {
+    return have;
+  }
+  // Maxima of -lo and hi: one reduction for both, and a count of the holders.
+  std::vector<double> send(static_cast<size_t>(2 * n + 1)), recv(send.size());
+  for (int k = 0; k < n; ++k)
+  {
+    send[k] = have ? -lo[k] : -std::numeric_limits<double>::infinity();
+    send[n + k] = have ? hi[k] : -std::numeric_limits<double>::infinity();
+  }
+  send[2 * n] = have ? 1 : 0;
+  Procs.Controller->AllReduce(send.data(), recv.data(), 2 * n + 1, vtkCommunicator::MAX_OP);
+  if (recv[2 * n] == 0)
+  {
+    return false;
+  }
+  for (int k = 0; k < n; ++k)
+  {
+    lo[k] = -recv[k];
+    hi[k] = recv[n + k];
+  }
+  return true;
+}
+
+/// VTK bounds (xmin, xmax, ...) united over the processes that have them.
+bool UnionBounds(double b[6], bool have)
+{
+  double lo[3] = { b[0], b[2], b[4] }, hi[3] = { b[1], b[3], b[5] };
+  if (!UnionOverRanks(lo, hi, 3, have))
+  {
+    return false;
+  }
+  for (int a = 0; a < 3; ++a)
+  {
+    b[2 * a] = lo[a];
+    b[2 * a + 1] = hi[a];
+  }
+  return true;
+}
+
+/// `text` without a leading "rank R of N: " when one process holds every
+/// cell: the ids in it are then the whole mesh's, as one process says them.
+std::string Unranked(const std::string& text)
+{
+  if (Procs.Holders > 1 || text.compare(0, 5, "rank ") != 0)
+  {
+    return text;
+  }
+  size_t at = 5;
+  for (const char* part : { "0123456789", " of ", "0123456789", ": " })
+  {
+    const std::string p = part;
+    const size_t end = p[0] == '0' ? text.find_first_not_of(p, at) : at + p.size();
+    if (end == std::string::npos || end == at ||
+      (p[0] != '0' && text.compare(at, p.size(), p) != 0))
+    {
+      return text;
+    }
+    at = end;
+  }
+  return text.substr(at);
+}
+
+/// The run's error from each process's own ("" for none): "" when no process
+/// failed; else the text of the lowest failing rank R, as it is when every
+/// process that `checked` failed with that same text (the file's or the
+/// flags' fault, which one process would report alike) or when R holds every
+/// cell, else as "rank R of N: text" (a fault of R's piece).
+std::string AgreeError(const std::string& local, bool checked = true)
+{
+  if (!Procs.Many())
+  {
+    return local;
+  }
+  const bool failed = !local.empty();
+  const int lowest = LowestRank(failed);
+  if (lowest == Procs.Size)
+  {
+    return "";
+  }
+  std::string text = local;
+  BroadcastText(text, lowest);
+  long long counts[3] = { checked ? 1 : 0, failed ? 1 : 0, failed && local != text ? 1 : 0 };
+  SumOverRanks(counts, 3);
+  if ((counts[0] == counts[1] && counts[2] == 0) || Procs.Holders <= 1)
+  {
+    return Unranked(text);
+  }
+  return "rank " + std::to_string(lowest) + " of " + std::to_string(Procs.Size) + ": " + text;
+}
+
+/// Fails every process with the agreed error, if there is one.
+void FailIfAny(const std::string& local, bool checked = true)
+{
+  const std::string error = AgreeError(local, checked);
+  if (!error.empty())
+  {
+    Fail(error);
+  }
+}
+
+/// The texts of every process merged for rank 0 to print: one that every
+/// process has is printed once as it is; the others once per rank that has
+/// them, as "rank R of N: text" (they are about its piece), unless one
+/// process holds every cell. One process: its texts.
+std::vector<std::string> MergeTexts(const std::vector<std::string>& mine)
+{
+  if (!Procs.Many())
+  {
+    return mine;
+  }
+  std::string joined;
+  for (const std::string& t : mine)
+  {
+    joined += t + '\n';
+  }
+  std::vector<std::vector<std::string>> byRank;
+  for (const std::string& all : GatherText(joined))
+  {
+    byRank.emplace_back();
+    std::stringstream ss(all);
+    for (std::string t; std::getline(ss, t);)
+    {
+      byRank.back().push_back(t);
+    }
+  }
+  auto everywhere = [&byRank](const std::string& t)
+  {
+    return std::all_of(byRank.begin(), byRank.end(),
+      [&t](const std::vector<std::string>& v)
+      { return std::find(v.begin(), v.end(), t) != v.end(); });
+  };
+  std::vector<std::string> merged;
+  for (size_t r = 0; r < byRank.size(); ++r)
+  {
+    const std::string rank =
+      "rank " + std::to_string(r) + " of " + std::to_string(Procs.Size) + ": ";
+    for (const std::string& t : byRank[r])
+    {
+      // The filters name the rank in some messages already.
+      const bool named = t.compare(0, rank.size(), rank) == 0;
+      const std::string line = Procs.Holders <= 1 ? Unranked(t)
+        : everywhere(t) || named                  ? t
+                                                  : rank + t;
+      if (std::find(merged.begin(), merged.end(), line) == merged.end())
+      {
+        merged.push_back(line);
+      }
+    }
+  }
+  return merged;
 }
 
 std::vector<double> ParseList(const std::string& s, size_t n, const char* what)
@@ -431,8 +803,11 @@ Options Parse(int argc, char** argv)
     };
     if (a == "--help" || a == "-h")
     {
-      std::fputs(Usage(o).c_str(), stdout);
-      std::exit(0);
+      if (Procs.Root())
+      {
+        std::fputs(Usage(o).c_str(), stdout);
+      }
+      Exit(0);
     }
     else if (a == "--array")
       o.Array = value();
@@ -497,7 +872,7 @@ Options Parse(int argc, char** argv)
       o.IntegrationTol = ParseNumber(value(), "--integration-tol");
     else if (a == "--threads")
       o.Threads = ParseInt(value(), "--threads", 1, 4096);
-    else if (a == "--output")
+    else if (a == "--output" || a == "-o")
       o.Output = value();
     else if (a == "--vti")
       o.Vti = value();
@@ -695,16 +1070,24 @@ public:
       this->Warnings.push_back(text); // once, though a filter updates twice (a cut's probe)
     }
   }
-  /// Fails with the error, if any; else prints and forgets the warnings.
+  /// The error on every process when any process has one (the filters agree
+  /// on theirs; this also covers one that only some processes saw).
+  void Agree() { this->Message = AgreeError(this->Message); }
+  /// Fails with the error, if any; else prints and forgets the warnings
+  /// (rank 0 prints every process's, MergeTexts).
   void Report()
   {
+    this->Agree();
     if (!this->Message.empty())
     {
       Fail(this->Message);
     }
-    for (const std::string& w : this->Warnings)
+    for (const std::string& w : MergeTexts(this->Warnings))
     {
-      std::fprintf(stderr, "cqrender: warning: %s\n", w.c_str());
+      if (Procs.Root())
+      {
+        std::fprintf(stderr, "cqrender: warning: %s\n", WithFileIds(w).c_str());
+      }
     }
     this->Printed.insert(this->Printed.end(), this->Warnings.begin(), this->Warnings.end());
     this->Warnings.clear();
@@ -719,6 +1102,37 @@ bool StderrIsTerminal()
   return _isatty(_fileno(stderr)) != 0;
 #else
   return isatty(fileno(stderr)) != 0;
+#endif
+}
+
+/// The cores this process may run on (its affinity, which launchers set when
+/// they bind processes to cores; the threading back-end uses as many).
+int AvailableCores()
+{
+#ifdef __linux__
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof(set), &set) == 0)
+  {
+    return CPU_COUNT(&set);
+  }
+#endif
+  return static_cast<int>(std::thread::hardware_concurrency());
+}
+
+/// Whether the launcher that started this process writes to a terminal: Open
+/// MPI gives its processes a pipe for stderr whatever mpirun's is, and mpirun
+/// (the parent of the processes it starts on its own machine) keeps the
+/// user's. Linux only; false elsewhere and on other machines of the run.
+bool LauncherStderrIsTerminal()
+{
+#ifdef __linux__
+  const std::string fd = "/proc/" + std::to_string(getppid()) + "/fd/2";
+  char target[256] = { 0 };
+  const ssize_t n = readlink(fd.c_str(), target, sizeof(target) - 1);
+  const std::string t(target, n > 0 ? static_cast<size_t>(n) : 0);
+  return t.compare(0, 9, "/dev/pts/") == 0 || t.compare(0, 8, "/dev/tty") == 0;
+#else
+  return false;
 #endif
 }
 
@@ -767,14 +1181,14 @@ public:
   std::string What;
 };
 
-/// The file as one grid (cqReadMesh.h), or the tool's one-line error.
-cqread::MeshFile ReadMesh(const std::string& path, const cqread::TimeChoice& time)
+/// The file as one grid, this process's piece of it (cqReadMesh.h), or the
+/// tool's one-line error (a piece that only some processes fail to read is
+/// named by its rank).
+cqread::MeshFile ReadMesh(
+  const std::string& path, const cqread::TimeChoice& time, const cqread::PieceChoice& piece)
 {
-  cqread::MeshFile m = cqread::Read(path, time);
-  if (!m.Grid)
-  {
-    Fail(m.Error);
-  }
+  cqread::MeshFile m = cqread::Read(path, time, piece);
+  FailIfAny(m.Grid ? std::string() : m.Error);
   return m;
 }
 
@@ -816,8 +1230,10 @@ std::string ArrayList(vtkUnstructuredGrid* grid)
 }
 
 /// The numeric array `name` of the association the flag asks for; a name of
-/// the other association says which flag shows it.
-vtkDataArray* FindArray(vtkUnstructuredGrid* grid, const std::string& name, bool cell)
+/// the other association says which flag shows it. Null with `error` when
+/// there is none.
+vtkDataArray* FindArray(
+  vtkUnstructuredGrid* grid, const std::string& name, bool cell, std::string& error)
 {
   vtkFieldData* want = cell ? static_cast<vtkFieldData*>(grid->GetCellData())
                             : static_cast<vtkFieldData*>(grid->GetPointData());
@@ -830,25 +1246,65 @@ vtkDataArray* FindArray(vtkUnstructuredGrid* grid, const std::string& name, bool
   }
   if (vtkAbstractArray* a = want->GetAbstractArray(name.c_str()))
   {
-    Fail(assoc + " array '" + name + "' is not numeric (" + a->GetClassName() + "); " +
-      ArrayList(grid));
+    error = assoc + " array '" + name + "' is not numeric (" + a->GetClassName() + "); " +
+      ArrayList(grid);
   }
-  if (vtkDataArray* a = other->GetArray(name.c_str()))
+  else if (vtkDataArray* b = other->GetArray(name.c_str()))
   {
-    Fail("'" + name + "' is a " + otherAssoc + " array (" + Components(a->GetNumberOfComponents()) +
-      "), not a " + assoc + " array: use " + (cell ? "--array " : "--cell-array ") + Typed(name));
+    error = "'" + name + "' is a " + otherAssoc + " array (" +
+      Components(b->GetNumberOfComponents()) + "), not a " + assoc + " array: use " +
+      (cell ? "--array " : "--cell-array ") + Typed(name);
   }
-  const std::string list = ArrayList(grid);
-  Fail("no " + assoc + " array '" + name + "' in the mesh; " +
-    (list.empty() ? "it has no named arrays" : list));
+  else
+  {
+    const std::string list = ArrayList(grid);
+    error = "no " + assoc + " array '" + name + "' in the mesh; " +
+      (list.empty() ? "it has no named arrays" : list);
+  }
+  return nullptr;
 }
 
-/// "point array 'U' (magnitude)", for the summaries.
-std::string DescribeArray(vtkDataArray* a, bool cell, int component)
+/// The array a run shows, as every process agrees on it (from the piece of
+/// the lowest rank that has cells: an empty piece may have no arrays at all).
+struct ShownArray
 {
-  std::string d =
-    std::string(cell ? "cell" : "point") + " array '" + (a->GetName() ? a->GetName() : "") + "'";
-  if (a->GetNumberOfComponents() > 1)
+  bool Have = false;  ///< false: no array (the surface in gray)
+  bool Cell = false;  ///< a cell array, else a point array
+  bool Named = false; ///< false: an unnamed array, shown by its place
+  std::string Name;
+  int Components = 0;
+  const char* NameOrNull() const { return this->Named ? this->Name.c_str() : nullptr; }
+
+  static ShownArray Of(vtkDataArray* a, bool cell)
+  {
+    ShownArray s;
+    s.Have = a != nullptr;
+    s.Cell = cell;
+    s.Named = a && a->GetName();
+    s.Name = s.Named ? a->GetName() : "";
+    s.Components = a ? a->GetNumberOfComponents() : 0;
+    return s;
+  }
+  /// This description on every process, from rank `root`'s.
+  void Broadcast(int root)
+  {
+    std::string text = std::string(this->Have ? "1" : "0") + (this->Cell ? "1" : "0") +
+      (this->Named ? "1" : "0") + std::to_string(this->Components) + ":" + this->Name;
+    BroadcastText(text, root);
+    this->Have = text[0] == '1';
+    this->Cell = text[1] == '1';
+    this->Named = text[2] == '1';
+    const size_t colon = text.find(':');
+    this->Components = std::atoi(text.substr(3, colon - 3).c_str());
+    this->Name = text.substr(colon + 1);
+  }
+};
+
+/// "point array 'U' (magnitude)", for the summaries.
+std::string DescribeArray(const ShownArray& a, int component)
+{
+  std::string d = std::string(a.Cell ? "cell" : "point") + " array '" + a.Name + "'";
+  if (a.Components > 1)
   {
     d += component < 0 ? " (magnitude)" : " (component " + std::to_string(component) + ")";
   }
@@ -878,10 +1334,15 @@ std::string BoundsText(const double b[6])
     Interval(b[4], b[5]);
 }
 
-/// The scalar range of the chosen array (magnitude or component).
+/// The scalar range of the chosen array (magnitude or component), over the
+/// whole mesh (`a`: this process's, null when its piece has none).
 void ArrayRange(vtkDataArray* a, int component, double range[2])
 {
-  a->GetRange(range, a->GetNumberOfComponents() == 1 ? 0 : (component < 0 ? -1 : component));
+  if (a)
+  {
+    a->GetRange(range, a->GetNumberOfComponents() == 1 ? 0 : (component < 0 ? -1 : component));
+  }
+  UnionOverRanks(range, range + 1, 1, a != nullptr);
   if (!(range[1] > range[0]))
   {
     // A constant field (one material id, say) sits in the middle of the map.
@@ -995,50 +1456,43 @@ bool SupportedCell(vtkUnstructuredGrid* grid, vtkIdType c, vtkIdList* ids, vtkDa
 /// the view or the unit distance, as they do not move the filters' own
 /// default view. Cells --skip-invalid leaves out are taken off afterwards,
 /// from the filter's own bounds (GetMeshBounds). `supported` (optional) gets
-/// their number.
+/// their number. Both are the whole mesh's, over every process's piece.
 void FramingBounds(vtkUnstructuredGrid* grid, double bounds[6], vtkIdType* supported = nullptr)
 {
   const vtkIdType np = grid->GetNumberOfPoints();
+  // 2: used by a supported cell, 1: by other cells only.
   std::vector<char> used(static_cast<size_t>(np), 0);
   vtkNew<vtkIdList> ids;
   vtkDataArray* weights = grid->GetPointData()->GetRationalWeights();
   vtkIdType count = 0;
-  // Pass 1 (all cells) only when no cell is supported: the render fails then
-  // and says why, but a view must exist until it does.
-  for (int pass = 0; pass < 2 && count == 0; ++pass)
+  for (vtkIdType c = 0; c < grid->GetNumberOfCells(); ++c)
   {
-    for (vtkIdType c = 0; c < grid->GetNumberOfCells(); ++c)
+    const char mark = SupportedCell(grid, c, ids, weights) ? 2 : 1; // SupportedCell reads the ids
+    count += mark == 2 ? 1 : 0;
+    for (vtkIdType k = 0; k < ids->GetNumberOfIds(); ++k)
     {
-      if (pass == 0 && !SupportedCell(grid, c, ids, weights)) // SupportedCell reads the ids
+      const vtkIdType id = ids->GetId(k);
+      if (id >= 0 && id < np)
       {
-        continue;
-      }
-      if (pass == 1)
-      {
-        grid->GetCellPoints(c, ids);
-      }
-      count += pass == 0 ? 1 : 0;
-      for (vtkIdType k = 0; k < ids->GetNumberOfIds(); ++k)
-      {
-        const vtkIdType id = ids->GetId(k);
-        if (id >= 0 && id < np)
-        {
-          used[id] = 1;
-        }
+        used[id] = std::max(used[id], mark);
       }
     }
   }
+  count = static_cast<vtkIdType>(SumOverRanks(count));
   if (supported)
   {
     *supported = count;
   }
+  // The points of all cells only when no cell is supported: the render fails
+  // then and says why, but a view must exist until it does.
+  const char least = count > 0 ? 2 : 1;
   bounds[0] = bounds[2] = bounds[4] = 1e300;
   bounds[1] = bounds[3] = bounds[5] = -1e300;
   for (vtkIdType i = 0; i < np; ++i)
   {
     double p[3];
     grid->GetPoint(i, p);
-    if (!used[i] || !std::isfinite(p[0] + p[1] + p[2]))
+    if (used[i] < least || !std::isfinite(p[0] + p[1] + p[2]))
     {
       continue;
     }
@@ -1048,10 +1502,17 @@ void FramingBounds(vtkUnstructuredGrid* grid, double bounds[6], vtkIdType* suppo
       bounds[2 * a + 1] = std::max(bounds[2 * a + 1], p[a]);
     }
   }
-  if (bounds[0] > bounds[1])
+  if (!UnionBounds(bounds, bounds[0] <= bounds[1]))
   {
     grid->GetBounds(bounds); // no used finite point: the intake will say why
+    UnionBounds(bounds, np > 0);
   }
+}
+
+/// A filter's GetMeshBounds (this process's elements) over every process's.
+void MeshBoundsOverRanks(double bounds[6], vtkUnstructuredGrid* grid)
+{
+  UnionBounds(bounds, grid->GetNumberOfCells() > 0);
 }
 
 /// The length of the diagonal of VTK bounds.
@@ -1203,13 +1664,14 @@ std::string LookText(const Look& l)
 /// ignored: the opacity flags off the volume, the unit distance and the
 /// sampled methods off the emission-absorption volume, the colour map
 /// without an array, iso surfaces of a field constant in each element.
-void CheckLookSettings(const Options& o, const Look& look, vtkDataArray* array, bool cellData)
+void CheckLookSettings(const Options& o, const Look& look, const ShownArray& array)
 {
   const bool surface = look.Representation == vtkCurvedQuadraticRayCaster::SURFACE;
   const bool iso = !surface && look.Blend == vtkCurvedQuadraticRayCaster::ISOSURFACE_BLEND;
   const bool composite = !surface && look.Blend == vtkCurvedQuadraticRayCaster::COMPOSITE_BLEND;
   const std::string name = surface ? "surface" : iso ? "iso surfaces" : LookText(look);
-  const std::string why = surface && !array ? " (the mesh has no array: only its surface is drawn)"
+  const std::string why = surface && !array.Have
+    ? " (the mesh has no array: only its surface is drawn)"
     : surface && look.ByDefault
     ? "; add --volume (a file is drawn as its surface unless --volume, --blend or --iso)"
     : surface ? "; give --volume instead of " + o.SurfaceFlag
@@ -1219,7 +1681,7 @@ void CheckLookSettings(const Options& o, const Look& look, vtkDataArray* array, 
     : o.Width > 0                          ? "--width"
     : o.Tf == "peaks"                      ? "--tf peaks"
                                            : nullptr;
-  if (!array)
+  if (!array.Have)
   {
     // Only a surface renders without an array (Run failed otherwise).
     const char* arrayFlag = !o.Tf.empty() ? "--tf"
@@ -1264,36 +1726,41 @@ void CheckLookSettings(const Options& o, const Look& look, vtkDataArray* array, 
     Fail("--method " + o.Method + " draws the emission-absorption volume only, not the " + name +
       (surface ? why : " (drawn exactly)"));
   }
-  if (iso && cellData)
+  if (iso && array.Cell)
   {
-    Fail("--iso needs a point array: cell array '" +
-      std::string(array && array->GetName() ? array->GetName() : "") +
+    Fail("--iso needs a point array: cell array '" + array.Name +
       "' is constant in each element, which holds no iso surface; --array NAME picks a point "
       "array");
   }
 }
 
-/// --info: what the file holds and whether the filters take it, on stdout.
-/// The validity comes from the cutter's intake, the code every render runs
-/// (on the geometry alone, so that an array with NaN does not stop it).
-/// `look`: what a render would draw.
-void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name, const std::string& look)
+/// --info: what the file holds and whether the filters take it, on stdout
+/// (by rank 0; every count, bound and range is the whole mesh's, summed or
+/// united over the processes' pieces). The validity comes from the cutter's
+/// intake, the code every render runs (on the geometry alone, so that an
+/// array with NaN does not stop it). `look`: what a render would draw; `ref`:
+/// the rank whose piece lists the arrays.
+void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name, const std::string& look, int ref)
 {
-  std::printf("cqrender: %s\n", name.c_str());
+  const bool root = Procs.Root();
+  if (root)
+  {
+    std::printf("cqrender: %s\n", name.c_str());
+  }
   double bounds[6];
   vtkIdType supported = 0;
   FramingBounds(grid, bounds, &supported);
 
-  // Cell types.
-  std::map<int, std::pair<vtkIdType, vtkIdType>> byType; // type -> (cells, supported)
+  // Cell types: cells and supported cells of each (a type is below 256).
+  std::vector<long long> byType(512, 0);
   vtkNew<vtkIdList> ids;
   vtkDataArray* weights = grid->GetPointData()->GetRationalWeights();
   std::vector<char> used(static_cast<size_t>(grid->GetNumberOfPoints()), 0);
   for (vtkIdType c = 0; c < grid->GetNumberOfCells(); ++c)
   {
-    auto& n = byType[grid->GetCellType(c)];
-    ++n.first;
-    n.second += SupportedCell(grid, c, ids, weights) ? 1 : 0; // and reads the cell's ids
+    const int type = grid->GetCellType(c) & 255;
+    ++byType[2 * type];
+    byType[2 * type + 1] += SupportedCell(grid, c, ids, weights) ? 1 : 0; // and reads the ids
     for (vtkIdType k = 0; k < ids->GetNumberOfIds(); ++k)
     {
       const vtkIdType id = ids->GetId(k);
@@ -1303,24 +1770,34 @@ void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name, const std::st
       }
     }
   }
-  std::printf("points      %lld (%lld used by the cells)\n",
-    static_cast<long long>(grid->GetNumberOfPoints()),
-    static_cast<long long>(std::count(used.begin(), used.end(), 1)));
-  std::printf("cells       %lld\n", static_cast<long long>(grid->GetNumberOfCells()));
+  long long counts[3] = { grid->GetNumberOfPoints(), std::count(used.begin(), used.end(), 1),
+    grid->GetNumberOfCells() };
+  SumOverRanks(counts, 3);
+  SumOverRanks(byType.data(), static_cast<int>(byType.size()));
+  if (root)
+  {
+    std::printf("points      %lld (%lld used by the cells)\n", counts[0], counts[1]);
+    std::printf("cells       %lld\n", counts[2]);
+  }
   bool unsupported = false;
   vtkNew<vtkGenericCell> probe;
-  for (const auto& t : byType)
+  for (int type = 0; type < 256; ++type)
   {
-    const char* cls = vtkCellTypes::GetClassNameFromTypeId(t.first);
+    const long long cells = byType[2 * type], kept = byType[2 * type + 1];
+    if (cells == 0)
+    {
+      continue;
+    }
+    const char* cls = vtkCellTypes::GetClassNameFromTypeId(type);
     const bool known = std::string(cls) != "UnknownClass";
     int dimension = 3;
     if (known)
     {
-      probe->SetCellType(t.first);
+      probe->SetCellType(type);
       dimension = probe->GetCellDimension();
     }
     std::string what;
-    if (t.second.second == t.second.first)
+    if (kept == cells)
     {
       what = "supported";
     }
@@ -1331,25 +1808,36 @@ void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name, const std::st
     else
     {
       unsupported = true;
-      what = (t.second.second ? std::to_string(t.second.second) + " supported, the others " : "") +
+      what = (kept ? std::to_string(kept) + " supported, the others " : "") +
         std::string("unsupported (--skip-unsupported leaves them out)");
     }
-    std::printf("            %lld %s (type %d): %s\n", static_cast<long long>(t.second.first),
-      known ? cls : "unknown cell type", t.first, what.c_str());
+    if (root)
+    {
+      std::printf("            %lld %s (type %d): %s\n", cells, known ? cls : "unknown cell type",
+        type, what.c_str());
+    }
   }
-  std::printf("bounds      %s (%s)\n", BoundsText(bounds).c_str(),
-    supported ? "the points the supported cells use: the default view"
-              : "the points the cells use");
   double all[6];
   grid->GetBounds(all);
-  if (!std::equal(all, all + 6, bounds))
+  UnionBounds(all, grid->GetNumberOfPoints() > 0);
+  if (root)
   {
-    std::printf("            %s (all points)\n", BoundsText(all).c_str());
+    std::printf("bounds      %s (%s)\n", BoundsText(bounds).c_str(),
+      supported ? "the points the supported cells use: the default view"
+                : "the points the cells use");
+    if (!std::equal(all, all + 6, bounds))
+    {
+      std::printf("            %s (all points)\n", BoundsText(all).c_str());
+    }
   }
 
-  // Arrays.
-  bool anyArray = false;
-  for (int cell = 0; cell < 2; ++cell)
+  // Arrays: those of rank ref's piece, each described there, its numbers
+  // from every piece that has it. One record per array: point or cell, its
+  // place, named or not, components (-1: not numeric), whether it holds the
+  // rational weights, its name and the start of its line.
+  const char field = '\x1f', record = '\x1e';
+  std::string list;
+  for (int cell = 0; cell < 2 && Procs.Rank == ref; ++cell)
   {
     vtkFieldData* fd = cell ? static_cast<vtkFieldData*>(grid->GetCellData())
                             : static_cast<vtkFieldData*>(grid->GetPointData());
@@ -1360,57 +1848,105 @@ void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name, const std::st
       {
         continue;
       }
+      vtkDataArray* a = vtkDataArray::SafeDownCast(aa);
       std::string line = std::string(cell ? "cell" : "point") + " '" +
         (aa->GetName() ? aa->GetName() : "(unnamed)") + "': ";
-      vtkDataArray* a = vtkDataArray::SafeDownCast(aa);
-      if (!a)
+      line += a ? Components(a->GetNumberOfComponents()) + ", " + a->GetDataTypeAsString()
+                : std::string(aa->GetClassName()) + ", not numeric";
+      const bool isWeights = !cell && a && a == grid->GetPointData()->GetRationalWeights();
+      list += std::to_string(cell) + field + std::to_string(k) + field +
+        (aa->GetName() ? "1" : "0") + field + std::to_string(a ? a->GetNumberOfComponents() : -1) +
+        field + (isWeights ? "1" : "0") + field + (aa->GetName() ? aa->GetName() : "") + field +
+        line + record;
+    }
+  }
+  BroadcastText(list, ref);
+  bool anyArray = false;
+  std::stringstream records(list);
+  for (std::string r; std::getline(records, r, record);)
+  {
+    std::vector<std::string> f;
+    std::stringstream fields(r);
+    for (std::string x; std::getline(fields, x, field);)
+    {
+      f.push_back(x);
+    }
+    f.resize(7);
+    const bool cell = f[0] == "1", named = f[2] == "1", isWeights = f[4] == "1";
+    const int k = std::atoi(f[1].c_str()), nc = std::atoi(f[3].c_str());
+    std::string line = f[6];
+    if (nc >= 1)
+    {
+      // This piece's array of that name (or, unnamed, place) and components.
+      vtkFieldData* fd = cell ? static_cast<vtkFieldData*>(grid->GetCellData())
+                              : static_cast<vtkFieldData*>(grid->GetPointData());
+      vtkDataArray* a = named
+        ? fd->GetArray(f[5].c_str())
+        : (k < fd->GetNumberOfArrays() && !fd->GetArrayName(k) ? fd->GetArray(k) : nullptr);
+      if (a && a->GetNumberOfComponents() != nc)
       {
-        line += std::string(aa->GetClassName()) + ", not numeric";
+        a = nullptr;
       }
-      else
+      // Not finite values, tuples, tuples needed; then the range (nc == 1)
+      // or the magnitude's and each component's.
+      long long numbers[3] = { 0, 0, 0 };
+      const int m = nc == 1 ? 1 : nc + 1;
+      std::vector<double> lo(static_cast<size_t>(m), 0), hi(static_cast<size_t>(m), 0);
+      if (a)
       {
-        const int nc = a->GetNumberOfComponents();
-        line += Components(nc) + ", " + a->GetDataTypeAsString();
-        vtkIdType bad = 0;
         for (vtkIdType i = 0; i < a->GetNumberOfTuples(); ++i)
         {
           for (int c = 0; c < nc; ++c)
           {
-            bad += std::isfinite(a->GetComponent(i, c)) ? 0 : 1;
+            numbers[0] += std::isfinite(a->GetComponent(i, c)) ? 0 : 1;
           }
         }
-        double r[2];
-        a->GetRange(r, nc == 1 ? 0 : -1);
-        line += nc == 1 ? ", range " + Interval(r[0], r[1]) : ", magnitude " + Interval(r[0], r[1]);
-        for (int c = 0; nc > 1 && c < nc; ++c)
+        numbers[1] = a->GetNumberOfTuples();
+        numbers[2] = cell ? grid->GetNumberOfCells() : grid->GetNumberOfPoints();
+        for (int j = 0; j < m; ++j)
         {
-          a->GetRange(r, c);
-          line += (c ? ", " : "; components ") + Interval(r[0], r[1]);
-        }
-        if (bad)
-        {
-          line += "; " + std::to_string(bad) + " values not finite (NaN or Inf)";
-        }
-        const vtkIdType need = cell ? grid->GetNumberOfCells() : grid->GetNumberOfPoints();
-        if (a->GetNumberOfTuples() != need)
-        {
-          line += "; " + std::to_string(a->GetNumberOfTuples()) + " tuples for " +
-            std::to_string(need) + (cell ? " cells" : " points");
-        }
-        if (!cell && a == grid->GetPointData()->GetRationalWeights())
-        {
-          line += " (the rational weights)";
+          double range[2];
+          a->GetRange(range, j == 0 ? (nc == 1 ? 0 : -1) : j - 1);
+          lo[j] = range[0];
+          hi[j] = range[1];
         }
       }
-      std::printf("%s%s\n", anyArray ? "            " : "arrays      ", line.c_str());
-      anyArray = true;
+      SumOverRanks(numbers, 3);
+      UnionOverRanks(lo.data(), hi.data(), m, a != nullptr);
+      line +=
+        nc == 1 ? ", range " + Interval(lo[0], hi[0]) : ", magnitude " + Interval(lo[0], hi[0]);
+      for (int c = 0; nc > 1 && c < nc; ++c)
+      {
+        line += (c ? ", " : "; components ") + Interval(lo[c + 1], hi[c + 1]);
+      }
+      if (numbers[0])
+      {
+        line += "; " + std::to_string(numbers[0]) + " values not finite (NaN or Inf)";
+      }
+      if (numbers[1] != numbers[2])
+      {
+        line += "; " + std::to_string(numbers[1]) + " tuples for " + std::to_string(numbers[2]) +
+          (cell ? " cells" : " points");
+      }
+      if (isWeights)
+      {
+        line += " (the rational weights)";
+      }
     }
+    if (root)
+    {
+      std::printf("%s%s\n", anyArray ? "            " : "arrays      ", line.c_str());
+    }
+    anyArray = true;
   }
-  if (!anyArray)
+  if (root)
   {
-    std::printf("arrays      none\n");
+    if (!anyArray)
+    {
+      std::printf("arrays      none\n");
+    }
+    std::printf("look        %s\n", look.c_str());
   }
-  std::printf("look        %s\n", look.c_str());
 
   // Validity: the intake with both skips on, so that it reports every kind.
   vtkNew<vtkUnstructuredGrid> geometry;
@@ -1431,12 +1967,14 @@ void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name, const std::st
   intake->SkipUnsupportedCellsOn();
   intake->SkipInvalidCellsOn();
   intake->Update();
+  catcher->Agree();
   auto strip = [](std::string s)
   {
     const std::string prefix = "Input mesh: ";
     return s.compare(0, prefix.size(), prefix) == 0 ? s.substr(prefix.size()) : s;
   };
   std::string inverted;
+  std::vector<std::string> intakeLines;
   for (const std::string& w : catcher->Warnings)
   {
     if (w.find("inverted or folded") != std::string::npos)
@@ -1446,30 +1984,37 @@ void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name, const std::st
     else if (w.find("lower-dimensional cells") == std::string::npos &&
       w.find("unsupported 3D cells") == std::string::npos)
     {
-      std::printf("intake      %s\n", strip(w).c_str());
+      intakeLines.push_back(strip(w));
+    }
+  }
+  for (const std::string& line : MergeTexts(intakeLines))
+  {
+    if (root)
+    {
+      std::printf("intake      %s\n", line.c_str());
     }
   }
   if (!catcher->Message.empty())
   {
-    std::printf(
-      "validity    not checked\nrender      fails: %s\n", strip(catcher->Message).c_str());
+    if (root)
+    {
+      std::printf(
+        "validity    not checked\nrender      fails: %s\n", strip(catcher->Message).c_str());
+    }
     return;
   }
-  if (inverted.empty())
+  // This piece's inverted elements: the intake's count and ids (it says
+  // "skipped" as --info ran it with --skip-invalid), then where each listed
+  // one is; the lines of every piece on rank 0.
+  std::string invalid;
+  if (!inverted.empty())
   {
-    std::printf("validity    %lld tetrahedra, all valid (det J proven positive over each)\n",
-      static_cast<long long>(supported));
-  }
-  else
-  {
-    // The intake's count and ids; it says "skipped" as --info ran it with
-    // --skip-invalid.
     const std::string skipped = "skipped ";
     if (inverted.compare(0, skipped.size(), skipped) == 0)
     {
       inverted = inverted.substr(skipped.size());
     }
-    std::printf("validity    %s\n", inverted.c_str());
+    invalid = inverted + "\n";
     for (vtkIdType c : ListedCellIds(inverted))
     {
       if (c < 0 || c >= grid->GetNumberOfCells())
@@ -1489,17 +2034,41 @@ void PrintInfo(vtkUnstructuredGrid* grid, const std::string& name, const std::st
           b[2 * a + 1] = std::max(b[2 * a + 1], p[a]);
         }
       }
-      std::printf("            cell %lld: centre %s, %s\n", static_cast<long long>(c),
-        Vector(centre).c_str(), BoundsText(b).c_str());
+      invalid += "            cell " + std::to_string(c) + ": centre " + Vector(centre) + ", " +
+        BoundsText(b) + "\n";
     }
   }
+  const std::vector<std::string> invalidByRank = GatherText(invalid);
+  if (!root)
+  {
+    return;
+  }
+  bool anyInvalid = false;
+  for (size_t r = 0; r < invalidByRank.size(); ++r)
+  {
+    if (invalidByRank[r].empty())
+    {
+      continue;
+    }
+    const std::string rank = Procs.Many() && Procs.Holders > 1
+      ? "rank " + std::to_string(r) + " of " + std::to_string(Procs.Size) + ": "
+      : std::string();
+    std::printf("%s%s%s", anyInvalid ? "            " : "validity    ", rank.c_str(),
+      invalidByRank[r].c_str());
+    anyInvalid = true;
+  }
+  if (!anyInvalid)
+  {
+    std::printf("validity    %lld tetrahedra, all valid (det J proven positive over each)\n",
+      static_cast<long long>(supported));
+  }
   std::string render = "as it is";
-  if (unsupported || !inverted.empty())
+  if (unsupported || anyInvalid)
   {
     render = std::string("needs") + (unsupported ? " --skip-unsupported" : "") +
-      (inverted.empty() ? "" : " --skip-invalid") + " (then leaves those cells out)";
+      (anyInvalid ? " --skip-invalid" : "") + " (then leaves those cells out)";
   }
-  if (!inverted.empty())
+  if (anyInvalid)
   {
     render += "; gmsh's default -order 2 output on CAD geometry often has inverted elements: "
               "re-mesh with its high-order optimisation (-optimize_ho) to draw every cell";
@@ -1513,7 +2082,8 @@ int Run(int argc, char** argv)
   // One line on stderr per failure: the objects cqrender watches hand their
   // messages to it (MessageCatcher); VTK's own log of the others (readers'
   // arrays, writers, executives) would come first, with colour escapes and
-  // an information dump, and say the same thing worse.
+  // an information dump, and say the same thing worse. Under MPI every
+  // process keeps it so: rank 0 prints for all of them.
   vtkNew<QuietOutputWindow> quiet;
   vtkOutputWindow::SetInstance(quiet);
   vtkLogger::SetStderrVerbosity(vtkLogger::VERBOSITY_OFF);
@@ -1531,6 +2101,25 @@ int Run(int argc, char** argv)
   {
     vtkSMPTools::Initialize(o.Threads);
   }
+  else if (Procs.Controller)
+  {
+    // The ranks on one machine share its cores (Open MPI's and MPICH's count
+    // of them), and never more than the launcher bound this one to.
+    const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE");
+    local = local ? local : std::getenv("MPI_LOCALNRANKS");
+    const int ranks = local ? std::max(1, std::atoi(local)) : 1;
+    const int cores = static_cast<int>(std::thread::hardware_concurrency());
+    const int threads = std::max(1, cores / ranks);
+    if (threads < AvailableCores())
+    {
+      vtkSMPTools::Initialize(threads);
+    }
+  }
+  // This process's piece of the mesh (the whole mesh for one process).
+  cqread::PieceChoice piece;
+  piece.Piece = Procs.Rank;
+  piece.NumberOfPieces = Procs.Size;
+  piece.FirstTakesAll = o.Info;
   const bool defaultScene = o.Input.empty();
   vtkSmartPointer<vtkUnstructuredGrid> grid;
   std::string what =
@@ -1540,72 +2129,117 @@ int Run(int argc, char** argv)
     vtkNew<vtkCurvedQuadraticPaperSource> src;
     src->SetSceneToTwistedCubes();
     src->Update();
-    grid = src->GetOutput();
+    grid = cqread::Share(src->GetOutput(), piece);
   }
   else
   {
-    const cqread::MeshFile m = ReadMesh(o.Input, o.Time);
+    const cqread::MeshFile m = ReadMesh(o.Input, o.Time, piece);
     grid = m.Grid;
     if (m.NumberOfTimeSteps > 0)
     {
       what += " at time step " + std::to_string(m.TimeStep) + " of " +
         std::to_string(m.NumberOfTimeSteps) + " (t = " + Number(m.Time) + ")";
     }
+    // A .pvtu read by pieces: only the sum tells whether the mesh is empty.
+    if (Procs.Many() && SumOverRanks(grid->GetNumberOfPoints()) == 0)
+    {
+      Fail("'" + o.Input + "' holds an empty mesh (no points)");
+    }
   }
+  Procs.Holders = static_cast<int>(SumOverRanks(grid->GetNumberOfCells() > 0 ? 1 : 0));
+  if (Procs.Many() && !o.Info && !cqread::EndsWith(cqread::Lower(o.Input), ".pvtu"))
+  {
+    Procs.BlockCells = SumOverRanks(grid->GetNumberOfCells());
+  }
+  // The piece that speaks for the mesh where one must (the arrays, their
+  // names in messages): the lowest rank's with cells, else with points.
+  int ref = LowestRank(grid->GetNumberOfCells() > 0);
+  ref = ref < Procs.Size ? ref : LowestRank(grid->GetNumberOfPoints() > 0);
+  ref = ref < Procs.Size ? ref : 0;
+  const bool checks = grid->GetNumberOfCells() > 0 || Procs.Rank == ref;
+
   // The array to show: the one asked for, else the active point scalars, the
-  // first point array, the first cell array; none: the surface in gray.
+  // first point array, the first cell array; none: the surface in gray. Each
+  // piece with cells must have it; `array` is this piece's (null in an empty
+  // piece), `chosen` says which it is on every process.
   vtkDataArray* array = nullptr;
   bool cellData = false;
-  if (!o.CellArray.empty())
+  std::string error;
+  if (checks && !o.CellArray.empty())
   {
-    array = FindArray(grid, o.CellArray, true);
+    array = FindArray(grid, o.CellArray, true, error);
     cellData = true;
   }
-  else if (!o.Array.empty())
+  else if (checks && !o.Array.empty())
   {
-    array = FindArray(grid, o.Array, false);
+    array = FindArray(grid, o.Array, false, error);
   }
-  else
+  else if (Procs.Rank == ref)
   {
     array = DefaultArray(grid, cellData);
   }
-  const Look look = ResolveLook(o, defaultScene, array != nullptr);
-  if (!array && (cutting || look.Representation == vtkCurvedQuadraticRayCaster::VOLUME))
+  FailIfAny(error, checks);
+  ShownArray chosen = ShownArray::Of(array, cellData);
+  chosen.Broadcast(ref);
+  if (checks && Procs.Rank != ref && chosen.Have)
   {
-    const std::string list = ArrayList(grid);
+    // The default array by rank ref's choice; every array by its components.
+    cellData = chosen.Cell;
+    vtkFieldData* fd = chosen.Cell ? static_cast<vtkFieldData*>(grid->GetCellData())
+                                   : static_cast<vtkFieldData*>(grid->GetPointData());
+    array = array    ? array
+      : chosen.Named ? fd->GetArray(chosen.Name.c_str())
+                     : DefaultArray(grid, cellData);
+    const std::string which =
+      std::string(chosen.Cell ? "cell" : "point") + " array '" + chosen.Name + "'";
+    if (!array || cellData != chosen.Cell)
+    {
+      error = "its piece has no " + which + ", which rank " + std::to_string(ref) + "'s has";
+    }
+    else if (array->GetNumberOfComponents() != chosen.Components)
+    {
+      error = which + " has " + Components(array->GetNumberOfComponents()) + " in its piece, " +
+        std::to_string(chosen.Components) + " in rank " + std::to_string(ref) + "'s";
+    }
+  }
+  FailIfAny(error, checks);
+  const Look look = ResolveLook(o, defaultScene, chosen.Have);
+  if (!chosen.Have && (cutting || look.Representation == vtkCurvedQuadraticRayCaster::VOLUME))
+  {
+    std::string list = ArrayList(grid);
+    BroadcastText(list, ref);
     Fail("the mesh has no numeric point or cell array to show" +
       (list.empty() ? std::string() : "; " + list) +
       (cutting ? std::string()
                : "; without --volume, --blend and --iso its surface is drawn, in light gray"));
   }
-  CheckLookSettings(o, look, array, cellData);
+  CheckLookSettings(o, look, chosen);
   std::string shown = "no array";
   std::string title;
-  if (array)
+  if (chosen.Have)
   {
-    if (o.Component >= array->GetNumberOfComponents())
+    if (o.Component >= chosen.Components)
     {
-      Fail("array '" + std::string(array->GetName() ? array->GetName() : "") + "' has " +
-        Components(array->GetNumberOfComponents()) + ": --component " +
+      Fail("array '" + chosen.Name + "' has " + Components(chosen.Components) + ": --component " +
         std::to_string(o.Component) + " does not exist");
     }
-    shown = DescribeArray(array, cellData, o.Component);
-    title = std::string(array->GetName() ? array->GetName() : "(unnamed)") +
-      (array->GetNumberOfComponents() == 1 ? std::string()
-          : o.Component >= 0               ? " [" + std::to_string(o.Component) + "]"
-                                           : " (magnitude)");
+    shown = DescribeArray(chosen, o.Component);
+    title = (chosen.Named ? chosen.Name : std::string("(unnamed)")) +
+      (chosen.Components == 1 ? std::string()
+          : o.Component >= 0  ? " [" + std::to_string(o.Component) + "]"
+                              : " (magnitude)");
   }
   // A gray surface has no colour map, so no legend.
-  const bool legend = array && (o.Legend == 1 || (o.Legend == -1 && !defaultScene));
+  const bool legend = chosen.Have && (o.Legend == 1 || (o.Legend == -1 && !defaultScene));
   if (o.Info)
   {
-    std::string line = LookText(look) + (array ? ", " + shown : ": the mesh has no array");
+    std::string line = LookText(look) + (chosen.Have ? ", " + shown : ": the mesh has no array");
     if (look.ByDefault && !look.Gray)
     {
       line += defaultScene ? " (the default scene's look)"
                            : " (a file's default look; --volume, --blend or --iso draw its volume)";
     }
-    PrintInfo(grid, what, line);
+    PrintInfo(grid, what, line, ref);
     return 0;
   }
   // A cut has a name of its own: it never replaces the render of the same mesh.
@@ -1615,10 +2249,13 @@ int Run(int argc, char** argv)
     output = "out/" + (defaultScene ? std::string("default") : Basename(o.Input)) +
       (cutting ? "-cut.png" : ".png");
     std::error_code ec;
-    std::filesystem::create_directories("out", ec); // else the writer says why
+    if (Procs.Root())
+    {
+      std::filesystem::create_directories("out", ec); // else the writer says why
+    }
   }
   double range[2] = { 0, 1 };
-  if (array)
+  if (chosen.Have)
   {
     ArrayRange(array, o.Component, range);
   }
@@ -1633,8 +2270,10 @@ int Run(int argc, char** argv)
 
   vtkNew<MessageCatcher> catcher;
   vtkNew<ProgressBar> bar;
-  // A bar only for a person watching: in a log or a pipe it is noise.
-  const bool showProgress = !o.Quiet && StderrIsTerminal();
+  // A bar only for a person watching: in a log or a pipe it is noise. Under
+  // MPI, rank 0's, if the launcher writes to a terminal.
+  const bool showProgress = Procs.Root() && !o.Quiet &&
+    (StderrIsTerminal() || (Procs.Controller && LauncherStderrIsTerminal()));
 
   if (cutting)
   {
@@ -1650,11 +2289,12 @@ int Run(int argc, char** argv)
       // building its tables (kept for the cut itself).
       cutter->SetSkipUnsupportedCells(o.SkipUnsupported);
       cutter->SetSkipInvalidCells(true);
-      cutter->AddArrayName(array->GetName());
+      cutter->AddArrayName(chosen.NameOrNull());
       cutter->SetResolution(2, 2);
       cutter->Update();
       catcher->Report();
       cutter->GetMeshBounds(bounds);
+      MeshBoundsOverRanks(bounds, grid);
     }
     std::string plane;
     vtkNew<vtkPlane> slice;
@@ -1693,7 +2333,7 @@ int Run(int argc, char** argv)
     cutter->SetTessellationLevel(o.Tessellation);
     cutter->SetSkipUnsupportedCells(o.SkipUnsupported);
     cutter->SetSkipInvalidCells(o.SkipInvalid);
-    cutter->AddArrayName(array->GetName());
+    cutter->AddArrayName(chosen.NameOrNull());
     int nx = o.NX, ny = o.NY;
     if (nx == 0)
     {
@@ -1702,7 +2342,13 @@ int Run(int argc, char** argv)
       cutter->SetResolution(2, 2);
       cutter->Update();
       catcher->Report();
-      const double* s = cutter->GetOutput()->GetSpacing();
+      // Under MPI rank 0 alone has the output.
+      double s[3];
+      cutter->GetOutput()->GetSpacing(s);
+      if (Procs.Many())
+      {
+        Procs.Controller->Broadcast(s, 3, 0);
+      }
       const double lu = s[0], lv = s[1];
       nx = ny = kCutSamples;
       if (lu > lv)
@@ -1724,12 +2370,18 @@ int Run(int argc, char** argv)
     bar->Finish();
     vtkImageData* cut = cutter->GetOutput();
     // A plane beside the mesh would make an all-black image that looks like
-    // a result: it is an error, with the bounds to aim at.
+    // a result: it is an error, with the bounds to aim at. The cut is rank
+    // 0's; every process must know whether it failed.
+    catcher->Agree();
     vtkDataArray* mask = cut->GetPointData()->GetArray("vtkValidPointMask");
-    vtkIdType inside = 0;
+    long long inside = 0;
     for (vtkIdType i = 0; mask && catcher->Message.empty() && i < mask->GetNumberOfTuples(); ++i)
     {
       inside += mask->GetComponent(i, 0) != 0 ? 1 : 0;
+    }
+    if (Procs.Many())
+    {
+      Procs.Controller->Broadcast(&inside, 1, 0);
     }
     if (catcher->Message.empty() && inside == 0)
     {
@@ -1737,16 +2389,23 @@ int Run(int argc, char** argv)
         std::to_string(ny) + " samples lies inside; the tetrahedra span " + BoundsText(bounds));
     }
     catcher->Report();
+    if (!Procs.Root())
+    {
+      EndSolo(); // rank 0 writes
+      return 0;
+    }
+    Procs.Solo = Procs.Many();
     vtkSmartPointer<vtkImageData> colours =
-      cqexample::PaperColors(cut, array->GetName(), o.Component, range[0], range[1]);
+      cqexample::PaperColors(cut, chosen.NameOrNull(), o.Component, range[0], range[1]);
     if (!colours)
     {
-      Fail("the cut has no array '" + std::string(array->GetName()) + "'");
+      Fail("the cut has no array '" + chosen.Name + "'");
     }
     vtkNew<vtkColorTransferFunction> paperMap;
     vtkCurvedQuadraticPaperSource::ConfigurePaperColorMap(paperMap, range[0], range[1]);
     WriteOutputs(WithLegend(colours, nullptr, legend, paperMap, range[0], range[1], title), cut,
       output, o.Vti);
+    EndSolo();
     // Which way is up: the image axes of a fitted plane are the cutter's choice.
     vtkMatrix3x3* d = cut->GetDirectionMatrix();
     const double ax[3] = { d->GetElement(0, 0), d->GetElement(1, 0), d->GetElement(2, 0) };
@@ -1771,11 +2430,12 @@ int Run(int argc, char** argv)
     caster->AddObserver(vtkCommand::ProgressEvent, bar);
   }
   caster->SetInputData(grid);
-  if (array)
+  if (chosen.Have)
   {
     caster->SetInputArrayToProcess(0, 0, 0,
-      cellData ? vtkDataObject::FIELD_ASSOCIATION_CELLS : vtkDataObject::FIELD_ASSOCIATION_POINTS,
-      array->GetName());
+      chosen.Cell ? vtkDataObject::FIELD_ASSOCIATION_CELLS
+                  : vtkDataObject::FIELD_ASSOCIATION_POINTS,
+      chosen.NameOrNull());
   }
   // Set before the --skip-invalid pass below: a mesh without arrays renders
   // only as a surface. The blend mode comes with the volume property.
@@ -1812,6 +2472,7 @@ int Run(int argc, char** argv)
     caster->Update();
     catcher->Report();
     caster->GetMeshBounds(bounds);
+    MeshBoundsOverRanks(bounds, grid);
     diag = Diagonal(bounds);
   }
 
@@ -1946,11 +2607,18 @@ int Run(int argc, char** argv)
   const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bar->Finish();
   catcher->Report();
+  if (!Procs.Root())
+  {
+    EndSolo(); // rank 0 has the image and writes it
+    return 0;
+  }
+  Procs.Solo = Procs.Many();
   vtkImageData* image = caster->GetOutput();
   image->GetPointData()->SetActiveScalars("Colors");
   WriteOutputs(WithLegend(image, "Colors", legend, property->GetRGBTransferFunction(0),
                  colourRange[0], colourRange[1], title),
     image, output, o.Vti);
+  EndSolo();
   // How much of the image shows the volume (alpha above 1e-3): a quick check
   // that the view and the transfer function show something.
   vtkDataArray* rgba = image->GetPointData()->GetArray("RGBA");
@@ -1972,7 +2640,7 @@ int Run(int argc, char** argv)
   }
   // The colour map and the opacity, where they apply.
   std::string colouring;
-  if (array)
+  if (chosen.Have)
   {
     colouring = std::string(", ") + (tf == "paper" ? "paper" : "cool-to-warm") +
       " colour map over " + Interval(colourRange[0], colourRange[1]);
@@ -1992,14 +2660,27 @@ int Run(int argc, char** argv)
 
 int main(int argc, char** argv)
 {
+  StartProcesses(&argc, &argv);
   try
   {
-    return Run(argc, argv);
+    const int status = Run(argc, argv);
+    StopProcesses();
+    return status;
   }
   catch (const std::bad_alloc&)
   {
     // A file whose header claims more points or cells than memory holds.
-    Fail("out of memory (a corrupt file claiming too many points or cells, or too large a mesh "
-         "or image for this machine)");
+    const std::string what = "out of memory (a corrupt file claiming too many points or cells, "
+                             "or too large a mesh or image for this machine)";
+    if (Procs.Many())
+    {
+      // One process ran out, the others may be waiting for it anywhere: it
+      // says so itself and ends them all.
+      std::fprintf(
+        stderr, "cqrender: error: rank %d of %d: %s\n", Procs.Rank, Procs.Size, what.c_str());
+      std::fflush(stderr);
+      MPI_Abort(MPI_COMM_WORLD, 1);
+    }
+    Fail(what);
   }
 }

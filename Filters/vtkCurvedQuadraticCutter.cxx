@@ -770,7 +770,7 @@ int vtkCurvedQuadraticCutter::CutDistributed(
   {
     cells = cd->GetNumberOfCells();
   }
-  const bool empty = data && cells == 0;
+  bool empty = data && cells == 0;
   D::Status status = D::FAILED;
   vtkUnstructuredGrid* input = nullptr;
   std::vector<vtkSource> sources;
@@ -788,6 +788,13 @@ int vtkCurvedQuadraticCutter::CutDistributed(
                  in.HaveFrameOrigin ? in.FrameOrigin : nullptr))
       {
         status = this->GetAbortExecute() ? D::ABORTED : D::FAILED;
+        if (!this->GetAbortExecute() && in.Cache.NoTetrahedra())
+        {
+          // A piece with nothing to cut (only faces, or every cell skipped).
+          empty = true;
+          status = D::OK;
+          capture.Clear();
+        }
       }
       else if (!this->CollectArrays(input, sources))
       {

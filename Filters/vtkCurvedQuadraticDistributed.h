@@ -48,6 +48,8 @@ public:
   /// Stops capturing (later errors reach the algorithm's observers or the
   /// output window again).
   void Release();
+  /// Forgets the errors held (a failure that turned out not to be one).
+  void Clear() { this->Message.clear(); }
 
 private:
   ErrorCapture(const ErrorCapture&) = delete;

@@ -770,6 +770,13 @@ int vtkCurvedQuadraticRayCaster::PrepareMesh(
   }
   if (!cache.UpdateMesh(this, input, this->SkipUnsupportedCells, this->SkipInvalidCells))
   {
+    if (allowEmpty && !this->GetAbortExecute() && cache.NoTetrahedra())
+    {
+      // A piece with nothing to draw (only faces, or every cell skipped).
+      empty = true;
+      in.Input = nullptr;
+      return vtkCurvedQuadraticDistributed::OK;
+    }
     return this->GetAbortExecute() ? vtkCurvedQuadraticDistributed::ABORTED
                                    : vtkCurvedQuadraticDistributed::FAILED;
   }
@@ -1035,6 +1042,10 @@ int vtkCurvedQuadraticRayCaster::RenderDistributed(
   if (this->CheckSettings())
   {
     status = static_cast<D::Status>(this->PrepareMesh(inputVector, true, empty));
+    if (empty)
+    {
+      capture.Clear(); // the intake's "no tetrahedra" of a piece is no failure
+    }
   }
   if ((status = agree(status)) != D::OK)
   {

@@ -91,6 +91,9 @@ public:
   const cq::Mesh& GetMesh() const { return this->Intake.GetMesh(); }
   const cq::TraceScene& GetScene() const { return this->Scene; }
   const std::vector<double>& GetField() const { return this->Intake.GetField(); }
+  /// The last UpdateMesh failed only because no tetrahedron is left to draw
+  /// (none in the input, or all skipped): an empty piece of a distributed mesh.
+  bool NoTetrahedra() const { return this->Intake.GetReport().NoTetrahedra; }
   /// Range of the field's Bezier coefficients (it bounds the field).
   const double* GetFieldRange() const { return this->Intake.GetFieldRange(); }
   double GetFieldScale() const { return this->Intake.GetFieldScale(); }

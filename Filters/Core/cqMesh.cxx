@@ -333,6 +333,7 @@ static bool SelectCells(
   }
   if (accepted.empty())
   {
+    rep.NoTetrahedra = true;
     rep.Error = "the mesh has no tetrahedra (" + std::to_string(in.NumCells) + " cells, " +
       std::to_string(rep.NumLowerDimensional) + " of them lower-dimensional, " +
       std::to_string(rep.NumUnsupported) + " unsupported)";
@@ -634,6 +635,7 @@ static bool DropInvalid(const MeshInput& in, const MeshOptions& opt,
   rep.NumElements = mesh.NumElements();
   if (rep.NumElements == 0)
   {
+    rep.NoTetrahedra = true;
     rep.Error = "no valid tetrahedra remain after skipping " + std::to_string(rep.NumInvalid) +
       " invalid ones";
     return false;

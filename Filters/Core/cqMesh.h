@@ -104,6 +104,9 @@ struct MeshReport
   std::string Error;
   std::vector<std::string> Warnings;
   int64_t NumElements = 0;
+  /// Not Ok only because no tetrahedron is left to draw (none in the mesh,
+  /// or all skipped): a piece of a distributed mesh may be so.
+  bool NoTetrahedra = false;
   int64_t NumLinearEdge = 0;
   int64_t NumCurved = 0;
   int64_t NumLowerDimensional = 0;

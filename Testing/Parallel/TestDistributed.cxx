@@ -651,6 +651,40 @@ TEST(DistributedFaults, AbortOnOneRankEndsAll)
   EXPECT_TRUE(ArrayOf(rc->GetOutput(), "RGBA").empty());
 }
 
+// SkipInvalidCells leaving a piece with nothing: that rank is empty, not failed.
+TEST(DistributedFaults, PieceLeftEmptyBySkipping)
+{
+  auto g = Twisted();
+  auto piece = Piece(g, Owner(g, Split::Checkerboard), Rank());
+  const int bad = Ranks() - 1;
+  if (Rank() == bad)
+  {
+    for (vtkIdType c = 0; c < piece->GetNumberOfCells(); ++c)
+    {
+      cqtest::InvertCell(piece, c);
+    }
+  }
+  vtkNew<vtkCurvedQuadraticRayCaster> rc;
+  rc->SetInputData(piece);
+  rc->SetImageSize(32, 32);
+  rc->SkipInvalidCellsOn();
+  vtkNew<vtkCurvedQuadraticCutter> cutter;
+  cutter->SetInputData(piece);
+  cutter->SetResolution(16, 16);
+  cutter->SkipInvalidCellsOn();
+  vtkNew<cqtest::MessageObserver> seen;
+  seen->Watch(rc);
+  seen->Watch(cutter);
+  EXPECT_EQ(rc->GetExecutive()->Update(), 1) << seen->LastError;
+  EXPECT_EQ(cutter->GetExecutive()->Update(), 1) << seen->LastError;
+  EXPECT_EQ(seen->Errors, 0) << seen->LastError;
+  if (Rank() == 0)
+  {
+    EXPECT_FALSE(ArrayOf(rc->GetOutput(), "RGBA").empty());
+    EXPECT_FALSE(ArrayOf(cutter->GetOutput(), "vtkValidPointMask").empty());
+  }
+}
+
 TEST(DistributedFaults, NoRankHasCells)
 {
   vtkNew<vtkUnstructuredGrid> nothing;
