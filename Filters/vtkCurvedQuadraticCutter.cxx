@@ -746,18 +746,7 @@ int vtkCurvedQuadraticCutter::CutDistributed(
   const int nranks = controller->GetNumberOfProcesses();
   // Every rank takes every step, and the steps that can fail end in an
   // agreement: no rank waits on one that left.
-  D::ErrorCapture capture(this);
-  std::string error;
-  auto agree = [&](D::Status local)
-  {
-    const D::Status s = D::Agree(controller, local, capture.First(), error);
-    if (s == D::FAILED)
-    {
-      capture.Release();
-      vtkErrorMacro(<< error);
-    }
-    return s;
-  };
+  D::Agreement agree(this, controller);
 
   // This rank's piece (none is fine) and the arrays it resamples.
   vtkDataObject* data = vtkDataObject::GetData(inputVector[0], 0);
@@ -793,7 +782,7 @@ int vtkCurvedQuadraticCutter::CutDistributed(
           // A piece with nothing to cut (only faces, or every cell skipped).
           empty = true;
           status = D::OK;
-          capture.Clear();
+          agree.Clear();
         }
       }
       else if (!this->CollectArrays(input, sources))
@@ -812,8 +801,8 @@ int vtkCurvedQuadraticCutter::CutDistributed(
   in.Cache.GetBounds(bounds);
   if (!D::ReduceBounds(controller, bounds, !empty))
   {
-    capture.Release();
-    vtkErrorMacro("Input mesh: no rank has cells (all " << nranks << " pieces are empty)");
+    agree.Fail(
+      "Input mesh: no rank has cells (all " + std::to_string(nranks) + " pieces are empty)");
     return 0;
   }
   // Every piece in the whole mesh's frame, as one process has it (the centre
@@ -915,7 +904,7 @@ int vtkCurvedQuadraticCutter::CutDistributed(
   {
     return 1;
   }
-  capture.Release();
+  agree.Release();
 
   // Reduced over a binary tree: a rank merges the samples of the ranks above
   // it that it has not found itself, or found only by a closed end (mask 2)

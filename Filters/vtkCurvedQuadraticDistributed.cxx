@@ -93,6 +93,31 @@ Status Agree(vtkMultiProcessController* controller, Status local, const std::str
 }
 
 //------------------------------------------------------------------------------
+Agreement::Agreement(vtkAlgorithm* alg, vtkMultiProcessController* controller)
+  : Algorithm(alg)
+  , Controller(controller)
+  , Capture(alg)
+{
+}
+
+Status Agreement::operator()(Status local)
+{
+  std::string error;
+  const Status s = Agree(this->Controller, local, this->Capture.First(), error);
+  if (s == FAILED)
+  {
+    this->Fail(error);
+  }
+  return s;
+}
+
+void Agreement::Fail(const std::string& message)
+{
+  this->Capture.Release();
+  vtkErrorWithObjectMacro(this->Algorithm, << message);
+}
+
+//------------------------------------------------------------------------------
 bool ReduceBounds(vtkMultiProcessController* controller, double bounds[6], bool have)
 {
   double lo[3], hi[3], glo[3], ghi[3];

@@ -73,6 +73,29 @@ enum Status : int
 CURVEDQUADRATICFILTERS_EXPORT Status Agree(vtkMultiProcessController* controller, Status local,
   const std::string& message, std::string& error);
 
+/// One distributed update's agreements: holds back the algorithm's errors
+/// (an ErrorCapture) and at each step agrees on the worst status over the
+/// processes; a failure is then reported once on the algorithm, the same
+/// text on every process, naming the failing rank.
+class CURVEDQUADRATICFILTERS_EXPORT Agreement
+{
+public:
+  Agreement(vtkAlgorithm* alg, vtkMultiProcessController* controller);
+  /// Agree (collective); FAILED has been reported when it returns.
+  Status operator()(Status local);
+  /// Reports `message` on the algorithm (each process, the same text).
+  void Fail(const std::string& message);
+  /// Lets later errors through (after the last step that can fail).
+  void Release() { this->Capture.Release(); }
+  /// Forgets the errors held (a failure that turned out not to be one).
+  void Clear() { this->Capture.Clear(); }
+
+private:
+  vtkAlgorithm* Algorithm;
+  vtkMultiProcessController* Controller;
+  ErrorCapture Capture;
+};
+
 /// Union of VTK bounds (xmin, xmax, ...) over the processes with `have`;
 /// false (bounds untouched) when none has any.
 CURVEDQUADRATICFILTERS_EXPORT bool ReduceBounds(

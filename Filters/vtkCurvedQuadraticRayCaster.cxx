@@ -125,6 +125,15 @@ struct Outputs
 // right and top edges are left out.
 constexpr int kTile = 8;
 
+// Pixel (i, j) of tile-order index q; false past the image's edges.
+inline bool TilePixel(vtkIdType q, vtkIdType tilesX, int W, int H, int& i, int& j)
+{
+  const vtkIdType tile = q / (kTile * kTile), k = q % (kTile * kTile);
+  i = static_cast<int>((tile % tilesX) * kTile + k % kTile);
+  j = static_cast<int>((tile / tilesX) * kTile + k / kTile);
+  return i < W && j < H;
+}
+
 static_assert(vtkCurvedQuadraticRayCaster::kMaximumTessellationLevel ==
     vtkCurvedQuadraticSceneCache::kMaximumTessellationLevel,
   "one tessellation range for both filters");
@@ -231,10 +240,8 @@ struct TileRenderer
     cq::TraceStats& st = this->Stats.Local();
     for (vtkIdType q = q0; q < q1; ++q)
     {
-      const vtkIdType tile = q / (kTile * kTile), k = q % (kTile * kTile);
-      const int i = static_cast<int>((tile % this->TilesX) * kTile + k % kTile);
-      const int j = static_cast<int>((tile / this->TilesX) * kTile + k / kTile);
-      if (i >= W || j >= H)
+      int i, j;
+      if (!TilePixel(q, this->TilesX, W, H, i, j))
       {
         continue;
       }
@@ -343,10 +350,8 @@ struct FragmentRenderer
     vtkIdType& merged = this->Merged.Local();
     for (vtkIdType q = q0; q < q1; ++q)
     {
-      const vtkIdType tile = q / (kTile * kTile), k = q % (kTile * kTile);
-      const int i = static_cast<int>((tile % this->TilesX) * kTile + k % kTile);
-      const int j = static_cast<int>((tile / this->TilesX) * kTile + k / kTile);
-      if (i >= W || j >= H)
+      int i, j;
+      if (!TilePixel(q, this->TilesX, W, H, i, j))
       {
         continue;
       }
@@ -1023,18 +1028,7 @@ int vtkCurvedQuadraticRayCaster::RenderDistributed(
   const int nranks = controller->GetNumberOfProcesses();
   // Every rank takes every step below, whatever its own state, and the steps
   // that can fail end in an agreement: no rank waits on one that left.
-  D::ErrorCapture capture(this);
-  std::string error;
-  auto agree = [&](D::Status local)
-  {
-    const D::Status s = D::Agree(controller, local, capture.First(), error);
-    if (s == D::FAILED)
-    {
-      capture.Release();
-      vtkErrorMacro(<< error);
-    }
-    return s;
-  };
+  D::Agreement agree(this, controller);
 
   // This rank's piece (none is fine).
   bool empty = false;
@@ -1044,7 +1038,7 @@ int vtkCurvedQuadraticRayCaster::RenderDistributed(
     status = static_cast<D::Status>(this->PrepareMesh(inputVector, true, empty));
     if (empty)
     {
-      capture.Clear(); // the intake's "no tetrahedra" of a piece is no failure
+      agree.Clear(); // the intake's "no tetrahedra" of a piece is no failure
     }
   }
   if ((status = agree(status)) != D::OK)
@@ -1068,8 +1062,8 @@ int vtkCurvedQuadraticRayCaster::RenderDistributed(
   }
   if (!anyCells)
   {
-    capture.Release();
-    vtkErrorMacro("Input mesh: no rank has cells (all " << nranks << " pieces are empty)");
+    agree.Fail(
+      "Input mesh: no rank has cells (all " + std::to_string(nranks) + " pieces are empty)");
     return 0;
   }
   double diagonal = 0;
@@ -1118,7 +1112,7 @@ int vtkCurvedQuadraticRayCaster::RenderDistributed(
   {
     return 1;
   }
-  capture.Release();
+  agree.Release();
   cq::TraceStats& last = in.Last;
   for (const cq::TraceStats& st : tiles.Stats)
   {
