@@ -62,9 +62,11 @@ if (CQ_MPIRUN AND TARGET cqrender)
         "-DMPIRUN=${CQ_MPIRUN}" "-DMPIFLAGS=${cq_mpi_flags}" "-DNP=${np}" "-DMESH=${mesh}"
         "-DEXPECT=${expect}" "-DARGS=${args}" "-DMESSAGE=${arg_MESSAGE}" "-DSCRIPT=${CQ_SCRIPT}"
         "-DWORK_DIR=${cq_mpi_dir}/${name}" -P "${CurvedQuadratic_SOURCE_DIR}/Testing/RunCliMpi.cmake")
-    # Two processes on two cores; a hang would show as the timeout.
+    # Two processes on two cores; a hang would show as the timeout (scaled
+    # for sanitized builds).
+    math(EXPR timeout "120 * ${cq_time_guard_scale}")
     set_tests_properties(${name} PROPERTIES LABELS parallel FIXTURES_REQUIRED mpi-pieces
-      PROCESSORS 2 TIMEOUT 120 SKIP_REGULAR_EXPRESSION "CQ-SKIP"
+      PROCESSORS 2 TIMEOUT ${timeout} SKIP_REGULAR_EXPRESSION "CQ-SKIP"
       ENVIRONMENT "OMPI_MCA_mpi_yield_when_idle=1")
   endfunction()
 
