@@ -1,3 +1,36 @@
+# The distributed benchmark (no OpenGL): one mpirun per rank count, then the
+# report; the full run is scripts/distributed-benchmark.sh, ctest runs its
+# smoke mode at 2 ranks.
+find_program(CQ_MPIRUN NAMES mpirun mpiexec)
+if (CQ_MPIRUN)
+  add_executable(cqmpibench cqmpibench.cxx)
+  target_compile_options(cqmpibench PRIVATE ${CQ_WARNING_FLAGS})
+  target_include_directories(cqmpibench PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/../Filters")
+  target_compile_definitions(cqmpibench PRIVATE "CQ_DATA_DIR=\"${CQ_DATA_DIR}\"")
+  target_link_libraries(cqmpibench PRIVATE CurvedQuadratic::Filters VTK::ParallelMPI
+    VTK::CommonCore VTK::CommonDataModel VTK::CommonSystem VTK::IOXML VTK::IOLegacy
+    VTK::RenderingCore)
+  set(cq_mpi_smoke "${CMAKE_CURRENT_BINARY_DIR}/Temporary/mpi-smoke")
+  file(MAKE_DIRECTORY "${cq_mpi_smoke}")
+  add_test(NAME BenchmarkDistributedSmokeClean
+    COMMAND "${CMAKE_COMMAND}" -E rm -f "${cq_mpi_smoke}/distributed.csv")
+  set_tests_properties(BenchmarkDistributedSmokeClean PROPERTIES LABELS "benchmark;parallel"
+    FIXTURES_SETUP cq_mpi_smoke_clean)
+  add_test(NAME BenchmarkDistributedSmoke
+    COMMAND ${CQ_MPIRUN} --oversubscribe --allow-run-as-root -np 2 $<TARGET_FILE:cqmpibench>
+      --smoke --csv "${cq_mpi_smoke}/distributed.csv")
+  math(EXPR cq_mpi_smoke_timeout "300 * ${cq_time_guard_scale}")
+  set_tests_properties(BenchmarkDistributedSmoke PROPERTIES LABELS "benchmark;parallel"
+    FIXTURES_REQUIRED cq_mpi_smoke_clean FIXTURES_SETUP cq_mpi_smoke_rows
+    TIMEOUT ${cq_mpi_smoke_timeout}
+    PROCESSORS 2 ENVIRONMENT "OMPI_MCA_mpi_yield_when_idle=1")
+  add_test(NAME BenchmarkDistributedSmokeReport
+    COMMAND $<TARGET_FILE:cqmpibench> --report "${cq_mpi_smoke}/distributed.csv"
+      --out "${cq_mpi_smoke}/distributed.md")
+  set_tests_properties(BenchmarkDistributedSmokeReport PROPERTIES LABELS "benchmark;parallel"
+    FIXTURES_REQUIRED cq_mpi_smoke_rows)
+endif ()
+
 # The benchmark: our filters against the VTK filters and mappers a user would
 # use instead, on the same scenes in one run, scored against the independent
 # reference of Testing/Reference. Built only with the rendering module (the
