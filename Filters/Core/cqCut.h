@@ -160,27 +160,34 @@ inline void SampleRow(const TraceScene& scene, const Vec3& rowStart, const Vec3&
       }
       else
       {
-        if (!InvertNear(
-              local, x, warmSegment != k ? guess : (haveWarm2 ? 2.0 * warm - warm2 : warm), uvw))
+        // From the curve's guess for a segment's first sample (or when the
+        // quick Newton does not settle), else from the samples before.
+        bool fromGuess = warmSegment != k;
+        if (!InvertNear(local, x, fromGuess ? guess : (haveWarm2 ? 2.0 * warm - warm2 : warm), uvw))
         {
           // The quick Newton did not settle: the robust one (never seen to fail
           // inside a valid element; then the curve's guess is the best we have).
           const InverseResult r = LocateInElement(tet, x, &guess);
           uvw = r.Status == InverseStatus::Failed ? guess : r.Uvw;
+          fromGuess = true;
         }
-        // The last Newton steps again, from the answer rounded to a 2^-24
-        // grid: the result then depends on the element and the point alone,
-        // not on the warm start, whose last bits depend on where the row
-        // entered the element (on the faces it came through). So the pieces
-        // of a mesh split across processes cut bit for bit as the whole mesh
-        // does; from 3e-8 away Newton settles in two steps.
-        constexpr double kUp = 0x1p24, kDown = 0x1p-24;
-        const Vec3 start(std::nearbyint(uvw.x * kUp) * kDown, std::nearbyint(uvw.y * kUp) * kDown,
-          std::nearbyint(uvw.z * kUp) * kDown);
-        Vec3 settled;
-        if (InvertNear(local, x, start, settled))
+        if (fromGuess)
         {
-          uvw = settled;
+          // The guess's last bits depend on where the row entered the element
+          // (on the faces it came through), and Newton's answer keeps a trace
+          // of its start: the last steps again, from the answer rounded to a
+          // 2^-24 grid, make it depend on the element and the point alone.
+          // The samples after it start from it, so the pieces of a mesh split
+          // across processes cut bit for bit as the whole mesh does. From
+          // 3e-8 away Newton settles in two steps.
+          constexpr double kUp = 0x1p24, kDown = 0x1p-24;
+          const Vec3 start(std::nearbyint(uvw.x * kUp) * kDown, std::nearbyint(uvw.y * kUp) * kDown,
+            std::nearbyint(uvw.z * kUp) * kDown);
+          Vec3 settled;
+          if (InvertNear(local, x, start, settled))
+          {
+            uvw = settled;
+          }
         }
       }
     }
