@@ -632,6 +632,19 @@ void vtkCurvedQuadraticCutter::SetOutputGeometry(vtkImageData* output, const dou
 }
 
 //------------------------------------------------------------------------------
+int vtkCurvedQuadraticCutter::RequestUpdateExtent(
+  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  if (!this->Superclass::RequestUpdateExtent(request, inputVector, outputVector))
+  {
+    return 0;
+  }
+  vtkCurvedQuadraticDistributed::RequestPiece(
+    this->Controller, inputVector[0]->GetInformationObject(0));
+  return 1;
+}
+
+//------------------------------------------------------------------------------
 int vtkCurvedQuadraticCutter::RequestData(
   vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {

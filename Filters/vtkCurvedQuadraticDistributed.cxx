@@ -4,8 +4,10 @@
 #include "vtkAlgorithm.h"
 #include "vtkCommand.h"
 #include "vtkCommunicator.h"
+#include "vtkInformation.h"
 #include "vtkMultiProcessController.h"
 #include "vtkPoints.h"
+#include "vtkStreamingDemandDrivenPipeline.h"
 
 #include "cqMesh.h"
 
@@ -69,6 +71,20 @@ void ErrorCapture::Release()
     this->Algorithm->RemoveObserver(this->Tag);
     this->Tag = 0;
   }
+}
+
+//------------------------------------------------------------------------------
+void RequestPiece(vtkMultiProcessController* controller, vtkInformation* inInfo)
+{
+  vtkMultiProcessController* c = Active(controller);
+  if (!c || !inInfo)
+  {
+    return;
+  }
+  inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER(), c->GetLocalProcessId());
+  inInfo->Set(
+    vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES(), c->GetNumberOfProcesses());
+  inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS(), 0);
 }
 
 //------------------------------------------------------------------------------

@@ -21,6 +21,7 @@
 #include <vector>
 
 class vtkAlgorithm;
+class vtkInformation;
 class vtkMultiProcessController;
 class vtkPoints;
 namespace cq
@@ -67,6 +68,12 @@ enum Status : int
   ABORTED = 1, ///< AbortExecute (no message): every process returns an empty output
   FAILED = 2,  ///< an error: `message` says what
 };
+
+/// Asks the input of `inInfo` for this process's piece (its rank of N, no
+/// ghost levels) when `controller` has more than one process: a reader
+/// upstream (a .pvtu's) then reads this rank's pieces, not the whole mesh.
+CURVEDQUADRATICFILTERS_EXPORT void RequestPiece(
+  vtkMultiProcessController* controller, vtkInformation* inInfo);
 
 /// The worst status over all processes. FAILED: `error` is
 /// "rank R of N: <message of R>", R the lowest failing rank.

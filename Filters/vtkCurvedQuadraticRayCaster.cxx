@@ -963,6 +963,19 @@ bool vtkCurvedQuadraticRayCaster::PrepareFrame(
 }
 
 //------------------------------------------------------------------------------
+int vtkCurvedQuadraticRayCaster::RequestUpdateExtent(
+  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  if (!this->Superclass::RequestUpdateExtent(request, inputVector, outputVector))
+  {
+    return 0;
+  }
+  vtkCurvedQuadraticDistributed::RequestPiece(
+    this->Controller, inputVector[0]->GetInformationObject(0));
+  return 1;
+}
+
+//------------------------------------------------------------------------------
 int vtkCurvedQuadraticRayCaster::RequestData(
   vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
 {

@@ -598,9 +598,11 @@ if (CQ_MPIRUN)
   add_executable(TestDistributed Parallel/TestDistributed.cxx)
   target_include_directories(TestDistributed PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/Filters")
   target_compile_options(TestDistributed PRIVATE ${CQ_WARNING_FLAGS})
-  target_compile_definitions(TestDistributed PRIVATE "CQ_DATA_DIR=\"${CQ_DATA_DIR}\"")
+  target_compile_definitions(TestDistributed PRIVATE "CQ_DATA_DIR=\"${CQ_DATA_DIR}\""
+    "CQ_TEST_OUTPUT_DIR=\"${CMAKE_CURRENT_BINARY_DIR}/Temporary\"")
   target_link_libraries(TestDistributed PRIVATE CurvedQuadratic::Filters VTK::ParallelMPI
-    VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOLegacy VTK::RenderingCore GTest::gtest)
+    VTK::CommonCore VTK::CommonDataModel VTK::FiltersParallel VTK::IOXML VTK::IOParallelXML
+    VTK::IOLegacy VTK::RenderingCore GTest::gtest)
   set(CQ_MPIRUN_FLAGS --oversubscribe --allow-run-as-root CACHE STRING "Flags of mpirun in the tests")
   # Sanitized builds run ~10x slower: 2 ranks only there.
   set(cq_rank_counts 2 3 4)

@@ -22,6 +22,7 @@
 #include "vtkColorTransferFunction.h"
 #include "vtkContourValues.h"
 #include "vtkExecutive.h"
+#include "vtkExtractUnstructuredGridPiece.h"
 #include "vtkFloatArray.h"
 #include "vtkImageData.h"
 #include "vtkMPIController.h"
@@ -32,6 +33,8 @@
 #include "vtkSmartPointer.h"
 #include "vtkUnstructuredGrid.h"
 #include "vtkVolumeProperty.h"
+#include "vtkXMLPUnstructuredGridReader.h"
+#include "vtkXMLPUnstructuredGridWriter.h"
 
 #include <gtest/gtest.h>
 
@@ -585,6 +588,82 @@ TEST(DistributedFragments, MergedBeyondTheCap)
   EXPECT_TRUE(cqtest::Contains(seen->LastWarning, "MaximumNumberOfFragments (1)"))
     << seen->LastWarning;
   EXPECT_GT(rc->GetLastNumberOfBytesSent(), 0);
+}
+
+// The pipeline as users build it: a .pvtu reader connected to the filters
+// (SetInputConnection, Update). The filters ask their input for this rank's
+// piece, so each rank reads its own pieces, not the whole mesh.
+TEST(DistributedPipeline, PvtuReaderConnected)
+{
+  auto g = Twisted();
+  const std::string path =
+    std::string(CQ_TEST_OUTPUT_DIR) + "/twisted-" + std::to_string(Ranks()) + ".pvtu";
+  if (Rank() == 0)
+  {
+    vtkNew<vtkExtractUnstructuredGridPiece> pieces;
+    pieces->SetInputData(g);
+    vtkNew<vtkXMLPUnstructuredGridWriter> writer;
+    writer->SetController(nullptr); // rank 0 writes every piece alone
+    writer->SetInputConnection(pieces->GetOutputPort());
+    writer->SetFileName(path.c_str());
+    writer->SetNumberOfPieces(Ranks());
+    writer->SetStartPiece(0);
+    writer->SetEndPiece(Ranks() - 1);
+    ASSERT_EQ(writer->Write(), 1);
+  }
+  Controller()->Barrier();
+  // The reference: the whole file read and rendered by rank 0 alone (the
+  // piece filter wrote the points as floats: the file, not g, is the mesh).
+  vtkSmartPointer<vtkUnstructuredGrid> whole;
+  if (Rank() == 0)
+  {
+    vtkNew<vtkXMLPUnstructuredGridReader> all;
+    all->SetFileName(path.c_str());
+    all->Update();
+    whole = all->GetOutput();
+    ASSERT_EQ(whole->GetNumberOfCells(), g->GetNumberOfCells());
+  }
+  vtkNew<vtkCamera> cam;
+  auto prop = Ramp(0.0, 0.5625);
+  const Result one = Rank() == 0 ? Cast(whole, nullptr,
+                                     [&](vtkCurvedQuadraticRayCaster* rc)
+                                     {
+                                       OutsideCamera(rc, cam);
+                                       rc->SetVolumeProperty(prop);
+                                       rc->SetMaximumError(1e-7);
+                                     })
+                                 : Result();
+  vtkNew<vtkXMLPUnstructuredGridReader> reader;
+  reader->SetFileName(path.c_str());
+  vtkNew<vtkCurvedQuadraticRayCaster> rc;
+  rc->SetInputConnection(reader->GetOutputPort());
+  rc->SetImageSize(96, 80);
+  OutsideCamera(rc, cam);
+  rc->SetVolumeProperty(prop);
+  rc->SetMaximumError(1e-7);
+  ASSERT_EQ(rc->GetExecutive()->Update(), 1);
+  EXPECT_LT(reader->GetOutput()->GetNumberOfCells(), g->GetNumberOfCells())
+    << "each rank reads its own pieces";
+  vtkNew<vtkCurvedQuadraticCutter> cutter;
+  cutter->SetInputConnection(reader->GetOutputPort());
+  cutter->SetResolution(64, 48);
+  ASSERT_EQ(cutter->GetExecutive()->Update(), 1);
+  EXPECT_LT(reader->GetOutput()->GetNumberOfCells(), g->GetNumberOfCells());
+  if (Rank() == 0)
+  {
+    const std::vector<double> many = ArrayOf(rc->GetOutput(), "RGBA");
+    EXPECT_LE(MaxDiff(one.RGBA, many), 1e-6);
+    vtkNew<vtkCurvedQuadraticCutter> alone;
+    alone->SetController(nullptr);
+    alone->SetInputData(whole);
+    alone->SetResolution(64, 48);
+    alone->Update();
+    // To round-off, not bit for bit: read whole, the pieces' copies of their
+    // shared points stay apart, so one process sees other faces there.
+    EXPECT_LE(MaxDiff(ArrayOf(alone->GetOutput(), "f"), ArrayOf(cutter->GetOutput(), "f")), 1e-12);
+    EXPECT_EQ(ArrayOf(alone->GetOutput(), "vtkValidPointMask"),
+      ArrayOf(cutter->GetOutput(), "vtkValidPointMask"));
+  }
 }
 
 // A bad piece on one rank: every rank fails with the same error, naming it.
