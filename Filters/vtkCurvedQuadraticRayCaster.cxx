@@ -923,7 +923,7 @@ bool vtkCurvedQuadraticRayCaster::PrepareFrame(
   trace.FieldFloor = kFieldRoundOffUlps * std::numeric_limits<double>::epsilon() * magnitude;
   if (haveField)
   {
-    trace.Sensitivity = cq::SensitivityToField(tf);
+    trace.Sensitivity = cq::SensitivityToField(tf, trace.FieldScale);
     trace.ProjectionSlope = cq::ProjectionSensitivity(tf);
     trace.HaveSensitivity = true;
   }

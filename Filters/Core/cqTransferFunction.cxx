@@ -298,13 +298,13 @@ void TransferFunction::BuildPieces()
   }
 }
 
-FieldSensitivity SensitivityToField(const TransferFunction& tf)
+FieldSensitivity SensitivityToField(const TransferFunction& tf, double fieldScale)
 {
   FieldSensitivity fs;
   double sigmaSlope = 0;
   for (const TFInterval& I : tf.Intervals)
   {
-    if (I.Transparent || I.Opaque)
+    if (I.Transparent || I.Opaque || IsStep(I, fieldScale))
     {
       continue;
     }

@@ -262,8 +262,31 @@ struct FieldSensitivity
 };
 constexpr double kSensitivityMaxOpacity = 0.999;
 
-/// Over the non-transparent intervals of a finalized transfer function.
-FieldSensitivity SensitivityToField(const TransferFunction& tf);
+/// Intervals narrower than this fraction of their position (or of the
+/// field's scale, if larger) are steps: the one-ulp intervals that reproduce
+/// VTK's clamping to a map's stored end colours (1e-4 off its curve there
+/// after a colour space's round trip), or nodes placed on top of each other.
+/// Their slope (1e12 for that one ulp) says nothing about what a field error
+/// e does there: it moves the step by e / |f'| along a ray, so the pixel by
+/// the step's height times the opacity over that length. SensitivityToField
+/// leaves steps out; counted, they would bring every volume's field
+/// tolerance down to round-off. (The intensity projections, whose pixel is
+/// the function at one value, keep them: there a step's height is the
+/// pixel's error.)
+constexpr double kStepWidth = 1e-10;
+
+/// Whether interval I is a step (kStepWidth) of a function over a field of
+/// scale fieldScale (its range's width; 0: positions alone).
+inline bool IsStep(const TFInterval& I, double fieldScale)
+{
+  const double width = I.X1 - I.X0; // inf for the two clamped outer intervals
+  return width <= kStepWidth * std::max({ std::fabs(I.X0), std::fabs(I.X1), fieldScale }) &&
+    std::isfinite(width);
+}
+
+/// Over the non-transparent intervals of a finalized transfer function,
+/// steps (IsStep) left out.
+FieldSensitivity SensitivityToField(const TransferFunction& tf, double fieldScale = 0);
 
 } // namespace cq
 

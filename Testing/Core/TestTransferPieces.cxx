@@ -314,10 +314,13 @@ BernsteinPoly RandomPoly(std::mt19937_64& rng, int degree, double lo, double hi)
 void Change(const BernsteinPoly& f, const BernsteinPoly& g, double e, double length,
   const TransferFunction& tf, double tol, double& dRGB, double& dA)
 {
-  BernsteinPoly h = f;
+  // Both at one degree: a coefficient past a polynomial's degree is not set.
+  const int degree = std::max(f.Degree, g.Degree);
+  BernsteinPoly h = Elevate(f, degree);
+  const BernsteinPoly ge = Elevate(g, degree);
   for (int i = 0; i <= h.Degree; ++i)
   {
-    h.C[i] += e * g.C[i];
+    h.C[i] += e * ge.C[i];
   }
   const SegmentResult a = IntegrateSegmentExact(f, length, tf, tol);
   const SegmentResult b = IntegrateSegmentExact(h, length, tf, tol);
@@ -376,6 +379,66 @@ TEST(TransferPieces, SensitivityBoundsTheChange)
   std::printf(
     "[ pieces ] sensitivity: %d changes measured, worst change / bound %.3g\n", moved, worst);
   EXPECT_GT(moved, 300);
+}
+
+// Steps (IsStep) are left out of the sensitivity: a one-ulp colour jump of
+// 1e-4 at the ramp's top node (what Convert adds for a diverging map), and
+// two opacity nodes 1e-12 apart mid-range (a field scale of 1). Nodes 1e-6
+// apart are an ordinary steep interval and count.
+TEST(TransferPieces, SensitivityLeavesStepsOut)
+{
+  const std::vector<ColorNode> ramp = { { 0, 0, 0.3, 1, false }, { 1, 1, 0.3, 0, false } };
+  std::vector<ColorNode> stepped = ramp;
+  stepped.push_back({ std::nextafter(1.0, 2.0), 1, 0.3001, 0, false });
+  const TransferFunction a = MakeTF({ { 0, 0.2 }, { 1, 0.8 } }, ramp);
+  const TransferFunction b = MakeTF({ { 0, 0.2 }, { 1, 0.8 } }, stepped);
+  const FieldSensitivity sa = SensitivityToField(a, 1.0), sb = SensitivityToField(b, 1.0);
+  EXPECT_EQ(sb.Color, sa.Color);
+  EXPECT_EQ(sb.PerLength, sa.PerLength);
+  EXPECT_NEAR(sb.Color, 1.0, 1e-15);
+  // Counted, the step would be the sensitivity: 1e-4 per ulp.
+  double steepest = 0;
+  for (const TFInterval& I : b.Intervals)
+  {
+    if (std::isfinite(I.X1 - I.X0))
+    {
+      steepest = std::max(steepest, std::fabs(I.SC[1]));
+    }
+  }
+  EXPECT_GT(steepest, 1e11);
+
+  const std::vector<std::pair<double, double>> cliff = { { 0, 0.2 }, { 0.5, 0.2 },
+    { 0.5 + 1e-12, 0.6 }, { 1, 0.6 } };
+  const TransferFunction c = MakeTF(cliff, ramp);
+  EXPECT_NEAR(SensitivityToField(c, 1.0).PerLength, 0.0, 1e-300);
+  const std::vector<std::pair<double, double>> steep = { { 0, 0.2 }, { 0.5, 0.2 },
+    { 0.5 + 1e-6, 0.6 }, { 1, 0.6 } };
+  const TransferFunction d = MakeTF(steep, ramp);
+  // 2 x ColorScale 1 x (0.4 / 1e-6) / (1 - 0.6).
+  EXPECT_NEAR(SensitivityToField(d, 1.0).PerLength, 2 * 0.4e6 / 0.4, 2.0);
+}
+
+// Away from a step, the bound holds as for any function: fields that stay
+// more than e below the stepped node of SensitivityLeavesStepsOut, shifted by
+// e, move the pixel by at most the first-order bound of the sensitivity that
+// leaves the step out.
+TEST(TransferPieces, SensitivityWithAStepBoundsTheChange)
+{
+  std::vector<ColorNode> stepped = { { 0, 0, 0.3, 1, false }, { 1, 1, 0.3, 0, false },
+    { std::nextafter(1.0, 2.0), 1, 0.3001, 0, false } };
+  const TransferFunction tf = MakeTF({ { 0, 0.2 }, { 1, 0.8 } }, stepped, 0.5);
+  const FieldSensitivity s = SensitivityToField(tf, 1.0);
+  std::mt19937_64 rng(2718);
+  const double e = 1e-7;
+  for (int trial = 0; trial < 200; ++trial)
+  {
+    const BernsteinPoly f = RandomPoly(rng, 1 + static_cast<int>(rng() % 3), 0.0, 0.99);
+    const double length = Uniform(rng, 0.05, 2.0);
+    double dRGB, dA;
+    Change(f, Constant(1.0), e, length, tf, 1e-13, dRGB, dA);
+    EXPECT_LE(dRGB, 1.01 * e * (s.Color + s.PerLength * length) + 1e-12) << "trial " << trial;
+    EXPECT_LE(dA, 1.01 * 0.5 * e * s.PerLength * length + 1e-12) << "trial " << trial;
+  }
 }
 
 // On a ramp (the defaults' shape: opacity 0.2 -> 0.8, a colour ramp of slope

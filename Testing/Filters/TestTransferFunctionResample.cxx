@@ -205,6 +205,44 @@ TEST(TransferFunctionResample, ClampedEndsMatchVTK)
   }
 }
 
+// That jump is a step of one ulp (cq::IsStep): the field's sensitivity is
+// the curve's slope, not the jump's 1e12 per field unit, which would bring the
+// field tolerance of every render with a diverging map down to round-off.
+TEST(TransferFunctionResample, EndStepsLeaveTheSensitivityAlone)
+{
+  vtkNew<vtkVolumeProperty> p;
+  Configure(p, true, false);
+  cq::TransferFunction tf;
+  std::string err;
+  ASSERT_TRUE(
+    vtkCurvedQuadraticTransferFunction::Convert(p, kRange, kDiagonal, tf, err, 1.0, 1e-6));
+  const double scale = kRange[1] - kRange[0];
+  int steps = 0;
+  double stepSlope = 0, curveSlope = 0;
+  for (const cq::TFInterval& I : tf.Intervals)
+  {
+    const double slope = std::max({ std::fabs(I.SC[0]), std::fabs(I.SC[1]), std::fabs(I.SC[2]) });
+    if (cq::IsStep(I, scale))
+    {
+      ++steps;
+      stepSlope = std::max(stepSlope, slope);
+    }
+    else if (std::isfinite(I.X1 - I.X0))
+    {
+      curveSlope = std::max(curveSlope, slope);
+    }
+  }
+  EXPECT_GE(steps, 1);
+  EXPECT_GT(stepSlope, 1e9); // the jump this is about
+  // VTK's curve itself turns steeply within 1e-5 of its nodes (2.2e3 per
+  // field unit here, resolved by the resampling): that counts.
+  EXPECT_LT(curveSlope, 1e4);
+  const cq::FieldSensitivity s = cq::SensitivityToField(tf, scale);
+  EXPECT_EQ(s.Color, curveSlope);
+  std::printf("[ resample ] %d end steps of slope %.3g left out: colour sensitivity %.3g\n", steps,
+    stepSlope, s.Color);
+}
+
 // With a midpoint other than 0.5, VTK's opacity curve has a corner at the
 // midpoint (slopes 18.4 and 7.9 at x = -0.09 here): the resampling puts a
 // point there, so the table holds the tolerance (no halving would land on it:
