@@ -328,6 +328,9 @@ constexpr double kMergedPieceTol = 1e-8;
 /// narrow peak's flank (8 % more time there).
 constexpr double kGauss3Tol = 1e-5;
 constexpr double kGauss3Spread = 0.25;
+/// Unlit pieces first tested against the embedded (M - 1)-point rule: where
+/// the opacity changes by at most this over the piece (IntegratePiece).
+constexpr double kEmbeddedSpread = 0.25;
 
 /// Work per piece. A smooth piece needs a few bisections (a log-singular end
 /// ~2 per level, <= 100); so does a stiff front (2 per halving of the optical
@@ -377,6 +380,19 @@ inline double NoiseRate(const TFPiece& I, double a, double dx, double invUnit, d
   const double dsig = sHi - Sigma(std::max(a - da, 0.0), invUnit);
   const double dc = I.MaxColorSlope * dx;
   return 2 * (2 * dsig * colorScale + sHi * dc);
+}
+
+/// How far two estimates of one step differ: in transmittance and in each
+/// colour channel; +inf when either is NaN (never accepted).
+inline double StepDifference(const SubResult& a, const SubResult& b)
+{
+  double err = std::fabs(std::exp(-a.Tau) - std::exp(-b.Tau));
+  for (int k = 0; k < 3; ++k)
+  {
+    const double d = std::fabs(a.C[k] - b.C[k]);
+    err = d <= err ? err : d; // a NaN difference is never taken
+  }
+  return std::isnan(err) || std::isnan(a.Tau) || std::isnan(b.Tau) ? HUGE_VAL : err;
 }
 
 inline void AccumulateSub(ExactAccumulator& acc, const SubResult& s)
@@ -450,6 +466,7 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
       double P, Q;
       SubResult Coarse;
       int Depth;
+      bool Embedded; ///< test Coarse against the embedded rule first (the whole piece)
     };
     Pending stack[kExactMaxDepth + 2];
     int top = 0;
@@ -467,7 +484,13 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
     }
     else
     {
-      stack[top++] = { ta, tb, coarse, 0 };
+      // The embedded rule pays where the opacity changes gently over the
+      // piece (a ramp); across a narrow peak's flank it mostly disagrees and
+      // the half steps follow anyway. Not for lit pieces: a highlight
+      // narrower than the step can pass both rules alike (measured 2.7 E on
+      // the twisted mesh at E = 1e-5, TestLitVolume).
+      stack[top++] = { ta, tb, coarse, 0,
+        !light && std::fabs(I.SA * (xb - xa)) <= kEmbeddedSpread };
     }
     const ExactAccumulator start = acc; // restart point if constant to round-off
     int bisections = 0;
@@ -497,22 +520,40 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
         roundOff = std::max(dx, DBL_MIN);
       }
       const Pending cur = stack[--top];
+      if (cur.Embedded)
+      {
+        // The embedded estimate: the (M - 1)-point rule over the whole piece,
+        // M - 1 evaluations against 2 M for the half steps. Its error
+        // dominates the difference (order 2M - 2 against 2M), so when they
+        // agree the M-point step is within the tolerance with room to spare.
+        // Most pieces of a smooth transfer function end here; the others go
+        // on by step halving.
+        const SubResult low = GaussStep<M - 1>(pc, cur.P, cur.Q);
+        if (acc.T * StepDifference(cur.Coarse, low) <=
+            tol * std::max((cur.Q - cur.P) * paramScale, kExactTolFloor) &&
+          !cur.Coarse.Stiff)
+        {
+          AccumulateSub(acc, cur.Coarse);
+          if (acc.T < tEarly)
+          {
+            acc.Done = true;
+            return;
+          }
+          continue;
+        }
+        stack[top++] = { cur.P, cur.Q, cur.Coarse, cur.Depth, false };
+        continue;
+      }
       const double m = 0.5 * (cur.P + cur.Q);
       const SubResult l = GaussStep<M>(pc, cur.P, m);
       const SubResult r = GaussStep<M>(pc, m, cur.Q);
       const double tl = std::exp(-l.Tau);
       SubResult fine{ l.Tau + r.Tau, { 0, 0, 0 }, l.Stiff };
-      double err = std::fabs(std::exp(-fine.Tau) - std::exp(-cur.Coarse.Tau));
       for (int k = 0; k < 3; ++k)
       {
         fine.C[k] = l.C[k] + tl * r.C[k];
-        const double d = std::fabs(fine.C[k] - cur.Coarse.C[k]);
-        err = d <= err ? err : d; // a NaN difference is never accepted
       }
-      if (std::isnan(err) || std::isnan(fine.Tau))
-      {
-        err = HUGE_VAL;
-      }
+      const double err = StepDifference(fine, cur.Coarse);
       double localTol = tol * std::max((cur.Q - cur.P) * paramScale, kExactTolFloor);
       if (roundOff > 0)
       {
@@ -553,8 +594,8 @@ inline void IntegratePiece(ExactAccumulator& acc, const BernsteinPoly& f, double
       }
       else
       {
-        stack[top++] = { m, cur.Q, r, cur.Depth + 1 };
-        stack[top++] = { cur.P, m, l, cur.Depth + 1 };
+        stack[top++] = { m, cur.Q, r, cur.Depth + 1, false };
+        stack[top++] = { cur.P, m, l, cur.Depth + 1, false };
       }
     }
   }
@@ -690,7 +731,10 @@ inline void IntegrateExactRange(ExactAccumulator& acc, const BernsteinPoly& f, d
 /// tau' = sigma, C' = e^-tau c sigma with adaptive bisection: a sub-interval is
 /// accepted when one step and two half steps agree to the local tolerance
 /// (see kExactTolFloor; the difference is weighted by the transmittance in
-/// front), and the two halves are kept. A faint piece whose whole contribution
+/// front), and the two halves are kept. A whole unlit piece over which the
+/// opacity changes gently (kEmbeddedSpread) is first tested against the embedded
+/// (M - 1)-point rule instead, and its one M-point step kept when they agree.
+/// A faint piece whose whole contribution
 /// is provably below its tolerance share costs one step. Typical cost (three
 /// narrow peaks, quadratic f): 40 field evaluations at tol 1e-6, 70 at 1e-10. Sub-intervals are
 /// composited front to back, so attenuation inside a piece is exact up to the quadrature error.

@@ -966,6 +966,47 @@ TEST(Integrate, LinearFieldLinearRampAnalytic)
   EXPECT_LE(MaxDiff(r, ref), 1e-11);
 }
 
+// The embedded rule: a piece over which the opacity changes gently (0.32 ->
+// 0.36: f = 0.4 + 0.05 t, a = 0.8 f) is decided by its one M-point step and
+// the (M - 1)-point rule, M + M - 1 evaluations: 3 + 2 from tol 1e-5 up, 5 + 4
+// below, 8 + 7 below 1e-7. At 1e-5 the rules differ by more than the
+// tolerance: the two half steps follow (3 + 2 + 6). Against the closed form
+// tau = (L / u) (1 / 0.04) [y - y ln y] from y1 = 0.64 to y0 = 0.68, within
+// tol. The full ramp (a from 0 to 0.8 over the piece) is halved as before:
+// at least one step and its two halves.
+TEST(Integrate, EmbeddedRuleDecidesGentlePieces)
+{
+  const double L = 1.5, u = 0.7;
+  const TransferFunction tf = SimpleTF({ 0.0, 1.0 }, { 0.0, 0.8 }, u);
+  auto primitive = [](double y) { return y - y * std::log(y); };
+  const double tau = L / u / 0.04 * (primitive(0.68) - primitive(0.64));
+  BernsteinPoly f;
+  f.Degree = 1;
+  f.C[0] = 0.4;
+  f.C[1] = 0.45;
+  const struct
+  {
+    double Tol;
+    int Evaluations;
+  } cases[] = { { 1e-3, 5 }, { 1e-4, 5 }, { 1e-5, 11 }, { 1e-6, 9 }, { 1e-9, 15 } };
+  for (const auto& c : cases)
+  {
+    const SegmentResult r = IntegrateSegmentExact(f, L, tf, c.Tol);
+    EXPECT_EQ(r.Evaluations, c.Evaluations) << "tol " << c.Tol;
+    EXPECT_NEAR(r.Transmittance, std::exp(-tau), c.Tol) << "tol " << c.Tol;
+    EXPECT_NEAR(r.RGB[0], 0.2 * (1 - std::exp(-tau)), c.Tol) << "tol " << c.Tol;
+    EXPECT_NEAR(r.RGB[2], 0.6 * (1 - std::exp(-tau)), c.Tol) << "tol " << c.Tol;
+  }
+  // Pinned literal value of the same integral.
+  EXPECT_NEAR(std::exp(-tau), 0.41036089189515357, 1e-15);
+  BernsteinPoly full;
+  full.Degree = 1;
+  full.C[0] = 0;
+  full.C[1] = 1;
+  const SegmentResult r = IntegrateSegmentExact(full, L, tf, 1e-3);
+  EXPECT_GE(r.Evaluations, 3 * 5);
+}
+
 TEST(Integrate, RandomQuadraticsExactVsSampledVsReference)
 {
   std::mt19937_64 rng(7);
