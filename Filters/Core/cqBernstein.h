@@ -93,6 +93,7 @@ namespace detail
 struct BinomialTable
 {
   double B[kMaxPolyDegree + 1][kMaxPolyDegree + 1] = {};
+  double Inv[kMaxPolyDegree + 1][kMaxPolyDegree + 1] = {}; ///< 1 / B (rounded once)
   constexpr BinomialTable()
   {
     for (int n = 0; n <= kMaxPolyDegree; ++n)
@@ -101,6 +102,10 @@ struct BinomialTable
       for (int i = 1; i <= n; ++i)
       {
         B[n][i] = B[n - 1][i - 1] + (i < n ? B[n - 1][i] : 0.0);
+      }
+      for (int i = 0; i <= n; ++i)
+      {
+        Inv[n][i] = 1.0 / B[n][i];
       }
     }
   }

@@ -154,17 +154,23 @@ inline FieldSeriesResult FieldSeries(const LocalTet& t, const double c[10], Vec3
   Vec3 ck[kMax + 1];
   double a[kMax + 1];
   double m[kMax + 1];
-  // Power basis to Bernstein on [0, 1]: b_i = sum_{j <= i} C(i, j) / C(k, j) a_j.
+  // Power basis to Bernstein on [0, 1]: b_i = sum_{j <= i} C(i, j) / C(k, j) a_j,
+  // the division taken once per term (a table of inverses: no divide in the loop).
   auto toBernstein = [](const double* a, int k, BernsteinPoly& p)
   {
     const detail::BinomialTable& bin = detail::kBinomial;
+    double s[kMaxPolyDegree + 1];
+    for (int j = 0; j <= k; ++j)
+    {
+      s[j] = a[j] * bin.Inv[k][j];
+    }
     p.Degree = k;
     for (int i = 0; i <= k; ++i)
     {
       double b = 0;
       for (int j = 0; j <= i; ++j)
       {
-        b += bin.B[i][j] / bin.B[k][j] * a[j];
+        b += bin.B[i][j] * s[j];
       }
       p.C[i] = b;
     }
@@ -227,14 +233,12 @@ inline FieldSeriesResult FieldSeries(const LocalTet& t, const double c[10], Vec3
       // Give up as soon as the terms say the degree cap cannot be enough:
       // a ratio near or above 1 (the segment reaches the series' radius), or
       // more orders to go, at this ratio, than the cap leaves.
-      if (k >= kSeriesSettleOrder)
+      // The tail after the cap is m_k r^(kMax - k + 1) / (1 - r): more than
+      // half the tolerance means the cap is too low (no logarithms).
+      if (k >= kSeriesSettleOrder &&
+        (!(r < 1) || m[k] * r * detail::PowN(r, kMax - k) > 0.5 * absTol * (1 - r)))
       {
-        const double need =
-          r < 1 ? std::log(0.5 * absTol * (1 - r) / (m[k] * r)) / std::log(r) : HUGE_VAL;
-        if (!(r < 1) || (need > 0 && k + need > kMax))
-        {
-          return giveUp(k);
-        }
+        return giveUp(k);
       }
     }
     const double endError = std::fabs(sum - res.F1);
