@@ -108,6 +108,17 @@ void Configure(vtkVolumeProperty* p, bool diverging, bool shapedOpacity, double 
   p->SetScalarOpacityUnitDistance(kDiagonal / 20);
 }
 
+/// Convert at the resampling tolerance tol; false (with the error reported
+/// at the caller's test) when it fails.
+bool ConvertAt(vtkVolumeProperty* p, double tol, cq::TransferFunction& tf)
+{
+  std::string err;
+  const bool ok =
+    vtkCurvedQuadraticTransferFunction::Convert(p, kRange, kDiagonal, tf, err, 1.0, tol);
+  EXPECT_TRUE(ok) << err;
+  return ok;
+}
+
 TEST(TransferFunctionResample, WithinToleranceOfVTK)
 {
   vtkNew<vtkVolumeProperty> p;
@@ -163,9 +174,7 @@ TEST(TransferFunctionResample, DivergingNodesTakeVTKsColour)
   vtkNew<vtkVolumeProperty> p;
   Configure(p, true, false);
   cq::TransferFunction tf;
-  std::string err;
-  ASSERT_TRUE(
-    vtkCurvedQuadraticTransferFunction::Convert(p, kRange, kDiagonal, tf, err, 1.0, 1e-6));
+  ASSERT_TRUE(ConvertAt(p, 1e-6, tf));
   vtkColorTransferFunction* ctf = p->GetRGBTransferFunction(0);
   double node[6], vtk[3], got[3];
   ctf->GetNodeValue(2, node);
@@ -189,9 +198,7 @@ TEST(TransferFunctionResample, ClampedEndsMatchVTK)
   vtkNew<vtkVolumeProperty> p;
   Configure(p, true, false);
   cq::TransferFunction tf;
-  std::string err;
-  ASSERT_TRUE(
-    vtkCurvedQuadraticTransferFunction::Convert(p, kRange, kDiagonal, tf, err, 1.0, 1e-6));
+  ASSERT_TRUE(ConvertAt(p, 1e-6, tf));
   vtkColorTransferFunction* ctf = p->GetRGBTransferFunction(0);
   for (double x : { kRange[0] - 0.1, kRange[1] + 0.1 })
   {
@@ -213,9 +220,7 @@ TEST(TransferFunctionResample, EndStepsLeaveTheSensitivityAlone)
   vtkNew<vtkVolumeProperty> p;
   Configure(p, true, false);
   cq::TransferFunction tf;
-  std::string err;
-  ASSERT_TRUE(
-    vtkCurvedQuadraticTransferFunction::Convert(p, kRange, kDiagonal, tf, err, 1.0, 1e-6));
+  ASSERT_TRUE(ConvertAt(p, 1e-6, tf));
   const double scale = kRange[1] - kRange[0];
   int steps = 0;
   double stepSlope = 0, curveSlope = 0;
