@@ -923,7 +923,12 @@ bool vtkCurvedQuadraticRayCaster::PrepareFrame(
   trace.FieldFloor = kFieldRoundOffUlps * std::numeric_limits<double>::epsilon() * magnitude;
   if (haveField)
   {
-    trace.Sensitivity = cq::SensitivityToField(tf, trace.FieldScale);
+    // Lit volumes count the steps (cq::kStepWidth): a field error reaches
+    // their pixels through the light too, beyond what the first-order bound
+    // covers (with the steps left out, 4.4 E at E = 1e-5 on the benchmark's
+    // lit twisted ramp).
+    const bool litVolume = trace.Shade || trace.GradientOpacity;
+    trace.Sensitivity = cq::SensitivityToField(tf, trace.FieldScale, litVolume);
     trace.ProjectionSlope = cq::ProjectionSensitivity(tf);
     trace.HaveSensitivity = true;
   }

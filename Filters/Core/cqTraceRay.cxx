@@ -438,8 +438,10 @@ RayResult TraceRay(
     }
   }
   const double tolPerLength = totalLength > 0 ? IntegrationToleranceOf(opt) / totalLength : 0.0;
-  const double absTol = FieldToleranceForRay(
-    in, in.HaveSensitivity ? in.Sensitivity : SensitivityToField(tf, in.FieldScale), totalLength);
+  const bool litVolume = in.Shade || (in.GradientOpacity && in.GradientOpacity->Active());
+  const double absTol = FieldToleranceForRay(in,
+    in.HaveSensitivity ? in.Sensitivity : SensitivityToField(tf, in.FieldScale, litVolume),
+    totalLength);
   // Lit volumes: the light's fits take kLightShare; a fit error e moves the
   // emission c D + S by (ColorScale + 1) e at most.
   const bool lit = opt.Method == TraceMethod::Exact &&

@@ -298,13 +298,13 @@ void TransferFunction::BuildPieces()
   }
 }
 
-FieldSensitivity SensitivityToField(const TransferFunction& tf, double fieldScale)
+FieldSensitivity SensitivityToField(const TransferFunction& tf, double fieldScale, bool countSteps)
 {
   FieldSensitivity fs;
   double sigmaSlope = 0;
   for (const TFInterval& I : tf.Intervals)
   {
-    if (I.Transparent || I.Opaque || IsStep(I, fieldScale))
+    if (I.Transparent || I.Opaque || (!countSteps && IsStep(I, fieldScale)))
     {
       continue;
     }

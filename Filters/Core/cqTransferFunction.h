@@ -272,7 +272,7 @@ constexpr double kSensitivityMaxOpacity = 0.999;
 /// leaves steps out; counted, they would bring every volume's field
 /// tolerance down to round-off. (The intensity projections, whose pixel is
 /// the function at one value, keep them: there a step's height is the
-/// pixel's error.)
+/// pixel's error. So do lit volumes: see the ray caster.)
 constexpr double kStepWidth = 1e-10;
 
 /// Whether interval I is a step (kStepWidth) of a function over a field of
@@ -285,8 +285,9 @@ inline bool IsStep(const TFInterval& I, double fieldScale)
 }
 
 /// Over the non-transparent intervals of a finalized transfer function,
-/// steps (IsStep) left out.
-FieldSensitivity SensitivityToField(const TransferFunction& tf, double fieldScale = 0);
+/// steps (IsStep) left out unless countSteps.
+FieldSensitivity SensitivityToField(
+  const TransferFunction& tf, double fieldScale = 0, bool countSteps = false);
 
 } // namespace cq
 

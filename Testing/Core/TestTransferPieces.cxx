@@ -406,6 +406,8 @@ TEST(TransferPieces, SensitivityLeavesStepsOut)
     }
   }
   EXPECT_GT(steepest, 1e11);
+  // Lit volumes count them.
+  EXPECT_EQ(SensitivityToField(b, 1.0, true).Color, steepest);
 
   const std::vector<std::pair<double, double>> cliff = { { 0, 0.2 }, { 0.5, 0.2 },
     { 0.5 + 1e-12, 0.6 }, { 1, 0.6 } };
