@@ -444,8 +444,7 @@ RayResult TraceRay(
     totalLength);
   // Lit volumes: the light's fits take kLightShare; a fit error e moves the
   // emission c D + S by (ColorScale + 1) e at most.
-  const bool lit = opt.Method == TraceMethod::Exact &&
-    (in.Shade || (in.GradientOpacity && in.GradientOpacity->Active()));
+  const bool lit = opt.Method == TraceMethod::Exact && litVolume;
   const double lightTol = kLightShare * opt.MaximumError / (tf.ColorScale + 1);
   SegmentLight light;
   light.Light = in.Shade ? &in.Light : nullptr;
