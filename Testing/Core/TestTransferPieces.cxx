@@ -381,17 +381,28 @@ TEST(TransferPieces, SensitivityBoundsTheChange)
   EXPECT_GT(moved, 300);
 }
 
+/// The colour ramp of the step tests (slope 1 in R and B), with the one-ulp
+/// step of 1e-4 in G that Convert adds at a diverging map's top node when
+/// withStep.
+std::vector<ColorNode> RampColours(bool withStep)
+{
+  std::vector<ColorNode> c = { { 0, 0, 0.3, 1, false }, { 1, 1, 0.3, 0, false } };
+  if (withStep)
+  {
+    c.push_back({ std::nextafter(1.0, 2.0), 1, 0.3001, 0, false });
+  }
+  return c;
+}
+
 // Steps (IsStep) are left out of the sensitivity: a one-ulp colour jump of
 // 1e-4 at the ramp's top node (what Convert adds for a diverging map), and
 // two opacity nodes 1e-12 apart mid-range (a field scale of 1). Nodes 1e-6
 // apart are an ordinary steep interval and count.
 TEST(TransferPieces, SensitivityLeavesStepsOut)
 {
-  const std::vector<ColorNode> ramp = { { 0, 0, 0.3, 1, false }, { 1, 1, 0.3, 0, false } };
-  std::vector<ColorNode> stepped = ramp;
-  stepped.push_back({ std::nextafter(1.0, 2.0), 1, 0.3001, 0, false });
+  const std::vector<ColorNode> ramp = RampColours(false);
   const TransferFunction a = MakeTF({ { 0, 0.2 }, { 1, 0.8 } }, ramp);
-  const TransferFunction b = MakeTF({ { 0, 0.2 }, { 1, 0.8 } }, stepped);
+  const TransferFunction b = MakeTF({ { 0, 0.2 }, { 1, 0.8 } }, RampColours(true));
   const FieldSensitivity sa = SensitivityToField(a, 1.0), sb = SensitivityToField(b, 1.0);
   EXPECT_EQ(sb.Color, sa.Color);
   EXPECT_EQ(sb.PerLength, sa.PerLength);
@@ -426,9 +437,7 @@ TEST(TransferPieces, SensitivityLeavesStepsOut)
 // leaves the step out.
 TEST(TransferPieces, SensitivityWithAStepBoundsTheChange)
 {
-  std::vector<ColorNode> stepped = { { 0, 0, 0.3, 1, false }, { 1, 1, 0.3, 0, false },
-    { std::nextafter(1.0, 2.0), 1, 0.3001, 0, false } };
-  const TransferFunction tf = MakeTF({ { 0, 0.2 }, { 1, 0.8 } }, stepped, 0.5);
+  const TransferFunction tf = MakeTF({ { 0, 0.2 }, { 1, 0.8 } }, RampColours(true), 0.5);
   const FieldSensitivity s = SensitivityToField(tf, 1.0);
   std::mt19937_64 rng(2718);
   const double e = 1e-7;
