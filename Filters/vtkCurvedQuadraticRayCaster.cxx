@@ -297,6 +297,7 @@ struct TileRenderer
       t.SkippedSegments += st.SkippedSegments;
       t.FieldEvaluations += st.FieldEvaluations;
       t.FitFailures += st.FitFailures;
+      t.WalkFallbacks += st.WalkFallbacks;
     }
     return t;
   }
@@ -532,6 +533,10 @@ vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfSkippedSegments() const
 vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfFieldEvaluations() const
 {
   return this->Internals->Last.FieldEvaluations;
+}
+vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfWalkFallbacks() const
+{
+  return this->Internals->Last.WalkFallbacks;
 }
 vtkIdType vtkCurvedQuadraticRayCaster::GetLastNumberOfFragments() const
 {
@@ -896,8 +901,10 @@ bool vtkCurvedQuadraticRayCaster::PrepareFrame(
   {
     return false;
   }
-  // Leave out the elements this transfer function makes invisible (the image
-  // is the same bit for bit); depth and segment counts report every element.
+  // Leave out the elements this transfer function makes invisible, where
+  // there are enough of them (cq::ComputeCulling; culled rays take the face
+  // hits, whose image it changes no bit of); depth and segment counts report
+  // every element.
   // The paper's method traces every element, as published: its tessellated
   // faces can disagree with the true elements that BuildSegments' inversions
   // see, and there leaving elements out could change which one a ray is in.
@@ -1139,6 +1146,7 @@ int vtkCurvedQuadraticRayCaster::RenderDistributed(
     last.SkippedSegments += st.SkippedSegments;
     last.FieldEvaluations += st.FieldEvaluations;
     last.FitFailures += st.FitFailures;
+    last.WalkFallbacks += st.WalkFallbacks;
   }
   for (vtkIdType m : tiles.Merged)
   {

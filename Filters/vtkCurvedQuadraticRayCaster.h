@@ -374,11 +374,14 @@ public:
   ///@}
 
   /// Statistics of the last render: hits, segments, skipped segments, field
-  /// evaluations. Handy for the benchmark and the "leave out" tests.
+  /// evaluations, and the rays the exact method's face walk left to
+  /// intersecting every face (edges, vertices, grazing rays, a camera inside
+  /// the mesh). Handy for the benchmark and the "leave out" tests.
   vtkIdType GetLastNumberOfHits() const;
   vtkIdType GetLastNumberOfSegments() const;
   vtkIdType GetLastNumberOfSkippedSegments() const;
   vtkIdType GetLastNumberOfFieldEvaluations() const;
+  vtkIdType GetLastNumberOfWalkFallbacks() const;
   /// Bounds of the points the last update's elements use (xmin, xmax, ...):
   /// unused points and the cells it left out (lower-dimensional, unsupported,
   /// invalid) do not count. What the default view and rectangle frame; a unit

@@ -31,6 +31,8 @@ set(cq_kernel_headers
   cqFieldTables.h
   cqParameterCurve.h
   cqSegments.h
+  cqFaceWalk.h
+  cqExitSeries.h
   cqTraceOptions.h
   cqTraceRay.h
   cqTraceScene.h
@@ -56,6 +58,7 @@ set(cq_kernel_sources
   cqCulling.cxx
   cqFieldTables.cxx
   cqSegments.cxx
+  cqFaceWalk.cxx
   cqTraceRay.cxx
   cqTraceScene.cxx
   cqSurfaceHit.cxx

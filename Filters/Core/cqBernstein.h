@@ -112,6 +112,29 @@ struct BinomialTable
 };
 inline constexpr BinomialTable kBinomial{};
 
+/// Power coefficients a[0..k] to Bernstein on [0, 1]:
+/// C_i = sum_{j <= i} binom(i, j) / binom(k, j) a_j, the division taken once
+/// per term from the table (no divide in the loop; the series' hot path).
+inline void MonomialToBernstein(const double* a, int k, BernsteinPoly& p)
+{
+  const BinomialTable& bin = kBinomial;
+  double s[kMaxPolyDegree + 1];
+  for (int j = 0; j <= k; ++j)
+  {
+    s[j] = a[j] * bin.Inv[k][j];
+  }
+  p.Degree = k;
+  for (int i = 0; i <= k; ++i)
+  {
+    double b = 0;
+    for (int j = 0; j <= i; ++j)
+    {
+      b += bin.B[i][j] * s[j];
+    }
+    p.C[i] = b;
+  }
+}
+
 /// b^n (n >= 0) by squaring: ~log2(n) dependent products instead of n - 1
 /// (that loop was 6 % of Figure 7's instructions, and its chain delayed every
 /// quadrature node). Exact for b = 0 and b = 1.

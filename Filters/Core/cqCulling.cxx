@@ -11,9 +11,15 @@ CullMasks ComputeCulling(
   const Mesh& m = *scene.M;
   const int64_t ne = m.NumElements(), nf = m.NumFaces();
   masks.Element.resize(static_cast<size_t>(ne));
+  int64_t hidden = 0;
   for (int64_t e = 0; e < ne; ++e)
   {
     masks.Element[e] = tf.IsTransparentOver(fieldBounds[2 * e], fieldBounds[2 * e + 1]) ? 0 : 1;
+    hidden += 1 - masks.Element[e];
+  }
+  if (hidden < kCullMinHiddenShare * static_cast<double>(ne))
+  {
+    return CullMasks();
   }
   masks.Face.resize(static_cast<size_t>(nf));
   for (int64_t f = 0; f < nf; ++f)

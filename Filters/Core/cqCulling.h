@@ -31,9 +31,16 @@ struct CullMasks
   }
 };
 
+/// Culling is worth its masks when it leaves out at least this share of the
+/// elements: below it the masks are empty, every element is traced, and the
+/// rays may take the face walk (TraceRay), which culled rays do not.
+constexpr double kCullMinHiddenShare = 0.1;
+
 /// The masks that leave out the elements whose field bounds (ElementFieldBounds) map to zero
 /// opacity, for the renders with this field and transfer function; O(elements
-/// + faces + BVH nodes). Images are bit for bit those without culling: such
+/// + faces + BVH nodes); empty (inactive) when they would leave out less than
+/// kCullMinHiddenShare of the elements. Images are bit for bit those of the
+/// face-hit path without culling (TraceOptions::FaceWalk false): such
 /// elements' segments are skipped anyway (TraceRay) and the segments of the
 /// others are bounded by their own faces, which all stay.
 CullMasks ComputeCulling(

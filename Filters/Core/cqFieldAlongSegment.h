@@ -37,7 +37,8 @@ enum class FieldFit
 /// segment is to be halved there (NotConverged, *splitAt the parameters of
 /// its midpoint to refine). Otherwise a polynomial fit to absTol through
 /// exact inversions warm-started on the cubic Hermite parameter curve
-/// (HermiteCurve). First,
+/// (HermiteCurve). curve (optional): the segment's known parameter curve
+/// (FieldSeries). First,
 /// one inversion at t = 1/2 and the end slopes give a quartic and an error
 /// estimate (how far the ends' cubic Hermite misses the sample); when the
 /// quartic, widened by twice that estimate, stays where the opacity is 0, the
@@ -45,7 +46,8 @@ enum class FieldFit
 /// that get here; TraceRay's derivative bounds skip 45 % of all before).
 inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, const Ray& ray,
   const RaySegment& seg, TraceMethod method, double absTol, const TransferFunction* tf,
-  BernsteinPoly& poly, TraceStats& stats, Vec3* splitAt = nullptr)
+  BernsteinPoly& poly, TraceStats& stats, Vec3* splitAt = nullptr,
+  const SegmentCurve* curve = nullptr)
 {
   const int32_t e = seg.Element;
   const double* c = fieldCoeffs + 10 * static_cast<int64_t>(e);
@@ -66,7 +68,7 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
   if (method != TraceMethod::Paper)
   {
     const FieldSeriesResult sr =
-      FieldSeries(local, c, seg.Uvw0, seg.Uvw1, x0, dx, absTol, poly, tf);
+      FieldSeries(local, c, seg.Uvw0, seg.Uvw1, x0, dx, absTol, poly, tf, curve);
     stats.FieldEvaluations += 2;
     if (sr.Transparent)
     {

@@ -36,6 +36,29 @@ constexpr double kSeriesMaxRatio = 0.75;
 /// the degree cap will do (before it, a term can still be small by accident).
 constexpr int kSeriesSettleOrder = 5;
 
+/// The segment's curve in parameter space when it is already known (the face
+/// walk's exit series, cqExitSeries.h): exact end parameters, J(Uvw0)'s
+/// adjugate rows R and 1 / det, and the series' first Order coefficients
+/// for t in [0, 1] over the segment's chord. FieldSeries then starts from
+/// them instead of polishing the ends and solving those orders again.
+struct SegmentCurve
+{
+  // C is left unset on construction: one curve per segment, 0.4 KB to zero.
+  SegmentCurve() {} // NOLINT(modernize-use-equals-default)
+  int Order = 0;    ///< 0: none
+  Vec3 Uvw0, Uvw1;
+  Vec3 R[3];
+  double Inv = 0;
+  double C[kMaxPolyDegree + 1][3]; ///< C[k] for k in [1, Order]
+  Vec3 Coefficient(int k) const { return Vec3(this->C[k][0], this->C[k][1], this->C[k][2]); }
+  void SetCoefficient(int k, const Vec3& v)
+  {
+    this->C[k][0] = v.x;
+    this->C[k][1] = v.y;
+    this->C[k][2] = v.z;
+  }
+};
+
 /// What FieldSeries found.
 struct FieldSeriesResult
 {
@@ -70,6 +93,36 @@ inline bool PolishParam(const LocalTet& t, const Vec3& x, Vec3& uvw)
   }
   uvw -= step;
   return true;
+}
+
+/// J(uvw)^-1 as the adjugate's rows R (J's column cross products) and
+/// Inv = 1 / det J: J^-1 b = Inv (R_0 . b, R_1 . b, R_2 . b). Ok is false
+/// where J is singular (|det| <= kSingularRel |J_0| |J_1| |J_2|).
+struct InverseJacobian
+{
+  bool Ok = false;
+  Vec3 R[3];
+  double Inv = 0;
+  Vec3 Solve(const Vec3& b) const
+  {
+    return Vec3(Dot(this->R[0], b) * this->Inv, Dot(this->R[1], b) * this->Inv,
+      Dot(this->R[2], b) * this->Inv);
+  }
+};
+
+inline InverseJacobian InvertJacobian(const LocalTet& t, const Vec3& uvw)
+{
+  InverseJacobian ij;
+  const LocalJet jet = EvalLocalJet(t, uvw);
+  const Vec3 &j0 = jet.Col[0], &j1 = jet.Col[1], &j2 = jet.Col[2];
+  ij.R[0] = Cross(j1, j2);
+  ij.R[1] = Cross(j2, j0);
+  ij.R[2] = Cross(j0, j1);
+  const double det = Dot(j0, ij.R[0]);
+  const double n2 = Dot(j0, j0) * Dot(j1, j1) * Dot(j2, j2);
+  ij.Ok = det * det > kSingularRel * kSingularRel * n2;
+  ij.Inv = ij.Ok ? 1.0 / det : 0.0;
+  return ij;
 }
 
 /// The symmetric bilinear form of a quadratic's constant second derivatives,
@@ -111,13 +164,20 @@ inline void SecondDerivatives(const T p[10], T h[6])
 /// inversions instead. With a transfer function, the series stops early as
 /// Transparent when, at the first order whose tail can be estimated, the
 /// field widened by twice the tail and the exit's miss stays where the
-/// opacity is 0.
+/// opacity is 0. curve (optional, Order > 0): the segment's known curve
+/// (its ends and first orders, for this uvw0 and D), used instead of the
+/// polish and those orders' solves; the result is the same to round-off.
 inline FieldSeriesResult FieldSeries(const LocalTet& t, const double c[10], Vec3 uvw0, Vec3 uvw1,
   const Vec3& x0, const Vec3& D, double absTol, BernsteinPoly& poly,
-  const TransferFunction* tf = nullptr)
+  const TransferFunction* tf = nullptr, const SegmentCurve* curve = nullptr)
 {
   FieldSeriesResult res;
-  if (!detail::PolishParam(t, x0, uvw0) || !detail::PolishParam(t, x0 + D, uvw1))
+  if (curve && curve->Order > 0)
+  {
+    uvw0 = curve->Uvw0;
+    uvw1 = curve->Uvw1;
+  }
+  else if (!detail::PolishParam(t, x0, uvw0) || !detail::PolishParam(t, x0 + D, uvw1))
   {
     return res;
   }
@@ -135,16 +195,28 @@ inline FieldSeriesResult FieldSeries(const LocalTet& t, const double c[10], Vec3
   double hf[6];
   detail::SecondDerivatives(c, hf);
   // J(uvw0) and its inverse's rows, scaled by 1 / det.
-  const LocalJet jet = EvalLocalJet(t, uvw0);
-  const Vec3 &j0 = jet.Col[0], &j1 = jet.Col[1], &j2 = jet.Col[2];
-  const Vec3 r0 = Cross(j1, j2), r1 = Cross(j2, j0), r2 = Cross(j0, j1);
-  const double det = Dot(j0, r0);
-  const double n2 = Dot(j0, j0) * Dot(j1, j1) * Dot(j2, j2);
-  if (!(det * det > kSingularRel * kSingularRel * n2))
+  Vec3 r0, r1, r2;
+  double inv;
+  const int known = curve ? curve->Order : 0;
+  if (known > 0)
   {
-    return res;
+    r0 = curve->R[0];
+    r1 = curve->R[1];
+    r2 = curve->R[2];
+    inv = curve->Inv;
   }
-  const double inv = 1.0 / det;
+  else
+  {
+    const detail::InverseJacobian ij = detail::InvertJacobian(t, uvw0);
+    if (!ij.Ok)
+    {
+      return res;
+    }
+    r0 = ij.R[0];
+    r1 = ij.R[1];
+    r2 = ij.R[2];
+    inv = ij.Inv;
+  }
   auto solve = [&](const Vec3& b)
   { return Vec3(Dot(r0, b) * inv, Dot(r1, b) * inv, Dot(r2, b) * inv); };
   const Vec3 grad = EvalScalarGradientParam(c, uvw0);
@@ -154,27 +226,6 @@ inline FieldSeriesResult FieldSeries(const LocalTet& t, const double c[10], Vec3
   Vec3 ck[kMax + 1];
   double a[kMax + 1];
   double m[kMax + 1];
-  // Power basis to Bernstein on [0, 1]: b_i = sum_{j <= i} C(i, j) / C(k, j) a_j,
-  // the division taken once per term (a table of inverses: no divide in the loop).
-  auto toBernstein = [](const double* a, int k, BernsteinPoly& p)
-  {
-    const detail::BinomialTable& bin = detail::kBinomial;
-    double s[kMaxPolyDegree + 1];
-    for (int j = 0; j <= k; ++j)
-    {
-      s[j] = a[j] * bin.Inv[k][j];
-    }
-    p.Degree = k;
-    for (int i = 0; i <= k; ++i)
-    {
-      double b = 0;
-      for (int j = 0; j <= i; ++j)
-      {
-        b += bin.B[i][j] * s[j];
-      }
-      p.C[i] = b;
-    }
-  };
   bool transparencyChecked = !tf || tf->NowhereTransparent;
   auto size = [gNorm](double ak, const Vec3& v) {
     return std::fabs(ak) + gNorm * std::max({ std::fabs(v.x), std::fabs(v.y), std::fabs(v.z) });
@@ -197,7 +248,7 @@ inline FieldSeriesResult FieldSeries(const LocalTet& t, const double c[10], Vec3
     return res;
   };
   a[0] = res.F0;
-  ck[1] = solve(D);
+  ck[1] = known > 0 ? curve->Coefficient(1) : solve(D);
   a[1] = Dot(grad, ck[1]);
   m[1] = size(a[1], ck[1]);
   double sum = a[0] + a[1]; // the series at t = 1
@@ -208,10 +259,13 @@ inline FieldSeriesResult FieldSeries(const LocalTet& t, const double c[10], Vec3
     for (int i = 1; 2 * i <= k; ++i)
     {
       const double w = (2 * i == k) ? 0.5 : 1.0; // the pair (i, k - i) and its mirror
-      bx += w * detail::Bilinear(hx, ck[i], ck[k - i]);
+      if (k > known)
+      {
+        bx += w * detail::Bilinear(hx, ck[i], ck[k - i]);
+      }
       bf += w * detail::Bilinear(hf, ck[i], ck[k - i]);
     }
-    ck[k] = solve(-bx);
+    ck[k] = k > known ? solve(-bx) : curve->Coefficient(k);
     a[k] = Dot(grad, ck[k]) + bf;
     m[k] = size(a[k], ck[k]);
     sum += a[k];
@@ -248,7 +302,7 @@ inline FieldSeriesResult FieldSeries(const LocalTet& t, const double c[10], Vec3
       // peaked transfer function end here, after a few terms.
       transparencyChecked = true;
       BernsteinPoly low;
-      toBernstein(a, k, low);
+      detail::MonomialToBernstein(a, k, low);
       double lo, hi;
       CoefficientBounds(low, lo, hi);
       const double margin = 2 * (tail + endError) + absTol;
@@ -261,7 +315,7 @@ inline FieldSeriesResult FieldSeries(const LocalTet& t, const double c[10], Vec3
     }
     if (tail <= 0.5 * absTol && endError <= 0.5 * absTol)
     {
-      toBernstein(a, k, poly);
+      detail::MonomialToBernstein(a, k, poly);
       poly.C[0] = res.F0;
       poly.C[k] = res.F1;
       res.Converged = true;

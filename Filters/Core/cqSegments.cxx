@@ -407,10 +407,12 @@ void Advance(SegmentWalk& w, size_t i, size_t j, int32_t after)
   }
 }
 
-/// Clips the segments at sEnd. The hits cover the whole ray, so the element
-/// the ray is in at sEnd is known by counting (hits only up to sEnd would
-/// leave a camera inside an element with no hit at all before sEnd).
-void ClipAtEnd(const Mesh& m, const Ray& ray, double sEnd, std::vector<RaySegment>& segs)
+} // namespace
+
+// The hits cover the whole ray, so the element the ray is in at sEnd is known
+// by counting (hits only up to sEnd would leave a camera inside an element
+// with no hit at all before sEnd).
+void ClipSegments(const Mesh& m, const Ray& ray, double sEnd, std::vector<RaySegment>& segs)
 {
   size_t keep = 0;
   while (keep < segs.size() && segs[keep].S0 < sEnd)
@@ -438,7 +440,6 @@ void ClipAtEnd(const Mesh& m, const Ray& ray, double sEnd, std::vector<RaySegmen
   }
   segs.resize(keep);
 }
-} // namespace
 
 void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHit>& hits, double groupTol,
   std::vector<RaySegment>& segs, double sEnd, const uint8_t* visible)
@@ -477,7 +478,7 @@ void BuildSegments(const Mesh& m, const Ray& ray, const std::vector<RayHit>& hit
   }
   if (sEnd < 1e300)
   {
-    ClipAtEnd(m, ray, sEnd, segs);
+    ClipSegments(m, ray, sEnd, segs);
   }
 }
 

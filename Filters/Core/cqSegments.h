@@ -41,22 +41,29 @@ struct RaySegment
   Vec3 Uvw0, Uvw1;
 };
 
+/// Parameter point (u, v) of face `face` (owner-patch parameters), seen from
+/// one side's element.
+inline Vec3 FaceHitParam(const Mesh& m, int32_t face, double u, double v, bool ownerSide)
+{
+  const FaceSide& o = m.FaceOwner[face];
+  if (ownerSide)
+  {
+    return FaceParamToTet(o.LocalFace, u, v);
+  }
+  const FaceSide& t = m.FaceOther[face];
+  const double w[3] = { 1.0 - u - v, u, v };
+  double l[3] = { 0, 0, 0 };
+  for (int k = 0; k < 3; ++k)
+  {
+    l[m.OtherCorner[3 * face + k]] = w[k];
+  }
+  return FaceParamToTet(t.LocalFace, l[1], l[2]);
+}
+
 /// Parameter point of a face hit, seen from one side's element.
 inline Vec3 HitParam(const Mesh& m, const RayHit& h, bool ownerSide)
 {
-  const FaceSide& o = m.FaceOwner[h.Face];
-  if (ownerSide)
-  {
-    return FaceParamToTet(o.LocalFace, h.U, h.V);
-  }
-  const FaceSide& t = m.FaceOther[h.Face];
-  const double w[3] = { 1.0 - h.U - h.V, h.U, h.V };
-  double v[3] = { 0, 0, 0 };
-  for (int k = 0; k < 3; ++k)
-  {
-    v[m.OtherCorner[3 * h.Face + k]] = w[k];
-  }
-  return FaceParamToTet(t.LocalFace, v[1], v[2]);
+  return FaceHitParam(m, h.Face, h.U, h.V, ownerSide);
 }
 
 /// Parameter point of hit h in element e, if h's face bounds e.
@@ -75,6 +82,9 @@ inline bool HitParamIn(const Mesh& m, const RayHit& h, int32_t e, Vec3& uvw)
 /// (optional): the faces and BVH nodes it leaves out are not tested.
 void CollectHits(const TraceScene& scene, const Ray& ray, double sMax, bool tessellated,
   std::vector<RayHit>& hits, const CullMasks* culling = nullptr);
+
+/// Drops the segments from sEnd on and ends the one across it there.
+void ClipSegments(const Mesh& m, const Ray& ray, double sEnd, std::vector<RaySegment>& segs);
 
 /// Cuts the ray into segments, one element each, from sorted hits.
 /// groupTol: hits within it (ray units) are one crossing (edges, vertices).

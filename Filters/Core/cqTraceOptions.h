@@ -88,6 +88,10 @@ struct TraceOptions
   /// A ray stops once its transmittance drops below this (its remaining
   /// contribution is then below it too).
   double TerminationTransmittance = 1e-6;
+  /// Exact: segments by walking from face to face (cqFaceWalk.h), the rays
+  /// it cannot vouch for by every face hit; false: every ray by its face hits
+  /// (the reference path: the same segments up to the faces' round-off).
+  bool FaceWalk = true;
 };
 
 /// The integration tolerance a trace uses: the override, or its share of
@@ -104,7 +108,8 @@ struct TraceStats
   int64_t Segments = 0;
   int64_t SkippedSegments = 0; ///< zero opacity over the element's field range
   int64_t FieldEvaluations = 0;
-  int64_t FitFailures = 0; ///< fits that needed subdivision
+  int64_t FitFailures = 0;   ///< fits that needed subdivision
+  int64_t WalkFallbacks = 0; ///< rays the face walk left to the face hits
 };
 
 } // namespace cq

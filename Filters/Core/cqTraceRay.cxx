@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "cqTraceRay.h"
 
+#include "cqFaceWalk.h"
 #include "cqFieldAlongSegment.h"
 #include "cqFieldExtrema.h"
 #include "cqIsoSurface.h"
@@ -42,13 +43,22 @@ enum class PieceAction
   Split, ///< halve the piece and visit the halves (only when it may split)
 };
 
+/// Segment i's parameter curve from the face walk, if it found one.
+const SegmentCurve* CurveOf(const TraceScratch& scratch, size_t i)
+{
+  const bool have = scratch.Curves.size() == scratch.Segments.size() && scratch.Curves[i].Order > 0;
+  return have ? &scratch.Curves[i] : nullptr;
+}
+
 /// Walks one segment front to back in pieces whose field fits one
 /// polynomial (halving where it does not) and hands each piece and its
 /// polynomial to visit(piece, poly, maySplit), which says what next. tf (optional):
 /// pieces whose field provably stays where its opacity is 0 are skipped.
+/// curve (optional): the segment's parameter curve, for its first piece.
 template <class Visit>
 Walk ForEachPiece(const TraceInputs& in, const Ray& ray, const RaySegment& seg, double absTol,
-  const TransferFunction* tf, TraceScratch& scratch, TraceStats& stats, Visit&& visit)
+  const TransferFunction* tf, TraceScratch& scratch, TraceStats& stats, Visit&& visit,
+  const SegmentCurve* curve = nullptr)
 {
   const Mesh& m = *in.Scene->M;
   const TraceOptions& opt = in.Options;
@@ -66,7 +76,7 @@ Walk ForEachPiece(const TraceInputs& in, const Ray& ray, const RaySegment& seg, 
     const bool maySplit = p.Depth < kMaxSplitDepth && top + 2 <= kSplitStack;
     Vec3 seriesMid(NAN, NAN, NAN); // set by the series when it asks for the split
     const FieldFit fit = FieldAlongSegment(m, in.Field, ray, p.Seg, opt.Method, absTol, tf, poly,
-      stats, maySplit ? &seriesMid : nullptr);
+      stats, maySplit ? &seriesMid : nullptr, p.Depth == 0 ? curve : nullptr);
     const bool haveSeriesMid = !std::isnan(seriesMid.x);
     if (fit == FieldFit::Transparent)
     {
@@ -212,8 +222,10 @@ RayResult TraceIsosurface(
   IsoCrossing hits[kMaxIsoCrossings];
   RunCutter runs{ in.CollectFragments ? &scratch.Fragments : nullptr,
     2e-10 * in.Scene->Size / dirLen, dirLen };
-  for (const RaySegment& seg : scratch.Segments)
+  for (size_t si = 0; si < scratch.Segments.size(); ++si)
   {
+    const RaySegment& seg = scratch.Segments[si];
+    const SegmentCurve* curve = CurveOf(scratch, si);
     ++stats.Segments;
     runs.Begin(seg, result, T);
     const double len = (seg.S1 - seg.S0) * dirLen;
@@ -230,7 +242,8 @@ RayResult TraceIsosurface(
       continue;
     }
     const double* coeffs = in.Field + 10 * static_cast<int64_t>(seg.Element);
-    const Walk w = ForEachPiece(in, ray, seg, absTol, nullptr, scratch, stats,
+    const Walk w = ForEachPiece(
+      in, ray, seg, absTol, nullptr, scratch, stats,
       [&](const RaySegment& piece, const BernsteinPoly& poly, bool maySplit)
       {
         const int n = IsoCrossings(*in.Scene->M, coeffs, ray, piece, poly, absTol, levels, nLevels,
@@ -265,7 +278,8 @@ RayResult TraceIsosurface(
           }
         }
         return PieceAction::Continue;
-      });
+      },
+      curve);
     if (w == Walk::Cancelled)
     {
       result.Cancelled = true;
@@ -298,8 +312,10 @@ RayResult TraceProjection(
   ProjectionState state;
   bool& any = state.Any;
   double &best = state.Best, &sum = state.Sum, &total = state.Total;
-  for (const RaySegment& seg : scratch.Segments)
+  for (size_t si = 0; si < scratch.Segments.size(); ++si)
   {
+    const RaySegment& seg = scratch.Segments[si];
+    const SegmentCurve* curve = CurveOf(scratch, si);
     ++stats.Segments;
     if (result.FirstHit < 0)
     {
@@ -322,7 +338,8 @@ RayResult TraceProjection(
         continue;
       }
     }
-    const Walk w = ForEachPiece(in, ray, seg, absTol, nullptr, scratch, stats,
+    const Walk w = ForEachPiece(
+      in, ray, seg, absTol, nullptr, scratch, stats,
       [&](const RaySegment& piece, const BernsteinPoly& poly, bool)
       {
         const PolyExtent e = ExtentOf(poly);
@@ -339,7 +356,8 @@ RayResult TraceProjection(
         total += plen;
         any = true;
         return PieceAction::Continue;
-      });
+      },
+      curve);
     if (w == Walk::Cancelled)
     {
       result.Cancelled = true;
@@ -394,13 +412,29 @@ RayResult TraceRay(
   {
     return RayResult();
   }
-  // All hits, also beyond sMax: segments are clipped there (BuildSegments).
-  CollectHits(scene, ray, 1e300, opt.Method == TraceMethod::Paper, scratch.Hits, in.Culling);
-  stats.Hits += static_cast<int64_t>(scratch.Hits.size());
   // Hits closer than 1e-10 of the mesh size are one crossing.
+  const double groupTol = 1e-10 * scene.Size / dirLen;
   const uint8_t* visible =
     in.Culling && in.Culling->Active() ? in.Culling->Element.data() : nullptr;
-  BuildSegments(m, ray, scratch.Hits, 1e-10 * scene.Size / dirLen, scratch.Segments, sMax, visible);
+  // The face walk where every element may be seen; with culling the face
+  // hits skip the hidden elements in one BVH traversal, where the walk would
+  // cross them element by element.
+  bool walked = false;
+  if (opt.FaceWalk && opt.Method == TraceMethod::Exact && !visible)
+  {
+    WalkStats ws;
+    walked = WalkSegments(scene, ray, groupTol, scratch.Segments, sMax, ws, &scratch.Curves);
+    stats.Hits += ws.Hits;
+    stats.WalkFallbacks += walked ? 0 : 1;
+  }
+  if (!walked)
+  {
+    scratch.Curves.clear();
+    // All hits, also beyond sMax: segments are clipped there (BuildSegments).
+    CollectHits(scene, ray, 1e300, opt.Method == TraceMethod::Paper, scratch.Hits, in.Culling);
+    stats.Hits += static_cast<int64_t>(scratch.Hits.size());
+    BuildSegments(m, ray, scratch.Hits, groupTol, scratch.Segments, sMax, visible);
+  }
   if (opt.Blend == BlendMode::Isosurface)
   {
     return TraceIsosurface(in, ray, scratch, stats, dirLen);
@@ -453,8 +487,10 @@ RayResult TraceRay(
   light.ToViewer = (-1.0 / dirLen) * ray.Direction;
   RunCutter runs{ in.CollectFragments ? &scratch.Fragments : nullptr, 2e-10 * scene.Size / dirLen,
     dirLen };
-  for (const RaySegment& seg : scratch.Segments)
+  for (size_t si = 0; si < scratch.Segments.size(); ++si)
   {
+    const RaySegment& seg = scratch.Segments[si];
+    const SegmentCurve* curve = CurveOf(scratch, si);
     ++stats.Segments;
     runs.Begin(seg, result, T);
     if (result.FirstHit < 0)
@@ -479,7 +515,8 @@ RayResult TraceRay(
         continue;
       }
     }
-    const Walk w = ForEachPiece(in, ray, seg, absTol, &tf, scratch, stats,
+    const Walk w = ForEachPiece(
+      in, ray, seg, absTol, &tf, scratch, stats,
       [&](const RaySegment& piece, const BernsteinPoly& poly, bool maySplit)
       {
         const SegmentLight* lp = nullptr;
@@ -506,7 +543,8 @@ RayResult TraceRay(
           : IntegrateSegmentSampled(poly, plen, tf, opt.SampleDistance);
         Composite(rgba, T, r);
         return T < opt.TerminationTransmittance ? PieceAction::Stop : PieceAction::Continue;
-      });
+      },
+      curve);
     if (w != Walk::Continue)
     {
       result.Cancelled = w == Walk::Cancelled;

@@ -6,6 +6,7 @@
 #define cqTraceRay_h
 
 #include "cqCulling.h"
+#include "cqFieldSeries.h"
 #include "cqFieldTables.h"
 #include "cqIntegrate.h"
 #include "cqRayFragments.h"
@@ -38,6 +39,8 @@ struct TraceScratch
 {
   std::vector<RayHit> Hits;
   std::vector<RaySegment> Segments;
+  /// Per segment, its parameter curve when the face walk found it (Order > 0).
+  std::vector<SegmentCurve> Curves;
   SegmentPiece Pieces[kSplitStack]; // here, not on TraceRay's stack: its Vec3s zero on construction
   /// TraceInputs::CollectFragments: the ray's fragments, front to back.
   std::vector<RayFragment> Fragments;

@@ -7,6 +7,37 @@
 
 namespace cq
 {
+namespace
+{
+/// Element side -> face, for the face walk. A side claimed by two faces (a
+/// mesh with over-shared faces) leaves the table empty: no walk.
+void BuildElementFaces(const Mesh& m, std::vector<int32_t>& table)
+{
+  table.assign(4 * static_cast<size_t>(m.NumElements()), -1);
+  bool unique = true;
+  auto claim = [&](const FaceSide& side, int64_t f)
+  {
+    if (side.Element < 0)
+    {
+      return;
+    }
+    int32_t& slot = table[4 * static_cast<size_t>(side.Element) + side.LocalFace];
+    unique = unique && slot < 0;
+    slot = static_cast<int32_t>(f);
+  };
+  for (int64_t f = 0; f < m.NumFaces(); ++f)
+  {
+    claim(m.FaceOwner[f], f);
+    claim(m.FaceOther[f], f);
+  }
+  if (!unique)
+  {
+    table.clear();
+    table.shrink_to_fit();
+  }
+}
+} // namespace
+
 bool BuildTraceScene(const Mesh& m, TraceScene& scene, BuildContext* ctx)
 {
   BuildContext serial;
@@ -64,6 +95,13 @@ bool BuildTraceScene(const Mesh& m, TraceScene& scene, BuildContext* ctx)
   {
     scene.Size = all.Empty() ? 1.0 : std::max(Norm(all.Max - all.Min), 1e-300);
     scene.Faces.BuildFromFloatBoxes(boxes, 4, &run, 0.1, 1.0);
+    BuildElementFaces(m, scene.ElementFaces);
+    scene.BoundaryFace.resize(static_cast<size_t>(nf));
+    for (int64_t f = 0; f < nf; ++f)
+    {
+      scene.BoundaryFace[f] = m.FaceOther[f].Element < 0 ? 1 : 0;
+    }
+    scene.Faces.MarkNodes(scene.BoundaryFace.data(), scene.BoundaryNode);
   }
   if (run.Cancelled)
   {

@@ -27,6 +27,14 @@ struct TraceScene
   std::vector<uint8_t> FaceAffine; ///< 1: the face is a flat triangle (exact, cheap test)
   std::vector<TessellatedPatch> Tessellations; ///< Paper only, per face (empty if affine)
   int TessellationLevel = 0;
+  /// Per element, 4 face ids (local faces in kTetFace order; -1: none), for
+  /// the face walk. Empty when some element side has several faces.
+  std::vector<int32_t> ElementFaces;
+  /// Per face: on the mesh boundary (one side only), and per node of Faces:
+  /// holds such a face. Where the face walk enters the mesh (masks of
+  /// Faces::Traverse: 1 byte a face and a node instead of a second BVH).
+  std::vector<uint8_t> BoundaryFace;
+  std::vector<uint8_t> BoundaryNode;
   double Size = 1; ///< diagonal of the mesh bounds (scale of the tolerances)
   size_t MemoryBytes() const
   {
@@ -35,8 +43,9 @@ struct TraceScene
     {
       t += p.Verts.capacity() * sizeof(Vec3) + p.RowBoxes.capacity() * sizeof(Box3);
     }
-    return this->Faces.MemoryBytes() + this->FaceAffine.capacity() + t +
-      this->Tessellations.capacity() * sizeof(TessellatedPatch);
+    return this->Faces.MemoryBytes() + this->FaceAffine.capacity() +
+      this->ElementFaces.capacity() * sizeof(int32_t) + this->BoundaryFace.capacity() +
+      this->BoundaryNode.capacity() + t + this->Tessellations.capacity() * sizeof(TessellatedPatch);
   }
 };
 

@@ -2,9 +2,10 @@
 // libFuzzer target over the numeric kernel (Filters/Core, no VTK): random
 // control points, fields and rays drive ray/patch intersection, inversion,
 // polynomial root isolation and the whole per-ray path (mesh intake, face BVH,
-// hits, segments, integration). Each call checks the kernel's documented
-// invariants and aborts with a message when one fails, so libFuzzer reports it
-// and the replay driver (cqFuzzReplay.cxx, a ctest test) fails on it.
+// hits, segments, the face walk against them, integration). Each call checks
+// the kernel's documented invariants and aborts with a message when one fails,
+// so libFuzzer reports it and the replay driver (cqFuzzReplay.cxx, a ctest
+// test) fails on it.
 //
 // Input format (all of it optional: a short input reads zeros):
 //   byte 0      mode: 0 patch, 1 inversion, 2 polynomial roots, 3 mesh + ray,
@@ -19,6 +20,7 @@
 // Seeds: Testing/Fuzz/corpus (make_seeds.py says how they were made).
 #include "cqBVH.h"
 #include "cqElement.h"
+#include "cqFaceWalk.h"
 #include "cqFlatTriangle.h"
 #include "cqIntegrate.h"
 #include "cqIntersectPatch.h"
@@ -417,6 +419,44 @@ bool ReadRay(Reader& in, const TwoTetCase& tc, Ray& ray)
   return Norm(ray.Direction) > 0;
 }
 
+/// Where the face walk vouches for a ray's segments, they are the face hits'
+/// segments: the same elements in order, the ends to the faces' round-off
+/// (both are Newton roots on the same patches; the walk refuses crossings
+/// whose sine is below kWalkMinSine, so 1e-7 of the mesh size bounds their
+/// conditioning), the parameters to the hits' float storage.
+void CheckWalkAgainstHits(const TraceScene& scene, const Ray& ray, double sEnd)
+{
+  const double dn = Norm(ray.Direction);
+  if (!(dn > 0) || !std::isfinite(dn))
+  {
+    return;
+  }
+  const double groupTol = 1e-10 * scene.Size / dn;
+  std::vector<RaySegment> walk;
+  WalkStats st;
+  if (!WalkSegments(scene, ray, groupTol, walk, sEnd, st))
+  {
+    return;
+  }
+  std::vector<RayHit> hits;
+  CollectHits(scene, ray, 1e300, false, hits);
+  std::vector<RaySegment> ref;
+  BuildSegments(*scene.M, ray, hits, groupTol, ref, sEnd);
+  Require(walk.size() == ref.size(), "walk: segment count differs from the hits'",
+    static_cast<double>(walk.size()), static_cast<double>(ref.size()));
+  const double sTol = 1e-7 * scene.Size / dn;
+  for (size_t k = 0; k < walk.size(); ++k)
+  {
+    Require(walk[k].Element == ref[k].Element, "walk: element differs from the hits'",
+      walk[k].Element, ref[k].Element);
+    Require(std::fabs(walk[k].S0 - ref[k].S0) <= sTol && std::fabs(walk[k].S1 - ref[k].S1) <= sTol,
+      "walk: segment ends differ from the hits'", walk[k].S0 - ref[k].S0, walk[k].S1 - ref[k].S1);
+    Require(Norm(walk[k].Uvw0 - ref[k].Uvw0) <= 1e-5 && Norm(walk[k].Uvw1 - ref[k].Uvw1) <= 1e-5,
+      "walk: segment parameters differ from the hits'", Norm(walk[k].Uvw0 - ref[k].Uvw0),
+      Norm(walk[k].Uvw1 - ref[k].Uvw1));
+  }
+}
+
 void FuzzMeshRay(Reader& in)
 {
   TwoTetCase tc;
@@ -499,17 +539,23 @@ void FuzzMeshRay(Reader& in)
     // down to 4e-4 wide) puts into a peak: ~1e-5 at most; a wrong skip would lose O(a).
     // Neither is used with the paper's method (its tessellated faces can disagree with
     // the true elements: regress-paper-culled-vertex).
+    // Culled rays are traced by their face hits (no face walk): compared
+    // with the same path unculled.
     const CullMasks culling = ComputeCulling(scene, tables.Bounds.data(), tf);
-    TraceInputs cin = tin;
-    cin.Culling = &culling;
+    TraceInputs hin = tin;
+    hin.Options.FaceWalk = false;
     TraceScratch s2;
     TraceStats st2;
+    const RayResult r0 = TraceRay(hin, ray, s2, st2, 4.0);
+    TraceInputs cin = hin;
+    cin.Culling = &culling;
     const RayResult r1 = TraceRay(cin, ray, s2, st2, 4.0);
     const double* c1 = r1.RGBA;
     for (int c = 0; c < 4; ++c)
     {
-      Require(c1[c] == rgba[c], "culling: RGBA changed", c1[c], rgba[c]);
+      Require(c1[c] == r0.RGBA[c], "culling: RGBA changed", c1[c], r0.RGBA[c]);
     }
+    CheckWalkAgainstHits(scene, ray, 4.0);
     FieldTables withDerivatives;
     Require(BuildFieldTables(mesh, coeffs, withDerivatives), "field tables: cancelled");
     cin.Tables = &withDerivatives;
@@ -912,18 +958,23 @@ void FuzzTransferAndSettings(Reader& in)
   }
   if (opt.Method != TraceMethod::Paper)
   {
-    // Culling changes no bit (ComputeCulling), whatever the function.
+    // Culling changes no bit (ComputeCulling), whatever the function, of
+    // the face hits' path that culled rays take.
     const CullMasks culling = ComputeCulling(scene, tables.Bounds.data(), tf);
-    TraceInputs cin = tin;
-    cin.Culling = &culling;
+    TraceInputs hin = tin;
+    hin.Options.FaceWalk = false;
     TraceScratch s2;
     TraceStats st2;
+    const RayResult r0 = TraceRay(hin, ray, s2, st2, 4.0);
+    TraceInputs cin = hin;
+    cin.Culling = &culling;
     const RayResult r1 = TraceRay(cin, ray, s2, st2, 4.0);
     for (int c = 0; c < 4; ++c)
     {
-      Require(r1.RGBA[c] == rgba[c] || (std::isnan(r1.RGBA[c]) && std::isnan(rgba[c])),
-        "culling: RGBA changed", r1.RGBA[c], rgba[c]);
+      Require(r1.RGBA[c] == r0.RGBA[c] || (std::isnan(r1.RGBA[c]) && std::isnan(r0.RGBA[c])),
+        "culling: RGBA changed", r1.RGBA[c], r0.RGBA[c]);
     }
+    CheckWalkAgainstHits(scene, ray, 4.0);
   }
 }
 } // namespace
