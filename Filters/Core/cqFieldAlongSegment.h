@@ -15,6 +15,7 @@
 #include "cqTraceOptions.h"
 #include "cqTypes.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace cq
@@ -30,7 +31,9 @@ enum class FieldFit
 };
 
 /// The field of element e along a segment as a polynomial in t in [0, 1].
-/// Linear-edge elements: exact quadratic. Paper method: eq. 13's quadratic.
+/// An element of one value (cell data): that constant (not with the paper's
+/// method, whose inside test may still drop the segment). Linear-edge
+/// elements: exact quadratic. Paper method: eq. 13's quadratic.
 /// Exact and sampled methods: the Taylor series of the segment's curve in
 /// parameter space (FieldSeries). Where it does not converge within the
 /// degree cap but reaches the segment's middle, and splitAt is given, the
@@ -51,6 +54,12 @@ inline FieldFit FieldAlongSegment(const Mesh& m, const double* fieldCoeffs, cons
 {
   const int32_t e = seg.Element;
   const double* c = fieldCoeffs + 10 * static_cast<int64_t>(e);
+  if (method != TraceMethod::Paper &&
+    std::all_of(c + 1, c + 10, [c](double v) { return v == c[0]; }))
+  {
+    poly = Constant(c[0]); // a cell value, or a field constant over the element
+    return FieldFit::Fitted;
+  }
   if (m.IsLinearEdge(e))
   {
     const double f0 = EvalScalar(c, seg.Uvw0);

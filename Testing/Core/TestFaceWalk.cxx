@@ -11,11 +11,13 @@
 //   every sample) refined by bisection;
 // - the walk gives up (returns false) where it cannot vouch: a camera inside
 //   the mesh, rays through an inner vertex and a corner of the mesh.
-// Pinned literals for the single-sign-change root and a curved exit.
+// Pinned literals for the single-sign-change root and a curved exit; a
+// constant element's field along a segment.
 #include "cqBasis.h"
 #include "cqBernstein.h"
 #include "cqExitSeries.h"
 #include "cqFaceWalk.h"
+#include "cqFieldAlongSegment.h"
 #include "cqFieldSeries.h"
 #include "cqInvert.h"
 #include "cqMesh.h"
@@ -292,6 +294,46 @@ TEST(FaceWalk, CurvesGiveTheFieldSeriesFromScratch)
       }
     });
   EXPECT_GT(compared, 2000);
+}
+
+TEST(FieldAlongSegment, AConstantElementIsItsValue)
+{
+  // Cell data (10 equal coefficients): the constant itself, with no field
+  // evaluation, on a curved element; the paper's method keeps its own fit
+  // (its inside test can still drop the segment).
+  const TwistedGrid g(2, 0.9);
+  ASSERT_TRUE(g.Report.Ok);
+  std::vector<double> cells(static_cast<size_t>(g.M.NumElements()), 0.0);
+  for (size_t e = 0; e < cells.size(); ++e)
+  {
+    cells[e] = 0.25 + 0.01 * static_cast<double>(e);
+  }
+  std::vector<double> coeffs;
+  std::string err;
+  ASSERT_TRUE(BuildBezierField(g.M, cells.data(), true, coeffs, err)) << err;
+  const Ray r = g.Local(Vec3(0.43, 0.37, -2.0), Vec3(0.01, 0.02, 1.0));
+  std::vector<RaySegment> segs;
+  WalkStats st;
+  ASSERT_TRUE(WalkSegments(g.Scene, r, g.GroupTol(r), segs, 1e300, st));
+  ASSERT_FALSE(segs.empty());
+  for (const RaySegment& sg : segs)
+  {
+    BernsteinPoly poly;
+    TraceStats ts;
+    ASSERT_EQ(
+      FieldAlongSegment(g.M, coeffs.data(), r, sg, TraceMethod::Exact, 1e-9, nullptr, poly, ts),
+      FieldFit::Fitted);
+    EXPECT_EQ(poly.Degree, 0);
+    EXPECT_EQ(poly.C[0], cells[sg.Element]);
+    EXPECT_EQ(ts.FieldEvaluations, 0);
+    BernsteinPoly paper;
+    paper.Degree = -1;
+    if (FieldAlongSegment(g.M, coeffs.data(), r, sg, TraceMethod::Paper, 1e-9, nullptr, paper,
+          ts) == FieldFit::Fitted)
+    {
+      EXPECT_EQ(paper.Degree, 2);
+    }
+  }
 }
 
 TEST(FaceWalk, EndsAtSEndAsTheHitsDo)
