@@ -256,7 +256,7 @@ bool WalkSegments(const TraceScene& scene, const Ray& ray, double groupTol,
     double sIn = in.S;
     int32_t faceIn = in.Face;
     Vec3 uvwIn = FaceHitParam(m, in.Face, in.U, in.V, true);
-    // Element to element through shared faces, until the ray leaves the shown part.
+    // Element to element through shared faces, until the ray leaves the mesh.
     for (;;)
     {
       if (++steps > kWalkMaxSteps)
