@@ -39,6 +39,11 @@ constexpr double kWalkMinSine = 1e-6;
 constexpr double kWalkMinGroups = 100;
 /// Newton on the face patch: at most this many iterations.
 constexpr int kWalkPolishIterations = 12;
+/// TraceRay walks meshes of at least this many elements: on smaller ones a ray
+/// meets a handful of faces, which the face hits intersect in one traversal,
+/// where the walk needs two boundary queries and a series per element
+/// (one curved element at 487 x 473 took 26 % longer walked).
+constexpr int64_t kWalkMinElements = 64;
 /// At most this many elements per ray (a bound on the time, never reached on a
 /// valid mesh: each step moves on by kWalkMinGroups group tolerances).
 constexpr int64_t kWalkMaxSteps = int64_t(1) << 22;

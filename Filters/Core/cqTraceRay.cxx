@@ -418,9 +418,10 @@ RayResult TraceRay(
     in.Culling && in.Culling->Active() ? in.Culling->Element.data() : nullptr;
   // The face walk where every element may be seen; with culling the face
   // hits skip the hidden elements in one BVH traversal, where the walk would
-  // cross them element by element.
+  // cross them element by element. Small meshes: kWalkMinElements.
   bool walked = false;
-  if (opt.FaceWalk && opt.Method == TraceMethod::Exact && !visible)
+  if (opt.FaceWalk && opt.Method == TraceMethod::Exact && !visible &&
+    m.NumElements() >= kWalkMinElements)
   {
     WalkStats ws;
     walked = WalkSegments(scene, ray, groupTol, scratch.Segments, sMax, ws, &scratch.Curves);
